@@ -1,0 +1,200 @@
+"""Typed, validated configuration. YAML files under configs/ fill these; unknown keys are an error."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from binpick.errors import BinpickError
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG_DIR = ROOT / "configs"
+DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
+
+Vec3 = tuple[float, float, float]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class PhysicsConfig(Strict):
+    timestep_s: float = Field(1 / 240, gt=0, le=0.01, description="Physics step. Smaller is stiffer and slower.")
+    solver_iterations: int = Field(50, ge=1, le=500, description="Constraint solver iterations per step.")
+    sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
+    hull_vertices_only: bool = Field(
+        True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
+    )
+    gravity_mps2: float = -9.81
+
+
+class ToteConfig(Strict):
+    center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
+    inner_size_m: Vec3 = Field(description="Inner length, width and wall height.")
+    wall_m: float = Field(0.01, gt=0)
+
+    @field_validator("inner_size_m")
+    @classmethod
+    def _positive(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0:
+            raise ValueError("tote sizes must be positive")
+        return v
+
+
+class CameraConfig(Strict):
+    width_px: int = Field(320, ge=32, le=1920)
+    height_px: int = Field(240, ge=24, le=1080)
+    hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
+    near_m: float = Field(0.07, gt=0)
+    far_m: float = Field(2.0, gt=0)
+    depth_noise_m: float = Field(0.0, ge=0, description="Std of Gaussian depth noise, per pixel.")
+    frame_latency_s: float = Field(1 / 30, ge=0, description="Exposure + transfer of one frame, paid as a wait.")
+
+    @property
+    def fx_px(self) -> float:
+        return self.width_px / (2 * math.tan(math.radians(self.hfov_deg) / 2))
+
+
+class GripperConfig(Strict):
+    max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
+    speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
+    force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
+    finger_friction: float = Field(1.0, gt=0)
+    settle_s: float = Field(0.1, ge=0, description="Dwell after the fingers stop before lifting or leaving.")
+
+
+class RobotConfig(Strict):
+    urdf: str = "robots/franka_panda/panda_binpick.urdf"
+    base_m: Vec3 = (0.0, 0.0, 0.0)
+    arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
+    finger_joints: list[str] = ["panda_finger_joint1", "panda_finger_joint2"]
+    tcp_link: str = "panda_grasptarget"
+    camera_link: str = "camera_optical"
+    home_q: list[float] = [0.0, -0.6, 0.0, -2.3, 0.0, 1.7, 0.785]
+    # libfranka limits
+    max_velocity: list[float] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
+    max_acceleration: list[float] = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+    max_jerk: list[float] = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
+    max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    settle_tolerance_rad: float = Field(0.01, gt=0, description="Tracking error accepted at the end of a motion.")
+    gripper: GripperConfig = GripperConfig()
+
+    @model_validator(mode="after")
+    def _lengths(self) -> RobotConfig:
+        n = len(self.arm_joints)
+        for name in ("home_q", "max_velocity", "max_acceleration", "max_jerk", "max_effort_nm"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"robot.{name} needs {n} values, one per arm joint")
+        return self
+
+
+class SceneConfig(Strict):
+    objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
+    object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
+    mass_kg: float = Field(0.1, gt=0)
+    friction: float = Field(0.8, gt=0)
+    scale: float = Field(1.0, gt=0, description="Extra scale on every object mesh.")
+    drop_height_m: float = Field(0.05, ge=0, description="Gap above the pile at which each new object is released.")
+    settle_s: float = Field(1.0, gt=0)
+    fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
+
+
+class PerceptionConfig(Strict):
+    proposer: str = Field("analytic", description="Registered grasp proposer.")
+    max_grasps: int = Field(20, ge=1)
+    clock: Literal["budget", "measured"] = Field(
+        "budget",
+        description="budget: charge max(budget_s, measured compute), reproducible unless compute overruns; "
+        "measured: charge the measured compute alone (MPPH then varies with the machine).",
+    )
+    budget_s: float = Field(0.1, ge=0, description="Perception slot charged per capture in budget mode.")
+
+
+class MotionConfig(Strict):
+    speed_frac: float = Field(1.0, gt=0, le=1, description="Fraction of the velocity/acceleration/jerk limits.")
+    approach_speed_frac: float = Field(0.5, gt=0, le=1, description="Speed fraction for the descent and lift.")
+    observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
+    pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
+    lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
+    release_height_m: float = Field(0.15, gt=0, description="TCP height above the destination tote floor at release.")
+    ik_position_tol_m: float = 0.002
+    ik_orientation_tol_rad: float = 0.02
+
+
+class EpisodeConfig(Strict):
+    max_attempts_per_object: int = Field(3, ge=1)
+    max_consecutive_failures: int = Field(5, ge=1)
+    time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
+    rest_timeout_s: float = Field(1.5, gt=0, description="Longest wait for a released object to come to rest.")
+
+
+class Config(Strict):
+    seed: int = 0
+    physics: PhysicsConfig = PhysicsConfig()
+    robot: RobotConfig = RobotConfig()
+    camera: CameraConfig = CameraConfig()
+    source: ToteConfig = ToteConfig(center_m=(0.52, 0.0, 0.0), inner_size_m=(0.44, 0.34, 0.15))
+    destination: ToteConfig = ToteConfig(center_m=(0.45, 0.43, 0.0), inner_size_m=(0.30, 0.22, 0.12))
+    scene: SceneConfig = SceneConfig()
+    perception: PerceptionConfig = PerceptionConfig()
+    motion: MotionConfig = MotionConfig()
+    episode: EpisodeConfig = EpisodeConfig()
+
+
+def _format_error(err: ValidationError, source: str) -> str:
+    first = err.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    if first["type"] == "extra_forbidden":
+        return f"{source}: unknown config key '{where}'"
+    return f"{source}: {where}: {first['msg']}"
+
+
+def _parse_value(text: str):
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def apply_override(data: dict, dotted: str) -> None:
+    """Set `a.b.c=value` in a nested dict; the value is parsed as YAML (so 0.5, true, [1,2] work)."""
+    if "=" not in dotted:
+        raise BinpickError(f"--set expects key=value, got '{dotted}'")
+    key, value = dotted.split("=", 1)
+    set_path(data, key.strip(), _parse_value(value))
+
+
+def set_path(data: dict, key: str, value) -> None:
+    parts = key.split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise BinpickError(f"config key {key}: '{part}' is not a config section")
+    node[parts[-1]] = value
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] = (), fields: dict | None = None) -> Config:
+    """Load YAML (default configs/cell_default.yaml), apply `--set` overrides, then dotted `fields`."""
+    path = Path(path) if path else DEFAULT_CONFIG
+    if not path.is_file():
+        raise BinpickError(f"config file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise BinpickError(f"{path}: expected a mapping of config sections at the top level")
+    for item in overrides:
+        apply_override(data, item)
+    for dotted, value in (fields or {}).items():
+        if value is not None:
+            set_path(data, dotted, value)
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise BinpickError(_format_error(exc, str(path))) from None

@@ -1,0 +1,137 @@
+"""Forward and inverse kinematics of a serial chain read from the robot's URDF (numpy only, no simulator)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from binpick.errors import BinpickError
+
+
+def _origin(el) -> np.ndarray:
+    T = np.eye(4)
+    if el is None:
+        return T
+    xyz = [float(x) for x in el.get("xyz", "0 0 0").split()]
+    rpy = [float(x) for x in el.get("rpy", "0 0 0").split()]
+    T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+    T[:3, 3] = xyz
+    return T
+
+
+@dataclass
+class Chain:
+    """Joints from the base link to a tip link: fixed transforms, then a rotation about an axis."""
+
+    origins: list[np.ndarray]  # per joint, parent-to-joint transform
+    axes: list[np.ndarray | None]  # None for a fixed joint
+    names: list[str]
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, tip_link: str, joint_names: list[str]) -> Chain:
+        root = ET.parse(path).getroot()
+        by_child = {j.find("child").get("link"): j for j in root.iter("joint")}
+        joints = []
+        link = tip_link
+        while link in by_child:
+            j = by_child[link]
+            joints.append(j)
+            link = j.find("parent").get("link")
+        joints.reverse()
+        origins, axes, names, lower, upper = [], [], [], [], []
+        for j in joints:
+            origins.append(_origin(j.find("origin")))
+            if j.get("type") in ("revolute", "continuous"):
+                axis = j.find("axis")
+                axes.append(np.array([float(x) for x in (axis.get("xyz") if axis is not None else "1 0 0").split()]))
+                names.append(j.get("name"))
+                soft = j.find("safety_controller")
+                lim = j.find("limit")
+                src = soft if soft is not None and soft.get("soft_lower_limit") else lim
+                key = "soft_lower_limit" if src is soft else "lower"
+                lower.append(float(src.get(key)))
+                upper.append(float(src.get(key.replace("lower", "upper"))))
+            else:
+                axes.append(None)
+        if names != list(joint_names):
+            raise BinpickError(f"URDF chain to {tip_link} has joints {names}, config lists {joint_names}")
+        return cls(origins, axes, names, np.array(lower), np.array(upper))
+
+    def fk_all(self, q) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+        """Tip transform, plus each moving joint's world position and axis (for the Jacobian)."""
+        T = np.eye(4)
+        positions, axes = [], []
+        k = 0
+        for origin, axis in zip(self.origins, self.axes):
+            T = T @ origin
+            if axis is not None:
+                positions.append(T[:3, 3].copy())
+                axes.append(T[:3, :3] @ axis)
+                R = np.eye(4)
+                R[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
+                T = T @ R
+                k += 1
+        return T, positions, axes
+
+    def fk(self, q) -> np.ndarray:
+        return self.fk_all(q)[0]
+
+    def jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        T, positions, axes = self.fk_all(q)
+        J = np.zeros((6, len(positions)))
+        for i, (p, a) in enumerate(zip(positions, axes)):
+            J[:3, i] = np.cross(a, T[:3, 3] - p)
+            J[3:, i] = a
+        return T, J
+
+
+def pose_error(T: np.ndarray, target: np.ndarray) -> np.ndarray:
+    dp = target[:3, 3] - T[:3, 3]
+    dr = Rotation.from_matrix(target[:3, :3] @ T[:3, :3].T).as_rotvec()
+    return np.concatenate([dp, dr])
+
+
+def solve_ik(
+    chain: Chain,
+    target: np.ndarray,
+    seed_q: np.ndarray,
+    rng: np.random.Generator,
+    rest_q: np.ndarray | None = None,
+    pos_tol: float = 0.002,
+    rot_tol: float = 0.02,
+    restarts: int = 6,
+    iters: int = 120,
+) -> np.ndarray | None:
+    """Damped least squares with joint limits, pulled towards `rest_q` in the null space.
+
+    Tries the seed first, then random restarts; returns None when no solution is within tolerance.
+    """
+    rest_q = seed_q if rest_q is None else rest_q
+    margin = 1e-3
+    lo, hi = chain.lower + margin, chain.upper - margin
+    starts = [np.clip(seed_q, lo, hi)]
+    for _ in range(restarts):
+        starts.append(np.clip(rest_q + rng.normal(0, 0.5, len(rest_q)), lo, hi))
+    lam = 0.05
+    for q in starts:
+        q = q.copy()
+        for _ in range(iters):
+            T, J = chain.jacobian(q)
+            err = pose_error(T, target)
+            if np.linalg.norm(err[:3]) < pos_tol and np.linalg.norm(err[3:]) < rot_tol:
+                return q
+            JJt = J @ J.T + lam**2 * np.eye(6)
+            dq = J.T @ np.linalg.solve(JJt, err)
+            null = np.eye(len(q)) - np.linalg.pinv(J) @ J
+            dq += null @ (0.1 * (rest_q - q))
+            step = np.max(np.abs(dq))
+            if step > 0.3:
+                dq *= 0.3 / step
+            q = np.clip(q + dq, lo, hi)
+    return None

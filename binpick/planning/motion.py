@@ -1,0 +1,69 @@
+"""Jerk-limited, time-optimal joint trajectories from ruckig."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from binpick.errors import BinpickError
+
+
+@dataclass(frozen=True)
+class Limits:
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    def scaled(self, frac: float) -> Limits:
+        # Scaling all three keeps the profile shape; time then stretches by about 1/frac.
+        return Limits(self.velocity * frac, self.acceleration * frac, self.jerk * frac)
+
+
+@dataclass
+class Segment:
+    """One timed motion: sample it with `at(t)` for positions, velocities and accelerations."""
+
+    trajectory: Trajectory
+    duration_s: float
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = min(max(t, 0.0), self.duration_s)
+        pos, vel, acc = self.trajectory.at_time(t)
+        return np.asarray(pos), np.asarray(vel), np.asarray(acc)
+
+    def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Times, positions, velocities and accelerations on a grid of step dt, ending at the duration."""
+        n = max(1, int(np.ceil(self.duration_s / dt)))
+        times = np.minimum(np.arange(1, n + 1) * dt, self.duration_s)
+        states = [self.at(t) for t in times]
+        return times, *(np.array(s) for s in zip(*states))
+
+
+def plan(
+    q0,
+    q1,
+    limits: Limits,
+    dq0=None,
+    ddq0=None,
+    dq1=None,
+) -> Segment:
+    """Time-optimal motion from a (possibly moving) state to a target, within velocity/accel/jerk limits."""
+    n = len(q0)
+    zeros = np.zeros(n)
+    inp = InputParameter(n)
+    inp.current_position = list(q0)
+    inp.current_velocity = list(zeros if dq0 is None else dq0)
+    inp.current_acceleration = list(zeros if ddq0 is None else ddq0)
+    inp.target_position = list(q1)
+    inp.target_velocity = list(zeros if dq1 is None else dq1)
+    inp.target_acceleration = list(zeros)
+    inp.max_velocity = list(limits.velocity)
+    inp.max_acceleration = list(limits.acceleration)
+    inp.max_jerk = list(limits.jerk)
+    traj = Trajectory(n)
+    result = Ruckig(n).calculate(inp, traj)
+    if result not in (Result.Working, Result.Finished):
+        raise BinpickError(f"ruckig could not plan the motion ({result}); check the limits and targets")
+    return Segment(traj, float(traj.duration))

@@ -1,0 +1,51 @@
+"""The wrist camera in pybullet: render RGB and metric depth from a pose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+
+from binpick.config import CameraConfig
+from binpick.geometry import Frame, Intrinsics
+
+
+def intrinsics(cfg: CameraConfig) -> Intrinsics:
+    return Intrinsics.symmetric(cfg.width_px, cfg.height_px, cfg.fx_px)
+
+
+def _gl_matrices(intr: Intrinsics, cam_to_world: np.ndarray, near: float, far: float):
+    # OpenGL looks down -z with y up: flip the optical frame's y and z axes.
+    gl_to_world = cam_to_world @ np.diag([1.0, -1.0, -1.0, 1.0])
+    view = np.linalg.inv(gl_to_world)
+    w, h = intr.width, intr.height
+    proj = np.array(
+        [
+            [2 * intr.fx / w, 0, 1 - 2 * (intr.cx + 0.5) / w, 0],
+            [0, 2 * intr.fy / h, 2 * (intr.cy + 0.5) / h - 1, 0],
+            [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+            [0, 0, -1, 0],
+        ]
+    )
+    # pybullet takes column-major flat lists.
+    return view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist()
+
+
+def render(client, cfg: CameraConfig, cam_to_world: np.ndarray, rng: np.random.Generator | None = None, time_s=0.0):
+    """Render RGB and metric depth from a camera pose with pybullet's software renderer."""
+    intr = intrinsics(cfg)
+    view, proj = _gl_matrices(intr, cam_to_world, cfg.near_m, cfg.far_m)
+    _, _, rgba, zbuf, _ = client.getCameraImage(
+        intr.width,
+        intr.height,
+        viewMatrix=view,
+        projectionMatrix=proj,
+        renderer=p.ER_TINY_RENDERER,
+        flags=p.ER_NO_SEGMENTATION_MASK,
+    )
+    rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (intr.height, intr.width, 4))[..., :3].copy()
+    zbuf = np.reshape(np.asarray(zbuf, dtype=np.float64), (intr.height, intr.width))
+    n, f = cfg.near_m, cfg.far_m
+    depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
+    if cfg.depth_noise_m > 0 and rng is not None:
+        depth = depth + rng.normal(0.0, cfg.depth_noise_m, depth.shape).astype(np.float32)
+    return Frame(rgb, depth, intr, cam_to_world.copy(), time_s)

@@ -1,0 +1,191 @@
+"""Object sets and mesh loading: random_urdfs splits, the procedural set, and a user's directory.
+
+Meshes are in metres. Concave meshes are split into convex parts (V-HACD) and the parts are cached,
+so that what collides is what the camera sees.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+import trimesh
+
+from binpick.config import ROOT, PhysicsConfig, SceneConfig
+from binpick.errors import BinpickError
+
+MESH_SUFFIXES = (".obj", ".stl")
+CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful
+MAX_PARTS = 6
+HULL_VERTICES = 24
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    name: str
+    mesh_path: Path | None  # a mesh to build the body from
+    urdf_path: Path | None = None  # or a URDF to load as it is
+    scale: float = 1.0
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("BINPICK_CACHE", Path.home() / ".cache" / "binpick"))
+
+
+def _random_urdfs(split: str) -> list[ObjectSpec]:
+    root = Path(pybullet_data.getDataPath()) / "random_urdfs"
+    specs = []
+    for folder in sorted(root.iterdir()):
+        if not folder.is_dir():
+            continue
+        is_test = folder.name.endswith("0")
+        if (split == "train" and is_test) or (split == "test" and not is_test):
+            continue
+        urdf = folder / f"{folder.name}.urdf"
+        scale = float(re.search(r'scale="([0-9.eE+-]+)', urdf.read_text()).group(1))
+        specs.append(ObjectSpec(f"random/{folder.name}", folder / f"{folder.name}.obj", None, scale))
+    return specs
+
+
+def _directory(path: Path) -> list[ObjectSpec]:
+    specs = []
+    for f in sorted(path.rglob("*")):
+        if f.suffix.lower() in MESH_SUFFIXES:
+            specs.append(ObjectSpec(f"{path.name}/{f.stem}", f))
+        elif f.suffix.lower() == ".urdf":
+            specs.append(ObjectSpec(f"{path.name}/{f.stem}", None, f))
+    if not specs:
+        raise BinpickError(f"object set {path} holds no .urdf, .obj or .stl files")
+    return specs
+
+
+def list_object_set(name: str) -> list[ObjectSpec]:
+    """Every object of a named set, in a fixed order."""
+    named = {"random": "all", "random_train": "train", "random_test": "test"}
+    if name in named:
+        return _random_urdfs(named[name])
+    builtin = ROOT / "objects" / name
+    if "/" not in name and builtin.is_dir():
+        return _directory(builtin)
+    path = Path(name).expanduser()
+    if not path.is_dir():
+        raise BinpickError(
+            f"object set '{name}' is neither a built-in set (random, random_train, random_test, procedural) "
+            "nor an existing directory"
+        )
+    return _directory(path)
+
+
+def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
+    try:
+        mesh = trimesh.load(path, force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many types for bad files
+        raise BinpickError(f"cannot read mesh {path}: {exc}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < 4 or not np.isfinite(mesh.vertices).all():
+        raise BinpickError(f"mesh {path} is empty or corrupt (needs at least 4 faces of finite vertices)")
+    mesh.apply_scale(scale)
+    if mesh.extents.max() > 1.0:
+        raise BinpickError(f"mesh {path} is {mesh.extents.max():.2f} m across; meshes must be in metres")
+    return mesh
+
+
+def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
+    """Vertex arrays of convex parts covering the mesh; decomposed once and cached on disk."""
+    hull = mesh.convex_hull
+    if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH:
+        return [np.asarray(mesh.vertices)]
+    digest = hashlib.sha1(key.encode() + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
+    cached = cache_dir() / "vhacd" / f"{digest}.npz"
+    if cached.is_file():
+        with np.load(cached) as data:
+            return [data[k] for k in sorted(data.files, key=int)]
+    import vhacdx
+
+    raw = vhacdx.compute_vhacd(
+        mesh.vertices, mesh.faces, maxConvexHulls=MAX_PARTS, resolution=20000, maxNumVerticesPerCH=HULL_VERTICES
+    )
+    parts = [np.asarray(v) for v, _ in raw if len(v) >= 4] or [np.asarray(hull.vertices)]
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    tmp = cached.with_suffix(".tmp.npz")
+    np.savez(tmp, **{str(i): v for i, v in enumerate(parts)})
+    tmp.replace(cached)
+    return parts
+
+
+@dataclass
+class ObjectShape:
+    """Collision and visual data for one object, centred on its centroid."""
+
+    parts: list[np.ndarray]
+    mesh: trimesh.Trimesh
+    extents: np.ndarray
+
+
+def prepare_shape(spec: ObjectSpec, scene: SceneConfig) -> ObjectShape:
+    mesh = load_mesh(spec.mesh_path, spec.scale * scene.scale)
+    center = mesh.bounds.mean(axis=0)
+    mesh.apply_translation(-center)
+    parts = convex_parts(mesh, str(spec.mesh_path))
+    return ObjectShape(parts, mesh, mesh.extents.copy())
+
+
+def _parts_obj(parts: list[np.ndarray]) -> Path:
+    """pybullet builds a compound of convex hulls from a multi-object .obj file, so write one."""
+    hulls = [trimesh.convex.convex_hull(v) for v in parts]
+    digest = hashlib.sha1(b"".join(h.vertices.tobytes() for h in hulls)).hexdigest()[:16]
+    path = cache_dir() / "parts" / f"{digest}.obj"
+    if not path.is_file():
+        lines, offset = [], 1
+        for i, h in enumerate(hulls):
+            lines.append(f"o part{i}")
+            lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in h.vertices]
+            lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in h.faces]
+            offset += len(h.vertices)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        tmp.replace(path)
+    return path
+
+
+def spawn_mesh_body(client, shape: ObjectShape, physics: PhysicsConfig, scene: SceneConfig, pos, orn, rgba):
+    if len(shape.parts) > 1:
+        col = client.createCollisionShape(p.GEOM_MESH, fileName=str(_parts_obj(shape.parts)))
+    else:
+        verts = shape.parts[0]
+        if physics.hull_vertices_only:
+            verts = trimesh.convex.convex_hull(verts).vertices
+        col = client.createCollisionShape(p.GEOM_MESH, vertices=np.asarray(verts).tolist())
+    vis = client.createVisualShape(
+        p.GEOM_MESH,
+        vertices=shape.mesh.vertices.tolist(),
+        indices=shape.mesh.faces.reshape(-1).tolist(),
+        rgbaColor=list(rgba),
+    )
+    body = client.createMultiBody(scene.mass_kg, col, vis, basePosition=list(pos), baseOrientation=list(orn))
+    return body
+
+
+def spawn_urdf_body(client, spec: ObjectSpec, scene: SceneConfig, pos, orn):
+    try:
+        ET.parse(spec.urdf_path)
+        body = client.loadURDF(str(spec.urdf_path), list(pos), list(orn), globalScaling=spec.scale * scene.scale)
+    except (ET.ParseError, p.error):
+        raise BinpickError(f"cannot load object URDF {spec.urdf_path}") from None
+    return body
+
+
+def set_contact_properties(client, body: int, scene: SceneConfig, physics: PhysicsConfig) -> None:
+    client.changeDynamics(body, -1, mass=scene.mass_kg, lateralFriction=scene.friction)
+    pass
+    if physics.sleeping:
+        client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING)
+    else:
+        client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING)

@@ -1,0 +1,128 @@
+"""The Panda arm and Franka Hand in pybullet, driven by joint motors. No kinematics solving lives here."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+
+from binpick.config import ROOT, RobotConfig
+from binpick.errors import BinpickError
+from binpick.sim.world import World
+
+# Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a
+# jerk-limited trajectory to within a few milliradians without chattering at 240 Hz.
+POSITION_GAIN = 0.6
+VELOCITY_GAIN = 1.0
+
+
+class Panda:
+    def __init__(self, world: World, cfg: RobotConfig):
+        self.world = world
+        self.cfg = cfg
+        c = world.client
+        urdf = (ROOT / cfg.urdf) if not cfg.urdf.startswith("/") else cfg.urdf
+        try:
+            self.body = c.loadURDF(str(urdf), cfg.base_m, useFixedBase=True)
+        except p.error:
+            raise BinpickError(f"cannot load robot description {urdf}") from None
+        names = {}
+        links = {c.getBodyInfo(self.body)[0].decode(): -1}
+        for j in range(c.getNumJoints(self.body)):
+            info = c.getJointInfo(self.body, j)
+            names[info[1].decode()] = j
+            links[info[12].decode()] = j
+        try:
+            self.arm = [names[n] for n in cfg.arm_joints]
+            self.fingers = [names[n] for n in cfg.finger_joints]
+            self.tcp_link = links[cfg.tcp_link]
+            self.camera_link = links[cfg.camera_link]
+        except KeyError as exc:
+            raise BinpickError(f"robot description {urdf} has no joint or link {exc}") from None
+        self.links = links
+        for j in range(c.getNumJoints(self.body)):
+            c.changeDynamics(self.body, j, linearDamping=0, angularDamping=0)
+        for f in self.fingers:
+            c.changeDynamics(self.body, f, lateralFriction=cfg.gripper.finger_friction, spinningFriction=0.01)
+        # Gear coupling keeps the two fingers symmetric, like the hand's rack and pinion.
+        gear = c.createConstraint(
+            self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
+        )
+        c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
+        self._init_state(cfg.home_q, cfg.gripper.max_width_m)
+
+    def _init_state(self, q, width_m: float) -> None:
+        """Place the arm at its start configuration before the episode begins (the only reset)."""
+        c = self.world.client
+        for j, qj in zip(self.arm, q):
+            c.resetJointState(self.body, j, qj)
+        for f in self.fingers:
+            c.resetJointState(self.body, f, width_m / 2)
+        self.command(np.asarray(q), np.zeros(len(q)))
+        self.grip(width_m)
+
+    @property
+    def n(self) -> int:
+        return len(self.arm)
+
+    def q(self) -> np.ndarray:
+        return np.array([s[0] for s in self.world.client.getJointStates(self.body, self.arm)])
+
+    def dq(self) -> np.ndarray:
+        return np.array([s[1] for s in self.world.client.getJointStates(self.body, self.arm)])
+
+    def command(self, q, dq) -> None:
+        """Joint position + velocity targets for the motors; torques bounded by the Panda's ratings."""
+        self.world.client.setJointMotorControlArray(
+            self.body,
+            self.arm,
+            p.POSITION_CONTROL,
+            targetPositions=list(q),
+            targetVelocities=list(dq),
+            forces=self.cfg.max_effort_nm,
+            positionGains=[POSITION_GAIN] * self.n,
+            velocityGains=[VELOCITY_GAIN] * self.n,
+        )
+
+    def grip(self, width_m: float) -> None:
+        """Drive the fingers towards an opening width at the hand's speed and force."""
+        g = self.cfg.gripper
+        target = float(np.clip(width_m, 0.0, g.max_width_m)) / 2
+        for f in self.fingers:
+            self.world.client.setJointMotorControl2(
+                self.body, f, p.POSITION_CONTROL, targetPosition=target, force=g.force_n, maxVelocity=g.speed_mps / 2
+            )
+
+    def gripper_width(self) -> float:
+        return float(sum(s[0] for s in self.world.client.getJointStates(self.body, self.fingers)))
+
+    def gripper_speed(self) -> float:
+        return float(sum(abs(s[1]) for s in self.world.client.getJointStates(self.body, self.fingers)))
+
+    def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World position and xyzw quaternion of a link frame."""
+        if link == -1:
+            pos, orn = self.world.client.getBasePositionAndOrientation(self.body)
+        else:
+            st = self.world.client.getLinkState(self.body, link, computeForwardKinematics=True)
+            pos, orn = st[4], st[5]
+        return np.asarray(pos), np.asarray(orn)
+
+    def tcp_pose(self):
+        return self.link_pose(self.tcp_link)
+
+    def camera_pose(self):
+        return self.link_pose(self.camera_link)
+
+    def base_pose(self):
+        return self.link_pose(-1)
+
+    def fingers_touching(self, body: int) -> bool:
+        """Both fingers are in contact with the body."""
+        c = self.world.client
+        return all(len(c.getContactPoints(self.body, body, linkIndexA=f)) > 0 for f in self.fingers)
+
+    def touching(self, body: int, links=None) -> bool:
+        c = self.world.client
+        if links is None:
+            return len(c.getContactPoints(self.body, body)) > 0
+        return any(len(c.getContactPoints(self.body, body, linkIndexA=link)) > 0 for link in links)

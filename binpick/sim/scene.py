@@ -1,0 +1,96 @@
+"""Clutter: drop N objects into the source tote as a pile and let it settle."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from binpick.config import PhysicsConfig, SceneConfig
+from binpick.errors import BinpickError
+from binpick.sim import objects as obj
+from binpick.sim.world import Tote, World
+
+BATCH = 5
+REDROP_ROUNDS = 3
+
+
+@dataclass
+class SceneObject:
+    body: int
+    name: str
+    extents_m: np.ndarray
+    mesh: object | None = None  # trimesh in the body frame, for recording and labels
+
+
+def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfig, pos, orn, rgba) -> SceneObject:
+    c = world.client
+    if spec.urdf_path is not None:
+        body = obj.spawn_urdf_body(c, spec, scene, pos, orn)
+        lo, hi = c.getAABB(body)
+        o = SceneObject(body, spec.name, np.asarray(hi) - np.asarray(lo))
+    else:
+        shape = shapes[spec]
+        body = obj.spawn_mesh_body(c, shape, physics, scene, pos, orn, rgba)
+        o = SceneObject(body, spec.name, shape.extents, shape.mesh)
+    obj.set_contact_properties(c, body, scene, physics)
+    return o
+
+
+def _volume(spec, shapes) -> float:
+    if spec.urdf_path is not None:
+        return 0.0
+    return float(np.prod(shapes[spec].extents))
+
+
+def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator) -> list[SceneObject]:
+    """Spawn `scene.objects` objects above the tote, in batches, and settle them. Seeded by `rng`."""
+    catalogue = obj.list_object_set(scene.object_set)
+    picks = rng.choice(len(catalogue), size=scene.objects, replace=len(catalogue) < scene.objects)
+    specs = [catalogue[i] for i in picks]
+    shapes = {s: obj.prepare_shape(s, scene) for s in set(specs) if s.urdf_path is None}
+    lx, ly, h = tote.cfg.inner_size_m
+    capacity = lx * ly * h * scene.fill_limit
+    need = sum(_volume(s, shapes) for s in specs) * 0.5  # a random pile packs bounding boxes at about half
+    if need > capacity:
+        raise BinpickError(
+            f"{scene.objects} objects of set '{scene.object_set}' need about {need * 1e3:.1f} L but the source tote "
+            f"holds {capacity * 1e3:.1f} L at fill_limit={scene.fill_limit}; use fewer objects or a larger tote"
+        )
+    pending = list(specs)
+    placed: list[SceneObject] = []
+    for _ in range(REDROP_ROUNDS):
+        for start in range(0, len(pending), BATCH):
+            top = _pile_top(world, tote, placed)
+            for spec in pending[start : start + BATCH]:
+                ext = shapes[spec].extents if spec.urdf_path is None else np.full(3, 0.1)
+                r = 0.5 * float(np.max(ext))
+                margin = np.maximum(tote.half_inner - r, 0.0)
+                xy = tote.center[:2] + rng.uniform(-margin, margin)
+                top += r + 0.005
+                pos = (xy[0], xy[1], top + scene.drop_height_m)
+                top += r
+                orn = Rotation.random(random_state=rng).as_quat()
+                rgba = (*rng.uniform(0.15, 0.95, 3), 1.0)
+                placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
+            world.step(int(0.6 / world.dt))
+        world.step(int(scene.settle_s / world.dt))
+        outside = [o for o in placed if not tote.contains(world.body_position(o.body), margin_m=0.03)]
+        if not outside:
+            return placed
+        for o in outside:
+            world.remove(o.body)
+            placed.remove(o)
+        pending = [next(s for s in specs if s.name == o.name) for o in outside]
+    raise BinpickError(
+        f"could not fit {scene.objects} objects inside the source tote; use fewer objects or a larger tote"
+    )
+
+
+def _pile_top(world: World, tote: Tote, placed: list[SceneObject]) -> float:
+    top = tote.center[2]
+    for o in placed:
+        lo, hi = world.client.getAABB(o.body)
+        top = max(top, hi[2])
+    return top

@@ -1,0 +1,112 @@
+"""The pybullet world: client, physics settings, ground and totes. Knows nothing of learning or planning."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
+
+from binpick.config import PhysicsConfig, ToteConfig
+
+
+@dataclass
+class Tote:
+    body: int
+    cfg: ToteConfig
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.asarray(self.cfg.center_m, dtype=float)
+
+    @property
+    def half_inner(self) -> np.ndarray:
+        return np.asarray(self.cfg.inner_size_m[:2], dtype=float) / 2
+
+    def contains(self, position, margin_m: float = 0.0) -> bool:
+        """True when a point lies over the tote floor, between the walls, below the rim plus a margin."""
+        rel = np.asarray(position, dtype=float) - self.center
+        inside_xy = bool(np.all(np.abs(rel[:2]) <= self.half_inner + margin_m))
+        return inside_xy and -0.02 <= rel[2] <= self.cfg.inner_size_m[2] + margin_m
+
+
+class World:
+    """One pybullet client. Several can live side by side in one process."""
+
+    def __init__(self, physics: PhysicsConfig, gui: bool = False):
+        self.physics = physics
+        self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        c = self.client
+        c.setGravity(0, 0, physics.gravity_mps2)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=physics.timestep_s,
+            numSolverIterations=physics.solver_iterations,
+            deterministicOverlappingPairs=1,
+        )
+        if gui:
+            c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
+        self.steps = 0
+        ground = c.createCollisionShape(p.GEOM_PLANE)
+        ground_visual = c.createVisualShape(p.GEOM_PLANE, rgbaColor=[0.55, 0.55, 0.52, 1])
+        self.ground = c.createMultiBody(0, ground, ground_visual)
+        c.changeDynamics(self.ground, -1, lateralFriction=0.8)
+
+    @property
+    def dt(self) -> float:
+        return self.physics.timestep_s
+
+    @property
+    def sim_time_s(self) -> float:
+        return self.steps * self.physics.timestep_s
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.client.stepSimulation()
+        self.steps += n
+
+    def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
+        """A tote built from five boxes: exact, convex, and cheap to collide with."""
+        lx, ly, h = cfg.inner_size_m
+        w = cfg.wall_m
+        boxes = [  # (half extents, centre offset)
+            ((lx / 2 + w, ly / 2 + w, w / 2), (0, 0, -w / 2)),
+            ((w / 2, ly / 2 + w, h / 2), (lx / 2 + w / 2, 0, h / 2)),
+            ((w / 2, ly / 2 + w, h / 2), (-lx / 2 - w / 2, 0, h / 2)),
+            ((lx / 2, w / 2, h / 2), (0, ly / 2 + w / 2, h / 2)),
+            ((lx / 2, w / 2, h / 2), (0, -ly / 2 - w / 2, h / 2)),
+        ]
+        c = self.client
+        n = len(boxes)
+        col = c.createCollisionShapeArray(
+            [p.GEOM_BOX] * n, halfExtents=[b[0] for b in boxes], collisionFramePositions=[b[1] for b in boxes]
+        )
+        vis = c.createVisualShapeArray(
+            [p.GEOM_BOX] * n,
+            halfExtents=[b[0] for b in boxes],
+            visualFramePositions=[b[1] for b in boxes],
+            rgbaColors=[list(rgba)] * n,
+        )
+        body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m)
+        c.changeDynamics(body, -1, lateralFriction=0.6)
+        return Tote(body, cfg)
+
+    def body_position(self, body: int) -> np.ndarray:
+        return np.asarray(self.client.getBasePositionAndOrientation(body)[0])
+
+    def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        pos, orn = self.client.getBasePositionAndOrientation(body)
+        return np.asarray(pos), np.asarray(orn)
+
+    def body_speed(self, body: int) -> float:
+        lin, ang = self.client.getBaseVelocity(body)
+        return float(np.linalg.norm(lin) + 0.05 * np.linalg.norm(ang))
+
+    def remove(self, body: int) -> None:
+        self.client.removeBody(body)
+
+    def close(self) -> None:
+        try:
+            self.client.disconnect()
+        except p.error:
+            pass

@@ -1,0 +1,10 @@
+# The default cell: a Panda between a source tote and a destination tote, 30 random objects.
+# Every key here is optional; see binpick/config.py for all fields and what they mean.
+seed: 0
+scene:
+  objects: 30
+  object_set: random
+perception:
+  proposer: analytic
+motion:
+  speed_frac: 1.0
