@@ -106,12 +106,18 @@ class SceneConfig(Strict):
 class PerceptionConfig(Strict):
     proposer: str = Field("analytic", description="Registered grasp proposer.")
     max_grasps: int = Field(20, ge=1)
+
+
+class ComputeConfig(Strict):
+    """How measured compute (perception, planning) is charged to the cell clock."""
+
     clock: Literal["budget", "measured"] = Field(
         "budget",
-        description="budget: charge max(budget_s, measured compute), reproducible unless compute overruns; "
-        "measured: charge the measured compute alone (MPPH then varies with the machine).",
+        description="budget: charge max(budget, measured compute), so runs reproduce unless compute overruns; "
+        "measured: charge the measured compute alone (MPPH then varies with the machine and its load).",
     )
-    budget_s: float = Field(0.1, ge=0, description="Perception slot charged per capture in budget mode.")
+    perception_budget_s: float = Field(0.1, ge=0, description="Slot charged per perception call in budget mode.")
+    planning_budget_s: float = Field(0.05, ge=0, description="Slot charged per planned pick in budget mode.")
 
 
 class MotionConfig(Strict):
@@ -120,7 +126,10 @@ class MotionConfig(Strict):
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
     lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
-    release_height_m: float = Field(0.15, gt=0, description="TCP height above the destination tote floor at release.")
+    release_height_m: float = Field(
+        0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
+    )
+    max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
     ik_position_tol_m: float = 0.002
     ik_orientation_tol_rad: float = 0.02
 
@@ -141,6 +150,7 @@ class Config(Strict):
     destination: ToteConfig = ToteConfig(center_m=(0.45, 0.43, 0.0), inner_size_m=(0.30, 0.22, 0.12))
     scene: SceneConfig = SceneConfig()
     perception: PerceptionConfig = PerceptionConfig()
+    compute: ComputeConfig = ComputeConfig()
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()
 

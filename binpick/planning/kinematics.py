@@ -63,19 +63,18 @@ class Chain:
             raise BinpickError(f"URDF chain to {tip_link} has joints {names}, config lists {joint_names}")
         return cls(origins, axes, names, np.array(lower), np.array(upper))
 
-    def fk_all(self, q) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    def fk_all(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tip transform, plus each moving joint's world position and axis (for the Jacobian)."""
         T = np.eye(4)
-        positions, axes = [], []
+        positions = np.empty((len(self.names), 3))
+        axes = np.empty((len(self.names), 3))
         k = 0
         for origin, axis in zip(self.origins, self.axes):
             T = T @ origin
             if axis is not None:
-                positions.append(T[:3, 3].copy())
-                axes.append(T[:3, :3] @ axis)
-                R = np.eye(4)
-                R[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
-                T = T @ R
+                positions[k] = T[:3, 3]
+                axes[k] = T[:3, :3] @ axis
+                T = T @ _axis_rotation(axis, q[k])
                 k += 1
         return T, positions, axes
 
@@ -84,16 +83,43 @@ class Chain:
 
     def jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         T, positions, axes = self.fk_all(q)
-        J = np.zeros((6, len(positions)))
-        for i, (p, a) in enumerate(zip(positions, axes)):
-            J[:3, i] = np.cross(a, T[:3, 3] - p)
-            J[3:, i] = a
+        J = np.empty((6, len(positions)))
+        J[:3] = np.cross(axes, T[:3, 3] - positions).T
+        J[3:] = axes.T
         return T, J
+
+
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Homogeneous rotation about a unit axis (Rodrigues)."""
+    x, y, z = axis
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1 - c
+    R = np.eye(4)
+    R[:3, :3] = [
+        [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+        [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+        [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
+    ]
+    return R
+
+
+def _log_rotation(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of a rotation matrix."""
+    cos = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
+    angle = np.arccos(cos)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-6:
+        return v / 2
+    if np.pi - angle < 1e-4:  # near a half turn the skew part vanishes: R + I = 2 a a^T
+        M = R + np.eye(3)
+        col = M[:, np.argmax(np.diag(M))]
+        return col / np.linalg.norm(col) * angle
+    return v * angle / (2 * np.sin(angle))
 
 
 def pose_error(T: np.ndarray, target: np.ndarray) -> np.ndarray:
     dp = target[:3, 3] - T[:3, 3]
-    dr = Rotation.from_matrix(target[:3, :3] @ T[:3, :3].T).as_rotvec()
+    dr = _log_rotation(target[:3, :3] @ T[:3, :3].T)
     return np.concatenate([dp, dr])
 
 
@@ -105,8 +131,8 @@ def solve_ik(
     rest_q: np.ndarray | None = None,
     pos_tol: float = 0.002,
     rot_tol: float = 0.02,
-    restarts: int = 6,
-    iters: int = 120,
+    restarts: int = 3,
+    iters: int = 80,
 ) -> np.ndarray | None:
     """Damped least squares with joint limits, pulled towards `rest_q` in the null space.
 
@@ -126,10 +152,10 @@ def solve_ik(
             err = pose_error(T, target)
             if np.linalg.norm(err[:3]) < pos_tol and np.linalg.norm(err[3:]) < rot_tol:
                 return q
-            JJt = J @ J.T + lam**2 * np.eye(6)
-            dq = J.T @ np.linalg.solve(JJt, err)
-            null = np.eye(len(q)) - np.linalg.pinv(J) @ J
-            dq += null @ (0.1 * (rest_q - q))
+            bias = 0.1 * (rest_q - q)
+            JJt = J @ J.T
+            dq = J.T @ np.linalg.solve(JJt + lam**2 * np.eye(6), err)
+            dq += bias - J.T @ np.linalg.solve(JJt + 1e-9 * np.eye(6), J @ bias)  # bias in the null space
             step = np.max(np.abs(dq))
             if step > 0.3:
                 dq *= 0.3 / step

@@ -101,7 +101,12 @@ class Panda:
     def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World position and xyzw quaternion of a link frame."""
         if link == -1:
-            pos, orn = self.world.client.getBasePositionAndOrientation(self.body)
+            # pybullet reports the base's inertial frame; undo the URDF's inertial offset.
+            c = self.world.client
+            com_pos, com_orn = c.getBasePositionAndOrientation(self.body)
+            local_pos, local_orn = c.getDynamicsInfo(self.body, -1)[3:5]
+            inv_pos, inv_orn = c.invertTransform(local_pos, local_orn)
+            pos, orn = c.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
         else:
             st = self.world.client.getLinkState(self.body, link, computeForwardKinematics=True)
             pos, orn = st[4], st[5]

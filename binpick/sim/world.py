@@ -49,7 +49,8 @@ class World:
         self.steps = 0
         ground = c.createCollisionShape(p.GEOM_PLANE)
         ground_visual = c.createVisualShape(p.GEOM_PLANE, rgbaColor=[0.55, 0.55, 0.52, 1])
-        self.ground = c.createMultiBody(0, ground, ground_visual)
+        # The floor sits below the totes' bases so the two never z-fight in renders.
+        self.ground = c.createMultiBody(0, ground, ground_visual, basePosition=[0, 0, -0.03])
         c.changeDynamics(self.ground, -1, lateralFriction=0.8)
 
     @property

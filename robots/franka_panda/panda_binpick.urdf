@@ -255,8 +255,6 @@
   <link name="panda_leftfinger">
        <contact>
       <friction_anchor/>
-      <stiffness value="30000.0"/>
-      <damping value="1000.0"/>
       <spinning_friction value="0.1"/>
       <lateral_friction value="1.0"/>
     </contact>
@@ -281,8 +279,6 @@
   <link name="panda_rightfinger">
         <contact>
       <friction_anchor/>
-      <stiffness value="30000.0"/>
-      <damping value="1000.0"/>
       <spinning_friction value="0.1"/>
       <lateral_friction value="1.0"/>
     </contact>

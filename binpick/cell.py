@@ -1,0 +1,393 @@
+"""The pick cycle: observe -> propose -> plan -> execute -> judge. The one module that joins sim,
+perception and planning.
+
+Each attempt: capture at the observation pose above the source tote; the proposer ranks grasps; IK
+drops unreachable ones; ruckig times every motion, which the arm tracks under motor control:
+pre-grasp, descend, close, lift, transfer, release over the destination tote, return. The attempt
+succeeds only when the object comes to rest inside the destination tote.
+
+Stop rules: the episode ends when the source tote holds no object that may still be attempted (each
+object gets at most `max_attempts_per_object`), after `max_consecutive_failures` failures in a row, or
+when the cell clock passes `time_budget_s`. Every spawned object ends in the source tote, in the
+destination tote, or dropped outside both.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.config import Config
+from binpick.geometry import pose_matrix
+from binpick.metrics import EpisodeMetrics, PickEvent
+from binpick.perception import Grasp, PerceptionRequest
+from binpick.planning.kinematics import Chain, solve_ik
+from binpick.planning.motion import Limits, Segment, plan
+from binpick.recording import NullRecorder
+from binpick.sim import camera
+from binpick.sim.robot import Panda
+from binpick.sim.scene import SceneObject, build_pile
+from binpick.sim.world import World
+
+LOG_EVERY_S = 0.1
+HELD_MIN_WIDTH_M = 0.002
+
+
+class Interrupted(Exception):
+    """Raised inside the loop when the user presses Ctrl-C; the report still gets written."""
+
+
+@dataclass
+class Plan:
+    grasp: Grasp
+    q_pre: np.ndarray
+    q_grasp: np.ndarray
+    q_lift: np.ndarray
+    q_release: np.ndarray
+    target: SceneObject | None
+
+
+class Cell:
+    def __init__(self, cfg: Config, proposer, recorder=None, gui: bool = False):
+        self.cfg = cfg
+        self.proposer = proposer
+        self.rec = recorder or NullRecorder()
+        # Separate streams, so that a change in planning does not change the pile.
+        scene_rng, self.rng, self.camera_rng = (np.random.default_rng([cfg.seed, k]) for k in range(3))
+        self.world = World(cfg.physics, gui=gui)
+        self.source = self.world.add_tote(cfg.source, rgba=(0.2, 0.35, 0.6, 1))
+        self.destination = self.world.add_tote(cfg.destination, rgba=(0.25, 0.55, 0.3, 1))
+        self.robot = Panda(self.world, cfg.robot)
+        self.chain = Chain.from_urdf(self.robot_urdf, cfg.robot.tcp_link, cfg.robot.arm_joints)
+        self.base_from_world = np.linalg.inv(pose_matrix(*self.robot.base_pose()))
+        r = cfg.robot
+        self.limits = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
+        self.fast = self.limits.scaled(cfg.motion.speed_frac)
+        self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
+        self.q_target = np.asarray(r.home_q, dtype=float)
+        self.event: PickEvent | None = None
+        self.unstepped_s = 0.0
+        self._phase = "wait"
+        self._next_log = 0.0
+        self.observe_rotation = self.observe_pose()[:3, :3]
+        self.q_observe = self._ik_or_fail(self.observe_pose(), "the observation pose above the source tote")
+        self.check_layout()
+        self.objects = build_pile(self.world, self.source, cfg.scene, scene_rng)
+        self.attempts_on: Counter = Counter()
+        self.rec.setup(self)
+        self.metrics = EpisodeMetrics(objects=len(self.objects))
+
+    @property
+    def robot_urdf(self):
+        from binpick.config import ROOT
+
+        return ROOT / self.cfg.robot.urdf if not self.cfg.robot.urdf.startswith("/") else self.cfg.robot.urdf
+
+    # ---- poses -------------------------------------------------------------------------------
+    def observe_pose(self) -> np.ndarray:
+        """TCP pose that puts the wrist camera above the source tote's centre, looking down."""
+        cam_offset = self._camera_in_tcp()
+        T_cam = np.eye(4)
+        T_cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        T_cam[:3, 3] = self.source.center + [0, 0, self.cfg.motion.observe_height_m]
+        return T_cam @ np.linalg.inv(cam_offset)
+
+    def _camera_in_tcp(self) -> np.ndarray:
+        tcp = pose_matrix(*self.robot.tcp_pose())
+        cam = pose_matrix(*self.robot.camera_pose())
+        return np.linalg.inv(tcp) @ cam
+
+    def _ik(self, T_world: np.ndarray, seed: np.ndarray) -> np.ndarray | None:
+        m = self.cfg.motion
+        return solve_ik(
+            self.chain,
+            self.base_from_world @ T_world,
+            seed,
+            self.rng,
+            rest_q=np.asarray(self.cfg.robot.home_q),
+            pos_tol=m.ik_position_tol_m,
+            rot_tol=m.ik_orientation_tol_rad,
+        )
+
+    def _ik_or_fail(self, T_world, what: str) -> np.ndarray:
+        from binpick.errors import BinpickError
+
+        q = self._ik(T_world, self.q_target)
+        if q is None:
+            raise BinpickError(f"the robot cannot reach {what}; move the totes closer to the robot base")
+        return q
+
+    def check_layout(self) -> None:
+        """Refuse layouts whose tote corners the arm cannot reach top-down."""
+        from binpick.errors import BinpickError
+        from binpick.perception.grasp import top_down_rotation
+
+        for name, tote, z in (("source", self.source, 0.03), ("destination", self.destination, None)):
+            h = self.cfg.motion.release_height_m if z is None else z
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    corner = tote.center + np.array([sx, sy, 0]) * np.append(tote.half_inner * 0.85, 0)
+                    T = np.eye(4)
+                    T[:3, :3] = top_down_rotation((1.0, 0.0))
+                    T[:3, 3] = corner + [0, 0, h]
+                    if self._ik(T, self.q_observe) is None:
+                        raise BinpickError(
+                            f"the robot cannot reach the {name} tote's corner at {np.round(corner, 3).tolist()}; "
+                            "move the tote closer to the robot base"
+                        )
+
+    # ---- clock ---------------------------------------------------------------------------------
+    def _step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.world.step()
+            if self.event is not None:
+                ph = self.event.phases_s
+                ph[self._phase] = ph.get(self._phase, 0.0) + self.world.dt
+            if self.world.sim_time_s >= self._next_log:
+                self._next_log = self.world.sim_time_s + LOG_EVERY_S
+                self.rec.log_state(self)
+
+    def _hold(self, seconds: float, phase: str) -> None:
+        self._phase = phase
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        self._step(int(round(seconds / self.world.dt)))
+
+    @property
+    def clock_s(self) -> float:
+        """Cell time: simulated physics time plus compute time charged without stepping physics."""
+        return self.world.sim_time_s + self.unstepped_s
+
+    def _charge(self, measured_s: float, budget_s: float, phase: str) -> None:
+        """Charge compute to the clock. Physics steps through the budgeted slot only, so the picks do not
+        depend on how fast this machine is; what the measured compute adds on top (an overrun, or all of
+        it with clock=measured) is clock time during which the arm holds still at the same pose.
+        """
+        stepped = 0.0 if self.cfg.compute.clock == "measured" else budget_s
+        self._hold(stepped, phase)
+        extra = measured_s - stepped if self.cfg.compute.clock == "measured" else max(0.0, measured_s - budget_s)
+        if extra > 0:
+            self.unstepped_s += extra
+            self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra
+            if self.cfg.compute.clock == "budget":
+                self.event.overrun_s += extra
+
+    def _execute(self, seg: Segment, phase: str = "motion") -> bool:
+        """Track a trajectory under motor control; True when the arm arrived within tolerance."""
+        self._phase = phase
+        _, qs, dqs, _ = seg.sample(self.world.dt)
+        for q, dq in zip(qs, dqs):
+            self.robot.command(q, dq)
+            self._step()
+        self.q_target = qs[-1]
+        for _ in range(int(0.3 / self.world.dt)):
+            if np.max(np.abs(self.robot.q() - self.q_target)) < self.cfg.robot.settle_tolerance_rad:
+                return True
+            self.robot.command(self.q_target, np.zeros(self.robot.n))
+            self._step()
+        return False
+
+    def _move(self, q_goal, limits: Limits) -> bool:
+        return self._execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
+
+    def _actuate_gripper(self, width_m: float, release_from_m: float | None = None, timeout_s: float = 1.5) -> None:
+        """Drive the fingers until they reach the width or stall on an object, then dwell.
+
+        With `release_from_m`, return as soon as the fingers have opened 2 cm past that width: the hand
+        keeps opening while the arm moves on, as a real cell overlaps them.
+        """
+        self._phase = "gripper"
+        self.robot.grip(width_m)
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        window = 6
+        history = [self.robot.gripper_width()]
+        for _ in range(int(timeout_s / self.world.dt)):
+            self._step()
+            w = self.robot.gripper_width()
+            history.append(w)
+            if release_from_m is not None and w > release_from_m + 0.02:
+                return
+            if abs(w - width_m) < 0.001 or (len(history) > window and abs(history[-window] - w) < 2e-4):
+                break
+        self._hold(self.cfg.robot.gripper.settle_s, "gripper")
+
+    # ---- perception and planning ----------------------------------------------------------------
+    def capture(self):
+        self._hold(self.cfg.camera.frame_latency_s, "perception")
+        T_cam = pose_matrix(*self.robot.camera_pose())
+        return camera.render(self.world.client, self.cfg.camera, T_cam, self.camera_rng, self.clock_s)
+
+    def perceive(self, frame) -> list[Grasp]:
+        lo = self.source.center - np.append(self.source.half_inner, 0)
+        hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
+        req = PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, self.cfg.perception.max_grasps)
+        t0 = time.perf_counter()
+        grasps = self.proposer(req)
+        measured = time.perf_counter() - t0
+        self.event.perception_measured_s += measured
+        self._charge(measured, self.cfg.compute.perception_budget_s, "perception")
+        return grasps
+
+    def _nearest_object(self, point) -> SceneObject | None:
+        best, best_d = None, 0.04
+        for o in self.objects:
+            lo, hi = self.world.client.getAABB(o.body)
+            d = np.linalg.norm(np.maximum(np.maximum(np.asarray(lo) - point, point - np.asarray(hi)), 0))
+            if d < best_d:
+                best, best_d = o, d
+        return best
+
+    def plan_pick(self, grasps: list[Grasp]) -> tuple[Plan | None, str]:
+        t0 = time.perf_counter()
+        m = self.cfg.motion
+        result, reason = None, "no_grasp" if not grasps else "unreachable"
+        for g in grasps[: self.cfg.motion.max_plan_grasps]:
+            target = self._nearest_object(g.position)
+            if target is not None and self.attempts_on[target.body] >= self.cfg.episode.max_attempts_per_object:
+                continue
+            flips = (False, True) if g.rotation[:, 0] @ self.observe_rotation[:, 0] >= 0 else (True, False)
+            for flip in flips:
+                R = g.rotation @ np.diag([-1.0, -1.0, 1.0]) if flip else g.rotation
+                T = np.eye(4)
+                T[:3, :3], T[:3, 3] = R, g.position
+                T_pre = T.copy()
+                T_pre[:3, 3] -= R[:, 2] * m.pregrasp_m
+                q_pre = self._ik(T_pre, self.q_observe)
+                if q_pre is None:
+                    continue
+                q_grasp = self._ik(T, q_pre)
+                T_lift = T.copy()
+                T_lift[2, 3] += m.lift_m
+                q_lift = None if q_grasp is None else self._ik(T_lift, q_grasp)
+                if q_lift is None:
+                    continue
+                T_rel = T_lift.copy()
+                T_rel[:3, 3] = self.destination.center + [0, 0, m.release_height_m]
+                q_rel = self._ik(T_rel, q_lift)
+                if q_rel is not None:
+                    result = Plan(g, q_pre, q_grasp, q_lift, q_rel, target)
+                    break
+            if result is not None:
+                break
+        measured = time.perf_counter() - t0
+        self.event.planning_measured_s += measured
+        self._charge(measured, self.cfg.compute.planning_budget_s, "planning")
+        return result, reason
+
+    # ---- the cycle ---------------------------------------------------------------------------------
+    def _held_object(self) -> SceneObject | None:
+        if self.robot.gripper_width() < HELD_MIN_WIDTH_M:
+            return None
+        for o in self.objects:
+            if self.robot.fingers_touching(o.body):
+                return o
+        return None
+
+    def _wait_at_rest(self, body: int) -> None:
+        self._phase = "wait"
+        for _ in range(int(self.cfg.episode.rest_timeout_s / self.world.dt / 10)):
+            if self.world.body_speed(body) < 0.01:
+                return
+            self._step(10)
+
+    def attempt(self) -> PickEvent:
+        t0 = self.clock_s
+        self.event = ev = PickEvent(self.metrics.attempts, "failure", "no_grasp", t0, t0)
+        frame = self.capture()
+        grasps = self.perceive(frame)
+        ev.candidates = len(grasps)
+        chosen, reason = self.plan_pick(grasps)
+        self.rec.log_perception(self, frame, grasps, chosen.grasp if chosen else None)
+        if chosen is None:
+            ev.reason = reason
+            return self._finish(ev)
+        ev.grasp = chosen.grasp.to_dict()
+        ev.object = chosen.target.name if chosen.target else None
+        self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
+        ok = self._move(chosen.q_pre, self.fast)
+        ok &= self._move(chosen.q_grasp, self.slow)
+        ev.collision = not ok or self._arm_hits_tote()
+        self._actuate_gripper(0.0)
+        ev.closed_width_m = round(self.robot.gripper_width(), 4)
+        held = self._held_object()
+        touched = held or chosen.target
+        if touched is not None:
+            self.attempts_on[touched.body] += 1
+            ev.object = touched.name
+        self._move(chosen.q_lift, self.slow)
+        if held is None or self._held_object() is None:
+            ev.reason = "collision" if ev.collision and held is None else ("slipped" if held else "empty_grasp")
+            self._actuate_gripper(self.cfg.robot.gripper.max_width_m)
+            self._move(self.q_observe, self.fast)
+            return self._finish(ev)
+        self._move(chosen.q_release, self.fast)
+        still_held = self._held_object() is held
+        self._actuate_gripper(self.cfg.robot.gripper.max_width_m, release_from_m=self.robot.gripper_width())
+        self._move(self.q_observe, self.fast)
+        self._wait_at_rest(held.body)
+        if self.destination.contains(self.world.body_position(held.body)):
+            ev.outcome, ev.reason = "success", None
+        else:
+            ev.reason = "missed_destination" if still_held else "slipped"
+        return self._finish(ev)
+
+    def _arm_hits_tote(self) -> bool:
+        return self.robot.touching(self.source.body) or self.robot.touching(self.destination.body)
+
+    def _finish(self, ev: PickEvent) -> PickEvent:
+        ev.end_s = self.clock_s
+        self.event = None
+        self.metrics.add(ev)
+        self.rec.log_pick(self, ev)
+        return ev
+
+    # ---- the episode -----------------------------------------------------------------------------
+    def pickable(self) -> list[SceneObject]:
+        cap = self.cfg.episode.max_attempts_per_object
+        return [
+            o
+            for o in self.objects
+            if self.source.contains(self.world.body_position(o.body), margin_m=0.03) and self.attempts_on[o.body] < cap
+        ]
+
+    def run(self, on_pick=None, should_stop=None) -> str:
+        """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
+        ep = self.cfg.episode
+        self.metrics.setup_s = self.world.sim_time_s
+        self._phase = "motion"
+        self._move(self.q_observe, self.fast)
+        streak = 0
+        while True:
+            if not self.pickable():
+                return "source_empty"
+            if streak >= ep.max_consecutive_failures:
+                return "consecutive_failures"
+            if self.metrics.cell_time_s >= ep.time_budget_s:
+                return "time_budget"
+            if should_stop is not None and should_stop():
+                return "interrupted"
+            ev = self.attempt()
+            streak = 0 if ev.outcome == "success" else streak + 1
+            if on_pick is not None:
+                on_pick(self, ev)
+            if ev.reason == "no_grasp":
+                # Nothing moved since the capture, so looking again would see the same scene.
+                return "no_grasp"
+
+    def accounting(self) -> dict[str, int]:
+        """Where every spawned object is: source tote, destination tote, or dropped outside both."""
+        counts = Counter()
+        for o in self.objects:
+            pos = self.world.body_position(o.body)
+            if self.destination.contains(pos, margin_m=0.03):
+                counts["destination"] += 1
+            elif self.source.contains(pos, margin_m=0.03):
+                counts["source"] += 1
+            else:
+                counts["dropped"] += 1
+        return {k: counts.get(k, 0) for k in ("source", "destination", "dropped")}
+
+    def close(self) -> None:
+        self.world.close()

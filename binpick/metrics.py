@@ -1,0 +1,114 @@
+"""Pick events and the simulated clock turned into success rate, MPPH and a cycle-time breakdown.
+
+Never touches pybullet: the cell reports what happened and how long each phase took.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+
+PHASES = ("perception", "planning", "motion", "gripper", "wait")
+REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destination", "collision")
+OUTCOMES = ("success", "failure")
+
+
+@dataclass
+class PickEvent:
+    """One attempt of the pick cycle, from capture to the judgement of where the object came to rest."""
+
+    index: int
+    outcome: str  # "success" or "failure"
+    reason: str | None  # one of REASONS when the attempt failed
+    start_s: float
+    end_s: float
+    phases_s: dict[str, float] = field(default_factory=dict)
+    object: str | None = None
+    grasp: dict | None = None
+    candidates: int = 0
+    perception_measured_s: float = 0.0
+    planning_measured_s: float = 0.0
+    collision: bool = False
+    closed_width_m: float | None = None
+    overrun_s: float = 0.0  # compute beyond its budget, charged to the clock
+    tracking_error_rad: float = 0.0
+
+    def __post_init__(self):
+        if self.outcome not in OUTCOMES:
+            raise ValueError(f"unknown outcome {self.outcome}")
+        if self.outcome == "failure" and self.reason not in REASONS:
+            raise ValueError(f"unknown failure reason {self.reason}")
+
+    @property
+    def cycle_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["cycle_s"] = round(self.cycle_s, 4)
+        d["phases_s"] = {k: round(v, 4) for k, v in self.phases_s.items()}
+        for k in ("start_s", "end_s", "perception_measured_s", "planning_measured_s"):
+            d[k] = round(d[k], 4)
+        return d
+
+
+def mpph(successes: int, cell_time_s: float) -> float:
+    """Mean picks per hour: successful picks per hour of simulated cell time."""
+    return 3600.0 * successes / cell_time_s if cell_time_s > 0 else 0.0
+
+
+@dataclass
+class EpisodeMetrics:
+    objects: int
+    events: list[PickEvent] = field(default_factory=list)
+    setup_s: float = 0.0  # cell time before the first capture, not counted towards MPPH
+
+    def add(self, event: PickEvent) -> None:
+        self.events.append(event)
+
+    @property
+    def attempts(self) -> int:
+        return len(self.events)
+
+    @property
+    def successes(self) -> int:
+        return sum(e.outcome == "success" for e in self.events)
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.attempts if self.attempts else 0.0
+
+    @property
+    def cell_time_s(self) -> float:
+        return sum(e.cycle_s for e in self.events)
+
+    @property
+    def mpph(self) -> float:
+        return mpph(self.successes, self.cell_time_s)
+
+    def breakdown(self) -> dict[str, float]:
+        total = Counter()
+        for e in self.events:
+            total.update(e.phases_s)
+        return {k: round(total.get(k, 0.0), 4) for k in PHASES}
+
+    def failures(self) -> dict[str, int]:
+        counts = Counter(e.reason for e in self.events if e.outcome == "failure")
+        return {r: counts.get(r, 0) for r in REASONS}
+
+    def summary(self, delivered: int, dropped: int, remaining: int) -> dict:
+        return {
+            "objects": self.objects,
+            "attempts": self.attempts,
+            "successes": self.successes,
+            "success_rate": round(self.success_rate, 4),
+            "clearance": round(delivered / self.objects, 4) if self.objects else 0.0,
+            "delivered": delivered,
+            "dropped": dropped,
+            "remaining": remaining,
+            "mpph": round(self.mpph, 2),
+            "sim_time_s": round(self.cell_time_s, 4),
+            "failures": self.failures(),
+            "cycle_breakdown_s": self.breakdown(),
+            "mean_cycle_s": round(self.cell_time_s / self.attempts, 4) if self.attempts else 0.0,
+        }

@@ -1,0 +1,208 @@
+"""The analytic baseline: top-down grasps from the wrist depth image alone.
+
+The depth image becomes a gravity-aligned height map of the bin. Peaks of the map are candidate
+centres; at each, a set of opening directions is tried. Along each direction the object's extent at the
+grasp depth must fit inside the stroke, both finger footprints must be free down to the fingertips, and
+the hand must clear the pile. Survivors are scored by exposure, finger clearance and width margin.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from binpick.geometry import deproject, transform
+from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
+
+GRID_M = 0.003
+ANGLES = 16
+FINGER_THICK_M = 0.014  # finger pad depth along the opening direction, with margin
+FINGER_WIDTH_M = 0.024  # finger pad width across the opening direction, with margin
+FINGER_BELOW_TCP_M = 0.012  # the fingertips reach this far below the TCP
+HAND_ABOVE_TCP_M = 0.046  # the palm's underside sits this far above the TCP
+HAND_SIZE_M = (0.07, 0.21)  # palm footprint: across, along the opening direction
+OPEN_MARGINS_M = (0.012, 0.02, 0.03, 0.045)  # openings beyond the object's measured extent
+MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
+CANDIDATE_STRIDE_M = 0.012
+MAX_CANDIDATES = 500
+NMS_M = 0.02
+MIN_DEPTH_M = 0.006  # object height the pads must overlap
+SIDE_SLOPE_MAX = 0.6  # tan of the steepest side tilt squeezed safely: inside a friction cone of mu = 0.6
+
+
+def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Max height per cell over the ROI, the cells seen, and the ROI corner.
+
+    Cells the camera did not see (occluded, or between samples) are treated as full height.
+    """
+    f = req.frame
+    h, w = f.depth_m.shape
+    v, u = np.mgrid[0:h, 0:w]
+    pts = transform(f.cam_to_world, deproject(u, v, f.depth_m, f.intrinsics).reshape(-1, 3))
+    lo, hi = req.roi_min, req.roi_max
+    shape = np.ceil((hi[:2] - lo[:2]) / GRID_M).astype(int)
+    idx = np.floor((pts[:, :2] - lo[:2]) / GRID_M).astype(int)
+    ok = np.all((idx >= 0) & (idx < shape), axis=1) & np.isfinite(pts[:, 2])
+    hmap = np.full(shape, -np.inf, dtype=np.float32)
+    np.maximum.at(hmap, (idx[ok, 0], idx[ok, 1]), pts[ok, 2].astype(np.float32))
+    seen = np.isfinite(hmap)
+    filled = np.where(seen, hmap, -1e3).astype(np.float32)
+    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8))
+    hmap = np.where(seen, hmap, grown)
+    seen = hmap > -100
+    hmap = np.where(seen, hmap, hi[2])  # never seen: assume an obstacle
+    return np.maximum(hmap, lo[2]), seen, lo
+
+
+def _candidates(hmap: np.ndarray, seen: np.ndarray, floor: float, max_candidates: int) -> np.ndarray:
+    """Grasp centres on a coarse grid over everything above the floor, highest first."""
+    stride = int(round(CANDIDATE_STRIDE_M / GRID_M))
+    border = int(0.015 / GRID_M)  # the walls' inner faces are not objects
+    sub = np.where(seen, hmap, floor)[border:-border:stride, border:-border:stride]
+    cells = np.argwhere(sub > floor + MIN_OBJECT_M) * stride + border
+    order = np.argsort(-hmap[cells[:, 0], cells[:, 1]], kind="stable")
+    return cells[order[:max_candidates]].astype(float)
+
+
+def _lookup(hmap: np.ndarray, cells: np.ndarray, wall: float) -> np.ndarray:
+    i = np.clip(np.floor(cells[..., 0]).astype(int), 0, hmap.shape[0] - 1)
+    j = np.clip(np.floor(cells[..., 1]).astype(int), 0, hmap.shape[1] - 1)
+    inside = (cells[..., 0] >= 0) & (cells[..., 0] < hmap.shape[0]) & (cells[..., 1] >= 0)
+    inside &= cells[..., 1] < hmap.shape[1]
+    return np.where(inside, hmap[i, j], wall)  # outside the ROI stands the tote wall
+
+
+def _box_max(hmap, wall, centers, along, across, s0, s1, half_across) -> np.ndarray:
+    """Max height in boxes spanning [s0, s1] along `along` and +-half_across across, per candidate."""
+    n_s, n_t = 5, 3
+    s = s0[..., None, None] + (s1 - s0)[..., None, None] * np.linspace(0, 1, n_s)[:, None]
+    t = np.linspace(-1, 1, n_t)[None, :] * half_across
+    pts = centers[..., None, None, :] + s[..., None] * along[..., None, None, :]
+    pts = pts + t[..., None] * across[..., None, None, :]
+    return _lookup(hmap, pts / GRID_M, wall).max(axis=(-1, -2))
+
+
+def propose_analytic(req: PerceptionRequest) -> list[Grasp]:
+    with np.errstate(invalid="ignore"):  # inf - inf where a box leaves the bin: rejected below
+        return _propose(req)
+
+
+class _Candidates:
+    """Candidate centres x opening directions, with the height profile along each direction."""
+
+    def __init__(self, hmap: np.ndarray, cells: np.ndarray, req: PerceptionRequest):
+        self.hmap, self.req = hmap, req
+        self.floor, self.wall = float(req.roi_min[2]), float(req.roi_max[2])
+        theta = np.arange(ANGLES) * np.pi / ANGLES
+        self.dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (A, 2) in grid (x, y) axes
+        perp = np.stack([-self.dirs[:, 1], self.dirs[:, 0]], axis=1)
+        self.centers = (cells + 0.5) * GRID_M  # (C, 2) metres from the ROI corner
+        shape = (len(cells), ANGLES, 2)
+        self.d = np.broadcast_to(self.dirs, shape)
+        self.q = np.broadcast_to(perp, shape)
+        reach = req.max_width_m / 2 + FINGER_THICK_M + 0.01
+        self.s = np.arange(-reach, reach + 1e-9, GRID_M)
+        line = self.centers[:, None, None, :] + self.s[None, None, :, None] * self.dirs[None, :, None, :]
+        self.prof = _lookup(hmap, line / GRID_M, self.wall)  # (C, A, S)
+        self.top = hmap[cells[:, 0].astype(int), cells[:, 1].astype(int)][:, None]  # (C, 1)
+        centres = np.broadcast_to(self.centers[:, None, :], shape)
+        half = np.full(shape[:2], HAND_SIZE_M[1] / 2)
+        self.palm = self.box(centres, -half, half, HAND_SIZE_M[0] / 2)
+
+    def box(self, centres, s0, s1, half_across):
+        return _box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across)
+
+    def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Extent [a, b] of the material above height z that contains the centre, and whether it ends."""
+        mid = len(self.s) // 2
+        occupied = self.prof > z[..., None]
+        right = np.cumprod(occupied[..., mid:], axis=2).sum(axis=2)
+        left = np.cumprod(occupied[..., mid::-1], axis=2).sum(axis=2)
+        closed = (right < len(self.s) - mid) & (left < mid + 1)
+        return -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M, closed
+
+    def evaluate(self, z_grasp: np.ndarray) -> dict[str, np.ndarray]:
+        """At a grasp height per candidate: the object's extent, the best opening and the finger clearance."""
+        a, b, closed_run = self.run(z_grasp)
+        width = b - a
+        max_w = self.req.max_width_m
+        # Friction cone: the sides the pads squeeze must be steep, or the object pops out of the grasp.
+        dz = np.clip(self.top - z_grasp - 0.002, 0.002, 0.01)
+        a_hi, b_hi, _ = self.run(z_grasp + dz)
+        slope = np.maximum(a_hi - a, b - b_hi) / dz
+        fits = closed_run & (width + 0.01 <= max_w) & (width > 0.004) & (slope < SIDE_SLOPE_MAX)
+        centre = self.centers[:, None, :] + ((a + b) / 2)[..., None] * self.dirs[None]  # (C, A, 2)
+        tip = z_grasp - FINGER_BELOW_TCP_M
+        clearance = np.full(width.shape, -np.inf)
+        obstacle = np.full(width.shape, np.inf)
+        opening = np.minimum(width + OPEN_MARGINS_M[0], max_w)
+        for margin in OPEN_MARGINS_M:  # keep the opening whose fingers clear the pile by the most
+            o = np.minimum(width + margin, max_w) / 2
+            finger = np.maximum(
+                self.box(centre, o, o + FINGER_THICK_M, FINGER_WIDTH_M / 2),
+                self.box(centre, -o - FINGER_THICK_M, -o, FINGER_WIDTH_M / 2),
+            )
+            better = tip - finger > clearance
+            clearance = np.where(better, tip - finger, clearance)
+            obstacle = np.where(better, finger, obstacle)
+            opening = np.where(better, 2 * o, opening)
+        ok = fits & (clearance > 0.002) & (self.top - z_grasp >= MIN_DEPTH_M)
+        return dict(
+            ok=ok, z=z_grasp, width=width, centre=centre, opening=opening, clearance=clearance, obstacle=obstacle
+        )
+
+
+def _merge(first: dict, second: dict) -> dict:
+    use = ~first["ok"] & second["ok"]
+    out = {}
+    for k, v in first.items():
+        mask = use[..., None] if v.ndim == 3 else use
+        out[k] = np.where(mask, second[k], v)
+    return out
+
+
+def _propose(req: PerceptionRequest) -> list[Grasp]:
+    hmap, seen, origin = height_map(req)
+    cand_cells = _candidates(hmap, seen, float(req.roi_min[2]), MAX_CANDIDATES)
+    if len(cand_cells) == 0:
+        return []
+    c = _Candidates(hmap, cand_cells, req)
+    below = np.clip(c.prof.min(axis=2), c.floor, None)
+    depth = np.clip(0.5 * (c.top - below), 0.01, 0.04)
+    # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
+    z0 = np.maximum(c.top - depth, c.palm - HAND_ABOVE_TCP_M + 0.004)
+    z0 = np.maximum(z0, c.floor + FINGER_BELOW_TCP_M + 0.004)
+    result = c.evaluate(z0)
+    # In dense clutter the fingertips may land on a neighbour: grasp shallower so they clear it.
+    raised = np.maximum(z0, result["obstacle"] + FINGER_BELOW_TCP_M + 0.003)
+    result = _merge(result, c.evaluate(np.where(np.isfinite(raised), raised, z0)))
+    exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
+    score = (
+        0.5 * exposure
+        + 0.3 * np.clip(result["clearance"], 0, 0.03) / 0.03
+        + 0.2 * (1 - result["width"] / req.max_width_m)
+    )
+    score = np.where(result["ok"], score, -np.inf)
+    best = np.argmax(score, axis=1)
+    order = np.argsort(-score[np.arange(len(best)), best], kind="stable")
+    cam_from_world = np.linalg.inv(req.frame.cam_to_world)
+    fr = req.frame.intrinsics
+    grasps: list[Grasp] = []
+    for i in order:
+        k = best[i]
+        if not np.isfinite(score[i, k]) or len(grasps) >= req.max_grasps:
+            break
+        xy = origin[:2] + result["centre"][i, k]
+        pos = np.array([xy[0], xy[1], result["z"][i, k]])
+        if any(np.linalg.norm(g.position[:2] - pos[:2]) < NMS_M for g in grasps):
+            continue
+        pc = transform(cam_from_world, pos)
+        pixel = (pc[0] / pc[2] * fr.fx + fr.cx, pc[1] / pc[2] * fr.fy + fr.cy)
+        rotation = top_down_rotation(c.dirs[k])
+        grasps.append(Grasp(pos, rotation, float(result["opening"][i, k]), float(score[i, k]), pixel))
+    return grasps
+
+
+@register("analytic")
+def make_analytic(**_):
+    return propose_analytic

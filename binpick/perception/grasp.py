@@ -1,0 +1,75 @@
+"""The grasp a proposer returns, the request it answers, and the proposer registry."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from binpick.errors import BinpickError
+from binpick.geometry import Frame
+
+
+@dataclass
+class Grasp:
+    """A parallel-jaw grasp in the world frame.
+
+    `rotation` columns: x across the fingers, y the opening direction, z the approach direction.
+    `position` is the TCP (between the fingertip pads) at the grasp.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    width_m: float
+    score: float
+    pixel: tuple[float, float] = (0.0, 0.0)
+    info: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "position_m": [round(float(x), 5) for x in self.position],
+            "approach": [round(float(x), 4) for x in self.rotation[:, 2]],
+            "opening": [round(float(x), 4) for x in self.rotation[:, 1]],
+            "width_m": round(float(self.width_m), 4),
+            "score": round(float(self.score), 4),
+            "pixel": [round(float(x), 1) for x in self.pixel],
+        }
+
+
+@dataclass
+class PerceptionRequest:
+    """What a proposer may know: the image, the camera, the workspace box and the gripper's size."""
+
+    frame: Frame
+    roi_min: np.ndarray  # world-frame box of the bin's interior
+    roi_max: np.ndarray
+    max_width_m: float
+    max_grasps: int = 20
+
+
+Proposer = Callable[[PerceptionRequest], list[Grasp]]
+PROPOSERS: dict[str, Callable[..., Proposer]] = {}
+
+
+def register(name: str):
+    def wrap(factory):
+        PROPOSERS[name] = factory
+        return factory
+
+    return wrap
+
+
+def make_proposer(name: str, **kwargs) -> Proposer:
+    if name not in PROPOSERS:
+        raise BinpickError(f"unknown proposer '{name}'; choose one of: {', '.join(sorted(PROPOSERS))}")
+    return PROPOSERS[name](**kwargs)
+
+
+def top_down_rotation(opening_xy) -> np.ndarray:
+    """Approach straight down, fingers opening along a horizontal direction."""
+    y = np.array([opening_xy[0], opening_xy[1], 0.0])
+    y /= np.linalg.norm(y)
+    z = np.array([0.0, 0.0, -1.0])
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=1)
