@@ -19,6 +19,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet
 
 from binpick.config import Config
 from binpick.geometry import pose_matrix
@@ -34,6 +35,7 @@ from binpick.sim.world import World
 
 LOG_EVERY_S = 0.1
 HELD_MIN_WIDTH_M = 0.002
+PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
 
 
 class Interrupted(Exception):
@@ -77,6 +79,8 @@ class Cell:
         self.check_layout()
         self.objects = build_pile(self.world, self.source, cfg.scene, scene_rng)
         self.attempts_on: Counter = Counter()
+        self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
+        self._probe = self.world.client.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.002)
         self.rec.setup(self)
         self.metrics = EpisodeMetrics(objects=len(self.objects))
 
@@ -230,23 +234,40 @@ class Cell:
         self._charge(measured, self.cfg.compute.perception_budget_s, "perception")
         return grasps
 
-    def _nearest_object(self, point) -> SceneObject | None:
-        best, best_d = None, 0.04
+    def _near_failure(self, point) -> bool:
+        """A grasp close to one that failed on an object that has not moved since would fail again."""
+        r = self.cfg.episode.avoid_radius_m
+        for body, where, pose in self.failed:
+            if np.linalg.norm(where - point) < r and np.linalg.norm(self.world.body_position(body) - pose) < 0.01:
+                return True
+        return False
+
+    def _object_at(self, point) -> SceneObject | None:
+        """The object whose surface is nearest a grasp point, within 3 cm: bookkeeping, not perception."""
+        c = self.world.client
+        best, best_d = None, 0.03
         for o in self.objects:
-            lo, hi = self.world.client.getAABB(o.body)
-            d = np.linalg.norm(np.maximum(np.maximum(np.asarray(lo) - point, point - np.asarray(hi)), 0))
-            if d < best_d:
-                best, best_d = o, d
+            hits = c.getClosestPoints(
+                bodyA=o.body, bodyB=-1, distance=best_d, collisionShapeB=self._probe, collisionShapePositionB=point
+            )
+            for h in hits:
+                if h[8] < best_d:
+                    best, best_d = o, h[8]
         return best
 
     def plan_pick(self, grasps: list[Grasp]) -> tuple[Plan | None, str]:
         t0 = time.perf_counter()
         m = self.cfg.motion
-        result, reason = None, "no_grasp" if not grasps else "unreachable"
-        for g in grasps[: self.cfg.motion.max_plan_grasps]:
-            target = self._nearest_object(g.position)
-            if target is not None and self.attempts_on[target.body] >= self.cfg.episode.max_attempts_per_object:
+        cap = self.cfg.episode.max_attempts_per_object
+        tries = []
+        for g in grasps:
+            if self._near_failure(g.position):
                 continue
+            target = self._object_at(g.position)
+            if target is None or self.attempts_on[target.body] < cap:
+                tries.append((g, target))
+        result, reason = None, "no_grasp" if not tries else "unreachable"
+        for g, target in tries[: self.cfg.motion.max_plan_grasps]:
             flips = (False, True) if g.rotation[:, 0] @ self.observe_rotation[:, 0] >= 0 else (True, False)
             for flip in flips:
                 R = g.rotation @ np.diag([-1.0, -1.0, 1.0]) if flip else g.rotation
@@ -319,25 +340,34 @@ class Cell:
         self._move(chosen.q_lift, self.slow)
         if held is None or self._held_object() is None:
             ev.reason = "collision" if ev.collision and held is None else ("slipped" if held else "empty_grasp")
+            ev.detail = {
+                "collision": "approach blocked, nothing between the fingers",
+                "slipped": "lost during lift",
+                "empty_grasp": "nothing between the fingers after closing",
+            }[ev.reason]
             self._actuate_gripper(self.cfg.robot.gripper.max_width_m)
             self._move(self.q_observe, self.fast)
-            return self._finish(ev)
+            return self._finish(ev, touched)
         self._move(chosen.q_release, self.fast)
         still_held = self._held_object() is held
         self._actuate_gripper(self.cfg.robot.gripper.max_width_m, release_from_m=self.robot.gripper_width())
         self._move(self.q_observe, self.fast)
         self._wait_at_rest(held.body)
-        if self.destination.contains(self.world.body_position(held.body)):
+        if self.destination.contains(self.world.body_position(held.body), above_rim_m=PILE_ABOVE_RIM_M):
             ev.outcome, ev.reason = "success", None
         else:
             ev.reason = "missed_destination" if still_held else "slipped"
+            ev.detail = "came to rest outside the destination" if still_held else "lost during transfer"
         return self._finish(ev)
 
     def _arm_hits_tote(self) -> bool:
         return self.robot.touching(self.source.body) or self.robot.touching(self.destination.body)
 
-    def _finish(self, ev: PickEvent) -> PickEvent:
+    def _finish(self, ev: PickEvent, target: SceneObject | None = None) -> PickEvent:
         ev.end_s = self.clock_s
+        if ev.outcome == "failure" and target is not None and ev.grasp is not None:
+            pos = np.asarray(ev.grasp["position_m"])
+            self.failed.append((target.body, pos, self.world.body_position(target.body)))
         self.event = None
         self.metrics.add(ev)
         self.rec.log_pick(self, ev)
@@ -372,16 +402,16 @@ class Cell:
             streak = 0 if ev.outcome == "success" else streak + 1
             if on_pick is not None:
                 on_pick(self, ev)
-            if ev.reason == "no_grasp":
+            if ev.reason in ("no_grasp", "unreachable"):
                 # Nothing moved since the capture, so looking again would see the same scene.
-                return "no_grasp"
+                return ev.reason
 
     def accounting(self) -> dict[str, int]:
         """Where every spawned object is: source tote, destination tote, or dropped outside both."""
         counts = Counter()
         for o in self.objects:
             pos = self.world.body_position(o.body)
-            if self.destination.contains(pos, margin_m=0.03):
+            if self.destination.contains(pos, margin_m=0.03, above_rim_m=PILE_ABOVE_RIM_M):
                 counts["destination"] += 1
             elif self.source.contains(pos, margin_m=0.03):
                 counts["source"] += 1

@@ -63,7 +63,12 @@ class GripperConfig(Strict):
     max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
     speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
     force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
-    finger_friction: float = Field(1.0, gt=0)
+    finger_friction: float = Field(
+        1.5,
+        gt=0,
+        description="Pad friction. Bullet multiplies coefficients: with objects at 0.8 the pad contact has mu = 1.2, "
+        "in the range of rubber pads on plastic and cardboard.",
+    )
     settle_s: float = Field(0.1, ge=0, description="Dwell after the fingers stop before lifting or leaving.")
 
 
@@ -105,7 +110,7 @@ class SceneConfig(Strict):
 
 class PerceptionConfig(Strict):
     proposer: str = Field("analytic", description="Registered grasp proposer.")
-    max_grasps: int = Field(20, ge=1)
+    max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
 
 
 class ComputeConfig(Strict):
@@ -139,6 +144,9 @@ class EpisodeConfig(Strict):
     max_consecutive_failures: int = Field(5, ge=1)
     time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
     rest_timeout_s: float = Field(1.5, gt=0, description="Longest wait for a released object to come to rest.")
+    avoid_radius_m: float = Field(
+        0.025, ge=0, description="Skip proposals this close to a grasp that failed on an object still in place."
+    )
 
 
 class Config(Strict):
@@ -147,7 +155,7 @@ class Config(Strict):
     robot: RobotConfig = RobotConfig()
     camera: CameraConfig = CameraConfig()
     source: ToteConfig = ToteConfig(center_m=(0.52, 0.0, 0.0), inner_size_m=(0.44, 0.34, 0.15))
-    destination: ToteConfig = ToteConfig(center_m=(0.45, 0.43, 0.0), inner_size_m=(0.30, 0.22, 0.12))
+    destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.40, 0.28, 0.15))
     scene: SceneConfig = SceneConfig()
     perception: PerceptionConfig = PerceptionConfig()
     compute: ComputeConfig = ComputeConfig()

@@ -30,6 +30,7 @@ class PickEvent:
     planning_measured_s: float = 0.0
     collision: bool = False
     closed_width_m: float | None = None
+    detail: str | None = None  # where in the cycle it went wrong, e.g. "lost during lift"
     overrun_s: float = 0.0  # compute beyond its budget, charged to the clock
     tracking_error_rad: float = 0.0
 

@@ -18,8 +18,8 @@ GRID_M = 0.003
 ANGLES = 16
 FINGER_THICK_M = 0.014  # finger pad depth along the opening direction, with margin
 FINGER_WIDTH_M = 0.024  # finger pad width across the opening direction, with margin
-FINGER_BELOW_TCP_M = 0.012  # the fingertips reach this far below the TCP
-HAND_ABOVE_TCP_M = 0.046  # the palm's underside sits this far above the TCP
+FINGER_BELOW_TCP_M = 0.009  # the fingertips reach this far below the TCP
+HAND_ABOVE_TCP_M = 0.039  # the palm's underside sits this far above the TCP
 HAND_SIZE_M = (0.07, 0.21)  # palm footprint: across, along the opening direction
 OPEN_MARGINS_M = (0.012, 0.02, 0.03, 0.045)  # openings beyond the object's measured extent
 MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
@@ -27,6 +27,7 @@ CANDIDATE_STRIDE_M = 0.012
 MAX_CANDIDATES = 500
 NMS_M = 0.02
 MIN_DEPTH_M = 0.006  # object height the pads must overlap
+EDGE_TILT_MAX = 0.7  # tan 35 degrees
 SIDE_SLOPE_MAX = 0.6  # tan of the steepest side tilt squeezed safely: inside a friction cone of mu = 0.6
 
 
@@ -102,8 +103,14 @@ class _Candidates:
         self.q = np.broadcast_to(perp, shape)
         reach = req.max_width_m / 2 + FINGER_THICK_M + 0.01
         self.s = np.arange(-reach, reach + 1e-9, GRID_M)
-        line = self.centers[:, None, None, :] + self.s[None, None, :, None] * self.dirs[None, :, None, :]
-        self.prof = _lookup(hmap, line / GRID_M, self.wall)  # (C, A, S)
+        # Three lines under the pads' width: the object must fit between the pads along all of them.
+        self.offsets = offsets = np.array([-0.4, 0.0, 0.4]) * FINGER_WIDTH_M
+        line = (
+            self.centers[:, None, None, None, :]
+            + offsets[None, None, :, None, None] * perp[None, :, None, None, :]
+            + self.s[None, None, None, :, None] * self.dirs[None, :, None, None, :]
+        )
+        self.prof = _lookup(hmap, line / GRID_M, self.wall)  # (C, A, L, S)
         self.top = hmap[cells[:, 0].astype(int), cells[:, 1].astype(int)][:, None]  # (C, 1)
         centres = np.broadcast_to(self.centers[:, None, :], shape)
         half = np.full(shape[:2], HAND_SIZE_M[1] / 2)
@@ -112,25 +119,34 @@ class _Candidates:
     def box(self, centres, s0, s1, half_across):
         return _box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across)
 
-    def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Extent [a, b] of the material above height z that contains the centre, and whether it ends."""
+    def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Extent [a, b] of the material above height z that contains the centre, whether it ends, and how
+        far the edges tilt away from square to the closing direction under the pads (tan of the angle)."""
         mid = len(self.s) // 2
-        occupied = self.prof > z[..., None]
-        right = np.cumprod(occupied[..., mid:], axis=2).sum(axis=2)
-        left = np.cumprod(occupied[..., mid::-1], axis=2).sum(axis=2)
-        closed = (right < len(self.s) - mid) & (left < mid + 1)
-        return -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M, closed
+        occupied = self.prof > z[..., None, None]
+        right = np.cumprod(occupied[..., mid:], axis=-1).sum(axis=-1)  # (C, A, L)
+        left = np.cumprod(occupied[..., mid::-1], axis=-1).sum(axis=-1)
+        closed = np.all((right < len(self.s) - mid) & (left < mid + 1), axis=-1)
+        filled = left > 0  # lines whose centre holds material
+        a_line, b_line = -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M
+        a = np.where(filled, a_line, np.inf).min(axis=-1)
+        b = np.where(filled, b_line, -np.inf).max(axis=-1)
+        both = filled[..., 0] & filled[..., 2]
+        spread = np.maximum(np.abs(a_line[..., 0] - a_line[..., 2]), np.abs(b_line[..., 0] - b_line[..., 2]))
+        tilt = np.where(both, spread / (self.offsets[2] - self.offsets[0]), 0.0)
+        return a, b, closed & filled[..., 1], tilt
 
     def evaluate(self, z_grasp: np.ndarray) -> dict[str, np.ndarray]:
         """At a grasp height per candidate: the object's extent, the best opening and the finger clearance."""
-        a, b, closed_run = self.run(z_grasp)
+        a, b, closed_run, tilt = self.run(z_grasp)
         width = b - a
         max_w = self.req.max_width_m
         # Friction cone: the sides the pads squeeze must be steep, or the object pops out of the grasp.
         dz = np.clip(self.top - z_grasp - 0.002, 0.002, 0.01)
-        a_hi, b_hi, _ = self.run(z_grasp + dz)
+        a_hi, b_hi, _, _ = self.run(z_grasp + dz)
         slope = np.maximum(a_hi - a, b - b_hi) / dz
-        fits = closed_run & (width + 0.01 <= max_w) & (width > 0.004) & (slope < SIDE_SLOPE_MAX)
+        fits = closed_run & (width + 0.01 <= max_w) & (width > 0.004)
+        fits &= tilt < EDGE_TILT_MAX  # pads press flat on edges square to the closing direction
         centre = self.centers[:, None, :] + ((a + b) / 2)[..., None] * self.dirs[None]  # (C, A, 2)
         tip = z_grasp - FINGER_BELOW_TCP_M
         clearance = np.full(width.shape, -np.inf)
@@ -147,8 +163,17 @@ class _Candidates:
             obstacle = np.where(better, finger, obstacle)
             opening = np.where(better, 2 * o, opening)
         ok = fits & (clearance > 0.002) & (self.top - z_grasp >= MIN_DEPTH_M)
+        slope = np.nan_to_num(slope, nan=SIDE_SLOPE_MAX, posinf=SIDE_SLOPE_MAX, neginf=0.0)
         return dict(
-            ok=ok, z=z_grasp, width=width, centre=centre, opening=opening, clearance=clearance, obstacle=obstacle
+            ok=ok,
+            z=z_grasp,
+            width=width,
+            centre=centre,
+            opening=opening,
+            clearance=clearance,
+            obstacle=obstacle,
+            slope=slope,
+            tilt=tilt,
         )
 
 
@@ -167,7 +192,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     if len(cand_cells) == 0:
         return []
     c = _Candidates(hmap, cand_cells, req)
-    below = np.clip(c.prof.min(axis=2), c.floor, None)
+    below = np.clip(c.prof[:, :, 1].min(axis=-1), c.floor, None)
     depth = np.clip(0.5 * (c.top - below), 0.01, 0.04)
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
     z0 = np.maximum(c.top - depth, c.palm - HAND_ABOVE_TCP_M + 0.004)
@@ -178,9 +203,11 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     result = _merge(result, c.evaluate(np.where(np.isfinite(raised), raised, z0)))
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
     score = (
-        0.5 * exposure
-        + 0.3 * np.clip(result["clearance"], 0, 0.03) / 0.03
-        + 0.2 * (1 - result["width"] / req.max_width_m)
+        0.35 * exposure
+        + 0.2 * np.clip(result["clearance"], 0, 0.03) / 0.03
+        + 0.15 * (1 - result["width"] / req.max_width_m)
+        + 0.15 * (1 - np.clip(result["slope"] / SIDE_SLOPE_MAX, 0, 1))  # steep sides hold: friction cone
+        + 0.15 * (1 - result["tilt"] / EDGE_TILT_MAX)  # pads flat on the edges
     )
     score = np.where(result["ok"], score, -np.inf)
     best = np.argmax(score, axis=1)

@@ -24,6 +24,7 @@ from binpick.errors import BinpickError
 MESH_SUFFIXES = (".obj", ".stl")
 CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful
 MAX_PARTS = 6
+OBJECT_SPINNING_FRICTION = 0.1
 HULL_VERTICES = 24
 
 
@@ -183,8 +184,11 @@ def spawn_urdf_body(client, spec: ObjectSpec, scene: SceneConfig, pos, orn):
 
 
 def set_contact_properties(client, body: int, scene: SceneConfig, physics: PhysicsConfig) -> None:
-    client.changeDynamics(body, -1, mass=scene.mass_kg, lateralFriction=scene.friction)
-    pass
+    # Bullet multiplies the two bodies' spinning-friction coefficients; with the finger's this gives
+    # the torsional friction of a pad contact patch of a few millimetres (see robot.PAD_SPINNING_FRICTION).
+    client.changeDynamics(
+        body, -1, mass=scene.mass_kg, lateralFriction=scene.friction, spinningFriction=OBJECT_SPINNING_FRICTION
+    )
     if physics.sleeping:
         client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING)
     else:

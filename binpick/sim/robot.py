@@ -13,6 +13,10 @@ from binpick.sim.world import World
 # jerk-limited trajectory to within a few milliradians without chattering at 240 Hz.
 POSITION_GAIN = 0.6
 VELOCITY_GAIN = 1.0
+# Torsional friction of the rubber pads. Bullet multiplies it with the object's coefficient (0.1), giving
+# 0.005 m: about (2/3) * mu * r for a contact patch of radius ~1 cm at mu = 0.8. Without it a pinched
+# object pivots freely about the line between the two contacts.
+PAD_SPINNING_FRICTION = 0.05
 
 
 class Panda:
@@ -42,7 +46,9 @@ class Panda:
         for j in range(c.getNumJoints(self.body)):
             c.changeDynamics(self.body, j, linearDamping=0, angularDamping=0)
         for f in self.fingers:
-            c.changeDynamics(self.body, f, lateralFriction=cfg.gripper.finger_friction, spinningFriction=0.01)
+            c.changeDynamics(
+                self.body, f, lateralFriction=cfg.gripper.finger_friction, spinningFriction=PAD_SPINNING_FRICTION
+            )
         # Gear coupling keeps the two fingers symmetric, like the hand's rack and pinion.
         gear = c.createConstraint(
             self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]

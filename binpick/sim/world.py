@@ -24,11 +24,13 @@ class Tote:
     def half_inner(self) -> np.ndarray:
         return np.asarray(self.cfg.inner_size_m[:2], dtype=float) / 2
 
-    def contains(self, position, margin_m: float = 0.0) -> bool:
-        """True when a point lies over the tote floor, between the walls, below the rim plus a margin."""
+    def contains(self, position, margin_m: float = 0.0, above_rim_m: float | None = None) -> bool:
+        """True when a point lies between the walls (plus a margin), above the floor and below the rim
+        plus `above_rim_m` (default: the margin), e.g. an object resting on a pile that tops the rim."""
         rel = np.asarray(position, dtype=float) - self.center
         inside_xy = bool(np.all(np.abs(rel[:2]) <= self.half_inner + margin_m))
-        return inside_xy and -0.02 <= rel[2] <= self.cfg.inner_size_m[2] + margin_m
+        above = margin_m if above_rim_m is None else above_rim_m
+        return inside_xy and -0.02 <= rel[2] <= self.cfg.inner_size_m[2] + above
 
 
 class World:
