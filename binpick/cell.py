@@ -19,7 +19,6 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
 
 from binpick.config import Config
 from binpick.geometry import pose_matrix
@@ -80,7 +79,6 @@ class Cell:
         self.objects = build_pile(self.world, self.source, cfg.scene, scene_rng)
         self.attempts_on: Counter = Counter()
         self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
-        self._probe = self.world.client.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.002)
         self.rec.setup(self)
         self.metrics = EpisodeMetrics(objects=len(self.objects))
 
@@ -185,6 +183,9 @@ class Cell:
         for q, dq in zip(qs, dqs):
             self.robot.command(q, dq)
             self._step()
+            if self.event is not None:
+                err = float(np.max(np.abs(self.robot.q() - q)))
+                self.event.tracking_error_rad = max(self.event.tracking_error_rad, err)
         self.q_target = qs[-1]
         for _ in range(int(0.3 / self.world.dt)):
             if np.max(np.abs(self.robot.q() - self.q_target)) < self.cfg.robot.settle_tolerance_rad:
@@ -224,8 +225,7 @@ class Cell:
         return camera.render(self.world.client, self.cfg.camera, T_cam, self.camera_rng, self.clock_s)
 
     def perceive(self, frame) -> list[Grasp]:
-        lo = self.source.center - np.append(self.source.half_inner, 0)
-        hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
+        lo, hi = self._roi()
         req = PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
         grasps = self.proposer(req)
@@ -244,20 +244,15 @@ class Cell:
 
     def _object_at(self, point) -> SceneObject | None:
         """The object whose surface is nearest a grasp point, within 3 cm: bookkeeping, not perception."""
-        c = self.world.client
         best, best_d = None, 0.03
         for o in self.objects:
-            hits = c.getClosestPoints(
-                bodyA=o.body, bodyB=-1, distance=best_d, collisionShapeB=self._probe, collisionShapePositionB=point
-            )
-            for h in hits:
-                if h[8] < best_d:
-                    best, best_d = o, h[8]
+            d = self.world.distance_to(o.body, point, best_d)
+            if d < best_d:
+                best, best_d = o, d
         return best
 
     def plan_pick(self, grasps: list[Grasp]) -> tuple[Plan | None, str]:
         t0 = time.perf_counter()
-        m = self.cfg.motion
         cap = self.cfg.episode.max_attempts_per_object
         tries = []
         for g in grasps:
@@ -266,8 +261,18 @@ class Cell:
             target = self._object_at(g.position)
             if target is None or self.attempts_on[target.body] < cap:
                 tries.append((g, target))
-        result, reason = None, "no_grasp" if not tries else "unreachable"
-        for g, target in tries[: self.cfg.motion.max_plan_grasps]:
+        reason = "no_grasp" if not tries else "unreachable"
+        result = self._plan_grasps(tries[: self.cfg.motion.max_plan_grasps])
+        measured = time.perf_counter() - t0
+        self.event.planning_measured_s += measured
+        self._charge(measured, self.cfg.compute.planning_budget_s, "planning")
+        return result, reason
+
+    def _plan_grasps(self, tries) -> Plan | None:
+        """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach."""
+        m = self.cfg.motion
+        result = None
+        for g, target in tries:
             flips = (False, True) if g.rotation[:, 0] @ self.observe_rotation[:, 0] >= 0 else (True, False)
             for flip in flips:
                 R = g.rotation @ np.diag([-1.0, -1.0, 1.0]) if flip else g.rotation
@@ -292,10 +297,7 @@ class Cell:
                     break
             if result is not None:
                 break
-        measured = time.perf_counter() - t0
-        self.event.planning_measured_s += measured
-        self._charge(measured, self.cfg.compute.planning_budget_s, "planning")
-        return result, reason
+        return result
 
     # ---- the cycle ---------------------------------------------------------------------------------
     def _held_object(self) -> SceneObject | None:
@@ -373,6 +375,30 @@ class Cell:
         self.rec.log_pick(self, ev)
         return ev
 
+    def ideal_cycle_s(self) -> float:
+        """One perfect pick from this layout: a grasp at the source tote's centre, every phase at its
+        nominal cost, nothing failing. 3600 / this is the ideal-cycle MPPH."""
+        from binpick.perception.grasp import top_down_rotation
+
+        g = self.cfg.robot.gripper
+        grasp = Grasp(self.source.center + [0, 0, 0.04], top_down_rotation((1.0, 0.0)), 0.05, 1.0)
+        chosen = self._plan_grasps([(grasp, None)])
+        if chosen is None:
+            return float("nan")
+        legs = [
+            (self.q_observe, chosen.q_pre, self.fast),
+            (chosen.q_pre, chosen.q_grasp, self.slow),
+            (chosen.q_grasp, chosen.q_lift, self.slow),
+            (chosen.q_lift, chosen.q_release, self.fast),
+            (chosen.q_release, self.q_observe, self.fast),
+        ]
+        motion = sum(plan(a, b, lim).duration_s for a, b, lim in legs)
+        stroke = 0.02  # close the last 2 cm onto the object, open 2 cm to let go
+        gripper = 2 * (stroke / g.speed_mps) + g.settle_s
+        compute = self.cfg.camera.frame_latency_s + self.cfg.compute.perception_budget_s
+        compute += self.cfg.compute.planning_budget_s
+        return motion + gripper + compute
+
     # ---- the episode -----------------------------------------------------------------------------
     def pickable(self) -> list[SceneObject]:
         cap = self.cfg.episode.max_attempts_per_object
@@ -382,12 +408,25 @@ class Cell:
             if self.source.contains(self.world.body_position(o.body), margin_m=0.03) and self.attempts_on[o.body] < cap
         ]
 
+    def _warm_up(self) -> None:
+        """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
+        first calls pay for lazy initialisation that no later pick pays."""
+        frame = camera.render(self.world.client, self.cfg.camera, pose_matrix(*self.robot.camera_pose()))
+        lo, hi = self._roi()
+        self.proposer(PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, 1))
+
+    def _roi(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = self.source.center - np.append(self.source.half_inner, 0)
+        hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
+        return lo, hi
+
     def run(self, on_pick=None, should_stop=None) -> str:
         """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
         ep = self.cfg.episode
         self.metrics.setup_s = self.world.sim_time_s
         self._phase = "motion"
         self._move(self.q_observe, self.fast)
+        self._warm_up()
         streak = 0
         while True:
             if not self.pickable():

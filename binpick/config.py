@@ -121,7 +121,7 @@ class ComputeConfig(Strict):
         description="budget: charge max(budget, measured compute), so runs reproduce unless compute overruns; "
         "measured: charge the measured compute alone (MPPH then varies with the machine and its load).",
     )
-    perception_budget_s: float = Field(0.1, ge=0, description="Slot charged per perception call in budget mode.")
+    perception_budget_s: float = Field(0.12, ge=0, description="Slot charged per perception call in budget mode.")
     planning_budget_s: float = Field(0.05, ge=0, description="Slot charged per planned pick in budget mode.")
 
 
@@ -196,6 +196,13 @@ def set_path(data: dict, key: str, value) -> None:
     node[parts[-1]] = value
 
 
+def _merge(base: dict, update: dict) -> dict:
+    out = dict(base)
+    for k, v in update.items():
+        out[k] = _merge(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
+    return out
+
+
 def load_config(path: str | Path | None = None, overrides: list[str] = (), fields: dict | None = None) -> Config:
     """Load YAML (default configs/cell_default.yaml), apply `--set` overrides, then dotted `fields`."""
     path = Path(path) if path else DEFAULT_CONFIG
@@ -207,6 +214,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] = (), field
         raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
         raise BinpickError(f"{path}: expected a mapping of config sections at the top level")
+    data = _merge(Config().model_dump(mode="json"), data)  # partial sections keep their defaults
     for item in overrides:
         apply_override(data, item)
     for dotted, value in (fields or {}).items():
@@ -215,4 +223,5 @@ def load_config(path: str | Path | None = None, overrides: list[str] = (), field
     try:
         return Config.model_validate(data)
     except ValidationError as exc:
-        raise BinpickError(_format_error(exc, str(path))) from None
+        source = f"{path} with --set overrides" if overrides else str(path)
+        raise BinpickError(_format_error(exc, source)) from None

@@ -32,7 +32,7 @@ class PickEvent:
     closed_width_m: float | None = None
     detail: str | None = None  # where in the cycle it went wrong, e.g. "lost during lift"
     overrun_s: float = 0.0  # compute beyond its budget, charged to the clock
-    tracking_error_rad: float = 0.0
+    tracking_error_rad: float = 0.0  # largest joint tracking error while following trajectories
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:
@@ -48,7 +48,14 @@ class PickEvent:
         d = asdict(self)
         d["cycle_s"] = round(self.cycle_s, 4)
         d["phases_s"] = {k: round(v, 4) for k, v in self.phases_s.items()}
-        for k in ("start_s", "end_s", "perception_measured_s", "planning_measured_s"):
+        for k in (
+            "start_s",
+            "end_s",
+            "perception_measured_s",
+            "planning_measured_s",
+            "overrun_s",
+            "tracking_error_rad",
+        ):
             d[k] = round(d[k], 4)
         return d
 

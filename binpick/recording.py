@@ -1,6 +1,19 @@
-"""Observers of the cell. The cell works the same with the NullRecorder; rerun is imported lazily."""
+"""Observers of the cell. The cell works the same with the NullRecorder; rerun is imported lazily.
+
+Recording layout (timeline `sim_time`, the cell clock):
+  world/totes/*, world/robot/<link>, world/objects/<name>   geometry; transforms at 10 Hz
+  world/camera (+ /image, /depth, /grasps)                 each capture, with a Pinhole
+  world/grasp                                              the chosen grasp in 3D
+  picks                                                    one TextLog per attempt
+  metrics/mpph, metrics/success_rate                       series after each attempt
+"""
 
 from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
 
 
 class NullRecorder:
@@ -22,3 +35,173 @@ class NullRecorder:
 
     def close(self) -> None:
         pass
+
+
+def _visuals(urdf: Path) -> dict[str, list[tuple[Path, list[float], list[float]]]]:
+    """Visual meshes per link: (file, xyz, rpy)."""
+    out: dict[str, list] = {}
+    for link in ET.parse(urdf).getroot().iter("link"):
+        for vis in link.iter("visual"):
+            mesh = vis.find("geometry/mesh")
+            if mesh is None:
+                continue
+            origin = vis.find("origin")
+            xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            path = urdf.parent / mesh.get("filename").replace("package://", "")
+            out.setdefault(link.get("name"), []).append((path, xyz, rpy))
+    return out
+
+
+def _gripper_lines(grasp) -> list[np.ndarray]:
+    """A parallel-jaw gripper drawn as three strokes, in the world frame."""
+    R, p, w = grasp.rotation, grasp.position, grasp.width_m / 2
+    y, z = R[:, 1], R[:, 2]
+    base = p - z * 0.045
+    left, right = base + y * w, base - y * w
+    return [
+        np.array([left + z * 0.045, left, right, right + z * 0.045]),
+        np.array([base, base - z * 0.06]),
+    ]
+
+
+class RerunRecorder:
+    """Writes one .rrd file per episode, with a default blueprint."""
+
+    def __init__(self, path: str | Path):
+        import rerun as rr
+
+        self.rr = rr
+        self.path = Path(path)
+        self.rec = rr.RecordingStream("binpick", recording_id=f"binpick-{self.path.parent.name}")
+        self.rec.save(str(self.path))
+        self.rec.send_blueprint(self._blueprint())
+        self.links: dict[str, int] = {}
+
+    def _blueprint(self):
+        import rerun.blueprint as rrb
+
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="world", name="Cell"),
+                rrb.Vertical(
+                    rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
+                    rrb.TimeSeriesView(origin="metrics", name="MPPH and success rate"),
+                    rrb.TextLogView(origin="picks", name="Picks"),
+                ),
+                column_shares=[3, 2],
+            ),
+            collapse_panels=True,
+        )
+
+    def _time(self, cell) -> None:
+        self.rec.set_time("sim_time", duration=cell.clock_s)
+
+    def setup(self, cell) -> None:
+        rr, rec = self.rr, self.rec
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for name, tote in (("source", cell.source), ("destination", cell.destination)):
+            lx, ly, h = tote.cfg.inner_size_m
+            rec.log(
+                f"world/totes/{name}",
+                rr.Boxes3D(centers=[tote.center + [0, 0, h / 2]], half_sizes=[[lx / 2, ly / 2, h / 2]], labels=[name]),
+                static=True,
+            )
+        from scipy.spatial.transform import Rotation
+
+        c = cell.world.client
+        names = {c.getJointInfo(cell.robot.body, j)[12].decode(): j for j in range(c.getNumJoints(cell.robot.body))}
+        for link, visuals in _visuals(Path(cell.robot_urdf)).items():
+            self.links[link] = names.get(link, -1)
+            for k, (path, xyz, rpy) in enumerate(visuals):
+                entity = f"world/robot/{link}/visual{k}"
+                q = Rotation.from_euler("xyz", rpy).as_quat()
+                rec.log(entity, rr.Transform3D(translation=xyz, quaternion=q), static=True)
+                if path.is_file():
+                    rec.log(entity, rr.Asset3D(path=str(path)), static=True)
+        for o in cell.objects:
+            entity = f"world/objects/{o.body}"
+            if o.mesh is not None:
+                rgba = c.getVisualShapeData(o.body)[0][7]
+                rec.log(
+                    entity,
+                    rr.Mesh3D(
+                        vertex_positions=o.mesh.vertices,
+                        triangle_indices=o.mesh.faces,
+                        albedo_factor=[int(255 * v) for v in rgba],
+                    ),
+                    static=True,
+                )
+            else:
+                rec.log(entity, rr.Boxes3D(half_sizes=[o.extents_m / 2]), static=True)
+        self.log_state(cell)
+
+    def log_state(self, cell) -> None:
+        rr, rec = self.rr, self.rec
+        self._time(cell)
+        for link, index in self.links.items():
+            pos, orn = cell.robot.link_pose(index)
+            rec.log(f"world/robot/{link}", rr.Transform3D(translation=pos, quaternion=orn))
+        for o in cell.objects:
+            pos, orn = cell.world.body_pose(o.body)
+            rec.log(f"world/objects/{o.body}", rr.Transform3D(translation=pos, quaternion=orn))
+
+    def log_perception(self, cell, frame, grasps, chosen) -> None:
+        rr, rec = self.rr, self.rec
+        self._time(cell)
+        T = frame.cam_to_world
+        from scipy.spatial.transform import Rotation
+
+        rec.log(
+            "world/camera",
+            rr.Transform3D(translation=T[:3, 3], quaternion=Rotation.from_matrix(T[:3, :3]).as_quat()),
+        )
+        intr = frame.intrinsics
+        rec.log(
+            "world/camera/image",
+            rr.Pinhole(
+                image_from_camera=intr.K, resolution=[intr.width, intr.height], camera_xyz=rr.ViewCoordinates.RDF
+            ),
+        )
+        rec.log("world/camera/image/rgb", rr.Image(frame.rgb).compress(jpeg_quality=90))
+        rec.log("world/camera/image/depth", rr.DepthImage(frame.depth_m, meter=1.0))
+        strips, colors = [], []
+        for i, g in enumerate(grasps):
+            u, v = g.pixel
+            d = g.rotation[:, 1]
+            pc = np.linalg.inv(T)[:3, :3] @ d  # opening direction in the optical frame
+            half = (
+                g.width_m
+                / 2
+                * intr.fx
+                / max(frame.depth_m[int(np.clip(v, 0, intr.height - 1)), int(np.clip(u, 0, intr.width - 1))], 0.05)
+            )
+            strips.append([[u - pc[0] * half, v - pc[1] * half], [u + pc[0] * half, v + pc[1] * half]])
+            colors.append([255, 220, 0] if chosen is g else [255, 60, 60] if i < 5 else [160, 160, 160])
+        rec.log(
+            "world/camera/image/grasps", rr.LineStrips2D(strips, colors=colors) if strips else rr.Clear(recursive=False)
+        )
+        if chosen is not None:
+            rec.log("world/grasp", rr.LineStrips3D(_gripper_lines(chosen), colors=[[255, 220, 0]], radii=0.003))
+        else:
+            rec.log("world/grasp", rr.Clear(recursive=False))
+
+    def log_pick(self, cell, event) -> None:
+        rr, rec = self.rr, self.rec
+        self._time(cell)
+        what = "success" if event.outcome == "success" else event.reason
+        text = f"pick {event.index}: {what}"
+        if event.detail:
+            text += f" ({event.detail})"
+        if event.object:
+            text += f", object {event.object}"
+        text += f", cycle {event.cycle_s:.2f} s, started at {event.start_s:.2f} s"
+        level = rr.TextLogLevel.INFO if event.outcome == "success" else rr.TextLogLevel.WARN
+        rec.log("picks", rr.TextLog(text, level=level))
+        m = cell.metrics
+        rec.log("metrics/mpph", rr.Scalars(m.mpph))
+        rec.log("metrics/success_rate", rr.Scalars(m.success_rate * 100))
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()

@@ -9,6 +9,7 @@ import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
 from binpick.config import PhysicsConfig, ToteConfig
+from binpick.sim.quiet import quiet_stdout
 
 
 @dataclass
@@ -38,7 +39,8 @@ class World:
 
     def __init__(self, physics: PhysicsConfig, gui: bool = False):
         self.physics = physics
-        self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        with quiet_stdout():
+            self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         c = self.client
         c.setGravity(0, 0, physics.gravity_mps2)
         c.setPhysicsEngineParameter(
@@ -49,8 +51,9 @@ class World:
         if gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.steps = 0
+        self._probe = None
         ground = c.createCollisionShape(p.GEOM_PLANE)
-        ground_visual = c.createVisualShape(p.GEOM_PLANE, rgbaColor=[0.55, 0.55, 0.52, 1])
+        ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
         # The floor sits below the totes' bases so the two never z-fight in renders.
         self.ground = c.createMultiBody(0, ground, ground_visual, basePosition=[0, 0, -0.03])
         c.changeDynamics(self.ground, -1, lateralFriction=0.8)
@@ -104,6 +107,15 @@ class World:
     def body_speed(self, body: int) -> float:
         lin, ang = self.client.getBaseVelocity(body)
         return float(np.linalg.norm(lin) + 0.05 * np.linalg.norm(ang))
+
+    def distance_to(self, body: int, point, within_m: float) -> float:
+        """Distance from a point to a body's surface, or inf when farther than `within_m`."""
+        if self._probe is None:
+            self._probe = self.client.createCollisionShape(p.GEOM_SPHERE, radius=0.001)
+        hits = self.client.getClosestPoints(
+            bodyA=body, bodyB=-1, distance=within_m, collisionShapeB=self._probe, collisionShapePositionB=list(point)
+        )
+        return min((h[8] for h in hits), default=float("inf"))
 
     def remove(self, body: int) -> None:
         self.client.removeBody(body)

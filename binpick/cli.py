@@ -1,0 +1,99 @@
+"""Command line: parse -> config -> call. No logic lives here."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from binpick.errors import BinpickError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump
+        self.exit(2, f"binpick: error: {message} (see binpick {self.prog.split()[-1]} --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="binpick", description="Simulate a bin-picking cell and measure mean picks per hour.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser(
+        "run",
+        help="clear a cluttered source tote once and report success rate and MPPH",
+        description="Clear a cluttered source tote into the destination tote with a simulated Panda, then print "
+        "success rate, MPPH and where the cycle time went. Writes <out>/report.json and <out>/run.rrd.",
+        epilog="Config keys can be set with --set, e.g. --set motion.speed_frac=0.5 --set scene.friction=0.6. "
+        "Open a recording with: rerun <out>/run.rrd",
+    )
+    run.add_argument("--objects", type=_positive_int, help="objects in the pile (default 30)")
+    run.add_argument("--seed", type=_int, help="random seed for the scene and planning (default 0)")
+    run.add_argument("--proposer", help="grasp proposer: analytic (default from the config)")
+    run.add_argument("--object-set", help="random, random_train, random_test, procedural, or a directory of meshes")
+    run.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    run.add_argument("--out", type=Path, help="output directory (default logs/<timestamp>/)")
+    run.add_argument("--no-record", action="store_true", help="do not write the rerun recording")
+    run.add_argument("--gui", action="store_true", help="watch in the pybullet GUI (needs a display)")
+    run.add_argument("--quiet", action="store_true", help="no progress line, no table; report.json only")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return _run(args)
+    except BinpickError as exc:
+        print(f"binpick: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    from binpick.config import load_config
+    from binpick.runner import run_episode
+
+    fields = {
+        "scene.objects": args.objects,
+        "seed": args.seed,
+        "perception.proposer": args.proposer,
+        "scene.object_set": args.object_set,
+    }
+    cfg = load_config(args.config, args.set, fields)
+    show = None
+    if not args.quiet:
+        from binpick.display import LiveProgress
+
+        show = LiveProgress()
+    report = run_episode(cfg, args.out, record=not args.no_record, gui=args.gui, show=show)
+    if not args.quiet:
+        from rich.console import Console
+
+        from binpick.display import summary_table
+
+        console = Console()
+        console.print(summary_table(report))
+        out = Path(report["recording"]).parent if report["recording"] else args.out
+        console.print(f"report: {out / 'report.json' if out else 'report.json'}")
+        if report["recording"]:
+            console.print(f"recording: rerun {report['recording']}")
+    return 130 if report["stop_reason"] == "interrupted" else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

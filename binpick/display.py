@@ -1,0 +1,68 @@
+"""Terminal output: a live progress line during an episode and the summary table at the end."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from binpick.metrics import PHASES
+
+
+class LiveProgress:
+    """Picks delivered out of objects spawned, with success rate and MPPH so far."""
+
+    def __init__(self, console: Console | None = None):
+        self.console = console or Console(stderr=True)
+        self.progress = Progress(
+            TextColumn("[bold]episode"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} picked"),
+            TextColumn("{task.fields[stats]}"),
+            TimeElapsedColumn(),
+            console=self.console,
+            transient=False,
+        )
+        self.task = None
+
+    def start(self, cell) -> None:
+        self.progress.start()
+        self.task = self.progress.add_task("episode", total=len(cell.objects), stats="starting")
+
+    def update(self, cell, event) -> None:
+        m = cell.metrics
+        what = "ok" if event.outcome == "success" else event.reason
+        stats = (
+            f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
+            f"cell {m.cell_time_s:.0f} s  last: {what}"
+        )
+        self.progress.update(self.task, completed=m.successes, stats=stats)
+
+    def stop(self) -> None:
+        self.progress.stop()
+
+
+def summary_table(report: dict) -> Table:
+    t = Table(title=f"binpick: {report['proposer']}, seed {report['seed']}, {report['objects']} objects")
+    t.add_column("metric")
+    t.add_column("value", justify="right")
+    rows = [
+        ("successes / attempts", f"{report['successes']} / {report['attempts']}"),
+        ("success rate", f"{report['success_rate']:.3f}"),
+        ("clearance", f"{report['clearance']:.3f}  (dropped {report['dropped']}, left {report['remaining']})"),
+        ("MPPH", f"{report['mpph']:.1f}"),
+        ("ideal-cycle MPPH", f"{report['ideal_mpph']:.1f}" if report["ideal_mpph"] else "n/a"),
+        ("cell time", f"{report['sim_time_s']:.1f} s  (mean cycle {report['mean_cycle_s']:.2f} s)"),
+        ("wall time", f"{report['wall_time_s']:.1f} s"),
+        ("stopped because", report["stop_reason"]),
+    ]
+    total = sum(report["cycle_breakdown_s"].values()) or 1.0
+    for phase in PHASES:
+        v = report["cycle_breakdown_s"][phase]
+        rows.append((f"  time in {phase}", f"{v:.1f} s  ({100 * v / total:.0f}%)"))
+    for reason, n in report["failures"].items():
+        if n:
+            rows.append((f"  failed: {reason}", str(n)))
+    for k, v in rows:
+        t.add_row(k, v)
+    return t
