@@ -376,15 +376,23 @@ class Cell:
         return ev
 
     def ideal_cycle_s(self) -> float:
-        """One perfect pick from this layout: a grasp at the source tote's centre, every phase at its
-        nominal cost, nothing failing. 3600 / this is the ideal-cycle MPPH."""
+        """The fastest perfect pick this layout allows: over grasps spread across the source tote, the
+        quickest cycle with every phase at its nominal cost and nothing failing. 3600 / this is the
+        ideal-cycle MPPH."""
         from binpick.perception.grasp import top_down_rotation
 
+        hx, hy = self.source.half_inner * 0.5
+        best = float("nan")
+        for dx, dy in ((0, 0), (-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy)):
+            for yaw in ((1.0, 0.0), (0.0, 1.0)):
+                grasp = Grasp(self.source.center + [dx, dy, 0.06], top_down_rotation(yaw), 0.05, 1.0)
+                chosen = self._plan_grasps([(grasp, None)])
+                if chosen is not None:
+                    best = np.nanmin([best, self._nominal_cycle_s(chosen)])
+        return float(best)
+
+    def _nominal_cycle_s(self, chosen: Plan) -> float:
         g = self.cfg.robot.gripper
-        grasp = Grasp(self.source.center + [0, 0, 0.04], top_down_rotation((1.0, 0.0)), 0.05, 1.0)
-        chosen = self._plan_grasps([(grasp, None)])
-        if chosen is None:
-            return float("nan")
         legs = [
             (self.q_observe, chosen.q_pre, self.fast),
             (chosen.q_pre, chosen.q_grasp, self.slow),

@@ -131,9 +131,12 @@ class _Candidates:
         a_line, b_line = -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M
         a = np.where(filled, a_line, np.inf).min(axis=-1)
         b = np.where(filled, b_line, -np.inf).max(axis=-1)
-        both = filled[..., 0] & filled[..., 2]
-        spread = np.maximum(np.abs(a_line[..., 0] - a_line[..., 2]), np.abs(b_line[..., 0] - b_line[..., 2]))
-        tilt = np.where(both, spread / (self.offsets[2] - self.offsets[0]), 0.0)
+        step = self.offsets[1] - self.offsets[0]
+        tilt = np.zeros(a.shape)
+        for i, j in ((0, 1), (1, 2)):  # neighbouring lines that both hold material
+            both = filled[..., i] & filled[..., j]
+            spread = np.maximum(np.abs(a_line[..., i] - a_line[..., j]), np.abs(b_line[..., i] - b_line[..., j]))
+            tilt = np.maximum(tilt, np.where(both, spread / step, 0.0))
         return a, b, closed & filled[..., 1], tilt
 
     def evaluate(self, z_grasp: np.ndarray) -> dict[str, np.ndarray]:

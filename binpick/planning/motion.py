@@ -17,7 +17,7 @@ class Limits:
     jerk: np.ndarray
 
     def scaled(self, frac: float) -> Limits:
-        # Scaling all three keeps the profile shape; time then stretches by about 1/frac.
+        # Scaling all three keeps the profile shape; time stretches by between frac ** (-1/3) and 1/frac.
         return Limits(self.velocity * frac, self.acceleration * frac, self.jerk * frac)
 
 

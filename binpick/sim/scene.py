@@ -38,26 +38,22 @@ def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfi
     return o
 
 
-def _volume(spec, shapes) -> float:
-    if spec.urdf_path is not None:
-        return 0.0
-    return float(np.prod(shapes[spec].extents))
-
-
 def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator) -> list[SceneObject]:
     """Spawn `scene.objects` objects above the tote, in batches, and settle them. Seeded by `rng`."""
     catalogue = obj.list_object_set(scene.object_set)
     picks = rng.choice(len(catalogue), size=scene.objects, replace=len(catalogue) < scene.objects)
     specs = [catalogue[i] for i in picks]
-    shapes = {s: obj.prepare_shape(s, scene) for s in set(specs) if s.urdf_path is None}
+    unique = sorted({s for s in specs if s.urdf_path is None}, key=lambda s: s.name)
+    extents = {s: obj.load_mesh(s.mesh_path, s.scale * scene.scale).extents for s in unique}
     lx, ly, h = tote.cfg.inner_size_m
     capacity = lx * ly * h * scene.fill_limit
-    need = sum(_volume(s, shapes) for s in specs) * 0.5  # a random pile packs bounding boxes at about half
+    need = sum(float(np.prod(extents[s])) for s in specs if s in extents) * 0.5  # piles pack boxes at about half
     if need > capacity:
         raise BinpickError(
             f"{scene.objects} objects of set '{scene.object_set}' need about {need * 1e3:.1f} L but the source tote "
             f"holds {capacity * 1e3:.1f} L at fill_limit={scene.fill_limit}; use fewer objects or a larger tote"
         )
+    shapes = {s: obj.prepare_shape(s, scene) for s in unique}  # convex decomposition: after the cheap checks
     pending = list(specs)
     placed: list[SceneObject] = []
     for _ in range(REDROP_ROUNDS):

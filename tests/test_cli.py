@@ -1,0 +1,51 @@
+"""Bad input: one clear line on stderr, a non-zero exit, never a traceback."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def _run(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "binpick.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "--objects", "0"], "must be at least 1"),
+        (["run", "--objects", "-3"], "must be at least 1"),
+        (["run", "--objects", "abc"], "expected a whole number"),
+        (["run", "--objects", "150", "--no-record"], "use fewer objects"),
+        (["run", "--objects", "500"], "scene.objects"),
+        (["run", "--object-set", "/no/such/dir"], "neither a built-in set"),
+        (["run", "--config", "/no/such.yaml"], "config file not found"),
+        (["run", "--set", "scene.bogus=1"], "unknown config key 'scene.bogus'"),
+        (["run", "--set", "source.center_m=[1.6,0,0]", "--no-record"], "cannot reach"),
+        (["run", "--proposer", "magic", "--objects", "2", "--no-record"], "unknown proposer 'magic'"),
+        (["fly"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line(args, message, tmp_path):
+    result = _run(*args, "--out", str(tmp_path)) if args[0] == "run" else _run(*args)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    assert message in lines[0]
+
+
+def test_corrupt_mesh_is_one_line(tmp_path):
+    objects = tmp_path / "objs"
+    objects.mkdir()
+    (objects / "broken.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
+    result = _run("run", "--object-set", str(objects), "--objects", "2", "--no-record", "--out", str(tmp_path))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "broken.obj" in result.stderr
+
+
+def test_help_lists_the_flags():
+    result = _run("run", "--help")
+    assert result.returncode == 0
+    for flag in ("--objects", "--seed", "--proposer", "--object-set", "--config", "--set", "--out", "--no-record"):
+        assert flag in result.stdout

@@ -1,0 +1,47 @@
+import pytest
+
+from binpick.config import Config, load_config
+from binpick.errors import BinpickError
+
+
+def test_defaults_load():
+    cfg = load_config()
+    assert cfg.scene.objects == 30
+    assert cfg.perception.proposer == "analytic"
+
+
+def test_override_parses_yaml_values():
+    cfg = load_config(overrides=["motion.speed_frac=0.5", "physics.sleeping=false", "scene.object_set=procedural"])
+    assert cfg.motion.speed_frac == 0.5
+    assert cfg.physics.sleeping is False
+    assert cfg.scene.object_set == "procedural"
+
+
+def test_partial_section_keeps_defaults():
+    cfg = load_config(overrides=["source.center_m=[0.5,0.0,0.0]"])
+    assert cfg.source.inner_size_m == Config().source.inner_size_m
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("scene.objectz=3", "unknown config key 'scene.objectz'"),
+        ("foo=1", "unknown config key 'foo'"),
+        ("scene.objects=0", "scene.objects"),
+        ("motion.speed_frac=1.5", "motion.speed_frac"),
+        ("robot.home_q=[0,0]", "robot.home_q needs 7 values"),
+        ("noequals", "expects key=value"),
+    ],
+)
+def test_bad_values_name_the_key(override, message):
+    with pytest.raises(BinpickError, match=message.replace(".", r"\.").replace("(", r"\(")):
+        load_config(overrides=[override])
+
+
+def test_missing_and_corrupt_files(tmp_path):
+    with pytest.raises(BinpickError, match="not found"):
+        load_config(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scene: [1, 2\n")
+    with pytest.raises(BinpickError, match="not valid YAML"):
+        load_config(bad)

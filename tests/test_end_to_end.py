@@ -1,0 +1,94 @@
+"""A small real episode: physics, perception, planning, report and recording, end to end."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from binpick.config import load_config
+from binpick.runner import REPORT_KEYS, run_episode
+
+SMALL = ["scene.objects=4", "scene.object_set=procedural", "seed=1"]
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    report = run_episode(load_config(overrides=SMALL), out, record=True)
+    return out, report
+
+
+def test_small_episode_picks_and_reports(small_run):
+    out, report = small_run
+    assert report["successes"] >= 1
+    for key in REPORT_KEYS:
+        assert key in report, key
+    on_disk = json.loads((out / "report.json").read_text())
+    assert on_disk["successes"] == report["successes"]
+    assert set(report["cycle_breakdown_s"]) >= {"perception", "planning", "motion", "gripper"}
+    assert len(report["picks"]) == report["attempts"]
+    assert report["sim_time_s"] == pytest.approx(sum(p["cycle_s"] for p in report["picks"]), abs=1e-3)
+    assert report["ideal_mpph"] > report["mpph"] > 0
+    for pick in report["picks"]:
+        assert pick["outcome"] in ("success", "failure")
+        assert (pick["reason"] is None) == (pick["outcome"] == "success")
+
+
+def test_every_object_is_accounted_for(small_run):
+    _, report = small_run
+    assert report["delivered"] + report["dropped"] + report["remaining"] == report["objects"]
+    assert report["delivered"] >= report["successes"]
+
+
+def test_recording_verifies(small_run):
+    out, report = small_run
+    rrd = Path(report["recording"])
+    assert rrd.is_file() and rrd.stat().st_size > 10_000
+    rerun = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    result = subprocess.run([rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+
+
+def test_recording_holds_the_pick_log(small_run):
+    from rerun.chunk import RrdReader
+
+    _, report = small_run
+    entities = {chunk.entity_path for chunk in RrdReader(report["recording"]).stream()}
+    for needed in ("/picks", "/world/camera/image/rgb", "/world/camera/image/depth", "/metrics/mpph", "/world/grasp"):
+        assert needed in entities, needed
+
+
+def _comparable(report):
+    skip = {"wall_time_s", "sim_per_wall", "recording", "perception_measured_s", "planning_measured_s"}
+    out = {k: v for k, v in report.items() if k not in skip}
+    out["picks"] = [
+        {k: v for k, v in p.items() if k not in ("perception_measured_s", "planning_measured_s")}
+        for p in report["picks"]
+    ]
+    return out
+
+
+def test_same_seed_same_report(tmp_path, small_run):
+    _, first = small_run
+    again = run_episode(load_config(overrides=SMALL), tmp_path, record=False)
+    assert first["compute_overrun_s"] == 0 and again["compute_overrun_s"] == 0
+    assert _comparable(again) == _comparable(first)
+
+
+def test_accounting_counts_a_knocked_out_object_as_dropped():
+    from binpick.cell import Cell
+    from binpick.runner import make_proposer_from
+
+    cfg = load_config(overrides=["scene.objects=2", "scene.object_set=procedural"])
+    cell = Cell(cfg, make_proposer_from(cfg))
+    body = cell.objects[0].body
+    cell.world.client.resetBasePositionAndOrientation(body, [0.0, -0.6, 0.1], [0, 0, 0, 1])
+    cell.world.step(240)
+    where = cell.accounting()
+    assert where == {"source": 1, "destination": 0, "dropped": 1}
+    assert np.isfinite(cell.ideal_cycle_s())
+    cell.close()

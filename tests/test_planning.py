@@ -1,0 +1,88 @@
+import numpy as np
+import pytest
+
+from binpick.config import ROOT, PhysicsConfig, RobotConfig
+from binpick.geometry import pose_matrix
+from binpick.planning.kinematics import Chain, solve_ik
+from binpick.planning.motion import Limits, plan
+
+CFG = RobotConfig()
+CHAIN = Chain.from_urdf(ROOT / CFG.urdf, CFG.tcp_link, CFG.arm_joints)
+LIMITS = Limits(np.array(CFG.max_velocity), np.array(CFG.max_acceleration), np.array(CFG.max_jerk))
+
+
+def test_fk_matches_pybullet():
+    from binpick.sim.robot import Panda
+    from binpick.sim.world import World
+
+    world = World(PhysicsConfig())
+    robot = Panda(world, CFG)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = rng.uniform(CHAIN.lower, CHAIN.upper)
+        for j, qj in zip(robot.arm, q):
+            world.client.resetJointState(robot.body, j, qj)
+        np.testing.assert_allclose(CHAIN.fk(q), pose_matrix(*robot.tcp_pose()), atol=1e-6)
+    world.close()
+
+
+def test_ik_reaches_poses_within_joint_limits():
+    rng = np.random.default_rng(2)
+    home = np.array(CFG.home_q)
+    solved = 0
+    for _ in range(20):
+        q_true = np.clip(home + rng.normal(0, 0.4, 7), CHAIN.lower, CHAIN.upper)
+        target = CHAIN.fk(q_true)
+        q = solve_ik(CHAIN, target, home, rng, rest_q=home)
+        if q is None:
+            continue
+        solved += 1
+        assert np.all(q >= CHAIN.lower) and np.all(q <= CHAIN.upper)
+        T = CHAIN.fk(q)
+        assert np.linalg.norm(T[:3, 3] - target[:3, 3]) < 0.002
+    assert solved >= 18
+
+
+def test_ik_refuses_an_unreachable_pose():
+    target = np.eye(4)
+    target[:3, 3] = [1.5, 0.0, 0.3]
+    assert solve_ik(CHAIN, target, np.array(CFG.home_q), np.random.default_rng(0)) is None
+
+
+def _check_limits(seg, limits, dt=1e-3):
+    t = np.arange(0, seg.duration_s, dt)
+    pos, vel, acc = (np.array(x) for x in zip(*(seg.at(ti) for ti in t)))
+    jerk = np.diff(acc, axis=0) / dt
+    tol = 1e-6
+    assert np.all(np.abs(vel) <= limits.velocity + tol)
+    assert np.all(np.abs(acc) <= limits.acceleration + tol)
+    # Finite differences of a piecewise-constant jerk overshoot only at switching instants.
+    assert np.all(np.percentile(np.abs(jerk), 99, axis=0) <= limits.jerk * 1.001)
+    assert np.all(pos >= CHAIN.lower - tol) and np.all(pos <= CHAIN.upper + tol)
+
+
+@pytest.mark.parametrize("frac", [1.0, 0.3])
+def test_trajectories_respect_velocity_acceleration_jerk(frac):
+    rng = np.random.default_rng(3)
+    limits = LIMITS.scaled(frac)
+    for _ in range(5):
+        q0 = rng.uniform(CHAIN.lower + 0.3, CHAIN.upper - 0.3)
+        q1 = rng.uniform(CHAIN.lower + 0.3, CHAIN.upper - 0.3)
+        seg = plan(q0, q1, limits)
+        np.testing.assert_allclose(seg.at(seg.duration_s)[0], q1, atol=1e-8)
+        _check_limits(seg, limits)
+
+
+def test_slower_speed_takes_longer():
+    q0, q1 = np.array(CFG.home_q), np.array(CFG.home_q) + 0.5
+    # Jerk-limited moves stretch by between 2 ** (1/3) and 2 when every limit halves.
+    assert plan(q0, q1, LIMITS.scaled(0.5)).duration_s > plan(q0, q1, LIMITS).duration_s * 2 ** (1 / 3)
+
+
+def test_replanning_from_a_moving_state_respects_limits():
+    q0, q1 = np.array(CFG.home_q), np.array(CFG.home_q) + 0.6
+    first = plan(q0, q1, LIMITS)
+    pos, vel, acc = first.at(first.duration_s / 3)
+    again = plan(pos, q1 - 0.2, LIMITS, dq0=vel, ddq0=acc)
+    np.testing.assert_allclose(again.at(0.0)[1], vel, atol=1e-9)
+    _check_limits(again, LIMITS)
