@@ -117,6 +117,20 @@ class World:
         )
         return min((h[8] for h in hits), default=float("inf"))
 
+    def sleep_resting(self, bodies, speed_mps: float = 0.005) -> int:
+        """Put bodies that are at rest to sleep now instead of after Bullet's 2 s timer. A sleeping body
+        wakes as soon as anything touches it, so nothing moves differently; resting piles just stop
+        costing solver time. Needs physics.sleeping."""
+        if not self.physics.sleeping:
+            return 0
+        n = 0
+        for body in bodies:
+            lin, ang = self.client.getBaseVelocity(body)
+            if np.linalg.norm(lin) < speed_mps and np.linalg.norm(ang) < 10 * speed_mps:
+                self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
+                n += 1
+        return n
+
     def remove(self, body: int) -> None:
         self.client.removeBody(body)
 

@@ -1,0 +1,60 @@
+"""Physics speed: `--objects 30` with binpick's physics settings beside pybullet's defaults, in one run.
+
+Both runs use the same scene seed, cell and proposer; the baseline differs only in the physics settings
+pybullet ships with (no sleeping, collision hulls built from every mesh vertex). The picks differ once the
+physics does, so the comparable figure is simulated seconds per wall second.
+
+    .venv/bin/python benchmarks/physics_speed.py [--objects 30] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from binpick.config import load_config
+from binpick.runner import run_episode
+
+BASELINE = ["physics.sleeping=false", "physics.hull_vertices_only=false"]
+
+
+def measure(label: str, overrides: list[str], objects: int, seed: int, out: str) -> dict:
+    cfg = load_config(overrides=[f"scene.objects={objects}", f"seed={seed}", *overrides])
+    t0 = time.perf_counter()
+    report = run_episode(cfg, f"{out}/{label}", record=False)
+    wall = time.perf_counter() - t0
+    return dict(
+        label=label,
+        wall_s=wall,
+        sim_s=report["sim_time_s"],
+        sim_per_wall=report["sim_time_s"] / wall,
+        mpph=report["mpph"],
+        ideal_mpph=report["ideal_mpph"],
+        success_rate=report["success_rate"],
+        attempts=report["attempts"],
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="logs/bench_physics")
+    args = ap.parse_args()
+    rows = [
+        measure("binpick", [], args.objects, args.seed, args.out),
+        measure("pybullet_defaults", BASELINE, args.objects, args.seed, args.out),
+    ]
+    print(
+        f"{'physics':<18} {'wall s':>8} {'sim s':>8} {'sim/wall':>9} {'MPPH':>7} {'ideal':>7} {'success':>8} {'attempts':>8}"
+    )
+    for r in rows:
+        print(
+            f"{r['label']:<18} {r['wall_s']:8.1f} {r['sim_s']:8.1f} {r['sim_per_wall']:9.2f} {r['mpph']:7.0f} "
+            f"{r['ideal_mpph']:7.0f} {r['success_rate']:8.2f} {r['attempts']:8d}"
+        )
+    print(f"speed-up (sim seconds per wall second): {rows[0]['sim_per_wall'] / rows[1]['sim_per_wall']:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
