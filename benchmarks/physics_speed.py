@@ -45,9 +45,8 @@ def main() -> None:
         measure("binpick", [], args.objects, args.seed, args.out),
         measure("pybullet_defaults", BASELINE, args.objects, args.seed, args.out),
     ]
-    print(
-        f"{'physics':<18} {'wall s':>8} {'sim s':>8} {'sim/wall':>9} {'MPPH':>7} {'ideal':>7} {'success':>8} {'attempts':>8}"
-    )
+    head = ("wall s", "sim s", "sim/wall", "MPPH", "ideal", "success", "attempts")
+    print(f"{'physics':<18} " + " ".join(f"{h:>8}" for h in head))
     for r in rows:
         print(
             f"{r['label']:<18} {r['wall_s']:8.1f} {r['sim_s']:8.1f} {r['sim_per_wall']:9.2f} {r['mpph']:7.0f} "
