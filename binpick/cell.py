@@ -220,7 +220,6 @@ class Cell:
 
     # ---- perception and planning ----------------------------------------------------------------
     def capture(self):
-        self.world.sleep_resting(o.body for o in self.objects)
         self._hold(self.cfg.camera.frame_latency_s, "perception")
         T_cam = pose_matrix(*self.robot.camera_pose())
         return camera.render(self.world.client, self.cfg.camera, T_cam, self.camera_rng, self.clock_s)
@@ -341,7 +340,6 @@ class Cell:
             self.attempts_on[touched.body] += 1
             ev.object = touched.name
         self._move(chosen.q_lift, self.slow)
-        self.world.sleep_resting(o.body for o in self.objects if o is not held)
         if held is None or self._held_object() is None:
             ev.reason = "collision" if ev.collision and held is None else ("slipped" if held else "empty_grasp")
             ev.detail = {

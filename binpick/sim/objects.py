@@ -102,7 +102,8 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH:
         return [np.asarray(mesh.vertices)]
-    digest = hashlib.sha1(key.encode() + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
+    params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}".encode()
+    digest = hashlib.sha1(params + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
     cached = cache_dir() / "vhacd" / f"{digest}.npz"
     if cached.is_file():
         with np.load(cached) as data:

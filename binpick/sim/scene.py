@@ -35,6 +35,7 @@ def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfi
         body = obj.spawn_mesh_body(c, shape, physics, scene, pos, orn, rgba)
         o = SceneObject(body, spec.name, shape.extents, shape.mesh)
     obj.set_contact_properties(c, body, scene, physics)
+    world.track_rest(body)
     return o
 
 

@@ -11,6 +11,10 @@ from pybullet_utils.bullet_client import BulletClient
 from binpick.config import PhysicsConfig, ToteConfig
 from binpick.sim.quiet import quiet_stdout
 
+REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
+REST_SPEED_MPS = 0.005
+REST_SPIN_RADPS = 0.05
+
 
 @dataclass
 class Tote:
@@ -52,6 +56,7 @@ class World:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.steps = 0
         self._probe = None
+        self._rest: dict[int, int] = {}
         ground = c.createCollisionShape(p.GEOM_PLANE)
         ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
         # The floor sits below the totes' bases so the two never z-fight in renders.
@@ -69,7 +74,28 @@ class World:
     def step(self, n: int = 1) -> None:
         for _ in range(n):
             self.client.stepSimulation()
-        self.steps += n
+            self.steps += 1
+            if self._rest and self.steps % REST_CHECK_STEPS == 0:
+                self._sleep_resting()
+
+    def track_rest(self, body: int) -> None:
+        """Put this body to sleep whenever it has rested for two checks in a row (see _sleep_resting)."""
+        if self.physics.sleeping:
+            self._rest[body] = 0
+
+    def _sleep_resting(self) -> None:
+        """Bullet puts a body to sleep after 2 s below its speed thresholds. A cell spends most of its time
+        beside piles at rest, so binpick applies the same test after 0.1-0.2 s. Bullet wakes a whole island
+        while any of its bodies moves, and any body the moment something touches it, so nothing that moves
+        moves differently; resting piles just stop costing contact and solver time."""
+        for body, checks in self._rest.items():
+            lin, ang = self.client.getBaseVelocity(body)
+            if np.linalg.norm(lin) > REST_SPEED_MPS or np.linalg.norm(ang) > REST_SPIN_RADPS:
+                self._rest[body] = 0
+                continue
+            self._rest[body] = checks + 1
+            if checks + 1 >= 2:
+                self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
         """A tote built from five boxes: exact, convex, and cheap to collide with."""
@@ -117,21 +143,8 @@ class World:
         )
         return min((h[8] for h in hits), default=float("inf"))
 
-    def sleep_resting(self, bodies, speed_mps: float = 0.005) -> int:
-        """Put bodies that are at rest to sleep now instead of after Bullet's 2 s timer. A sleeping body
-        wakes as soon as anything touches it, so nothing moves differently; resting piles just stop
-        costing solver time. Needs physics.sleeping."""
-        if not self.physics.sleeping:
-            return 0
-        n = 0
-        for body in bodies:
-            lin, ang = self.client.getBaseVelocity(body)
-            if np.linalg.norm(lin) < speed_mps and np.linalg.norm(ang) < 10 * speed_mps:
-                self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
-                n += 1
-        return n
-
     def remove(self, body: int) -> None:
+        self._rest.pop(body, None)
         self.client.removeBody(body)
 
     def close(self) -> None:
