@@ -12,7 +12,15 @@ import pytest
 from binpick.config import load_config
 from binpick.runner import REPORT_KEYS, run_episode
 
-SMALL = ["scene.objects=4", "scene.object_set=procedural", "seed=1"]
+# Budgets far above this proposer's compute, so even a loaded CI machine never overruns them and the
+# cell clock, hence MPPH, is exactly reproducible.
+SMALL = [
+    "scene.objects=4",
+    "scene.object_set=procedural",
+    "seed=1",
+    "compute.perception_budget_s=1.0",
+    "compute.planning_budget_s=1.0",
+]
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
 CANDIDATE_STRIDE_M = 0.012
 MAX_CANDIDATES = 500
 NMS_M = 0.02
+BURIED_RADIUS_M = 0.05
 MIN_DEPTH_M = 0.006  # object height the pads must overlap
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
 SIDE_SLOPE_MAX = 0.6  # tan of the steepest side tilt squeezed safely: inside a friction cone of mu = 0.6
@@ -205,12 +206,20 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     raised = np.maximum(z0, result["obstacle"] + FINGER_BELOW_TCP_M + 0.003)
     result = _merge(result, c.evaluate(np.where(np.isfinite(raised), raised, z0)))
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
+    # Something higher close by may lie on the object and pin it as the hand lifts.
+    k = int(2 * BURIED_RADIUS_M / GRID_M) | 1
+    inner = np.where(seen, hmap, c.floor).astype(np.float32)
+    b = int(0.015 / GRID_M)  # the walls are not lying on anything
+    inner[:b], inner[-b:], inner[:, :b], inner[:, -b:] = c.floor, c.floor, c.floor, c.floor
+    local_max = cv2.dilate(inner, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    buried = np.clip((local_max[cand_cells[:, 0].astype(int), cand_cells[:, 1].astype(int)][:, None] - c.top), 0, None)
     score = (
         0.35 * exposure
         + 0.2 * np.clip(result["clearance"], 0, 0.03) / 0.03
         + 0.15 * (1 - result["width"] / req.max_width_m)
         + 0.15 * (1 - np.clip(result["slope"] / SIDE_SLOPE_MAX, 0, 1))  # steep sides hold: friction cone
         + 0.15 * (1 - result["tilt"] / EDGE_TILT_MAX)  # pads flat on the edges
+        - 0.15 * np.clip(buried / 0.03, 0, 1)
     )
     score = np.where(result["ok"], score, -np.inf)
     best = np.argmax(score, axis=1)
