@@ -121,7 +121,11 @@ class ComputeConfig(Strict):
         description="budget: charge max(budget, measured compute), so runs reproduce unless compute overruns; "
         "measured: charge the measured compute alone (MPPH then varies with the machine and its load).",
     )
-    perception_budget_s: float = Field(0.12, ge=0, description="Slot charged per perception call in budget mode.")
+    perception_budget_s: float = Field(
+        0.3,
+        ge=0,
+        description="Slot charged per perception call in budget mode; the analytic proposer needs ~0.2 s here.",
+    )
     planning_budget_s: float = Field(0.05, ge=0, description="Slot charged per planned pick in budget mode.")
 
 
