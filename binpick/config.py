@@ -126,12 +126,16 @@ class ComputeConfig(Strict):
         ge=0,
         description="Slot charged per perception call in budget mode; the analytic proposer needs ~0.2 s here.",
     )
-    planning_budget_s: float = Field(0.05, ge=0, description="Slot charged per planned pick in budget mode.")
+    planning_budget_s: float = Field(
+        0.2, ge=0, description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s."
+    )
 
 
 class MotionConfig(Strict):
     speed_frac: float = Field(1.0, gt=0, le=1, description="Fraction of the velocity/acceleration/jerk limits.")
-    approach_speed_frac: float = Field(0.5, gt=0, le=1, description="Speed fraction for the descent and lift.")
+    approach_speed_frac: float = Field(
+        0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
+    )
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
     lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")

@@ -197,7 +197,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
         return []
     c = _Candidates(hmap, cand_cells, req)
     below = np.clip(c.prof[:, :, 1].min(axis=-1), c.floor, None)
-    depth = np.clip(0.5 * (c.top - below), 0.01, 0.04)
+    depth = np.clip(0.7 * (c.top - below), 0.015, 0.04)
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
     z0 = np.maximum(c.top - depth, c.palm - HAND_ABOVE_TCP_M + 0.004)
     z0 = np.maximum(z0, c.floor + FINGER_BELOW_TCP_M + 0.004)
