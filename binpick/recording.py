@@ -135,6 +135,9 @@ class RerunRecorder:
             else:
                 rec.log(entity, rr.Boxes3D(half_sizes=[o.extents_m / 2]), static=True)
         self.log_state(cell)
+        # Encode and write the static geometry now, so that work does not compete with the first timed
+        # perception call for the CPU.
+        rec.flush()
 
     def log_state(self, cell) -> None:
         rr, rec = self.rr, self.rec
