@@ -20,10 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.config import Config
+from binpick.config import ROOT, Config
+from binpick.errors import BinpickError
 from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import Grasp, PerceptionRequest
+from binpick.perception.grasp import top_down_rotation
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, Segment, plan
 from binpick.recording import NullRecorder
@@ -35,10 +37,6 @@ from binpick.sim.world import World
 LOG_EVERY_S = 0.1
 HELD_MIN_WIDTH_M = 0.002
 PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
-
-
-class Interrupted(Exception):
-    """Raised inside the loop when the user presses Ctrl-C; the report still gets written."""
 
 
 @dataclass
@@ -84,8 +82,6 @@ class Cell:
 
     @property
     def robot_urdf(self):
-        from binpick.config import ROOT
-
         return ROOT / self.cfg.robot.urdf if not self.cfg.robot.urdf.startswith("/") else self.cfg.robot.urdf
 
     # ---- poses -------------------------------------------------------------------------------
@@ -115,8 +111,6 @@ class Cell:
         )
 
     def _ik_or_fail(self, T_world, what: str) -> np.ndarray:
-        from binpick.errors import BinpickError
-
         q = self._ik(T_world, self.q_target)
         if q is None:
             raise BinpickError(f"the robot cannot reach {what}; move the totes closer to the robot base")
@@ -124,9 +118,6 @@ class Cell:
 
     def check_layout(self) -> None:
         """Refuse layouts whose tote corners the arm cannot reach top-down."""
-        from binpick.errors import BinpickError
-        from binpick.perception.grasp import top_down_rotation
-
         for name, tote, z in (("source", self.source, 0.03), ("destination", self.destination, None)):
             h = self.cfg.motion.release_height_m if z is None else z
             for sx in (-1, 1):
@@ -379,8 +370,6 @@ class Cell:
         """The fastest perfect pick this layout allows: over grasps spread across the source tote, the
         quickest cycle with every phase at its nominal cost and nothing failing. 3600 / this is the
         ideal-cycle MPPH."""
-        from binpick.perception.grasp import top_down_rotation
-
         hx, hy = self.source.half_inner * 0.5
         best = float("nan")
         for dx, dy in ((0, 0), (-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy)):
