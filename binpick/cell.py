@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.config import ROOT, Config
+from binpick.config import Config
 from binpick.errors import BinpickError
 from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
@@ -60,7 +60,7 @@ class Cell:
         self.source = self.world.add_tote(cfg.source, rgba=(0.2, 0.35, 0.6, 1))
         self.destination = self.world.add_tote(cfg.destination, rgba=(0.25, 0.55, 0.3, 1))
         self.robot = Panda(self.world, cfg.robot)
-        self.chain = Chain.from_urdf(self.robot_urdf, cfg.robot.tcp_link, cfg.robot.arm_joints)
+        self.chain = Chain.from_urdf(cfg.robot.urdf_path, cfg.robot.tcp_link, cfg.robot.arm_joints)
         self.base_from_world = np.linalg.inv(pose_matrix(*self.robot.base_pose()))
         r = cfg.robot
         self.limits = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
@@ -71,18 +71,15 @@ class Cell:
         self.unstepped_s = 0.0
         self._phase = "wait"
         self._next_log = 0.0
-        self.observe_rotation = self.observe_pose()[:3, :3]
-        self.q_observe = self._ik_or_fail(self.observe_pose(), "the observation pose above the source tote")
+        observe = self.observe_pose()
+        self.observe_rotation = observe[:3, :3]
+        self.q_observe = self._ik_or_fail(observe, "the observation pose above the source tote")
         self.check_layout()
         self.objects = build_pile(self.world, self.source, cfg.scene, scene_rng)
         self.attempts_on: Counter = Counter()
         self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
         self.rec.setup(self)
         self.metrics = EpisodeMetrics(objects=len(self.objects))
-
-    @property
-    def robot_urdf(self):
-        return ROOT / self.cfg.robot.urdf if not self.cfg.robot.urdf.startswith("/") else self.cfg.robot.urdf
 
     # ---- poses -------------------------------------------------------------------------------
     def observe_pose(self) -> np.ndarray:
@@ -158,9 +155,9 @@ class Cell:
         depend on how fast this machine is; what the measured compute adds on top (an overrun, or all of
         it with clock=measured) is clock time during which the arm holds still at the same pose.
         """
-        stepped = 0.0 if self.cfg.compute.clock == "measured" else budget_s
+        stepped = budget_s if self.cfg.compute.clock == "budget" else 0.0
         self._hold(stepped, phase)
-        extra = measured_s - stepped if self.cfg.compute.clock == "measured" else max(0.0, measured_s - budget_s)
+        extra = max(0.0, measured_s - stepped)
         if extra > 0:
             self.unstepped_s += extra
             self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra
@@ -215,9 +212,14 @@ class Cell:
         T_cam = pose_matrix(*self.robot.camera_pose())
         return camera.render(self.world.client, self.cfg.camera, T_cam, self.camera_rng, self.clock_s)
 
+    def _request(self, frame, max_grasps: int) -> PerceptionRequest:
+        """What the proposer may know: the image, the tote's interior box and the gripper's stroke."""
+        lo = self.source.center - np.append(self.source.half_inner, 0)
+        hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
+        return PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, max_grasps)
+
     def perceive(self, frame) -> list[Grasp]:
-        lo, hi = self._roi()
-        req = PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, self.cfg.perception.max_grasps)
+        req = self._request(frame, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
         grasps = self.proposer(req)
         measured = time.perf_counter() - t0
@@ -409,18 +411,11 @@ class Cell:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
         frame = camera.render(self.world.client, self.cfg.camera, pose_matrix(*self.robot.camera_pose()))
-        lo, hi = self._roi()
-        self.proposer(PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, 1))
-
-    def _roi(self) -> tuple[np.ndarray, np.ndarray]:
-        lo = self.source.center - np.append(self.source.half_inner, 0)
-        hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
-        return lo, hi
+        self.proposer(self._request(frame, 1))
 
     def run(self, on_pick=None, should_stop=None) -> str:
         """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
         ep = self.cfg.episode
-        self.metrics.setup_s = self.world.sim_time_s
         self._phase = "motion"
         self._move(self.q_observe, self.fast)
         self._warm_up()

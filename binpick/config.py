@@ -73,7 +73,7 @@ class GripperConfig(Strict):
 
 
 class RobotConfig(Strict):
-    urdf: str = "robots/franka_panda/panda_binpick.urdf"
+    urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
     base_m: Vec3 = (0.0, 0.0, 0.0)
     arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
     finger_joints: list[str] = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -87,6 +87,10 @@ class RobotConfig(Strict):
     max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
     settle_tolerance_rad: float = Field(0.01, gt=0, description="Tracking error accepted at the end of a motion.")
     gripper: GripperConfig = GripperConfig()
+
+    @property
+    def urdf_path(self) -> Path:
+        return ROOT / self.urdf  # an absolute urdf replaces ROOT
 
     @model_validator(mode="after")
     def _lengths(self) -> RobotConfig:

@@ -69,7 +69,6 @@ def mpph(successes: int, cell_time_s: float) -> float:
 class EpisodeMetrics:
     objects: int
     events: list[PickEvent] = field(default_factory=list)
-    setup_s: float = 0.0  # cell time before the first capture, not counted towards MPPH
 
     def add(self, event: PickEvent) -> None:
         self.events.append(event)

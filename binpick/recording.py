@@ -111,7 +111,7 @@ class RerunRecorder:
 
         c = cell.world.client
         names = {c.getJointInfo(cell.robot.body, j)[12].decode(): j for j in range(c.getNumJoints(cell.robot.body))}
-        for link, visuals in _visuals(Path(cell.robot_urdf)).items():
+        for link, visuals in _visuals(cell.cfg.robot.urdf_path).items():
             self.links[link] = names.get(link, -1)
             for k, (path, xyz, rpy) in enumerate(visuals):
                 entity = f"world/robot/{link}/visual{k}"

@@ -12,7 +12,6 @@ from pathlib import Path
 from binpick.cell import Cell
 from binpick.config import ROOT, Config
 from binpick.errors import BinpickError
-from binpick.metrics import PHASES
 from binpick.perception import make_proposer
 
 REPORT_KEYS = (
@@ -120,4 +119,4 @@ def run_episode(cfg: Config, out_dir: Path | None = None, record: bool = True, g
     return report
 
 
-__all__ = ["run_episode", "build_report", "REPORT_KEYS", "PHASES"]
+__all__ = ["run_episode", "build_report", "REPORT_KEYS"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
-from binpick.config import ROOT, RobotConfig
+from binpick.config import RobotConfig
 from binpick.errors import BinpickError
 from binpick.sim.world import World
 
@@ -24,7 +24,7 @@ class Panda:
         self.world = world
         self.cfg = cfg
         c = world.client
-        urdf = (ROOT / cfg.urdf) if not cfg.urdf.startswith("/") else cfg.urdf
+        urdf = cfg.urdf_path
         try:
             self.body = c.loadURDF(str(urdf), cfg.base_m, useFixedBase=True)
         except p.error:
@@ -101,9 +101,6 @@ class Panda:
     def gripper_width(self) -> float:
         return float(sum(s[0] for s in self.world.client.getJointStates(self.body, self.fingers)))
 
-    def gripper_speed(self) -> float:
-        return float(sum(abs(s[1]) for s in self.world.client.getJointStates(self.body, self.fingers)))
-
     def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World position and xyzw quaternion of a link frame."""
         if link == -1:
@@ -132,8 +129,5 @@ class Panda:
         c = self.world.client
         return all(len(c.getContactPoints(self.body, body, linkIndexA=f)) > 0 for f in self.fingers)
 
-    def touching(self, body: int, links=None) -> bool:
-        c = self.world.client
-        if links is None:
-            return len(c.getContactPoints(self.body, body)) > 0
-        return any(len(c.getContactPoints(self.body, body, linkIndexA=link)) > 0 for link in links)
+    def touching(self, body: int) -> bool:
+        return len(self.world.client.getContactPoints(self.body, body)) > 0
