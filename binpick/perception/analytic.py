@@ -1,9 +1,11 @@
 """The analytic baseline: top-down grasps from the wrist depth image alone.
 
-The depth image becomes a gravity-aligned height map of the bin. Peaks of the map are candidate
-centres; at each, a set of opening directions is tried. Along each direction the object's extent at the
-grasp depth must fit inside the stroke, both finger footprints must be free down to the fingertips, and
-the hand must clear the pile. Survivors are scored by exposure, finger clearance and width margin.
+The depth image becomes a gravity-aligned height map of the bin. Candidate centres lie on a coarse grid
+over everything above the floor; at each, a set of opening directions is tried. Along each direction the
+object's extent at the grasp depth must fit inside the stroke, both finger footprints must be free down to
+the fingertips, the palm must clear the pile, and the edges under the pads must be near square to the
+closing direction. Survivors are scored by exposure, finger clearance, width margin, side steepness, edge
+squareness and whether something higher lies close by.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from binpick.geometry import deproject, transform
+from binpick.geometry import deproject, project, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
 
 GRID_M = 0.003
@@ -26,10 +28,11 @@ MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
 CANDIDATE_STRIDE_M = 0.012
 MAX_CANDIDATES = 500
 NMS_M = 0.02
+WALL_BORDER_CELLS = int(0.015 / GRID_M)
 BURIED_RADIUS_M = 0.05
 MIN_DEPTH_M = 0.006  # object height the pads must overlap
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
-SIDE_SLOPE_MAX = 0.6  # tan of the steepest side tilt squeezed safely: inside a friction cone of mu = 0.6
+SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
 
 
 def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -56,11 +59,20 @@ def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return np.maximum(hmap, lo[2]), seen, lo
 
 
+def _inner(hmap: np.ndarray, seen: np.ndarray, floor: float) -> np.ndarray:
+    """Heights the camera saw, with unseen cells and the band along the walls at floor height: the walls'
+    inner faces are neither objects nor lying on any."""
+    inner = np.where(seen, hmap, floor).astype(np.float32)
+    b = WALL_BORDER_CELLS
+    inner[:b], inner[-b:], inner[:, :b], inner[:, -b:] = floor, floor, floor, floor
+    return inner
+
+
 def _candidates(hmap: np.ndarray, seen: np.ndarray, floor: float, max_candidates: int) -> np.ndarray:
     """Grasp centres on a coarse grid over everything above the floor, highest first."""
     stride = int(round(CANDIDATE_STRIDE_M / GRID_M))
-    border = int(0.015 / GRID_M)  # the walls' inner faces are not objects
-    sub = np.where(seen, hmap, floor)[border:-border:stride, border:-border:stride]
+    border = WALL_BORDER_CELLS
+    sub = _inner(hmap, seen, floor)[border:-border:stride, border:-border:stride]
     cells = np.argwhere(sub > floor + MIN_OBJECT_M) * stride + border
     order = np.argsort(-hmap[cells[:, 0], cells[:, 1]], kind="stable")
     return cells[order[:max_candidates]].astype(float)
@@ -208,9 +220,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
     # Something higher close by may lie on the object and pin it as the hand lifts.
     k = int(2 * BURIED_RADIUS_M / GRID_M) | 1
-    inner = np.where(seen, hmap, c.floor).astype(np.float32)
-    b = int(0.015 / GRID_M)  # the walls are not lying on anything
-    inner[:b], inner[-b:], inner[:, :b], inner[:, -b:] = c.floor, c.floor, c.floor, c.floor
+    inner = _inner(hmap, seen, c.floor)
     local_max = cv2.dilate(inner, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     buried = np.clip((local_max[cand_cells[:, 0].astype(int), cand_cells[:, 1].astype(int)][:, None] - c.top), 0, None)
     score = (
@@ -235,8 +245,8 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
         pos = np.array([xy[0], xy[1], result["z"][i, k]])
         if any(np.linalg.norm(g.position[:2] - pos[:2]) < NMS_M for g in grasps):
             continue
-        pc = transform(cam_from_world, pos)
-        pixel = (pc[0] / pc[2] * fr.fx + fr.cx, pc[1] / pc[2] * fr.fy + fr.cy)
+        u, v = project(transform(cam_from_world, pos), fr)
+        pixel = (float(u), float(v))
         rotation = top_down_rotation(c.dirs[k])
         grasps.append(Grasp(pos, rotation, float(result["opening"][i, k]), float(score[i, k]), pixel))
     return grasps
