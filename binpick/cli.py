@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -52,6 +53,23 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true", help="do not write the rerun recording")
     run.add_argument("--gui", action="store_true", help="watch in the pybullet GUI (needs a display)")
     run.add_argument("--quiet", action="store_true", help="no progress line, no table; report.json only")
+    ds = sub.add_parser(
+        "dataset",
+        help="generate GraspVDN training scenes with ground-truth grasp labels from the simulator",
+        description="Drop piles into the source tote, label grasps from the objects' true geometry and render "
+        "wrist-camera views. One .npz per scene under --out; rerunning the same command resumes.",
+    )
+    ds.add_argument("--scenes", type=_positive_int, required=True, help="number of scenes (piles)")
+    ds.add_argument("--out", type=Path, required=True, help="output directory")
+    ds.add_argument(
+        "--object-set", default="random_train", help="objects to use (default random_train; random_test for val)"
+    )
+    ds.add_argument("--min-objects", type=_positive_int, default=4, help="smallest pile (default 4)")
+    ds.add_argument("--max-objects", type=_positive_int, default=30, help="largest pile (default 30)")
+    ds.add_argument("--seed-offset", type=_int, default=0, help="seed stream; use a different one per split")
+    ds.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
+    ds.add_argument("--config", type=Path, help="cell YAML config (camera, totes, scene physics)")
+    ds.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     return parser
 
 
@@ -65,6 +83,31 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
+    return {"run": _episode, "dataset": _dataset}[args.command](args)
+
+
+def _dataset(args) -> int:
+    from binpick.config import load_config
+    from binpick.dataset import DatasetSpec, build_dataset
+    from binpick.display import TaskProgress
+
+    if args.min_objects > args.max_objects:
+        raise BinpickError("--min-objects must not exceed --max-objects")
+    cfg = load_config(args.config, args.set)
+    spec = DatasetSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset)
+    bar = TaskProgress("scenes")
+    try:
+        summary = build_dataset(cfg, spec, args.out, args.scenes, args.workers, progress=bar)
+    finally:
+        bar.close()
+    print(
+        f"{summary['scenes']} scenes, {summary['images']} images, {summary['labels']} labels, "
+        f"{summary['size_mb']} MB in {args.out}"
+    )
+    return 0
+
+
+def _episode(args) -> int:
     from binpick.config import load_config
     from binpick.runner import run_episode
 

@@ -66,3 +66,31 @@ def summary_table(report: dict) -> Table:
     for k, v in rows:
         t.add_row(k, v)
     return t
+
+
+class TaskProgress:
+    """A bar for long batch work (dataset generation, training): call with (done, total, note)."""
+
+    def __init__(self, label: str, console: Console | None = None):
+        from rich.progress import MofNCompleteColumn, TimeRemainingColumn
+
+        self.progress = Progress(
+            TextColumn(f"[bold]{label}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[note]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=console or Console(stderr=True),
+        )
+        self.task = None
+
+    def __call__(self, done: int, total: int, note: str = "") -> None:
+        if self.task is None:
+            self.progress.start()
+            self.task = self.progress.add_task(self.progress.columns[0].text_format, total=total, note=note)
+        self.progress.update(self.task, completed=done, total=total, note=note)
+
+    def close(self) -> None:
+        if self.task is not None:
+            self.progress.stop()

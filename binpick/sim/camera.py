@@ -30,8 +30,13 @@ def _gl_matrices(intr: Intrinsics, cam_to_world: np.ndarray, near: float, far: f
     return view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist()
 
 
-def render(client, cfg: CameraConfig, cam_to_world: np.ndarray, rng: np.random.Generator | None = None, time_s=0.0):
-    """Render RGB and metric depth from a camera pose with pybullet's software renderer."""
+def render(
+    client, cfg: CameraConfig, cam_to_world: np.ndarray, rng: np.random.Generator | None = None, time_s=0.0, light=None
+):
+    """Render RGB and metric depth from a camera pose with pybullet's software renderer.
+
+    `light` passes lighting keywords (lightDirection, lightColor, lightAmbientCoeff, ...) to the renderer.
+    """
     intr = intrinsics(cfg)
     view, proj = _gl_matrices(intr, cam_to_world, cfg.near_m, cfg.far_m)
     _, _, rgba, zbuf, _ = client.getCameraImage(
@@ -41,6 +46,7 @@ def render(client, cfg: CameraConfig, cam_to_world: np.ndarray, rng: np.random.G
         projectionMatrix=proj,
         renderer=p.ER_TINY_RENDERER,
         flags=p.ER_NO_SEGMENTATION_MASK,
+        **(light or {}),
     )
     rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (intr.height, intr.width, 4))[..., :3].copy()
     zbuf = np.reshape(np.asarray(zbuf, dtype=np.float64), (intr.height, intr.width))

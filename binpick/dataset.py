@@ -1,0 +1,206 @@
+"""Training data from the simulator: cluttered piles, wrist-camera views and ground-truth vector labels.
+
+Joins sim (piles, rendering, the mesh-based grasp labeller) with the GraspVDN label definition. Each
+scene is a pile of a random size, seen from the observation pose and from perturbed poses and heights
+under random lighting and colours; then part of the pile is removed, it settles, and it is seen again, as
+the cell sees it mid-episode. One compressed .npz per scene, written atomically, so a run that stops can
+resume where it was.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from binpick.config import Config
+from binpick.errors import BinpickError
+from binpick.geometry import pose_matrix, project, transform
+
+VIEWS_PER_STAGE = 3
+STAGES = 2
+MAX_TILT_RAD = 0.12  # within Eq. 1's 0.15 rad of the optical axis, so top-down labels stay valid
+APPROACH_MAX_RAD = 0.15  # Eq. 1
+LABEL_COLUMNS = ("view", "u", "v", "du", "dv", "score", "body", "depth_m", "width_m", "opening_m")
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    object_set: str = "random_train"
+    min_objects: int = 4
+    max_objects: int = 30
+    seed_offset: int = 0
+
+
+def scene_path(out: Path, index: int) -> Path:
+    return out / f"scene_{index:05d}.npz"
+
+
+def _random_light(rng: np.random.Generator) -> dict:
+    d = rng.normal(size=3)
+    d[2] = abs(d[2]) + 1.0
+    return dict(
+        lightDirection=(d / np.linalg.norm(d)).tolist(),
+        lightColor=rng.uniform(0.7, 1.0, 3).tolist(),
+        lightAmbientCoeff=float(rng.uniform(0.3, 0.8)),
+        lightDiffuseCoeff=float(rng.uniform(0.3, 0.8)),
+        lightSpecularCoeff=float(rng.uniform(0.0, 0.3)),
+        shadow=int(rng.uniform() < 0.5),
+    )
+
+
+def _view_pose(cell, rng: np.random.Generator, nominal: bool) -> np.ndarray:
+    """A camera pose near the observation pose: shifted, higher or lower, slightly tilted."""
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = cell.source.center + [0, 0, cell.cfg.motion.observe_height_m]
+    if nominal:
+        return T
+    tilt = Rotation.from_rotvec(np.append(rng.normal(size=2), 0) * MAX_TILT_RAD / 2.5)
+    tilt = Rotation.from_rotvec(np.clip(tilt.as_rotvec(), -MAX_TILT_RAD, MAX_TILT_RAD))
+    T[:3, :3] = tilt.as_matrix() @ T[:3, :3]
+    T[:3, 3] += [*rng.uniform(-0.05, 0.05, 2), rng.uniform(-0.15, 0.1)]
+    return T
+
+
+def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.ndarray:
+    """Vector labels {m', u', s} (Eq. 3) of the grasps whose approach is near the optical axis (Eq. 1)."""
+    axis = cam_to_world[:3, 2]
+    if np.arccos(np.clip(-axis[2], -1, 1)) > APPROACH_MAX_RAD:  # approach is world -z for these grasps
+        return np.zeros((0, len(LABEL_COLUMNS)), np.float32)
+    cam_from_world = np.linalg.inv(cam_to_world)
+    rows = []
+    for g in grasps:
+        m = transform(cam_from_world, g.center)
+        o = transform(cam_from_world, g.center + 0.02 * g.opening)
+        uv, uv_o = project(m, intr), project(o, intr)
+        if not (0 <= uv[0] < intr.width and 0 <= uv[1] < intr.height) or m[2] <= 0:
+            continue
+        du = (uv_o - uv) / max(np.linalg.norm(uv_o - uv), 1e-9)
+        rows.append([view, uv[0], uv[1], du[0], du[1], g.score, g.body, m[2], g.width_m, g.opening_m])
+    return np.asarray(rows, np.float32).reshape(-1, len(LABEL_COLUMNS))
+
+
+def _recolour(cell, rng: np.random.Generator) -> None:
+    c = cell.world.client
+    for o in cell.objects:
+        c.changeVisualShape(o.body, -1, rgbaColor=[*rng.uniform(0.1, 0.95, 3), 1.0])
+    for tote in (cell.source, cell.destination):
+        c.changeVisualShape(tote.body, -1, rgbaColor=[*rng.uniform(0.1, 0.8, 3), 1.0])
+
+
+def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
+    """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
+    from binpick.cell import Cell
+    from binpick.sim import camera
+    from binpick.sim.grasp_truth import GraspLabeller
+
+    rng = np.random.default_rng([spec.seed_offset, index, 7])
+    n = int(rng.integers(spec.min_objects, spec.max_objects + 1))
+    cfg = cfg.model_copy(deep=True)
+    cfg.seed = spec.seed_offset * 100_000 + index
+    cfg.scene.objects = n
+    cfg.scene.object_set = spec.object_set
+    while True:
+        try:
+            cell = Cell(cfg, proposer=None)
+            break
+        except BinpickError:
+            if cfg.scene.objects <= spec.min_objects:
+                raise
+            cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)  # that draw of objects did not fit
+    try:
+        labeller = GraspLabeller(cell.world.client)
+        intr = camera.intrinsics(cfg.camera)
+        rgbs, depths, poses, labels = [], [], [], []
+        for stage in range(STAGES):
+            if stage > 0:
+                gone = rng.choice(len(cell.objects), size=int(len(cell.objects) * rng.uniform(0.3, 0.6)), replace=False)
+                for i in sorted(gone, reverse=True):
+                    cell.world.remove(cell.objects.pop(i).body)
+                cell.world.step(int(1.5 / cell.world.dt))
+            alive = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
+            grasps = labeller.label(alive, [cell.source.body], rng)
+            _recolour(cell, rng)
+            for v in range(VIEWS_PER_STAGE):
+                T_cam = _view_pose(cell, rng, nominal=(v == 0))
+                q = cell._ik(T_cam @ np.linalg.inv(cell._camera_in_tcp()), cell.q_observe)
+                if q is None:
+                    continue
+                cell.robot._init_state(q, cfg.robot.gripper.max_width_m)  # data generation only, never in a run
+                T_cam = pose_matrix(*cell.robot.camera_pose())
+                frame = camera.render(cell.world.client, cfg.camera, T_cam, rng, light=_random_light(rng))
+                view = len(rgbs)
+                rgbs.append(frame.rgb)
+                depths.append(frame.depth_m.astype(np.float16))
+                poses.append(T_cam)
+                labels.append(_labels_in_view(grasps, T_cam, intr, view))
+    finally:
+        cell.close()
+    return dict(
+        rgb=np.stack(rgbs),
+        depth=np.stack(depths),
+        cam_to_world=np.stack(poses).astype(np.float32),
+        K=intr.K.astype(np.float32),
+        labels=np.concatenate(labels),
+        objects=np.int32(cfg.scene.objects),
+    )
+
+
+def write_scene(cfg: Config, spec: DatasetSpec, out: Path, index: int) -> int:
+    """Generate and save one scene atomically; returns the number of labels."""
+    data = generate_scene(cfg, spec, index)
+    tmp = out / f".tmp_{index:05d}_{os.getpid()}.npz"
+    np.savez_compressed(tmp, **data)
+    tmp.replace(scene_path(out, index))
+    return len(data["labels"])
+
+
+def _work(args) -> tuple[int, int]:
+    cfg, spec, out, index = args
+    from binpick.sim.quiet import quiet_stdout
+
+    with quiet_stdout():
+        return index, write_scene(cfg, spec, out, index)
+
+
+def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, workers: int, progress=None) -> dict:
+    """Generate the scenes not yet on disk (resumable) over worker processes."""
+    import multiprocessing as mp
+
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".tmp_*"):
+        stale.unlink()
+    todo = [i for i in range(scenes) if not scene_path(out, i).exists()]
+    done = scenes - len(todo)
+    if progress is not None:
+        progress(done, scenes)
+    if todo:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(max(1, workers)) as pool:
+            for _ in pool.imap_unordered(_work, [(cfg, spec, out, i) for i in todo]):
+                done += 1
+                if progress is not None:
+                    progress(done, scenes)
+    return summarize(out)
+
+
+def load_scenes(root: Path) -> list[Path]:
+    files = sorted(Path(root).glob("scene_*.npz"))
+    if not files:
+        raise BinpickError(f"no scenes in {root}; make some with: binpick dataset --scenes N --out {root}")
+    return files
+
+
+def summarize(root: Path) -> dict:
+    files = load_scenes(root)
+    views = labels = 0
+    for f in files:
+        with np.load(f) as d:
+            views += len(d["rgb"])
+            labels += len(d["labels"])
+    size = sum(f.stat().st_size for f in files)
+    return dict(scenes=len(files), images=views, labels=labels, size_mb=round(size / 1e6, 1))

@@ -1,0 +1,211 @@
+"""Ground-truth top-down grasps from the simulator's own geometry: every object's collision shape and
+pose are known, so grasps are found by ray casting against them rather than from an image.
+
+For each object, grasp centres sit below points of its top surface that can be seen from above. Along
+each of several horizontal closing directions, two rays find where the pads would first touch the
+object. A pair is antipodal when both contact normals lie inside the friction cone of the closing line;
+its score is GraspNet's, 1.1 - mu for the smallest mu in 0.2 ... 1.0 that holds it. The pair's width
+must fit the stroke, and the fingers, palm and the column above the palm must not touch anything in
+the scene, the tote included. Objects that something else rests on are not labelled: they are pinned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+MU_GRID = np.round(np.arange(0.2, 1.01, 0.1), 2)
+YAWS = 8
+SURFACE_STEP_M = 0.008
+POINTS_PER_OBJECT = 24
+DEPTHS_M = (0.02, 0.01)  # grasp centre below the local top surface, where the palm allows
+MIN_DEPTH_M = 0.006  # the pads must overlap at least this much of the object
+RAY_BATCH = 8000
+CLEARANCE_M = 0.002
+OPEN_MARGINS_M = (0.016, 0.03, 0.045)  # openings tried beyond the contacts' distance
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """Boxes around the Franka Hand at a top-down grasp, relative to the TCP, with margins."""
+
+    max_width_m: float = 0.08
+    finger_thick_m: float = 0.012  # along the opening direction
+    finger_width_m: float = 0.022  # across it
+    finger_below_tcp_m: float = 0.009
+    palm_above_tcp_m: float = 0.039
+    palm_size_m: tuple[float, float] = (0.065, 0.205)  # across, along the opening direction
+    column_m: float = 0.12  # free space above the palm for the descent
+
+
+@dataclass
+class TrueGrasp:
+    body: int
+    center: np.ndarray  # world frame, the TCP at the grasp
+    opening: np.ndarray  # unit, horizontal
+    width_m: float  # distance between the two contacts
+    opening_m: float  # how far the fingers open before closing
+    score: float  # 1.1 - mu
+    mu: float
+
+
+class GraspLabeller:
+    def __init__(self, client, hand: HandGeometry = HandGeometry()):
+        self.c, self.hand = client, hand
+        h = hand
+        finger_len = h.finger_below_tcp_m + h.palm_above_tcp_m
+        self.finger_half = np.array([h.finger_thick_m / 2, h.finger_width_m / 2, finger_len / 2])
+        self.palm_half = np.array([h.palm_size_m[1] / 2, h.palm_size_m[0] / 2, h.column_m / 2])
+        self.finger_shape = client.createCollisionShape(p.GEOM_BOX, halfExtents=self.finger_half.tolist())
+        self.palm_shape = client.createCollisionShape(p.GEOM_BOX, halfExtents=self.palm_half.tolist())
+
+    def label(self, objects: list[int], obstacles: list[int], rng: np.random.Generator) -> list[TrueGrasp]:
+        """Valid grasps on every unpinned object, best first per object."""
+        bodies = list(objects) + list(obstacles)
+        aabbs = {b: np.array(self.c.getAABB(b)) for b in bodies}
+        pinned = self._pinned(objects)
+        self._bounds = np.stack([aabbs[b][0] for b in bodies]), np.stack([aabbs[b][1] for b in bodies])
+        # Rays start just above the pile, below anything else in the world (the arm above the tote).
+        self.ceiling_z = max(float(aabbs[b][1][2]) for b in objects) + 0.01
+        out: list[TrueGrasp] = []
+        for body in objects:
+            if body in pinned:
+                continue
+            found = self._object_grasps(body, aabbs, bodies, rng)
+            out += sorted(found, key=lambda g: -g.score)
+        return out
+
+    def _pinned(self, objects: list[int]) -> set[int]:
+        """Objects with another object resting on them (a contact whose normal points down onto them)."""
+        ids = set(objects)
+        pinned = set()
+        for body in objects:
+            for cp in self.c.getContactPoints(bodyA=body):
+                if cp[2] in ids and cp[2] != body and cp[7][2] < -0.7 and cp[9] > 0.05:
+                    pinned.add(body)
+                    break
+        return pinned
+
+    def _surface(self, body: int, aabb: np.ndarray, rng) -> np.ndarray:
+        """Points of the body's top that a ray from straight above reaches first."""
+        lo, hi = aabb
+        xs = np.arange(lo[0] + SURFACE_STEP_M / 2, hi[0], SURFACE_STEP_M)
+        ys = np.arange(lo[1] + SURFACE_STEP_M / 2, hi[1], SURFACE_STEP_M)
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        xy = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        if len(xy) == 0:
+            return np.zeros((0, 3))
+        start = np.column_stack([xy, np.full(len(xy), self.ceiling_z)])
+        end = np.column_stack([xy, np.full(len(xy), lo[2] - 0.01)])
+        hits = self.c.rayTestBatch(start.tolist(), end.tolist())
+        pts = np.array([h[3] for h in hits if h[0] == body and h[4][2] > 0.3])  # faces looking up
+        if len(pts) > POINTS_PER_OBJECT:
+            pts = pts[rng.choice(len(pts), POINTS_PER_OBJECT, replace=False)]
+        return pts.reshape(-1, 3)
+
+    def _object_grasps(self, body: int, aabbs: dict, bodies: list[int], rng) -> list[TrueGrasp]:
+        surface = self._surface(body, aabbs[body], rng)
+        if len(surface) == 0:
+            return []
+        yaw = (np.arange(YAWS) + rng.uniform()) * np.pi / YAWS
+        dirs = np.stack([np.cos(yaw), np.sin(yaw), np.zeros(YAWS)], axis=1)
+        tops = np.repeat(surface, YAWS, axis=0)
+        d = np.tile(dirs, (len(surface), 1))
+        # As deep as the palm allows: it must stay above everything under the hand's footprint.
+        z_palm = self._palm_floor(tops, d) - self.hand.palm_above_tcp_m + CLEARANCE_M
+        found: dict[int, TrueGrasp] = {}
+        for depth in DEPTHS_M:  # deep first; shallower where the fingers would hit the object's flanks
+            z = np.maximum(tops[:, 2] - depth, z_palm)
+            todo = np.flatnonzero((tops[:, 2] - z >= MIN_DEPTH_M) & ~np.isin(np.arange(len(tops)), list(found)))
+            c = np.column_stack([tops[todo, :2], z[todo]])
+            for k, g in zip(todo, self._antipodal(body, c, d[todo], aabbs, bodies)):
+                if g is not None:
+                    found[k] = g
+        return list(found.values())
+
+    def _antipodal(self, body, c, d, aabbs, bodies) -> list[TrueGrasp | None]:
+        if len(c) == 0:
+            return []
+        reach = self.hand.max_width_m / 2 + 0.01
+        a, b = c - reach * d, c + reach * d
+        fwd = self.c.rayTestBatch(a.tolist(), b.tolist())
+        back = self.c.rayTestBatch(b.tolist(), a.tolist())
+        out: list[TrueGrasp | None] = []
+        for i, (h1, h2) in enumerate(zip(fwd, back)):
+            out.append(None)
+            if h1[0] != body or h2[0] != body:
+                continue  # the line misses the object, or a neighbour is in the way of a pad
+            p1, p2, n1, n2 = (np.asarray(v) for v in (h1[3], h2[3], h1[4], h2[4]))
+            width = float(np.linalg.norm(p2 - p1))
+            if not 0.004 < width <= self.hand.max_width_m - OPEN_MARGINS_M[0]:
+                continue
+            axis = (p2 - p1) / width
+            # Friction cone: each pad pushes along the closing line, so its normal must be within atan(mu).
+            cos1, cos2 = float(-n1 @ axis), float(n2 @ axis)
+            if min(cos1, cos2) <= 0.1:
+                continue
+            mu_needed = np.tan(np.arccos(np.clip(min(cos1, cos2), -1, 1)))
+            ok = MU_GRID[MU_GRID >= mu_needed - 1e-9]
+            if len(ok) == 0:
+                continue
+            mu = float(ok[0])
+            centre = (p1 + p2) / 2
+            # The narrowest opening whose fingers descend clear of everything, this object included.
+            opening = next((o for o in self._openings(width) if self._free(centre, d[i], o, aabbs, bodies)), None)
+            if opening is not None:
+                out[-1] = TrueGrasp(body, centre, d[i].copy(), width, opening, round(1.1 - mu, 2), mu)
+        return out
+
+    def _palm_floor(self, tops: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """Highest surface under the palm's footprint at each (point, direction), by rays from above."""
+        h = self.hand
+        s = np.linspace(-0.5, 0.5, 5) * h.palm_size_m[1]
+        t = np.linspace(-0.5, 0.5, 3) * h.palm_size_m[0]
+        perp = np.stack([-dirs[:, 1], dirs[:, 0], np.zeros(len(dirs))], axis=1)
+        grid = tops[:, None, None, :2] + s[None, :, None, None] * dirs[:, None, None, :2]
+        grid = grid + t[None, None, :, None] * perp[:, None, None, :2]
+        xy = grid.reshape(-1, 2)
+        start = np.column_stack([xy, np.full(len(xy), self.ceiling_z)])
+        end = np.column_stack([xy, np.full(len(xy), -1.0)])
+        hits = []
+        for k in range(0, len(xy), RAY_BATCH):
+            hits += self.c.rayTestBatch(start[k : k + RAY_BATCH].tolist(), end[k : k + RAY_BATCH].tolist())
+        z = np.array([hit[3][2] if hit[0] >= 0 else -1.0 for hit in hits])
+        return z.reshape(len(tops), -1).max(axis=1)
+
+    def _openings(self, width: float) -> list[float]:
+        limit = self.hand.max_width_m
+        return sorted({min(width + m, limit) for m in OPEN_MARGINS_M if width + OPEN_MARGINS_M[0] <= limit})
+
+    def _free(self, centre, direction, opening_m, aabbs, bodies) -> bool:
+        """The open hand at this grasp touches nothing: fingers, palm and the column above it."""
+        h = self.hand
+        o = opening_m / 2 + h.finger_thick_m / 2
+        opening = direction
+        yaw = float(np.arctan2(opening[1], opening[0]))
+        quat = p.getQuaternionFromEuler([0, 0, yaw])
+        z_finger = centre[2] - h.finger_below_tcp_m + self.finger_half[2]
+        boxes = [
+            (self.finger_shape, centre + o * opening, z_finger, self.finger_half),
+            (self.finger_shape, centre - o * opening, z_finger, self.finger_half),
+            (self.palm_shape, centre, centre[2] + h.palm_above_tcp_m + self.palm_half[2], self.palm_half),
+        ]
+        lo, hi = self._bounds
+        for shape, pos, z, half in boxes:
+            where = np.array([pos[0], pos[1], z])
+            r = float(np.linalg.norm(half)) + CLEARANCE_M
+            near = np.flatnonzero(np.all((where + r >= lo) & (where - r <= hi), axis=1))
+            for other in (bodies[k] for k in near):
+                hits = self.c.getClosestPoints(
+                    bodyA=other,
+                    bodyB=-1,
+                    distance=CLEARANCE_M,
+                    collisionShapeB=shape,
+                    collisionShapePositionB=where.tolist(),
+                    collisionShapeOrientationB=quat,
+                )
+                if hits:
+                    return False
+        return True
