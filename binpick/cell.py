@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.config import Config
+from binpick.config import Config, perception_budget_s
 from binpick.errors import BinpickError
 from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
@@ -224,7 +224,7 @@ class Cell:
         grasps = self.proposer(req)
         measured = time.perf_counter() - t0
         self.event.perception_measured_s += measured
-        self._charge(measured, self.cfg.compute.perception_budget_s, "perception")
+        self._charge(measured, perception_budget_s(self.cfg), "perception")
         return grasps
 
     def _near_failure(self, point) -> bool:
@@ -394,7 +394,7 @@ class Cell:
         motion = sum(plan(a, b, lim).duration_s for a, b, lim in legs)
         stroke = 0.02  # close the last 2 cm onto the object, open 2 cm to let go
         gripper = 2 * (stroke / g.speed_mps) + g.settle_s
-        compute = self.cfg.camera.frame_latency_s + self.cfg.compute.perception_budget_s
+        compute = self.cfg.camera.frame_latency_s + perception_budget_s(self.cfg)
         compute += self.cfg.compute.planning_budget_s
         return motion + gripper + compute
 

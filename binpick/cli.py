@@ -45,7 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--objects", type=_positive_int, help="objects in the pile (default 30)")
     run.add_argument("--seed", type=_int, help="random seed for the scene and planning (default 0)")
-    run.add_argument("--proposer", help="grasp proposer: analytic (default from the config)")
+    run.add_argument("--proposer", help="grasp proposer: graspvdn (default) or analytic")
+    run.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="GraspVDN input (default rgbd)")
+    run.add_argument("--checkpoint", type=Path, help="GraspVDN weights to use instead of the shipped ones")
     run.add_argument("--object-set", help="random, random_train, random_test, procedural, or a directory of meshes")
     run.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
@@ -70,6 +72,31 @@ def build_parser() -> argparse.ArgumentParser:
     ds.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
     ds.add_argument("--config", type=Path, help="cell YAML config (camera, totes, scene physics)")
     ds.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    tr = sub.add_parser(
+        "train",
+        help="train GraspVDN on scenes from binpick dataset",
+        description="Train GraspVDN (Eq. 9 loss, Adam with LR steps, random rotation+scale augmentation) and "
+        "report the accuracy metric (Eq. 17-18) on the validation scenes every epoch. Writes <out>/best.pt and "
+        "<out>/last.pt; rerunning the same command resumes from last.pt.",
+    )
+    tr.add_argument("--data", type=Path, required=True, help="training scenes (binpick dataset --out)")
+    tr.add_argument("--val", type=Path, required=True, help="validation scenes (held-out objects)")
+    tr.add_argument("--out", type=Path, required=True, help="checkpoint directory")
+    tr.add_argument("--config", type=Path, help="training YAML (default configs/train_cpu.yaml)")
+    tr.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="input modality (overrides the config)")
+    tr.add_argument("--epochs", type=_positive_int, help="epochs (overrides the config)")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    tr.add_argument("--export", type=Path, help="also write the best weights in fp16 to this path")
+    ev = sub.add_parser(
+        "evaluate",
+        help="report GraspVDN's accuracy A and mean error E (Eq. 17-18) on held-out scenes",
+        description="Run a GraspVDN checkpoint on every view of held-out scenes and report the accuracy A "
+        "(share of images with E below T_E) and the mean total error E of Eq. 17.",
+    )
+    ev.add_argument("--data", type=Path, required=True, help="test scenes (binpick dataset --out)")
+    ev.add_argument("--checkpoint", type=Path, help="weights (default: the shipped ones for --modality)")
+    ev.add_argument("--modality", choices=("rgb", "depth", "rgbd"), default="rgbd", help="shipped weights to use")
+    ev.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     return parser
 
 
@@ -83,7 +110,56 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    return {"run": _episode, "dataset": _dataset}[args.command](args)
+    return {"run": _episode, "dataset": _dataset, "train": _train, "evaluate": _evaluate}[args.command](args)
+
+
+def _train(args) -> int:
+    from binpick.dataset import load_scenes
+    from binpick.display import TaskProgress
+    from binpick.perception.graspvdn.train import export_fp16, load_train_config, train
+
+    fields = {"model.modality": args.modality, "epochs": args.epochs}
+    cfg = load_train_config(args.config, args.set, fields)
+    train_files, val_files = load_scenes(args.data), load_scenes(args.val)
+    bar = TaskProgress("training")
+    stop = {"now": False}
+    try:
+        train(
+            train_files,
+            val_files,
+            args.out,
+            cfg,
+            progress=bar,
+            log=bar.progress.console.print,
+            should_stop=lambda: stop["now"],
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"interrupted; {args.out / 'last.pt'} holds the last finished epoch; rerun to resume", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    if args.export:
+        size = export_fp16(args.out / "best.pt", args.export)
+        print(f"exported {args.export} ({size / 1e6:.1f} MB)")
+    return 0
+
+
+def _evaluate(args) -> int:
+    import json
+
+    from binpick.dataset import load_scenes
+    from binpick.perception.graspvdn.train import evaluate_checkpoint
+
+    result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data))
+    print(
+        f"{result['images']} images from {result['scenes']} scenes: accuracy A = {result['accuracy']:.3f} "
+        f"(E < {result['threshold']}), mean E = {result['mean_error']:.3f}, "
+        f"{result['ms_per_image']:.0f} ms per image"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0
 
 
 def _dataset(args) -> int:
@@ -116,6 +192,8 @@ def _episode(args) -> int:
         "seed": args.seed,
         "perception.proposer": args.proposer,
         "scene.object_set": args.object_set,
+        "perception.modality": args.modality,
+        "perception.checkpoint": str(args.checkpoint) if args.checkpoint else None,
     }
     cfg = load_config(args.config, args.set, fields)
     show = None

@@ -113,8 +113,18 @@ class SceneConfig(Strict):
 
 
 class PerceptionConfig(Strict):
-    proposer: str = Field("analytic", description="Registered grasp proposer.")
+    proposer: str = Field("graspvdn", description="Registered grasp proposer: graspvdn or analytic.")
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
+    modality: Literal["rgb", "depth", "rgbd"] = Field("rgbd", description="GraspVDN input; picks the shipped weights.")
+    checkpoint: str | None = Field(None, description="GraspVDN weights of your own instead of the shipped ones.")
+    width: Literal["paper", "depth"] = Field(
+        "depth",
+        description="GraspVDN width and depth: paper = open fully, fixed depth (Eq. 10's w at half the maximum "
+        "opening); depth = from the depth profile along the opening line.",
+    )
+    approach: Literal["axis", "ray"] = Field(
+        "axis", description="GraspVDN approach: the optical axis, or the ray to the grasp point (Eq. 15)."
+    )
 
 
 class ComputeConfig(Strict):
@@ -125,14 +135,25 @@ class ComputeConfig(Strict):
         description="budget: charge max(budget, measured compute), so runs reproduce unless compute overruns; "
         "measured: charge the measured compute alone (MPPH then varies with the machine and its load).",
     )
-    perception_budget_s: float = Field(
-        0.3,
+    perception_budget_s: float | None = Field(
+        None,
         ge=0,
-        description="Slot charged per perception call in budget mode; the analytic proposer needs ~0.2 s here.",
+        description="Slot charged per perception call in budget mode; unset takes the proposer's own "
+        "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
     )
     planning_budget_s: float = Field(
         0.2, ge=0, description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s."
     )
+
+
+PERCEPTION_BUDGET_S = {"analytic": 0.3, "graspvdn": 0.1}
+DEFAULT_PERCEPTION_BUDGET_S = 0.3
+
+
+def perception_budget_s(cfg: Config) -> float:
+    if cfg.compute.perception_budget_s is not None:
+        return cfg.compute.perception_budget_s
+    return PERCEPTION_BUDGET_S.get(cfg.perception.proposer, DEFAULT_PERCEPTION_BUDGET_S)
 
 
 class MotionConfig(Strict):
@@ -217,7 +238,11 @@ def _merge(base: dict, update: dict) -> dict:
 
 def load_config(path: str | Path | None = None, overrides: list[str] = (), fields: dict | None = None) -> Config:
     """Load YAML (default configs/cell_default.yaml), apply `--set` overrides, then dotted `fields`."""
-    path = Path(path) if path else DEFAULT_CONFIG
+    return load_yaml_model(Config, Path(path) if path else DEFAULT_CONFIG, overrides, fields)
+
+
+def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict | None = None):
+    """A typed config from defaults <- YAML <- `--set key=value` <- dotted CLI fields; one-line errors."""
     if not path.is_file():
         raise BinpickError(f"config file not found: {path}")
     try:
@@ -226,14 +251,14 @@ def load_config(path: str | Path | None = None, overrides: list[str] = (), field
         raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
         raise BinpickError(f"{path}: expected a mapping of config sections at the top level")
-    data = _merge(Config().model_dump(mode="json"), data)  # partial sections keep their defaults
+    data = _merge(cls().model_dump(mode="json"), data)  # partial sections keep their defaults
     for item in overrides:
         apply_override(data, item)
     for dotted, value in (fields or {}).items():
         if value is not None:
             set_path(data, dotted, value)
     try:
-        return Config.model_validate(data)
+        return cls.model_validate(data)
     except ValidationError as exc:
         source = f"{path} with --set overrides" if overrides else str(path)
         raise BinpickError(_format_error(exc, source)) from None

@@ -20,8 +20,8 @@ from binpick.config import Config
 from binpick.errors import BinpickError
 from binpick.geometry import pose_matrix, project, transform
 
-VIEWS_PER_STAGE = 3
-STAGES = 2
+VIEWS_PER_STAGE = 4
+STAGES = 3
 MAX_TILT_RAD = 0.12  # within Eq. 1's 0.15 rad of the optical axis, so top-down labels stay valid
 APPROACH_MAX_RAD = 0.15  # Eq. 1
 LABEL_COLUMNS = ("view", "u", "v", "du", "dv", "score", "body", "depth_m", "width_m", "opening_m")
@@ -118,7 +118,9 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
         rgbs, depths, poses, labels = [], [], [], []
         for stage in range(STAGES):
             if stage > 0:
-                gone = rng.choice(len(cell.objects), size=int(len(cell.objects) * rng.uniform(0.3, 0.6)), replace=False)
+                gone = rng.choice(
+                    len(cell.objects), size=int(len(cell.objects) * rng.uniform(0.25, 0.5)), replace=False
+                )
                 for i in sorted(gone, reverse=True):
                     cell.world.remove(cell.objects.pop(i).body)
                 cell.world.step(int(1.5 / cell.world.dt))
@@ -204,3 +206,44 @@ def summarize(root: Path) -> dict:
             labels += len(d["labels"])
     size = sum(f.stat().st_size for f in files)
     return dict(scenes=len(files), images=views, labels=labels, size_mb=round(size / 1e6, 1))
+
+
+class LabelOracle:
+    """A proposer that returns the labeller's ground-truth grasps for the live scene, to check by
+    executing them that a labelled grasp is one the cell can pick. It reads the simulator, so it is a
+    measuring instrument, not a perception method."""
+
+    def __init__(self):
+        self.cell = None
+
+    def __call__(self, req):
+        from binpick.perception.grasp import Grasp, top_down_rotation
+        from binpick.sim.grasp_truth import GraspLabeller
+
+        cell = self.cell
+        alive = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
+        truth = GraspLabeller(cell.world.client).label(alive, [cell.source.body], np.random.default_rng(0))
+        truth.sort(key=lambda g: -g.score)
+        return [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
+
+
+def verify_labels(cfg: Config, seeds: list[int]) -> dict:
+    """Execute the labelled grasps in full cell episodes; the share that succeed is the agreement."""
+    from binpick.cell import Cell
+
+    attempts = successes = 0
+    cfg = cfg.model_copy(deep=True)
+    cfg.compute.clock = "measured"  # the oracle's ray casting is not perception time
+    for seed in seeds:
+        cfg.seed = seed
+        oracle = LabelOracle()
+        cell = Cell(cfg, proposer=oracle)
+        oracle.cell = cell
+        try:
+            cell.run()
+            executed = [e for e in cell.metrics.events if e.grasp is not None]
+            attempts += len(executed)
+            successes += sum(e.outcome == "success" for e in executed)
+        finally:
+            cell.close()
+    return dict(seeds=list(seeds), executed=attempts, succeeded=successes, agreement=successes / max(attempts, 1))

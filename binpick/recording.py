@@ -65,6 +65,19 @@ def _gripper_lines(grasp) -> list[np.ndarray]:
     ]
 
 
+def _false_colour(heat: np.ndarray) -> np.ndarray:
+    import cv2
+
+    img = cv2.applyColorMap(np.clip(heat * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_JET)
+    return img[..., ::-1].copy()
+
+
+def _vector_colour(scalar: np.ndarray) -> np.ndarray:
+    """The two scalarmap channels as red and green, zero (no vector) as mid grey."""
+    rg = np.clip((scalar + 1) * 127.5, 0, 255).astype(np.uint8)
+    return np.stack([rg[0], rg[1], np.full_like(rg[0], 128)], axis=-1)
+
+
 class RerunRecorder:
     """Writes one .rrd file per episode, with a default blueprint."""
 
@@ -85,7 +98,11 @@ class RerunRecorder:
             rrb.Horizontal(
                 rrb.Spatial3DView(origin="world", name="Cell"),
                 rrb.Vertical(
-                    rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
+                    rrb.Horizontal(
+                        rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
+                        rrb.Spatial2DView(origin="perception/heatmap", name="GraspVDN heatmap"),
+                        rrb.Spatial2DView(origin="perception/scalarmap", name="GraspVDN scalarmap"),
+                    ),
                     rrb.TimeSeriesView(origin="metrics", name="MPPH and success rate"),
                     rrb.TextLogView(origin="picks", name="Picks"),
                 ),
@@ -184,6 +201,11 @@ class RerunRecorder:
         rec.log(
             "world/camera/image/grasps", rr.LineStrips2D(strips, colors=colors) if strips else rr.Clear(recursive=False)
         )
+        maps = getattr(cell.proposer, "last_maps", None)
+        if maps is not None:
+            heat, scalar = maps
+            rec.log("perception/heatmap", rr.Image(_false_colour(heat)))
+            rec.log("perception/scalarmap", rr.Image(_vector_colour(scalar)))
         if chosen is not None:
             rec.log("world/grasp", rr.LineStrips3D(_gripper_lines(chosen), colors=[[255, 220, 0]], radii=0.003))
         else:

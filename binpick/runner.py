@@ -25,9 +25,14 @@ def default_out_dir() -> Path:
 
 
 def make_proposer_from(cfg: Config):
-    import binpick.perception.analytic  # noqa: F401  (registers the proposer)
+    import binpick.perception.analytic  # noqa: F401  (registers the proposers)
 
-    return make_proposer(cfg.perception.proposer)
+    p = cfg.perception
+    if p.proposer == "graspvdn":
+        import binpick.perception.graspvdn.proposer  # noqa: F401  (torch loads only when it is used)
+    elif p.checkpoint:
+        raise BinpickError("--checkpoint applies to the graspvdn proposer only")
+    return make_proposer(p.proposer, checkpoint=p.checkpoint, modality=p.modality, width=p.width, approach=p.approach)
 
 
 class _StopFlag:

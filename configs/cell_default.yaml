@@ -5,6 +5,7 @@ scene:
   objects: 30
   object_set: random
 perception:
-  proposer: analytic
+  proposer: graspvdn
+  modality: rgbd
 motion:
   speed_frac: 1.0

@@ -1,0 +1,227 @@
+"""Training GraspVDN on scenes from `binpick dataset`: Eq. 9's loss, Adam with LR steps, the random
+affine augmentation, and the accuracy metric (Eq. 17-18) on a validation split every epoch.
+
+Checkpoints carry the model and training configs, the optimiser state and the history, so training
+resumes from `last.pt` and any checkpoint loads into the network it fits.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from binpick.errors import BinpickError
+from binpick.perception.graspvdn import decode
+from binpick.perception.graspvdn.inputs import normalise, warp
+from binpick.perception.graspvdn.labels import VectorLabel, compose, random_affine, resize_matrix, targets
+from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
+
+FORMAT = "binpick-graspvdn-1"
+
+
+class TrainConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    model: ModelConfig = ModelConfig()
+    epochs: int = Field(30, ge=1, description="zeta in Eq. 9.")
+    batch_size: int = Field(16, ge=1)
+    lr: float = Field(1e-3, gt=0, description="Base learning rate (the paper's).")
+    lr_steps: tuple[float, float] = Field(
+        (0.8, 0.9), description="Epoch fractions where LR drops 10x (160/200, 180/200)."
+    )
+    omega: float = Field(1.0, ge=0, description="omega in Eq. 9.")
+    sigma_px: float = Field(
+        2.0, gt=0, description="Gaussian sigma in output pixels (Eq. 4); the paper uses 5 on 96x96."
+    )
+    max_rotation_rad: float = Field(np.pi, ge=0, description="Augmentation: rotation range of T.")
+    scale_range: tuple[float, float] = Field((0.85, 1.15), description="Augmentation: scale range of T.")
+    threads: int = Field(0, ge=0, description="torch threads; 0 leaves torch's default.")
+    seed: int = 0
+
+
+class SceneImages:
+    """Every view of every scene in a directory, normalised for one modality, with its vector labels."""
+
+    def __init__(self, files: list[Path], modality: str):
+        self.inputs, self.labels = [], []
+        for f in files:
+            try:
+                with np.load(f) as d:
+                    rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
+            except Exception as exc:
+                raise BinpickError(f"cannot read scene {f}: {exc}") from None
+            for v in range(len(rgb)):
+                self.inputs.append(normalise(rgb[v], depth[v], modality))
+                rows = lab[lab[:, 0] == v]
+                self.labels.append([VectorLabel(r[1], r[2], r[3], r[4], r[5], int(r[6])) for r in rows])
+        self.image_hw = self.inputs[0].shape[:2] if self.inputs else (0, 0)
+
+    def __len__(self) -> int:
+        return len(self.inputs)
+
+    def sample(self, i: int, cfg: TrainConfig, rng: np.random.Generator | None):
+        """Input, H, S and m* for image i; with an rng, through a random T (Eq. 5)."""
+        m = cfg.model
+        affine = resize_matrix(self.image_hw, m.input_hw)
+        if rng is not None:
+            affine = compose(random_affine(rng, m.input_hw, cfg.max_rotation_rad, cfg.scale_range), affine)
+        x = warp(self.inputs[i], affine, m.input_hw)
+        heat, scalar, centres = targets(self.labels[i], affine, m.shrink, m.output_hw, cfg.sigma_px)
+        return x, heat[None], scalar, centres
+
+
+def loss_fn(heat_hat, scalar_hat, heat, scalar, epoch: int, cfg: TrainConfig) -> torch.Tensor:
+    """Eq. 9: L = MSE(H) + omega * (epoch / zeta) * MSE(S)."""
+    mse = torch.nn.functional.mse_loss
+    return mse(heat_hat, heat) + cfg.omega * (epoch / cfg.epochs) * mse(scalar_hat, scalar)
+
+
+def _batch(data: SceneImages, idx, cfg: TrainConfig, rng):
+    items = [data.sample(i, cfg, rng) for i in idx]
+    x, h, s = (torch.from_numpy(np.stack([it[k] for it in items])) for k in range(3))
+    return x, h, s, [it[3] for it in items]
+
+
+def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig) -> dict:
+    """Validation loss at the final epoch's weighting, and accuracy A and mean E (Eq. 17-18)."""
+    model.eval()
+    errors, losses = [], []
+    with torch.no_grad():
+        for start in range(0, len(data), cfg.batch_size):
+            idx = range(start, min(start + cfg.batch_size, len(data)))
+            x, h, s, centres = _batch(data, idx, cfg, None)
+            hh, ss = model(x)
+            losses.append(float(loss_fn(hh, ss, h, s, cfg.epochs, cfg)) * len(idx))
+            for b in range(len(idx)):
+                found = decode.peaks(hh[b, 0].numpy(), ss[b].numpy())
+                pred = np.array([(p.x, p.y) for p in found]).reshape(-1, 2)
+                errors.append(decode.total_error(centres[b], pred, cfg.model.output_hw))
+    model.train()
+    return dict(
+        loss=sum(losses) / max(len(data), 1),
+        accuracy=decode.accuracy(errors),
+        mean_error=float(np.mean(errors)) if errors else float("nan"),
+    )
+
+
+def save(path: Path, model, cfg: TrainConfig, **extra) -> None:
+    state = dict(format=FORMAT, model_config=cfg.model.model_dump(), train_config=cfg.model_dump(), **extra)
+    state["state_dict"] = model.state_dict()
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)
+
+
+def export_fp16(src: Path, dst: Path) -> int:
+    """The shipped form: weights in fp16 plus the configs and history; returns its size in bytes."""
+    ck = torch.load(src, map_location="cpu", weights_only=False)
+    keep = {k: ck[k] for k in ("format", "model_config", "train_config", "history", "epoch") if k in ck}
+    keep["state_dict"] = {k: (v.half() if v.is_floating_point() else v) for k, v in ck["state_dict"].items()}
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(keep, dst)
+    return dst.stat().st_size
+
+
+def train(train_files, val_files, out: Path, cfg: TrainConfig, progress=None, log=print, should_stop=None) -> dict:
+    """Train, validating every epoch; resumes from out/last.pt when it exists. Returns the history."""
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    data, val = SceneImages(train_files, cfg.model.modality), SceneImages(val_files, cfg.model.modality)
+    log(f"loaded {len(data)} train and {len(val)} val images in {time.perf_counter() - t0:.0f} s")
+    model = GraspVDN(cfg.model)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    steps = [int(f * cfg.epochs) for f in cfg.lr_steps]
+    sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=steps, gamma=0.1)
+    history, start, best = [], 0, -1.0
+    last = out / "last.pt"
+    if last.exists():
+        ck = torch.load(last, map_location="cpu", weights_only=False)
+        if ck.get("model_config") != cfg.model.model_dump():
+            raise BinpickError(f"{last} was trained with another model config; use a new --out")
+        model.load_state_dict(ck["state_dict"])
+        opt.load_state_dict(ck["optimizer"])
+        sched.load_state_dict(ck["scheduler"])
+        history, start, best = ck["history"], ck["epoch"] + 1, ck.get("best_accuracy", -1.0)
+        log(f"resumed from {last} at epoch {start}")
+    rng = np.random.default_rng([cfg.seed, start])
+    per_epoch = (len(data) + cfg.batch_size - 1) // cfg.batch_size
+    for epoch in range(start, cfg.epochs):
+        t_ep = time.perf_counter()
+        order = rng.permutation(len(data))
+        total = 0.0
+        for k in range(per_epoch):
+            x, h, s, _ = _batch(data, order[k * cfg.batch_size : (k + 1) * cfg.batch_size], cfg, rng)
+            hh, ss = model(x)
+            loss = loss_fn(hh, ss, h, s, epoch, cfg)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach())
+            if progress is not None:
+                progress(
+                    epoch * per_epoch + k + 1, cfg.epochs * per_epoch, f"epoch {epoch + 1} loss {total / (k + 1):.4f}"
+                )
+            if should_stop is not None and should_stop():
+                return history
+        sched.step()
+        metrics = evaluate(model, val, cfg)
+        row = dict(epoch=epoch, train_loss=total / per_epoch, seconds=time.perf_counter() - t_ep, **metrics)
+        history.append(row)
+        log(
+            f"epoch {epoch + 1}/{cfg.epochs}: train loss {row['train_loss']:.4f}, val loss {metrics['loss']:.4f}, "
+            f"A {metrics['accuracy']:.3f}, mean E {metrics['mean_error']:.3f} ({row['seconds']:.0f} s)"
+        )
+        if metrics["accuracy"] >= best:
+            best = metrics["accuracy"]
+            save(out / "best.pt", model, cfg, history=history, epoch=epoch, best_accuracy=best)
+        save(
+            last,
+            model,
+            cfg,
+            history=history,
+            epoch=epoch,
+            best_accuracy=best,
+            optimizer=opt.state_dict(),
+            scheduler=sched.state_dict(),
+        )
+    return history
+
+
+DEFAULT_TRAIN_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "train_cpu.yaml"
+
+
+def load_train_config(path=None, overrides=(), fields=None) -> TrainConfig:
+    from binpick.config import load_yaml_model
+
+    return load_yaml_model(TrainConfig, Path(path) if path else DEFAULT_TRAIN_CONFIG, overrides, fields)
+
+
+def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
+    """Accuracy A and mean E (Eq. 17-18) of a checkpoint on held-out scenes, at its training's sigma."""
+    from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint
+
+    path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
+    model = load_model(path, None if checkpoint else modality)
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    cfg = TrainConfig(**ck.get("train_config", {"model": model.cfg.model_dump()}))
+    data = SceneImages(files, model.cfg.modality)
+    t0 = time.perf_counter()
+    result = evaluate(model, data, cfg)
+    seconds = time.perf_counter() - t0
+    return dict(
+        checkpoint=str(path),
+        modality=model.cfg.modality,
+        scenes=len(files),
+        images=len(data),
+        accuracy=result["accuracy"],
+        mean_error=result["mean_error"],
+        threshold=decode.ACCURACY_THRESHOLD,
+        ms_per_image=1e3 * seconds / max(len(data), 1),
+    )

@@ -1,0 +1,62 @@
+"""Ground-truth grasps from the simulator's geometry: antipodal, within the stroke, collision free."""
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from binpick.config import Config
+from binpick.sim.grasp_truth import MU_GRID, GraspLabeller
+from binpick.sim.world import World
+
+
+@pytest.fixture
+def world():
+    cfg = Config()
+    w = World(cfg.physics)
+    tote = w.add_tote(cfg.source)
+    yield w, tote
+    w.close()
+
+
+def _box(world, half, pos, yaw=0.0):
+    c = world.client
+    col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+    return c.createMultiBody(0.1, col, basePosition=pos, baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]))
+
+
+def test_a_lone_box_is_grasped_across_its_narrow_side(world):
+    w, tote = world
+    body = _box(w, [0.02, 0.05, 0.03], [0.52, 0.0, 0.03])
+    w.step(60)
+    grasps = GraspLabeller(w.client).label([body], [tote.body], np.random.default_rng(0))
+    assert grasps, "a 4 cm wide box must be graspable"
+    for g in grasps:
+        # Closing on the two long faces (the 10 cm side does not fit), within the widest cone, mu = 1.
+        assert abs(g.opening[0]) >= np.cos(np.pi / 4) - 1e-6
+        assert g.width_m == pytest.approx(0.04 / abs(g.opening[0]), abs=0.002)
+        # Flat faces: the cone needs mu >= tan of the closing line's angle to the normal (within 11 degrees).
+        angle = np.arccos(abs(g.opening[0]))
+        assert g.mu == MU_GRID[MU_GRID >= np.tan(angle) - 1e-9][0]
+        assert g.score == pytest.approx(1.1 - g.mu)
+        assert g.opening_m >= g.width_m + 0.015
+        assert 0.03 < g.center[2] < 0.06 - 0.005  # below the top, pads overlapping it
+
+
+def test_a_neighbour_in_the_fingers_path_removes_those_grasps(world):
+    w, tote = world
+    body = _box(w, [0.02, 0.02, 0.03], [0.52, 0.0, 0.03])
+    free = GraspLabeller(w.client).label([body], [tote.body], np.random.default_rng(0))
+    along_x = [g for g in free if abs(g.opening[0]) > 0.95]
+    assert along_x
+    wall = _box(w, [0.005, 0.05, 0.04], [0.52 + 0.02 + 0.012, 0.0, 0.04])  # 7 mm from the +x face
+    blocked = GraspLabeller(w.client).label([body, wall], [tote.body], np.random.default_rng(0))
+    assert not [g for g in blocked if g.body == body and abs(g.opening[0]) > 0.95]
+    assert [g for g in blocked if g.body == body and abs(g.opening[1]) > 0.95]  # across y is still free
+
+
+def test_an_object_with_another_resting_on_it_is_pinned(world):
+    w, tote = world
+    low = _box(w, [0.03, 0.03, 0.02], [0.52, 0.0, 0.02])
+    top = _box(w, [0.02, 0.02, 0.02], [0.52, 0.0, 0.065])
+    w.step(120)
+    assert GraspLabeller(w.client)._pinned([low, top]) == {low}
