@@ -140,8 +140,13 @@ def _train(args) -> int:
     finally:
         bar.close()
     if args.export:
-        size = export_fp16(args.out / "best.pt", args.export)
-        print(f"exported {args.export} ({size / 1e6:.1f} MB)")
+        from binpick.perception.graspvdn.proposer import load_model
+        from binpick.perception.graspvdn.train import SceneImages, calibrate_threshold
+
+        best = load_model(args.out / "best.pt")
+        threshold, acc = calibrate_threshold(best, SceneImages(val_files, cfg.model.modality), cfg)
+        size = export_fp16(args.out / "best.pt", args.export, threshold)
+        print(f"exported {args.export} ({size / 1e6:.1f} MB), peak threshold {threshold} (val A {acc:.3f})")
     return 0
 
 

@@ -173,6 +173,9 @@ def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, worker
     """Generate the scenes not yet on disk (resumable) over worker processes."""
     import multiprocessing as mp
 
+    from binpick.sim.objects import list_object_set
+
+    list_object_set(spec.object_set)  # a bad set fails here, in one line, not inside a worker
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".tmp_*"):
         stale.unlink()
@@ -201,9 +204,14 @@ def summarize(root: Path) -> dict:
     files = load_scenes(root)
     views = labels = 0
     for f in files:
-        with np.load(f) as d:
-            views += len(d["rgb"])
-            labels += len(d["labels"])
+        try:
+            with np.load(f) as d:
+                views += len(d["rgb"])
+                labels += len(d["labels"])
+        except Exception as exc:
+            raise BinpickError(
+                f"cannot read scene {f} ({type(exc).__name__}); delete it and rerun to regenerate"
+            ) from None
     size = sum(f.stat().st_size for f in files)
     return dict(scenes=len(files), images=views, labels=labels, size_mb=round(size / 1e6, 1))
 

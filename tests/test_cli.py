@@ -23,10 +23,23 @@ def _run(*args, timeout=120):
         (["run", "--set", "scene.bogus=1"], "unknown config key 'scene.bogus'"),
         (["run", "--set", "source.center_m=[1.6,0,0]", "--no-record"], "cannot reach"),
         (["run", "--proposer", "magic", "--objects", "2", "--no-record"], "unknown proposer 'magic'"),
+        (["run", "--checkpoint", "/no/such.pt", "--objects", "2", "--no-record"], "does not exist"),
+        (["run", "--proposer", "analytic", "--checkpoint", "x.pt", "--no-record"], "graspvdn proposer only"),
+        (["run", "--modality", "thermal"], "invalid choice"),
         (["fly"], "invalid choice"),
+        (["dataset", "--scenes", "0", "--out", "OUT"], "must be at least 1"),
+        (["dataset", "--scenes", "1", "--out", "OUT", "--object-set", "/no/such/dir"], "neither a built-in set"),
+        (["dataset", "--scenes", "1", "--out", "OUT", "--min-objects", "9", "--max-objects", "3"], "must not exceed"),
+        (["train", "--data", "/no/such/dir", "--val", "/no/such/dir", "--out", "OUT"], "no scenes in"),
+        (["train", "--data", "OUT", "--val", "OUT", "--out", "OUT", "--set", "bogus=1"], "unknown config key"),
+        (["evaluate", "--data", "/no/such/dir"], "no scenes in"),
+        (["evaluate", "--data", "OUT", "--checkpoint", "JUNK"], "not a readable torch file"),
     ],
 )
 def test_bad_input_is_one_line(args, message, tmp_path):
+    (tmp_path / "junk.pt").write_bytes(b"junk")
+    (tmp_path / "scene_00000.npz").write_bytes(b"junk")
+    args = [str(tmp_path) if a == "OUT" else str(tmp_path / "junk.pt") if a == "JUNK" else a for a in args]
     result = _run(*args, "--out", str(tmp_path)) if args[0] == "run" else _run(*args)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr

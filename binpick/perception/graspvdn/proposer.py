@@ -65,6 +65,7 @@ def load_model(path: Path, modality: str | None = None) -> GraspVDN:
     except RuntimeError as exc:
         first = str(exc).splitlines()[0]
         raise BinpickError(f"checkpoint {path} does not fit its model config: {first}") from None
+    model.meta = {k: ck[k] for k in ("peak_threshold", "train_config", "epoch") if k in ck}
     return model.eval()
 
 
@@ -85,7 +86,9 @@ class GraspVDNProposer:
             raise BinpickError(f"no shipped GraspVDN checkpoint for {modality} input; pass --checkpoint PATH")
         self.model = load_model(path, modality if not checkpoint else None)
         self.cfg = self.model.cfg
-        self.width_mode, self.approach, self.threshold = width, approach, threshold
+        self.width_mode, self.approach = width, approach
+        # The peak threshold calibrated on the validation split when the checkpoint was exported.
+        self.threshold = threshold or self.model.meta.get("peak_threshold", decode.PEAK_THRESHOLD)
         if threads:
             torch.set_num_threads(threads)
         self.last_maps: tuple[np.ndarray, np.ndarray] | None = None

@@ -86,8 +86,9 @@ def _batch(data: SceneImages, idx, cfg: TrainConfig, rng):
     return x, h, s, [it[3] for it in items]
 
 
-def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig) -> dict:
+def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig, threshold: float | None = None) -> dict:
     """Validation loss at the final epoch's weighting, and accuracy A and mean E (Eq. 17-18)."""
+    threshold = threshold or getattr(model, "meta", {}).get("peak_threshold", decode.PEAK_THRESHOLD)
     model.eval()
     errors, losses = [], []
     with torch.no_grad():
@@ -97,7 +98,7 @@ def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig) -> dict:
             hh, ss = model(x)
             losses.append(float(loss_fn(hh, ss, h, s, cfg.epochs, cfg)) * len(idx))
             for b in range(len(idx)):
-                found = decode.peaks(hh[b, 0].numpy(), ss[b].numpy())
+                found = decode.peaks(hh[b, 0].numpy(), ss[b].numpy(), threshold)
                 pred = np.array([(p.x, p.y) for p in found]).reshape(-1, 2)
                 errors.append(decode.total_error(centres[b], pred, cfg.model.output_hw))
     model.train()
@@ -116,10 +117,22 @@ def save(path: Path, model, cfg: TrainConfig, **extra) -> None:
     tmp.replace(path)
 
 
-def export_fp16(src: Path, dst: Path) -> int:
+def calibrate_threshold(model: GraspVDN, data: SceneImages, cfg: TrainConfig) -> tuple[float, float]:
+    """The heatmap peak threshold with the best accuracy A on held-out images, and that accuracy."""
+    best = (decode.PEAK_THRESHOLD, -1.0)
+    for t in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5):
+        a = evaluate(model, data, cfg, threshold=t)["accuracy"]
+        if a > best[1]:
+            best = (t, a)
+    return best
+
+
+def export_fp16(src: Path, dst: Path, peak_threshold: float | None = None) -> int:
     """The shipped form: weights in fp16 plus the configs and history; returns its size in bytes."""
     ck = torch.load(src, map_location="cpu", weights_only=False)
     keep = {k: ck[k] for k in ("format", "model_config", "train_config", "history", "epoch") if k in ck}
+    if peak_threshold is not None:
+        keep["peak_threshold"] = peak_threshold
     keep["state_dict"] = {k: (v.half() if v.is_floating_point() else v) for k, v in ck["state_dict"].items()}
     dst.parent.mkdir(parents=True, exist_ok=True)
     torch.save(keep, dst)

@@ -1,0 +1,83 @@
+"""Perception latency per image: GraspVDN (every shipped modality) beside the analytic proposer, on the
+same wrist-camera frames of 30-object piles, in one run.
+
+    .venv/bin/python benchmarks/perception_latency.py [--scenes 3] [--repeats 5] [--threads 2] [--device cpu]
+
+Each proposer sees every frame `repeats` times after one warm-up call; the median time per call is
+reported, with its ratio to the analytic baseline. `--device cuda` times the network alone on a GPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+from binpick.cell import Cell
+from binpick.config import load_config
+from binpick.geometry import pose_matrix
+from binpick.perception.analytic import propose_analytic
+from binpick.perception.graspvdn.proposer import GraspVDNProposer, shipped_checkpoint
+from binpick.sim import camera
+
+
+def frames(n: int, objects: int):
+    out = []
+    for seed in range(n):
+        cell = Cell(load_config(overrides=[f"seed={seed}", f"scene.objects={objects}"]), proposer=None)
+        cell.robot._init_state(cell.q_observe, cell.cfg.robot.gripper.max_width_m)  # benchmark set-up only
+        frame = camera.render(cell.world.client, cell.cfg.camera, pose_matrix(*cell.robot.camera_pose()))
+        out.append(cell._request(frame, cell.cfg.perception.max_grasps))
+        cell.close()
+    return out
+
+
+def time_calls(fn, requests, repeats: int) -> float:
+    fn(requests[0])
+    times = []
+    for _ in range(repeats):
+        for req in requests:
+            t0 = time.perf_counter()
+            fn(req)
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--objects", type=int, default=30)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--device", default="cpu", help="cpu, or cuda to time the network on a GPU")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    requests = frames(args.scenes, args.objects)
+    rows = [("analytic", time_calls(propose_analytic, requests, args.repeats))]
+    for modality in ("rgbd", "depth", "rgb"):
+        if not shipped_checkpoint(modality).is_file():
+            continue
+        proposer = GraspVDNProposer(modality=modality)
+        if args.device != "cpu":
+            proposer.model.to(args.device)
+            x = torch.zeros(1, proposer.model.stem[0].in_channels, *proposer.cfg.input_hw, device=args.device)
+
+            def net(_, m=proposer.model, x=x):
+                with torch.no_grad():
+                    m(x)
+                torch.cuda.synchronize()
+
+            rows.append((f"graspvdn-{modality} network on {args.device}", time_calls(net, requests, args.repeats)))
+            continue
+        rows.append((f"graspvdn-{modality}", time_calls(proposer, requests, args.repeats)))
+    base = rows[0][1]
+    print(f"{len(requests)} frames of {args.objects}-object piles, {args.repeats} repeats, {args.threads} threads")
+    print(f"{'proposer':38s} {'ms/image':>9s} {'vs analytic':>12s}")
+    for name, t in rows:
+        print(f"{name:38s} {t * 1e3:9.1f} {base / t:11.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,44 @@
+"""Training scenes from the simulator: images, labels that land on objects, resumable generation."""
+
+import numpy as np
+import pytest
+
+from binpick.config import load_config
+from binpick.dataset import LABEL_COLUMNS, STAGES, VIEWS_PER_STAGE, DatasetSpec, build_dataset, scene_path
+
+SPEC = DatasetSpec(object_set="procedural", min_objects=3, max_objects=4, seed_offset=9)
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenes")
+    seen = []
+    summary = build_dataset(load_config(), SPEC, out, 1, workers=1, progress=lambda d, t: seen.append((d, t)))
+    return out, summary, seen
+
+
+def test_scene_holds_views_and_labels_on_objects(scenes):
+    out, summary, _ = scenes
+    with np.load(scene_path(out, 0)) as d:
+        rgb, depth, labels = d["rgb"], d["depth"], d["labels"]
+    assert rgb.shape[1:] == (240, 320, 3) and depth.shape == rgb.shape[:3]
+    assert 1 <= len(rgb) <= STAGES * VIEWS_PER_STAGE
+    assert labels.shape[1] == len(LABEL_COLUMNS) and len(labels) > 0
+    u, v, du, dv, depth_m = labels[:, 1], labels[:, 2], labels[:, 3], labels[:, 4], labels[:, 7]
+    assert np.allclose(np.hypot(du, dv), 1.0, atol=1e-4)
+    assert np.all((u >= 0) & (u < 320) & (v >= 0) & (v < 240))
+    # Each label sits just below the surface the camera sees at its pixel: on an object, not beside it.
+    seen = depth[labels[:, 0].astype(int), v.astype(int), u.astype(int)].astype(float)
+    assert np.median(depth_m - seen) > 0
+    assert np.mean(np.abs(depth_m - seen) < 0.04) > 0.8
+    assert summary["scenes"] == 1 and summary["images"] == len(rgb)
+
+
+def test_generation_resumes_without_redoing_scenes(scenes):
+    out, _, seen = scenes
+    assert seen[-1] == (1, 1)
+    before = scene_path(out, 0).stat().st_mtime_ns
+    again = []
+    build_dataset(load_config(), SPEC, out, 1, workers=1, progress=lambda d, t: again.append((d, t)))
+    assert again == [(1, 1)]  # already done: nothing generated
+    assert scene_path(out, 0).stat().st_mtime_ns == before
