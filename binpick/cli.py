@@ -86,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="input modality (overrides the config)")
     tr.add_argument("--epochs", type=_positive_int, help="epochs (overrides the config)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    tr.add_argument("--init", type=Path, help="warm-start from another checkpoint (e.g. rgbd weights for rgb)")
     tr.add_argument("--export", type=Path, help="also write the best weights in fp16 to this path")
     ev = sub.add_parser(
         "evaluate",
@@ -122,7 +123,6 @@ def _train(args) -> int:
     cfg = load_train_config(args.config, args.set, fields)
     train_files, val_files = load_scenes(args.data), load_scenes(args.val)
     bar = TaskProgress("training")
-    stop = {"now": False}
     try:
         train(
             train_files,
@@ -131,7 +131,7 @@ def _train(args) -> int:
             cfg,
             progress=bar,
             log=bar.progress.console.print,
-            should_stop=lambda: stop["now"],
+            init=args.init,
         )
     except KeyboardInterrupt:
         bar.close()

@@ -84,6 +84,18 @@ def test_checkpoint_round_trip_fp16_and_errors(tmp_path):
         load_model(tmp_path / "wrong.pt")
 
 
+def test_warm_start_keeps_the_shared_input_channels(tmp_path):
+    from binpick.perception.graspvdn.train import init_from
+
+    src = GraspVDN(TINY)
+    save(tmp_path / "rgbd.pt", src, TrainConfig(model=TINY), history=[], epoch=0)
+    for modality, chans in (("rgb", [0, 1, 2]), ("depth", [3])):
+        dst = GraspVDN(TINY.model_copy(update={"modality": modality}))
+        init_from(dst, tmp_path / "rgbd.pt")
+        assert torch.equal(dst.stem[0].weight, src.stem[0].weight[:, chans])
+        assert torch.equal(dst.heat_head.weight, src.heat_head.weight)
+
+
 def test_shipped_checkpoint_loads_runs_and_fits_the_size_limit():
     path = shipped_checkpoint("rgbd")
     assert path.stat().st_size <= 50e6

@@ -153,6 +153,7 @@ class GraspVDNProposer:
         position = transform(f.cam_to_world, m)
         if np.any(position[:2] < req.roi_min[:2]) or np.any(position[:2] > req.roi_max[:2]):
             return None
+        position[2] = max(position[2], req.roi_min[2] + FINGER_BELOW_TCP_M + 0.003)  # fingertips above the floor
         R = f.cam_to_world[:3, :3] @ R_cam
         return Grasp(position, R, float(width), float(score), (float(m_px[0]), float(m_px[1])))
 
@@ -170,6 +171,8 @@ class GraspVDNProposer:
         grasp_depth = float(np.clip(0.6 * below, 0.008, 0.025))
         z_grasp = z_s + grasp_depth
         solid = line < z_grasp
+        if not solid[mid]:
+            return None  # the peak is not on material at the grasp height
         right = np.argmax(~solid[mid:]) if (~solid[mid:]).any() else len(t) - mid
         left = np.argmax(~solid[mid::-1]) if (~solid[mid::-1]).any() else mid + 1
         width = (right + left) * 0.002

@@ -139,7 +139,34 @@ def export_fp16(src: Path, dst: Path, peak_threshold: float | None = None) -> in
     return dst.stat().st_size
 
 
-def train(train_files, val_files, out: Path, cfg: TrainConfig, progress=None, log=print, should_stop=None) -> dict:
+def init_from(model: GraspVDN, path: Path) -> None:
+    """Warm-start from another checkpoint, e.g. an rgbd model for an rgb or depth one: every weight that
+    fits is copied, and the first convolution keeps the input channels the two modalities share."""
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    src_mod = ck["model_config"]["modality"]
+    channels = {"rgb": [0, 1, 2], "depth": [3], "rgbd": [0, 1, 2, 3]}
+    own = model.state_dict()
+    for k, v in ck["state_dict"].items():
+        v = v.float()
+        if k == "stem.0.weight" and v.shape[1] != own[k].shape[1]:
+            if src_mod != "rgbd":
+                continue
+            v = v[:, channels[model.cfg.modality]]
+        if k in own and own[k].shape == v.shape:
+            own[k] = v
+    model.load_state_dict(own)
+
+
+def train(
+    train_files,
+    val_files,
+    out: Path,
+    cfg: TrainConfig,
+    progress=None,
+    log=print,
+    should_stop=None,
+    init: Path | None = None,
+) -> dict:
     """Train, validating every epoch; resumes from out/last.pt when it exists. Returns the history."""
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
@@ -149,6 +176,9 @@ def train(train_files, val_files, out: Path, cfg: TrainConfig, progress=None, lo
     data, val = SceneImages(train_files, cfg.model.modality), SceneImages(val_files, cfg.model.modality)
     log(f"loaded {len(data)} train and {len(val)} val images in {time.perf_counter() - t0:.0f} s")
     model = GraspVDN(cfg.model)
+    if init is not None and not (out / "last.pt").exists():
+        init_from(model, init)
+        log(f"initialised from {init}")
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     steps = [int(f * cfg.epochs) for f in cfg.lr_steps]
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=steps, gamma=0.1)

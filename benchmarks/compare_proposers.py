@@ -1,0 +1,84 @@
+"""Success rate and MPPH of grasp proposers over the same seeds, side by side, in one run.
+
+    .venv/bin/python benchmarks/compare_proposers.py --seeds 101 102 103 --objects 30 \
+        --variant graspvdn-rgbd= --variant analytic=perception.proposer=analytic
+
+A variant is NAME=KEY=VALUE[,KEY=VALUE...] of config overrides (empty: the defaults). Episodes run over
+`--workers` processes with one torch thread each; every report lands in <out>/<variant>/<seed>/.
+Prints one markdown table: per-seed success and MPPH, then the pooled success rate (successes over
+attempts of all seeds), the mean MPPH and GraspVDN's measured perception time per attempt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+from pathlib import Path
+
+
+def _job(args):
+    name, overrides, objects, seed, out = args
+    import torch
+
+    torch.set_num_threads(1)
+    from binpick.config import load_config
+    from binpick.runner import run_episode
+
+    cfg = load_config(overrides=[f"scene.objects={objects}", f"seed={seed}", *overrides])
+    report = run_episode(cfg, Path(out) / name / str(seed), record=False)
+    return name, seed, report
+
+
+def parse_variant(text: str) -> tuple[str, list[str]]:
+    name, _, rest = text.partition("=")
+    return name, [kv for kv in rest.split(",") if kv]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[101, 102, 103])
+    ap.add_argument("--objects", type=int, default=30)
+    ap.add_argument("--variant", action="append", required=True, help="NAME=KEY=VALUE,KEY=VALUE")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="logs/compare")
+    args = ap.parse_args()
+    variants = [parse_variant(v) for v in args.variant]
+    jobs = [(n, o, args.objects, s, args.out) for n, o in variants for s in args.seeds]
+    results: dict[tuple[str, int], dict] = {}
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        for name, seed, report in pool.imap_unordered(_job, jobs):
+            results[(name, seed)] = report
+            print(
+                f"done {name} seed {seed}: success {report['success_rate']:.2f} MPPH {report['mpph']:.0f}", flush=True
+            )
+    head = (
+        "| variant | "
+        + " | ".join(f"seed {s}" for s in args.seeds)
+        + " | success (pooled) | mean MPPH | perception ms/attempt |"
+    )
+    print()
+    print(head)
+    print("|" + "---|" * (len(args.seeds) + 4))
+    summary = {}
+    for name, _ in variants:
+        reps = [results[(name, s)] for s in args.seeds]
+        succ, att = sum(r["successes"] for r in reps), sum(r["attempts"] for r in reps)
+        mpph = sum(r["mpph"] for r in reps) / len(reps)
+        ms = 1e3 * sum(r["perception_measured_s"] for r in reps) / max(att, 1)
+        cells = " | ".join(f"{r['success_rate']:.2f} ({r['successes']}/{r['attempts']}), {r['mpph']:.0f}" for r in reps)
+        print(f"| {name} | {cells} | {succ / max(att, 1):.3f} ({succ}/{att}) | {mpph:.0f} | {ms:.0f} |")
+        summary[name] = dict(
+            successes=succ,
+            attempts=att,
+            success_rate=succ / max(att, 1),
+            mean_mpph=mpph,
+            perception_ms_per_attempt=ms,
+            per_seed={s: results[(name, s)]["success_rate"] for s in args.seeds},
+        )
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=2))
+
+
+if __name__ == "__main__":
+    main()
