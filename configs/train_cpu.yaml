@@ -7,7 +7,7 @@ model:
   base_width: 32
   deconv_width: 64
   deconv_layers: 3
-epochs: 16
+epochs: 14
 batch_size: 16
 lr: 0.001
 lr_steps: [0.8, 0.9]   # the paper drops at 160/200 and 180/200

@@ -7,7 +7,16 @@ from binpick.errors import BinpickError
 def test_defaults_load():
     cfg = load_config()
     assert cfg.scene.objects == 30
-    assert cfg.perception.proposer == "analytic"
+    assert cfg.perception.proposer == "graspvdn"
+    assert cfg.perception.modality == "rgbd"
+
+
+def test_perception_budget_follows_the_proposer():
+    from binpick.config import perception_budget_s
+
+    assert perception_budget_s(load_config()) == 0.1
+    assert perception_budget_s(load_config(overrides=["perception.proposer=analytic"])) == 0.3
+    assert perception_budget_s(load_config(overrides=["compute.perception_budget_s=0.5"])) == 0.5
 
 
 def test_override_parses_yaml_values():

@@ -30,8 +30,15 @@ from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
 
 WEIGHTS = Path(__file__).parent / "weights"
 GRASP_DEPTH_M = 0.015  # paper mode: TCP below the surface seen at m'
+GRASP_DEPTHS_M = (0.02, 0.012)  # depth mode: tried deep first, as the ground-truth labels were made
+MIN_GRASP_DEPTH_M = 0.006
 FINGER_BELOW_TCP_M = 0.009
 FINGER_THICK_M = 0.012
+FINGER_WIDTH_M = 0.022
+PALM_ABOVE_TCP_M = 0.039
+PALM_M = (0.065, 0.205)  # across, along the opening direction
+STEP_M = 0.002
+FALLBACK_SCORE = 0.1
 OPEN_MARGINS_M = (0.016, 0.03, 0.045)
 NMS_PX = 6.0
 
@@ -138,10 +145,12 @@ class GraspVDNProposer:
         if self.width_mode == "depth":
             refined = self._profile(f.depth_m, m_px, u_px, z_s, intr.fx, req.max_width_m)
             if refined is None:
-                return None
-            width, depth, free, shift_m = refined
-            score *= 1.0 if free else 0.5
-            m_px = m_px + shift_m * intr.fx / z_s * u_px  # centre the hand on the object's extent
+                # The depth image argues against this peak; keep it, ranked last, as the paper would grasp it.
+                score *= FALLBACK_SCORE
+            else:
+                width, depth, free, shift_m = refined
+                score *= 1.0 if free else 0.5
+                m_px = m_px + shift_m * intr.fx / z_s * u_px  # centre the hand on the object's extent
         z = z_s + depth
         m = deproject(m_px[0], m_px[1], z, intr)  # Eq. 11-13
         p = deproject(m_px[0] + 10 * u_px[0], m_px[1] + 10 * u_px[1], z, intr)
@@ -158,34 +167,47 @@ class GraspVDNProposer:
         return Grasp(position, R, float(width), float(score), (float(m_px[0]), float(m_px[1])))
 
     def _profile(self, depth, m_px, u_px, z_s: float, fx: float, max_w: float):
-        """Object extent along the opening line at the grasp height, and the narrowest free opening."""
-        reach_m = max_w / 2 + FINGER_THICK_M + 0.005
+        """From the depth image around a peak: the grasp depth the palm allows, the object's extent along
+        the opening line at that depth, and the narrowest opening whose fingers land in free space.
+        Returns (opening, grasp depth, fingers free, shift of the centre along u) or None."""
         px_per_m = fx / z_s
-        t = np.arange(-reach_m, reach_m + 1e-9, 0.002)
-        uu = np.clip(np.round(m_px[0] + t * px_per_m * u_px[0]).astype(int), 0, depth.shape[1] - 1)
-        vv = np.clip(np.round(m_px[1] + t * px_per_m * u_px[1]).astype(int), 0, depth.shape[0] - 1)
-        line = depth[vv, uu]
+        perp = np.array([-u_px[1], u_px[0]])
+
+        def sample(t, s):
+            pts = m_px + t[..., None] * px_per_m * u_px + s[..., None] * px_per_m * perp
+            uu = np.clip(np.round(pts[..., 0]).astype(int), 0, depth.shape[1] - 1)
+            vv = np.clip(np.round(pts[..., 1]).astype(int), 0, depth.shape[0] - 1)
+            return depth[vv, uu]
+
+        t = np.arange(-max_w / 2 - FINGER_THICK_M - 0.005, max_w / 2 + FINGER_THICK_M + 0.005 + 1e-9, STEP_M)
+        line = sample(t, np.zeros_like(t))
         mid = len(t) // 2
-        # Below the visible top, the object runs while the surface stays within the grasp depth.
-        below = np.clip(np.nanmin(np.r_[line[:5], line[-5:]]) - z_s, 0.0, None)
-        grasp_depth = float(np.clip(0.6 * below, 0.008, 0.025))
-        z_grasp = z_s + grasp_depth
-        solid = line < z_grasp
-        if not solid[mid]:
-            return None  # the peak is not on material at the grasp height
-        right = np.argmax(~solid[mid:]) if (~solid[mid:]).any() else len(t) - mid
-        left = np.argmax(~solid[mid::-1]) if (~solid[mid::-1]).any() else mid + 1
-        width = (right + left) * 0.002
-        if width + OPEN_MARGINS_M[0] > max_w:
-            return None
-        tip = z_grasp + FINGER_BELOW_TCP_M
-        centre_t = (right - left) * 0.001
-        for margin in OPEN_MARGINS_M:
-            o = min(width + margin, max_w) / 2
-            zone = np.abs(np.abs(t - centre_t) - o - FINGER_THICK_M / 2) <= FINGER_THICK_M / 2
-            if zone.any() and np.nanmin(line[zone]) > tip:
-                return min(width + margin, max_w), grasp_depth, True, centre_t
-        return max_w, grasp_depth, False, centre_t
+        pt, ps = np.meshgrid(
+            np.linspace(-PALM_M[1] / 2, PALM_M[1] / 2, 21), np.linspace(-PALM_M[0] / 2, PALM_M[0] / 2, 3)
+        )
+        palm_top = float(np.min(sample(pt, ps)))  # nearest surface under the palm
+        fs = np.linspace(-FINGER_WIDTH_M / 2, FINGER_WIDTH_M / 2, 3)
+        for want in GRASP_DEPTHS_M:
+            z_grasp = min(z_s + want, palm_top + PALM_ABOVE_TCP_M - 0.002)  # as deep as the palm allows
+            if z_grasp - z_s < MIN_GRASP_DEPTH_M:
+                return None
+            solid = line < z_grasp
+            if not solid[mid]:
+                return None  # the peak is not on material at the grasp height
+            right = np.argmax(~solid[mid:]) if (~solid[mid:]).any() else len(t) - mid
+            left = np.argmax(~solid[mid::-1]) if (~solid[mid::-1]).any() else mid + 1
+            width = (right + left - 1) * STEP_M
+            if width + OPEN_MARGINS_M[0] > max_w:
+                return None
+            shift = (right - left) * STEP_M / 2
+            tip = z_grasp + FINGER_BELOW_TCP_M
+            for margin in OPEN_MARGINS_M:
+                o = min(width + margin, max_w) / 2
+                ft = np.linspace(o, o + FINGER_THICK_M, 4)
+                zt, zs = np.meshgrid(np.concatenate([shift + ft, shift - ft]), fs)
+                if np.min(sample(zt, zs)) > tip:  # free space below the fingertips on both sides
+                    return min(width + margin, max_w), z_grasp - z_s, True, shift
+        return max_w, z_grasp - z_s, False, shift
 
 
 @register("graspvdn")

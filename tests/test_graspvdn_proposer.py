@@ -1,0 +1,75 @@
+"""GraspVDN's 6-DOF conversion (Eq. 11-15) and the depth-profile width, on synthetic depth images."""
+
+import numpy as np
+import pytest
+
+from binpick.geometry import Frame, Intrinsics, deproject, project, transform
+from binpick.perception.grasp import PerceptionRequest
+from binpick.perception.graspvdn.proposer import GraspVDNProposer
+
+INTR = Intrinsics.symmetric(320, 240, 300.0)
+
+
+def _scene(box_w=0.04, box_l=0.06, height=0.05, floor=0.75, centre=(160.0, 120.0)):
+    """Depth of a flat floor with a box on it, seen straight down; the box is box_w wide along x."""
+    depth = np.full((240, 320), floor, np.float32)
+    top = floor - height
+    px = INTR.fx / top
+    u0, v0 = centre
+    rows = slice(int(v0 - box_l / 2 * px), int(v0 + box_l / 2 * px))
+    depth[rows, int(u0 - box_w / 2 * px) : int(u0 + box_w / 2 * px)] = top
+    return depth
+
+
+def _proposer(width="depth", approach="axis"):
+    p = GraspVDNProposer.__new__(GraspVDNProposer)  # geometry only: no network needed
+    p.width_mode, p.approach = width, approach
+    return p
+
+
+def _request(depth):
+    cam = np.eye(4)
+    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down
+    cam[:3, 3] = [0, 0, 0.75]
+    frame = Frame(np.zeros((240, 320, 3), np.uint8), depth, INTR, cam)
+    return PerceptionRequest(frame, np.array([-0.3, -0.3, 0.0]), np.array([0.3, 0.3, 0.3]), 0.08)
+
+
+def test_depth_profile_measures_the_object_and_frees_the_fingers():
+    depth = _scene()
+    out = _proposer()._profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08)
+    opening, grasp_depth, free, shift = out
+    assert free
+    assert grasp_depth == pytest.approx(0.02)
+    assert opening == pytest.approx(0.04 + 0.016, abs=0.005)
+    assert abs(shift) < 0.005  # the drawn box is centred to within a pixel (2.3 mm)
+
+
+def test_a_grasp_along_the_long_side_that_does_not_fit_is_ranked_last():
+    depth = _scene(box_w=0.09, box_l=0.03)
+    p = _proposer()
+    assert p._profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08) is None
+    g = p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([1.0, 0.0]), 1.0)
+    assert g.score == pytest.approx(0.1) and g.width_m == pytest.approx(0.08)
+
+
+@pytest.mark.parametrize("approach", ["axis", "ray"])
+def test_vertical_grasp_frame(approach):
+    """Eq. 11-15: the grasp sits at the deprojected peak, opens along the image direction, and is a rotation."""
+    depth = _scene(centre=(200.0, 100.0))
+    u = np.array([np.cos(0.3), np.sin(0.3)])
+    g = _proposer("paper", approach)._grasp(_request(depth), np.array([200.0, 100.0]), u, 0.9)
+    R = g.rotation
+    assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
+    m_cam = deproject(200.0, 100.0, 0.70 + 0.015, INTR)
+    assert np.allclose(g.position, [m_cam[0], -m_cam[1], 0.75 - m_cam[2]], atol=1e-6)
+    assert g.width_m == pytest.approx(0.08)  # the paper's width: w at half the maximum opening
+    cam_from_world = np.linalg.inv(_request(depth).frame.cam_to_world)
+    a, b = (project(transform(cam_from_world, x), INTR) for x in (g.position, g.position + 0.01 * R[:, 1]))
+    seen = (b - a) / np.linalg.norm(b - a)
+    assert abs(abs(seen @ u) - 1) < 1e-9  # the opening projects onto the image direction u' (Eq. 15)
+    if approach == "axis":
+        assert np.allclose(R[:, 2], [0, 0, -1])
+    else:
+        ray = np.array([m_cam[0], -m_cam[1], -m_cam[2]])
+        assert np.allclose(R[:, 2], ray / np.linalg.norm(ray))
