@@ -39,6 +39,8 @@ PALM_ABOVE_TCP_M = 0.039
 PALM_M = (0.065, 0.205)  # across, along the opening direction
 STEP_M = 0.002
 FALLBACK_SCORE = 0.1
+MIN_PEAKS = 3
+WEAK_PEAK_FRAC = 0.3
 OPEN_MARGINS_M = (0.016, 0.03, 0.045)
 NMS_PX = 6.0
 
@@ -115,7 +117,10 @@ class GraspVDNProposer:
         f = req.frame
         heat, scalar, image_to_map = self.maps(f.rgb, f.depth_m)
         self.last_maps = (heat, scalar)
-        found = decode.peaks(heat, scalar, self.threshold, limit=4 * req.max_grasps)
+        found = decode.peaks(heat, scalar, self.threshold * WEAK_PEAK_FRAC, limit=4 * req.max_grasps)
+        strong = [pk for pk in found if pk.value >= self.threshold]
+        # Too few confident peaks: keep the weaker ones too, ranked by their value, rather than give up.
+        found = strong if len(strong) >= MIN_PEAKS else found
         centres, dirs = decode.to_image(found, image_to_map)
         grasps = []
         for peak, m_px, u_px in zip(found, centres, dirs):
