@@ -38,7 +38,6 @@ FINGER_WIDTH_M = 0.022
 PALM_ABOVE_TCP_M = 0.039
 PALM_M = (0.065, 0.205)  # across, along the opening direction
 STEP_M = 0.002
-FALLBACK_SCORE = 0.1
 MIN_PEAKS = 3
 WEAK_PEAK_FRAC = 0.3
 OPEN_MARGINS_M = (0.016, 0.03, 0.045)
@@ -149,13 +148,10 @@ class GraspVDNProposer:
         width, depth = req.max_width_m, GRASP_DEPTH_M
         if self.width_mode == "depth":
             refined = self._profile(f.depth_m, m_px, u_px, z_s, intr.fx, req.max_width_m)
-            if refined is None:
-                # The depth image argues against this peak; keep it, ranked last, as the paper would grasp it.
-                score *= FALLBACK_SCORE
-            else:
-                width, depth, free, shift_m = refined
-                score *= 1.0 if free else 0.5
-                m_px = m_px + shift_m * intr.fx / z_s * u_px  # centre the hand on the object's extent
+            if refined is None or not refined[2]:
+                return None  # the depth image shows no opening the fingers can reach here
+            width, depth, _, shift_m = refined
+            m_px = m_px + shift_m * intr.fx / z_s * u_px  # centre the hand on the object's extent
         z = z_s + depth
         m = deproject(m_px[0], m_px[1], z, intr)  # Eq. 11-13
         p = deproject(m_px[0] + 10 * u_px[0], m_px[1] + 10 * u_px[1], z, intr)
