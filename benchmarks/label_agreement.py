@@ -14,7 +14,7 @@ from binpick.dataset import verify_labels
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=30)
-    ap.add_argument("--object-set", default="random_train")
+    ap.add_argument("--object-set", default="random")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = ap.parse_args()
     cfg = load_config(overrides=[f"scene.objects={args.objects}", f"scene.object_set={args.object_set}"])
