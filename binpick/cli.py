@@ -87,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--epochs", type=_positive_int, help="epochs (overrides the config)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     tr.add_argument("--init", type=Path, help="warm-start from another checkpoint (e.g. rgbd weights for rgb)")
-    tr.add_argument("--export", type=Path, help="also write the best weights in fp16 to this path")
+    tr.add_argument("--export", type=Path, help="also write fp16 weights to this path, with a calibrated threshold")
+    tr.add_argument("--export-from", choices=("best", "last"), default="best", help="checkpoint that --export writes")
     ev = sub.add_parser(
         "evaluate",
         help="report GraspVDN's accuracy A and mean error E (Eq. 17-18) on held-out scenes",
@@ -143,9 +144,9 @@ def _train(args) -> int:
         from binpick.perception.graspvdn.proposer import load_model
         from binpick.perception.graspvdn.train import SceneImages, calibrate_threshold
 
-        best = load_model(args.out / "best.pt")
-        threshold, acc = calibrate_threshold(best, SceneImages(val_files, cfg.model.modality), cfg)
-        size = export_fp16(args.out / "best.pt", args.export, threshold)
+        src = args.out / f"{args.export_from}.pt"
+        threshold, acc = calibrate_threshold(load_model(src), SceneImages(val_files, cfg.model.modality), cfg)
+        size = export_fp16(src, args.export, threshold)
         print(f"exported {args.export} ({size / 1e6:.1f} MB), peak threshold {threshold} (val A {acc:.3f})")
     return 0
 
