@@ -45,12 +45,15 @@ def test_depth_profile_measures_the_object_and_frees_the_fingers():
     assert abs(shift) < 0.005  # the drawn box is centred to within a pixel (2.3 mm)
 
 
-def test_a_grasp_along_the_long_side_that_does_not_fit_is_ranked_last():
-    depth = _scene(box_w=0.09, box_l=0.03)
+@pytest.mark.parametrize("box_w", [0.09, 0.06])
+def test_grasps_too_wide_for_the_stroke_or_to_hold_are_dropped(box_w):
+    """9 cm does not fit the 8 cm stroke; 6 cm fits, but objects held wider than 5 cm slipped in the cell."""
+    depth = _scene(box_w=box_w, box_l=0.03)
     p = _proposer()
     assert p._profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08) is None
-    g = p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([1.0, 0.0]), 1.0)
-    assert g.score == pytest.approx(0.1) and g.width_m == pytest.approx(0.08)
+    assert p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([1.0, 0.0]), 1.0) is None
+    across = p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([0.0, 1.0]), 1.0)
+    assert across is not None and across.width_m == pytest.approx(0.03 + 0.016, abs=0.005)
 
 
 @pytest.mark.parametrize("approach", ["axis", "ray"])
