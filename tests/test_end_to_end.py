@@ -66,7 +66,15 @@ def test_recording_holds_the_pick_log(small_run):
 
     _, report = small_run
     entities = {chunk.entity_path for chunk in RrdReader(report["recording"]).stream()}
-    for needed in ("/picks", "/world/camera/image/rgb", "/world/camera/image/depth", "/metrics/mpph", "/world/grasp"):
+    for needed in (
+        "/picks",
+        "/world/camera/image/rgb",
+        "/world/camera/image/depth",
+        "/metrics/mpph",
+        "/world/grasp",
+        "/perception/heatmap",
+        "/perception/scalarmap",
+    ):
         assert needed in entities, needed
 
 
