@@ -86,3 +86,21 @@ def test_replanning_from_a_moving_state_respects_limits():
     again = plan(pos, q1 - 0.2, LIMITS, dq0=vel, ddq0=acc)
     np.testing.assert_allclose(again.at(0.0)[1], vel, atol=1e-9)
     _check_limits(again, LIMITS)
+
+
+def test_retimed_motion_from_a_moving_state_is_continuous_and_within_limits():
+    """Re-planning mid-motion (as re-perception during the approach will) starts from the current position,
+    velocity and acceleration, and keeps every joint inside its velocity and acceleration limits."""
+    from binpick.planning.motion import Limits, plan
+
+    lim = Limits(np.full(7, 2.0), np.full(7, 10.0), np.full(7, 5000.0))
+    first = plan(np.zeros(7), np.full(7, 0.8), lim)
+    q, dq, ddq = first.at(0.4 * first.duration_s)
+    assert np.abs(dq).max() > 0.1  # really moving
+    target = np.full(7, 0.8) + np.linspace(-0.1, 0.1, 7)
+    second = plan(q, target, lim, dq0=dq, ddq0=ddq)
+    q0, dq0, ddq0 = second.at(0.0)
+    assert np.allclose(q0, q) and np.allclose(dq0, dq) and np.allclose(ddq0, ddq, atol=1e-6)
+    _, qs, dqs, ddqs = second.sample(1e-3)
+    assert np.abs(dqs).max() <= 2.0 + 1e-6 and np.abs(ddqs).max() <= 10.0 + 1e-6
+    assert np.allclose(qs[-1], target, atol=1e-6) and np.allclose(dqs[-1], 0, atol=1e-6)
