@@ -135,7 +135,7 @@ def _train(args) -> int:
             init=args.init,
         )
     except KeyboardInterrupt:
-        bar.close()
+        bar.close()  # before the message, so the live bar does not overwrite it
         print(f"interrupted; {args.out / 'last.pt'} holds the last finished epoch; rerun to resume", file=sys.stderr)
         return 130
     finally:

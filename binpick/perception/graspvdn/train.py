@@ -252,8 +252,7 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
 
     path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
     model = load_model(path, None if checkpoint else modality)
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    cfg = TrainConfig(**ck.get("train_config", {"model": model.cfg.model_dump()}))
+    cfg = TrainConfig(**model.meta.get("train_config", {"model": model.cfg.model_dump()}))
     data = SceneImages(files, model.cfg.modality)
     t0 = time.perf_counter()
     result = evaluate(model, data, cfg)
