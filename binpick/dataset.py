@@ -92,6 +92,12 @@ def _recolour(cell, rng: np.random.Generator) -> None:
         c.changeVisualShape(tote.body, -1, rgbaColor=[*rng.uniform(0.1, 0.8, 3), 1.0])
 
 
+def _label_source(cell, labeller, rng: np.random.Generator):
+    """Ground-truth grasps on every object still in the source tote."""
+    inside = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
+    return labeller.label(inside, [cell.source.body], rng)
+
+
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
     from binpick.cell import Cell
@@ -124,8 +130,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
                 for i in sorted(gone, reverse=True):
                     cell.world.remove(cell.objects.pop(i).body)
                 cell.world.step(int(1.5 / cell.world.dt))
-            alive = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
-            grasps = labeller.label(alive, [cell.source.body], rng)
+            grasps = _label_source(cell, labeller, rng)
             _recolour(cell, rng)
             for v in range(VIEWS_PER_STAGE):
                 T_cam = _view_pose(cell, rng, nominal=(v == 0))
@@ -229,8 +234,7 @@ class LabelOracle:
         from binpick.sim.grasp_truth import GraspLabeller
 
         cell = self.cell
-        alive = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
-        truth = GraspLabeller(cell.world.client).label(alive, [cell.source.body], np.random.default_rng(0))
+        truth = _label_source(cell, GraspLabeller(cell.world.client), np.random.default_rng(0))
         truth.sort(key=lambda g: -g.score)
         return [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
 
