@@ -6,7 +6,9 @@
 A variant is NAME=KEY=VALUE[,KEY=VALUE...] of config overrides (empty: the defaults). Episodes run over
 `--workers` processes with one torch thread each; every report lands in <out>/<variant>/<seed>/.
 Prints one markdown table: per-seed success and MPPH, then the pooled success rate (successes over
-attempts of all seeds), the mean MPPH and GraspVDN's measured perception time per attempt.
+attempts of all seeds), the mean MPPH, GraspVDN's measured perception time per attempt, the cycle time
+charged to perception per attempt, and with re-perception the picks it refined (of those that looked
+again) and how far it moved them on average.
 """
 
 from __future__ import annotations
@@ -55,11 +57,11 @@ def main() -> None:
     head = (
         "| variant | "
         + " | ".join(f"seed {s}" for s in args.seeds)
-        + " | success (pooled) | mean MPPH | perception ms/attempt |"
+        + " | success (pooled) | mean MPPH | perception ms/attempt | perception s/cycle | refined | moved mm, deg |"
     )
     print()
     print(head)
-    print("|" + "---|" * (len(args.seeds) + 4))
+    print("|" + "---|" * (len(args.seeds) + 7))
     summary = {}
     for name, _ in variants:
         reps = [results[(name, s)] for s in args.seeds]
@@ -67,13 +69,25 @@ def main() -> None:
         mpph = sum(r["mpph"] for r in reps) / len(reps)
         ms = 1e3 * sum(r["perception_measured_s"] for r in reps) / max(att, 1)
         cells = " | ".join(f"{r['success_rate']:.2f} ({r['successes']}/{r['attempts']}), {r['mpph']:.0f}" for r in reps)
-        print(f"| {name} | {cells} | {succ / max(att, 1):.3f} ({succ}/{att}) | {mpph:.0f} | {ms:.0f} |")
+        cycle = sum(r["cycle_breakdown_s"]["perception"] for r in reps) / max(att, 1)
+        picks = [p for r in reps for p in r["picks"] if p.get("looks")]
+        refined = sum(p["refined"] for p in picks)
+        moved = [(p["moved_mm"], p["moved_deg"]) for p in picks if p["refined"]]
+        mm, deg = (sum(m for m, _ in moved) / len(moved), sum(d for _, d in moved) / len(moved)) if moved else (0, 0)
+        looked = f"{refined}/{len(picks)}" if picks else "-"
+        print(
+            f"| {name} | {cells} | {succ / max(att, 1):.3f} ({succ}/{att}) | {mpph:.0f} | {ms:.0f} | {cycle:.2f} "
+            f"| {looked} | {mm:.1f}, {deg:.1f} |"
+        )
         summary[name] = dict(
             successes=succ,
             attempts=att,
             success_rate=succ / max(att, 1),
             mean_mpph=mpph,
             perception_ms_per_attempt=ms,
+            perception_s_per_cycle=cycle,
+            refined=refined,
+            looked=len(picks),
             per_seed={s: results[(name, s)]["success_rate"] for s in args.seeds},
         )
     Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -26,8 +26,9 @@ from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import Grasp, PerceptionRequest
 from binpick.perception.grasp import top_down_rotation
+from binpick.perception.refine import change, match
 from binpick.planning.kinematics import Chain, solve_ik
-from binpick.planning.motion import Limits, Segment, plan
+from binpick.planning.motion import Limits, Segment, brake, plan
 from binpick.recording import NullRecorder
 from binpick.sim import camera
 from binpick.sim.robot import Panda
@@ -36,6 +37,7 @@ from binpick.sim.world import World
 
 LOG_EVERY_S = 0.1
 HELD_MIN_WIDTH_M = 0.002
+REPLAN_GRASPS = 3  # new-view grasps tried by IK when the target is gone: few, as the arm is moving meanwhile
 PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
 
 
@@ -47,6 +49,7 @@ class Plan:
     q_lift: np.ndarray
     q_release: np.ndarray
     target: SceneObject | None
+    rotation: np.ndarray  # the TCP rotation IK solved for: the grasp's, or turned by half a turn
 
 
 class Cell:
@@ -164,23 +167,41 @@ class Cell:
             if self.cfg.compute.clock == "budget":
                 self.event.overrun_s += extra
 
-    def _execute(self, seg: Segment, phase: str = "motion") -> bool:
-        """Track a trajectory under motor control; True when the arm arrived within tolerance."""
-        self._phase = phase
-        _, qs, dqs, _ = seg.sample(self.world.dt)
-        for q, dq in zip(qs, dqs):
+    def _follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
+        """Track seg's reference under motor control from step k (past its end: hold its final point).
+
+        Runs for `steps` steps, or else to the end of seg; stops early at the first step after which
+        until() holds. Returns the step reached and whether until fired.
+        """
+        dt = self.world.dt
+        end = seg.steps(dt)
+        for _ in range(end - k if steps is None else steps):
+            k += 1
+            q, dq, _ = seg.at(k * dt)
             self.robot.command(q, dq)
             self._step()
             if self.event is not None:
                 err = float(np.max(np.abs(self.robot.q() - q)))
                 self.event.tracking_error_rad = max(self.event.tracking_error_rad, err)
-        self.q_target = qs[-1]
+            if until is not None and until():
+                return k, True
+        return k, False
+
+    def _settle(self, q_goal: np.ndarray) -> bool:
+        """Hold the goal until the arm is within tolerance (at most 0.3 s); True when it got there."""
+        self.q_target = np.asarray(q_goal)
         for _ in range(int(0.3 / self.world.dt)):
             if np.max(np.abs(self.robot.q() - self.q_target)) < self.cfg.robot.settle_tolerance_rad:
                 return True
             self.robot.command(self.q_target, np.zeros(self.robot.n))
             self._step()
         return False
+
+    def _execute(self, seg: Segment, phase: str = "motion") -> bool:
+        """Track a trajectory under motor control; True when the arm arrived within tolerance."""
+        self._phase = phase
+        self._follow(seg)
+        return self._settle(seg.at(seg.duration_s)[0])
 
     def _move(self, q_goal, limits: Limits) -> bool:
         return self._execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
@@ -244,8 +265,8 @@ class Cell:
                 best, best_d = o, d
         return best
 
-    def plan_pick(self, grasps: list[Grasp]) -> tuple[Plan | None, str]:
-        t0 = time.perf_counter()
+    def _candidates(self, grasps: list[Grasp]) -> list[tuple[Grasp, SceneObject | None]]:
+        """Grasps worth planning: not where a grasp failed, not on an object out of attempts."""
         cap = self.cfg.episode.max_attempts_per_object
         tries = []
         for g in grasps:
@@ -254,6 +275,11 @@ class Cell:
             target = self._object_at(g.position)
             if target is None or self.attempts_on[target.body] < cap:
                 tries.append((g, target))
+        return tries
+
+    def plan_pick(self, grasps: list[Grasp]) -> tuple[Plan | None, str]:
+        t0 = time.perf_counter()
+        tries = self._candidates(grasps)
         reason = "no_grasp" if not tries else "unreachable"
         result = self._plan_grasps(tries[: self.cfg.motion.max_plan_grasps])
         measured = time.perf_counter() - t0
@@ -261,19 +287,24 @@ class Cell:
         self._charge(measured, self.cfg.compute.planning_budget_s, "planning")
         return result, reason
 
-    def _plan_grasps(self, tries) -> Plan | None:
-        """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach."""
+    def _plan_grasps(self, tries, reference: np.ndarray | None = None, seed: np.ndarray | None = None) -> Plan | None:
+        """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach.
+
+        The yaw nearer `reference` (the observation pose's unless given) is tried first; IK starts from `seed`.
+        """
         m = self.cfg.motion
+        reference = self.observe_rotation if reference is None else reference
+        seed = self.q_observe if seed is None else seed
         result = None
         for g, target in tries:
-            flips = (False, True) if g.rotation[:, 0] @ self.observe_rotation[:, 0] >= 0 else (True, False)
+            flips = (False, True) if g.rotation[:, 0] @ reference[:, 0] >= 0 else (True, False)
             for flip in flips:
                 R = g.rotation @ np.diag([-1.0, -1.0, 1.0]) if flip else g.rotation
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = R, g.position
                 T_pre = T.copy()
                 T_pre[:3, 3] -= R[:, 2] * m.pregrasp_m
-                q_pre = self._ik(T_pre, self.q_observe)
+                q_pre = self._ik(T_pre, seed)
                 if q_pre is None:
                     continue
                 q_grasp = self._ik(T, q_pre)
@@ -286,11 +317,128 @@ class Cell:
                 T_rel[:3, 3] = self.destination.center + [0, 0, m.release_height_m]
                 q_rel = self._ik(T_rel, q_lift)
                 if q_rel is not None:
-                    result = Plan(g, q_pre, q_grasp, q_lift, q_rel, target)
+                    result = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R)
                     break
             if result is not None:
                 break
         return result
+
+    # ---- re-perception on the way down --------------------------------------------------------------
+    def _approach(self, chosen: Plan) -> tuple[bool, Plan]:
+        """Pre-grasp, then descend. With re-perception, look again whenever the camera passes a look height
+        above the target and continue toward the refined grasp on a motion re-timed from the current
+        state, so the arm does not stop (unless capture is "stop")."""
+        rp = self.cfg.perception.reperceive
+        heights = rp.heights() if rp.enabled else []
+        ok = True
+        for leg in ("pre", "grasp"):
+            limits = self.fast if leg == "pre" else self.slow
+            seg = plan(self.robot.q(), self._leg_goal(chosen, leg), limits, dq0=self.robot.dq())
+            k = 0
+            while True:
+                self._phase = "motion"
+                if not heights:
+                    k, _ = self._follow(seg, k)
+                    break
+                h = heights[0]
+                k, reached = self._follow(seg, k, until=lambda g=chosen.grasp, h=h: self._camera_height(g) <= h)
+                if not reached:
+                    break
+                heights.pop(0)
+                chosen, seg, k = self._look(chosen, seg, k, limits, leg, h)
+            ok &= self._settle(self._leg_goal(chosen, leg))
+        return ok, chosen
+
+    @staticmethod
+    def _leg_goal(chosen: Plan, leg: str) -> np.ndarray:
+        return chosen.q_pre if leg == "pre" else chosen.q_grasp
+
+    def _camera_height(self, grasp: Grasp) -> float:
+        return float(self.robot.camera_pose()[0][2] - grasp.position[2])
+
+    def _look(self, chosen: Plan, seg: Segment, k: int, limits: Limits, leg: str, height: float):
+        """One extra look: capture, propose, match the target, re-plan; returns the plan and the motion to
+        follow from here, and the step to follow it from."""
+        rp, dt = self.cfg.perception.reperceive, self.world.dt
+        look = {"leg": leg, "height_m": round(height, 3), "camera_speed_mps": round(self.robot.camera_speed(), 3)}
+        if rp.capture == "stop":
+            self._phase = "perception"  # braking for the look is part of its cost
+            seg = brake(*seg.at(k * dt), limits)
+            k, _ = self._follow(seg)
+            self._settle(seg.at(seg.duration_s)[0])
+            frame = self.capture()
+            grasps = self.perceive(frame)
+        else:
+            frame, k = self._capture_moving(seg, k)
+            t0 = time.perf_counter()
+            grasps = self.proposer(self._request(frame, self.cfg.perception.max_grasps))
+            measured = time.perf_counter() - t0
+            self.event.perception_measured_s += measured
+            k = self._charge_moving(seg, k, measured, perception_budget_s(self.cfg))
+        t0 = time.perf_counter()
+        refined, status = self._refine(chosen, grasps)
+        k = self._charge_moving(seg, k, time.perf_counter() - t0, self.cfg.compute.refine_budget_s)
+        before = chosen.grasp
+        if refined is not None:
+            chosen = refined
+            self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
+            q, dq, ddq = seg.at(k * dt)
+            seg, k = plan(q, self._leg_goal(chosen, leg), limits, dq0=dq, ddq0=ddq), 0
+        moved_mm, moved_deg = change(before, chosen.grasp)
+        look.update(
+            detections=len(grasps),
+            status=status,
+            moved_mm=round(moved_mm, 1),
+            moved_deg=round(moved_deg, 1),
+            before=before.to_dict(),
+            after=chosen.grasp.to_dict(),
+        )
+        self.event.looks.append(look)
+        self.rec.log_look(self, frame, grasps, before, chosen.grasp)
+        return chosen, seg, k
+
+    def _capture_moving(self, seg: Segment, k: int):
+        """Expose while the arm keeps tracking seg, then wait out the rest of the frame latency, still moving."""
+        self._phase = "perception"
+        cam = self.cfg.camera
+        n = max(1, int(round(cam.exposure_s / self.world.dt)))
+        renders = []
+        for i in range(n + 1):
+            T_cam = pose_matrix(*self.robot.camera_pose())
+            renders.append(camera.render(self.world.client, cam, T_cam, None, self.clock_s))
+            if i < n:
+                k, _ = self._follow(seg, k, steps=1)
+        frame = camera.add_noise(camera.expose(renders), cam, self.camera_rng)
+        rest = int(round(max(0.0, cam.frame_latency_s - n * self.world.dt) / self.world.dt))
+        k, _ = self._follow(seg, k, steps=rest)
+        return frame, k
+
+    def _charge_moving(self, seg: Segment, k: int, measured_s: float, budget_s: float) -> int:
+        """Compute on the move: the arm keeps tracking seg through the slot (the measured time with
+        clock=measured); what overruns the budget is charged as in `_charge`."""
+        self._phase = "perception"
+        stepped = budget_s if self.cfg.compute.clock == "budget" else measured_s
+        k, _ = self._follow(seg, k, steps=int(round(stepped / self.world.dt)))
+        extra = max(0.0, measured_s - stepped)
+        if extra > 0:
+            self.unstepped_s += extra
+            self.event.phases_s["perception"] = self.event.phases_s.get("perception", 0.0) + extra
+            self.event.overrun_s += extra
+        return k
+
+    def _refine(self, chosen: Plan, grasps: list[Grasp]) -> tuple[Plan | None, str]:
+        """The target seen again and re-planned ("refined"); if it is gone or no longer reachable, the best
+        grasp of the new view ("replanned"); else None and the approach goes on as planned ("kept")."""
+        rp = self.cfg.perception.reperceive
+        seed = chosen.q_pre
+        seen = match(chosen.grasp, grasps, rp.match_radius_m)
+        if seen is not None:
+            refined = self._plan_grasps([(seen, chosen.target)], reference=chosen.rotation, seed=seed)
+            if refined is not None:
+                return refined, "refined"
+        tries = self._candidates(grasps)
+        refined = self._plan_grasps(tries[:REPLAN_GRASPS], reference=chosen.rotation, seed=seed)
+        return (refined, "replanned") if refined is not None else (None, "kept")
 
     # ---- the cycle ---------------------------------------------------------------------------------
     def _held_object(self) -> SceneObject | None:
@@ -322,8 +470,13 @@ class Cell:
         ev.grasp = chosen.grasp.to_dict()
         ev.object = chosen.target.name if chosen.target else None
         self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
-        ok = self._move(chosen.q_pre, self.fast)
-        ok &= self._move(chosen.q_grasp, self.slow)
+        first = chosen.grasp
+        ok, chosen = self._approach(chosen)
+        if ev.looks:
+            ev.refined = any(look["status"] != "kept" for look in ev.looks)
+            mm, deg = change(first, chosen.grasp)
+            ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
+            ev.grasp = chosen.grasp.to_dict()
         ev.collision = not ok or self._arm_hits_tote()
         self._actuate_gripper(0.0)
         ev.closed_width_m = round(self.robot.gripper_width(), 4)

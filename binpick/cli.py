@@ -25,6 +25,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be above 0, got {value}")
+    return value
+
+
 def _int(text: str) -> int:
     try:
         return int(text)
@@ -49,6 +59,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="GraspVDN input (default rgbd)")
     run.add_argument("--checkpoint", type=Path, help="GraspVDN weights to use instead of the shipped ones")
     run.add_argument("--object-set", help="random, random_train, random_test, procedural, or a directory of meshes")
+    run.add_argument(
+        "--reperceive",
+        action=argparse.BooleanOptionalAction,
+        help="look again from the wrist camera on the way down and refine the grasp (default off)",
+    )
+    run.add_argument(
+        "--look-height",
+        type=_positive_float,
+        metavar="M",
+        help="camera height above the grasp at the first extra look (default 0.35)",
+    )
+    run.add_argument("--looks", type=_positive_int, help="extra looks per approach (default 1)")
     run.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     run.add_argument("--out", type=Path, help="output directory (default logs/<timestamp>/)")
@@ -200,6 +222,9 @@ def _episode(args) -> int:
         "scene.object_set": args.object_set,
         "perception.modality": args.modality,
         "perception.checkpoint": str(args.checkpoint) if args.checkpoint else None,
+        "perception.reperceive.enabled": args.reperceive,
+        "perception.reperceive.height_m": args.look_height,
+        "perception.reperceive.looks": args.looks,
     }
     cfg = load_config(args.config, args.set, fields)
     show = None

@@ -53,6 +53,12 @@ class CameraConfig(Strict):
     far_m: float = Field(2.0, gt=0)
     depth_noise_m: float = Field(0.0, ge=0, description="Std of Gaussian depth noise, per pixel.")
     frame_latency_s: float = Field(1 / 30, ge=0, description="Exposure + transfer of one frame, paid as a wait.")
+    exposure_s: float = Field(
+        0.008,
+        ge=0,
+        le=0.05,
+        description="Shutter time. A frame taken on the move integrates the scene over it: motion blur.",
+    )
 
     @property
     def fx_px(self) -> float:
@@ -112,6 +118,41 @@ class SceneConfig(Strict):
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
 
 
+MIN_LOOK_HEIGHT_M = 0.15  # closer, the pile fills the view and the fingers' stand-off leaves little to refine
+
+
+class ReperceiveConfig(Strict):
+    """A second look from the wrist camera on the way down, to refine the chosen grasp."""
+
+    enabled: bool = Field(False, description="Look again during the approach and refine the grasp.")
+    height_m: float = Field(
+        0.35, gt=0, le=1.0, description="Camera height above the chosen grasp at the first extra look."
+    )
+    looks: int = Field(1, ge=1, le=4, description="Extra looks during one approach.")
+    spacing_m: float = Field(0.08, gt=0, description="Height between consecutive extra looks.")
+    capture: Literal["move", "stop"] = Field(
+        "move",
+        description="move: capture on the move, with motion blur, while the arm keeps going; "
+        "stop: brake, capture at rest, then go on.",
+    )
+    match_radius_m: float = Field(
+        0.03, gt=0, description="A detection this close to the target grasp (3D) is the target seen again."
+    )
+
+    @model_validator(mode="after")
+    def _lowest(self) -> ReperceiveConfig:
+        lowest = self.height_m - (self.looks - 1) * self.spacing_m
+        if lowest < MIN_LOOK_HEIGHT_M:
+            raise ValueError(
+                f"the last look would be {lowest:.2f} m above the grasp; keep it at {MIN_LOOK_HEIGHT_M} m or more "
+                "(fewer looks, smaller spacing or a greater height)"
+            )
+        return self
+
+    def heights(self) -> list[float]:
+        return [self.height_m - k * self.spacing_m for k in range(self.looks)]
+
+
 class PerceptionConfig(Strict):
     proposer: str = Field("graspvdn", description="Registered grasp proposer: graspvdn or analytic.")
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
@@ -125,6 +166,7 @@ class PerceptionConfig(Strict):
     approach: Literal["axis", "ray"] = Field(
         "axis", description="GraspVDN approach: the optical axis, or the ray to the grasp point (Eq. 15)."
     )
+    reperceive: ReperceiveConfig = ReperceiveConfig()
 
 
 class ComputeConfig(Strict):
@@ -143,6 +185,12 @@ class ComputeConfig(Strict):
     )
     planning_budget_s: float = Field(
         0.2, ge=0, description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s."
+    )
+    refine_budget_s: float = Field(
+        0.1,
+        ge=0,
+        description="Slot charged per extra look for matching and re-solving IK, in budget mode; re-planning on "
+        "a new target measures up to ~0.08 s here.",
     )
 
 

@@ -33,6 +33,10 @@ class PickEvent:
     detail: str | None = None  # where in the cycle it went wrong, e.g. "lost during lift"
     overrun_s: float = 0.0  # compute beyond its budget, charged to the clock
     tracking_error_rad: float = 0.0  # largest joint tracking error while following trajectories
+    looks: list[dict] = field(default_factory=list)  # extra looks on the way down (re-perception)
+    refined: bool = False  # an extra look changed the grasp
+    moved_mm: float | None = None  # how far the looks moved the grasp point, first plan to final
+    moved_deg: float | None = None  # and turned its opening direction
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:

@@ -3,7 +3,8 @@
 Recording layout (timeline `sim_time`, the cell clock):
   world/totes/*, world/robot/<link>, world/objects/<name>   geometry; transforms at 10 Hz
   world/camera (+ /image, /depth, /grasps)                 each capture, with a Pinhole
-  world/grasp                                              the chosen grasp in 3D
+  world/look (+ /image, /depth, /grasps)                   each extra look on the way down
+  world/grasp, world/grasp_before                          the chosen grasp in 3D; before a look refined it
   picks                                                    one TextLog per attempt
   metrics/mpph, metrics/success_rate                       series after each attempt
 """
@@ -28,6 +29,9 @@ class NullRecorder:
         pass
 
     def log_perception(self, cell, frame, grasps, chosen) -> None:
+        pass
+
+    def log_look(self, cell, frame, grasps, before, after) -> None:
         pass
 
     def log_pick(self, cell, event) -> None:
@@ -100,6 +104,7 @@ class RerunRecorder:
                 rrb.Vertical(
                     rrb.Horizontal(
                         rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
+                        rrb.Spatial2DView(origin="world/look/image", name="Second look"),
                         rrb.Spatial2DView(origin="perception/heatmap", name="GraspVDN heatmap"),
                         rrb.Spatial2DView(origin="perception/scalarmap", name="GraspVDN scalarmap"),
                     ),
@@ -167,24 +172,43 @@ class RerunRecorder:
             rec.log(f"world/objects/{o.body}", rr.Transform3D(translation=pos, quaternion=orn))
 
     def log_perception(self, cell, frame, grasps, chosen) -> None:
-        rr, rec = self.rr, self.rec
         self._time(cell)
+        self._log_view("world/camera", frame, grasps, chosen)
+        self._log_maps(cell)
+        self._log_grasp("world/grasp", chosen, [255, 220, 0])
+        self._log_grasp("world/grasp_before", None, None)
+
+    def log_look(self, cell, frame, grasps, before, after) -> None:
+        """An extra look on the way down: its image and detections, and the grasp before and after it."""
+        self._time(cell)
+        matched = next((g for g in grasps if np.allclose(g.position, after.position)), None)
+        self._log_view("world/look", frame, grasps, matched)
+        self._log_maps(cell)
+        self._log_grasp("world/grasp_before", before, [150, 150, 150])
+        self._log_grasp("world/grasp", after, [255, 220, 0])
+
+    def _log_grasp(self, entity: str, grasp, colour) -> None:
+        rr = self.rr
+        if grasp is None:
+            self.rec.log(entity, rr.Clear(recursive=False))
+        else:
+            self.rec.log(entity, rr.LineStrips3D(_gripper_lines(grasp), colors=[colour], radii=0.003))
+
+    def _log_view(self, entity: str, frame, grasps, chosen) -> None:
+        rr, rec = self.rr, self.rec
         T = frame.cam_to_world
         from scipy.spatial.transform import Rotation
 
-        rec.log(
-            "world/camera",
-            rr.Transform3D(translation=T[:3, 3], quaternion=Rotation.from_matrix(T[:3, :3]).as_quat()),
-        )
+        rec.log(entity, rr.Transform3D(translation=T[:3, 3], quaternion=Rotation.from_matrix(T[:3, :3]).as_quat()))
         intr = frame.intrinsics
         rec.log(
-            "world/camera/image",
+            f"{entity}/image",
             rr.Pinhole(
                 image_from_camera=intr.K, resolution=[intr.width, intr.height], camera_xyz=rr.ViewCoordinates.RDF
             ),
         )
-        rec.log("world/camera/image/rgb", rr.Image(frame.rgb).compress(jpeg_quality=90))
-        rec.log("world/camera/image/depth", rr.DepthImage(frame.depth_m, meter=1.0))
+        rec.log(f"{entity}/image/rgb", rr.Image(frame.rgb).compress(jpeg_quality=90))
+        rec.log(f"{entity}/image/depth", rr.DepthImage(frame.depth_m, meter=1.0))
         strips, colors = [], []
         for i, g in enumerate(grasps):
             u, v = g.pixel
@@ -199,17 +223,17 @@ class RerunRecorder:
             strips.append([[u - pc[0] * half, v - pc[1] * half], [u + pc[0] * half, v + pc[1] * half]])
             colors.append([255, 220, 0] if chosen is g else [255, 60, 60] if i < 5 else [160, 160, 160])
         rec.log(
-            "world/camera/image/grasps", rr.LineStrips2D(strips, colors=colors) if strips else rr.Clear(recursive=False)
+            f"{entity}/image/grasps",
+            rr.LineStrips2D(strips, colors=colors) if strips else rr.Clear(recursive=False),
         )
+
+    def _log_maps(self, cell) -> None:
+        rr, rec = self.rr, self.rec
         maps = getattr(cell.proposer, "last_maps", None)
         if maps is not None:
             heat, scalar = maps
             rec.log("perception/heatmap", rr.Image(_false_colour(heat)))
             rec.log("perception/scalarmap", rr.Image(_vector_colour(scalar)))
-        if chosen is not None:
-            rec.log("world/grasp", rr.LineStrips3D(_gripper_lines(chosen), colors=[[255, 220, 0]], radii=0.003))
-        else:
-            rec.log("world/grasp", rr.Clear(recursive=False))
 
     def log_pick(self, cell, event) -> None:
         rr, rec = self.rr, self.rec

@@ -26,6 +26,9 @@ def _run(*args, timeout=120):
         (["run", "--checkpoint", "/no/such.pt", "--objects", "2", "--no-record"], "does not exist"),
         (["run", "--proposer", "analytic", "--checkpoint", "x.pt", "--no-record"], "graspvdn proposer only"),
         (["run", "--modality", "thermal"], "invalid choice"),
+        (["run", "--reperceive", "--looks", "9"], "perception.reperceive.looks"),
+        (["run", "--reperceive", "--look-height", "0.1"], "keep it at 0.15 m or more"),
+        (["run", "--look-height", "-1"], "must be above 0"),
         (["fly"], "invalid choice"),
         (["dataset", "--scenes", "0", "--out", "OUT"], "must be at least 1"),
         (["dataset", "--scenes", "1", "--out", "OUT", "--object-set", "/no/such/dir"], "neither a built-in set"),
@@ -60,5 +63,6 @@ def test_corrupt_mesh_is_one_line(tmp_path):
 def test_help_lists_the_flags():
     result = _run("run", "--help")
     assert result.returncode == 0
-    for flag in ("--objects", "--seed", "--proposer", "--object-set", "--config", "--set", "--out", "--no-record"):
+    flags = ("--objects", "--seed", "--proposer", "--object-set", "--config", "--set", "--out", "--no-record")
+    for flag in (*flags, "--reperceive", "--no-reperceive", "--look-height", "--looks"):
         assert flag in result.stdout

@@ -108,3 +108,34 @@ def test_accounting_counts_a_knocked_out_object_as_dropped():
     assert where == {"source": 1, "destination": 0, "dropped": 1}
     assert np.isfinite(cell.ideal_cycle_s())
     cell.close()
+
+
+def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
+    """Re-perception on: every executed pick looked again on the way down, without stopping the arm, and
+    the report says how far each look moved the grasp; the look's cost is charged to perception."""
+    from rerun.chunk import RrdReader
+
+    overrides = [*SMALL, "perception.reperceive.enabled=true"]
+    report = run_episode(load_config(overrides=overrides), tmp_path, record=True)
+    executed = [p for p in report["picks"] if p["grasp"] is not None]
+    assert executed and report["successes"] >= 1
+    for pick in executed:
+        assert len(pick["looks"]) == 1
+        look = pick["looks"][0]
+        assert look["status"] in ("refined", "replanned", "kept")
+        assert look["camera_speed_mps"] > 0.05  # captured while the arm was moving
+        assert look["detections"] >= 0 and look["moved_mm"] >= 0 and 0 <= look["moved_deg"] <= 90
+        assert pick["refined"] == (look["status"] != "kept")
+        assert pick["moved_mm"] == pytest.approx(look["moved_mm"], abs=0.11)
+        # Inference slot + refinement slot on the move, plus the first look's frame latency and slot.
+        assert pick["phases_s"]["perception"] >= 1.0 + 0.05 + 1.0
+    entities = {chunk.entity_path for chunk in RrdReader(report["recording"]).stream()}
+    for needed in ("/world/look/image/rgb", "/world/look/image/grasps", "/world/grasp_before", "/world/grasp"):
+        assert needed in entities, needed
+
+
+def test_reperception_stop_capture_brakes_and_looks_at_rest(tmp_path):
+    overrides = [*SMALL, "scene.objects=2", "perception.reperceive.enabled=true", "perception.reperceive.capture=stop"]
+    report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
+    looks = [look for p in report["picks"] for look in p["looks"]]
+    assert looks and all(look["status"] in ("refined", "replanned", "kept") for look in looks)

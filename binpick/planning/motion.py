@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory
+from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
 
 from binpick.errors import BinpickError
 
@@ -33,10 +33,13 @@ class Segment:
         pos, vel, acc = self.trajectory.at_time(t)
         return np.asarray(pos), np.asarray(vel), np.asarray(acc)
 
+    def steps(self, dt: float) -> int:
+        """Control steps of length dt that reach the end."""
+        return max(1, int(np.ceil(self.duration_s / dt)))
+
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Times, positions, velocities and accelerations on a grid of step dt, ending at the duration."""
-        n = max(1, int(np.ceil(self.duration_s / dt)))
-        times = np.minimum(np.arange(1, n + 1) * dt, self.duration_s)
+        times = np.minimum(np.arange(1, self.steps(dt) + 1) * dt, self.duration_s)
         states = [self.at(t) for t in times]
         return times, *(np.array(s) for s in zip(*states))
 
@@ -50,6 +53,15 @@ def plan(
     dq1=None,
 ) -> Segment:
     """Time-optimal motion from a (possibly moving) state to a target, within velocity/accel/jerk limits."""
+    return _solve(q0, q1, limits, dq0, ddq0, dq1)
+
+
+def brake(q0, dq0, ddq0, limits: Limits) -> Segment:
+    """The quickest jerk-limited stop from a moving state; it ends at rest wherever that takes the arm."""
+    return _solve(q0, q0, limits, dq0, ddq0, None, ControlInterface.Velocity)
+
+
+def _solve(q0, q1, limits, dq0, ddq0, dq1, interface=ControlInterface.Position) -> Segment:
     n = len(q0)
     zeros = np.zeros(n)
     inp = InputParameter(n)
@@ -62,6 +74,7 @@ def plan(
     inp.max_velocity = list(limits.velocity)
     inp.max_acceleration = list(limits.acceleration)
     inp.max_jerk = list(limits.jerk)
+    inp.control_interface = interface
     traj = Trajectory(n)
     result = Ruckig(n).calculate(inp, traj)
     if result not in (Result.Working, Result.Finished):

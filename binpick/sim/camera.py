@@ -52,6 +52,22 @@ def render(
     zbuf = np.reshape(np.asarray(zbuf, dtype=np.float64), (intr.height, intr.width))
     n, f = cfg.near_m, cfg.far_m
     depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
+    return add_noise(Frame(rgb, depth, intr, cam_to_world.copy(), time_s), cfg, rng)
+
+
+def add_noise(frame: Frame, cfg: CameraConfig, rng: np.random.Generator | None) -> Frame:
     if cfg.depth_noise_m > 0 and rng is not None:
-        depth = depth + rng.normal(0.0, cfg.depth_noise_m, depth.shape).astype(np.float32)
-    return Frame(rgb, depth, intr, cam_to_world.copy(), time_s)
+        frame.depth_m = frame.depth_m + rng.normal(0.0, cfg.depth_noise_m, frame.depth_m.shape).astype(np.float32)
+    return frame
+
+
+def expose(frames: list[Frame]) -> Frame:
+    """One frame integrated over the shutter from renders taken during it: a moving camera blurs.
+
+    RGB and depth are both averaged (a stereo depth camera matches the blurred images); the pose and
+    time are those at mid-exposure, which is what the arm's encoders report for the frame's timestamp.
+    """
+    mid = frames[len(frames) // 2]
+    rgb = np.mean([f.rgb.astype(np.float32) for f in frames], axis=0)
+    depth = np.mean([f.depth_m for f in frames], axis=0).astype(np.float32)
+    return Frame(np.round(rgb).astype(np.uint8), depth, mid.intrinsics, mid.cam_to_world, mid.time_s)

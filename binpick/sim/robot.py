@@ -121,6 +121,13 @@ class Panda:
     def camera_pose(self):
         return self.link_pose(self.camera_link)
 
+    def camera_speed(self) -> float:
+        """Linear speed of the camera's optical centre, m/s."""
+        st = self.world.client.getLinkState(
+            self.body, self.camera_link, computeLinkVelocity=True, computeForwardKinematics=True
+        )
+        return float(np.linalg.norm(st[6]))
+
     def base_pose(self):
         return self.link_pose(-1)
 

@@ -1,0 +1,61 @@
+"""Re-perception geometry: matching the target in a new view, and how far a refinement moved it."""
+
+import numpy as np
+import pytest
+
+from binpick.perception import Grasp
+from binpick.perception.grasp import top_down_rotation
+from binpick.perception.refine import FLIP, aligned, change, match, opening_angle_deg
+
+
+def grasp(x, y, z=0.05, yaw_deg=0.0, score=0.5):
+    a = np.radians(yaw_deg)
+    return Grasp(np.array([x, y, z]), top_down_rotation((np.cos(a), np.sin(a))), 0.04, score)
+
+
+def test_match_takes_the_nearest_detection_within_the_radius_not_the_best_scored():
+    target = grasp(0.50, 0.00)
+    near = grasp(0.512, 0.004, score=0.3)
+    strong_but_far = grasp(0.56, 0.00, score=0.99)
+    other = grasp(0.45, 0.05)
+    found = match(target, [strong_but_far, near, other], radius_m=0.03)
+    assert found is not None
+    np.testing.assert_allclose(found.position, near.position)
+
+
+def test_match_reports_the_target_gone_when_nothing_is_within_the_radius():
+    assert match(grasp(0.5, 0.0), [grasp(0.54, 0.0), grasp(0.5, 0.04)], radius_m=0.03) is None
+    assert match(grasp(0.5, 0.0), [], radius_m=0.03) is None
+
+
+def test_match_measures_in_3d_so_an_object_below_the_target_does_not_match():
+    target = grasp(0.5, 0.0, z=0.09)
+    below = grasp(0.5, 0.0, z=0.05)  # same pixel from above, 4 cm deeper: a different object
+    assert match(target, [below], radius_m=0.03) is None
+
+
+def test_a_half_turn_is_the_same_parallel_jaw_grasp_and_aligned_keeps_the_wrist_near():
+    g = grasp(0.5, 0.0, yaw_deg=100)
+    ref = grasp(0.5, 0.0, yaw_deg=-85)
+    out = aligned(g, ref.rotation)
+    assert out.rotation[:, 1] @ ref.rotation[:, 1] > 0
+    np.testing.assert_allclose(out.rotation, g.rotation @ FLIP)
+    np.testing.assert_allclose(out.rotation[:, 2], g.rotation[:, 2])  # same approach
+    assert np.linalg.det(out.rotation) == pytest.approx(1.0)
+    assert aligned(g, g.rotation) is g
+
+
+@pytest.mark.parametrize(
+    ("yaw_a", "yaw_b", "expected"), [(0, 10, 10), (0, 170, 10), (30, -60, 90), (45, 225, 0), (-20, 20, 40)]
+)
+def test_opening_angle_has_no_sign(yaw_a, yaw_b, expected):
+    a, b = grasp(0, 0, yaw_deg=yaw_a), grasp(0, 0, yaw_deg=yaw_b)
+    assert opening_angle_deg(a.rotation[:, 1], b.rotation[:, 1]) == pytest.approx(expected, abs=1e-6)
+
+
+def test_change_reports_millimetres_and_degrees():
+    before = grasp(0.50, 0.00, z=0.05, yaw_deg=0)
+    after = grasp(0.503, 0.004, z=0.05, yaw_deg=165)
+    mm, deg = change(before, after)
+    assert mm == pytest.approx(5.0)
+    assert deg == pytest.approx(15.0)
