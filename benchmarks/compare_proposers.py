@@ -6,9 +6,10 @@
 A variant is NAME=KEY=VALUE[,KEY=VALUE...] of config overrides (empty: the defaults). Episodes run over
 `--workers` processes with one torch thread each; every report lands in <out>/<variant>/<seed>/.
 Prints one markdown table: per-seed success and MPPH, then the pooled success rate (successes over
-attempts of all seeds), the mean MPPH, GraspVDN's measured perception time per attempt, the cycle time
-charged to perception per attempt, and with re-perception the picks it refined (of those that looked
-again) and how far it moved them on average.
+attempts of all seeds), the success of executed grasps alone (leaving out attempts that found no grasp)
+and their mean cycle time, the mean MPPH, GraspVDN's measured perception time per attempt, the cycle
+time charged to perception per attempt, and with re-perception the picks it refined (of those that
+looked again) and how far it moved them on average.
 """
 
 from __future__ import annotations
@@ -57,11 +58,12 @@ def main() -> None:
     head = (
         "| variant | "
         + " | ".join(f"seed {s}" for s in args.seeds)
-        + " | success (pooled) | mean MPPH | perception ms/attempt | perception s/cycle | refined | moved mm, deg |"
+        + " | success (pooled) | executed grasps | cycle s | mean MPPH | perception ms/attempt | perception s/cycle"
+        + " | refined | moved mm, deg |"
     )
     print()
     print(head)
-    print("|" + "---|" * (len(args.seeds) + 7))
+    print("|" + "---|" * (len(args.seeds) + 9))
     summary = {}
     for name, _ in variants:
         reps = [results[(name, s)] for s in args.seeds]
@@ -69,6 +71,9 @@ def main() -> None:
         mpph = sum(r["mpph"] for r in reps) / len(reps)
         ms = 1e3 * sum(r["perception_measured_s"] for r in reps) / max(att, 1)
         cells = " | ".join(f"{r['success_rate']:.2f} ({r['successes']}/{r['attempts']}), {r['mpph']:.0f}" for r in reps)
+        executed = [p for r in reps for p in r["picks"] if p["grasp"] is not None]
+        held = sum(p["outcome"] == "success" for p in executed)
+        cycle_s = sum(p["cycle_s"] for p in executed) / max(len(executed), 1)
         cycle = sum(r["cycle_breakdown_s"]["perception"] for r in reps) / max(att, 1)
         picks = [p for r in reps for p in r["picks"] if p.get("looks")]
         refined = sum(p["refined"] for p in picks)
@@ -76,7 +81,9 @@ def main() -> None:
         mm, deg = (sum(m for m, _ in moved) / len(moved), sum(d for _, d in moved) / len(moved)) if moved else (0, 0)
         looked = f"{refined}/{len(picks)}" if picks else "-"
         print(
-            f"| {name} | {cells} | {succ / max(att, 1):.3f} ({succ}/{att}) | {mpph:.0f} | {ms:.0f} | {cycle:.2f} "
+            f"| {name} | {cells} | {succ / max(att, 1):.3f} ({succ}/{att}) "
+            f"| {held / max(len(executed), 1):.3f} ({held}/{len(executed)}) | {cycle_s:.2f} | {mpph:.0f} "
+            f"| {ms:.0f} | {cycle:.2f} "
             f"| {looked} | {mm:.1f}, {deg:.1f} |"
         )
         summary[name] = dict(
@@ -86,6 +93,9 @@ def main() -> None:
             mean_mpph=mpph,
             perception_ms_per_attempt=ms,
             perception_s_per_cycle=cycle,
+            executed=len(executed),
+            executed_success_rate=held / max(len(executed), 1),
+            executed_cycle_s=cycle_s,
             refined=refined,
             looked=len(picks),
             per_seed={s: results[(name, s)]["success_rate"] for s in args.seeds},

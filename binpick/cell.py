@@ -26,7 +26,7 @@ from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import Grasp, PerceptionRequest
 from binpick.perception.grasp import top_down_rotation
-from binpick.perception.refine import change, match
+from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, Segment, brake, plan
 from binpick.recording import NullRecorder
@@ -76,7 +76,9 @@ class Cell:
         self._next_log = 0.0
         observe = self.observe_pose()
         self.observe_rotation = observe[:3, :3]
-        self.q_observe = self._ik_or_fail(observe, "the observation pose above the source tote")
+        self.q_observe = self._ik_or_fail(
+            observe, "the observation pose above the source tote", "lower motion.observe_height_m or move the tote"
+        )
         self.check_layout()
         self.objects = build_pile(self.world, self.source, cfg.scene, scene_rng)
         self.attempts_on: Counter = Counter()
@@ -110,10 +112,10 @@ class Cell:
             rot_tol=m.ik_orientation_tol_rad,
         )
 
-    def _ik_or_fail(self, T_world, what: str) -> np.ndarray:
+    def _ik_or_fail(self, T_world, what: str, fix: str = "move the totes closer to the robot base") -> np.ndarray:
         q = self._ik(T_world, self.q_target)
         if q is None:
-            raise BinpickError(f"the robot cannot reach {what}; move the totes closer to the robot base")
+            raise BinpickError(f"the robot cannot reach {what}; {fix}")
         return q
 
     def check_layout(self) -> None:
@@ -376,7 +378,7 @@ class Cell:
             self.event.perception_measured_s += measured
             k = self._charge_moving(seg, k, measured, perception_budget_s(self.cfg))
         t0 = time.perf_counter()
-        refined, status = self._refine(chosen, grasps)
+        refined, status = self._refine(chosen, grasps, frame, look)
         k = self._charge_moving(seg, k, time.perf_counter() - t0, self.cfg.compute.refine_budget_s)
         before = chosen.grasp
         if refined is not None:
@@ -426,18 +428,26 @@ class Cell:
             self.event.overrun_s += extra
         return k
 
-    def _refine(self, chosen: Plan, grasps: list[Grasp]) -> tuple[Plan | None, str]:
-        """The target seen again and re-planned ("refined"); if it is gone or no longer reachable, the best
-        grasp of the new view ("replanned"); else None and the approach goes on as planned ("kept")."""
+    def _refine(self, chosen: Plan, grasps: list[Grasp], frame, look: dict) -> tuple[Plan | None, str]:
+        """The target seen again and re-planned ("refined"). If the new view does not propose it (it moved,
+        something covers it, or the closer view finds no grasp on it) or it is no longer reachable, the best
+        grasp of the new view ("replanned"). If the target is out of the new view, or nothing new is
+        reachable, None: the approach goes on as planned ("kept")."""
         rp = self.cfg.perception.reperceive
+        approach = chosen.grasp.rotation[:, 2]
         seed = chosen.q_pre
+        offset = surface_offset(chosen.grasp, frame)
+        look["target"] = "out of view" if offset is None else "in place" if still_there(offset) else "moved or covered"
         seen = match(chosen.grasp, grasps, rp.match_radius_m)
         if seen is not None:
+            seen = reapproach(seen, approach)
             refined = self._plan_grasps([(seen, chosen.target)], reference=chosen.rotation, seed=seed)
             if refined is not None:
                 return refined, "refined"
-        tries = self._candidates(grasps)
-        refined = self._plan_grasps(tries[:REPLAN_GRASPS], reference=chosen.rotation, seed=seed)
+        elif offset is None:
+            return None, "kept"
+        tries = [(reapproach(g, approach), t) for g, t in self._candidates(grasps)[:REPLAN_GRASPS]]
+        refined = self._plan_grasps(tries, reference=chosen.rotation, seed=seed)
         return (refined, "replanned") if refined is not None else (None, "kept")
 
     # ---- the cycle ---------------------------------------------------------------------------------

@@ -59,3 +59,49 @@ def test_change_reports_millimetres_and_degrees():
     mm, deg = change(before, after)
     assert mm == pytest.approx(5.0)
     assert deg == pytest.approx(15.0)
+
+
+def test_reapproach_keeps_the_opening_direction_and_gives_a_proper_rotation():
+    from binpick.perception.refine import reapproach
+
+    tilted = Grasp(np.zeros(3), top_down_rotation((1.0, 0.0)), 0.04, 0.5)
+    tilt = 0.2
+    c, s = np.cos(tilt), np.sin(tilt)
+    tilted.rotation = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]) @ tilted.rotation  # camera tilted by the motion
+    out = reapproach(tilted, np.array([0.0, 0.0, -1.0]))
+    np.testing.assert_allclose(out.rotation[:, 2], [0, 0, -1], atol=1e-12)
+    assert abs(out.rotation[:, 1] @ [0, 0, 1]) < 1e-12  # opening horizontal again
+    assert opening_angle_deg(out.rotation[:, 1], tilted.rotation[:, 1]) == pytest.approx(np.degrees(tilt))
+    np.testing.assert_allclose(out.rotation.T @ out.rotation, np.eye(3), atol=1e-12)
+    assert np.linalg.det(out.rotation) == pytest.approx(1.0)
+
+
+def _frame_looking_down(surface_z: float, camera_z: float = 0.40):
+    from binpick.geometry import Frame, Intrinsics
+
+    intr = Intrinsics.symmetric(64, 48, 60.0)
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.5, 0.0, camera_z]
+    depth = np.full((48, 64), camera_z - surface_z, np.float32)
+    return Frame(np.zeros((48, 64, 3), np.uint8), depth, intr, T)
+
+
+@pytest.mark.parametrize(
+    ("surface_z", "there"),
+    [(0.05, True), (0.042, True), (0.0, False), (0.12, False)],  # in place, lower lip, gone to the floor, covered
+)
+def test_the_depth_at_the_target_says_whether_it_is_still_there(surface_z, there):
+    from binpick.perception.refine import still_there, surface_offset
+
+    target = grasp(0.52, 0.01, z=0.04)  # 1 cm below its object's top at z = 0.05
+    offset = surface_offset(target, _frame_looking_down(surface_z))
+    assert offset == pytest.approx(0.04 - surface_z, abs=1e-6)
+    assert still_there(offset) is there
+
+
+def test_a_target_out_of_view_counts_as_there():
+    from binpick.perception.refine import still_there, surface_offset
+
+    offset = surface_offset(grasp(0.9, 0.5, z=0.04), _frame_looking_down(0.05))
+    assert offset is None and still_there(offset)
