@@ -327,42 +327,58 @@ class Cell:
 
     # ---- re-perception on the way down --------------------------------------------------------------
     def _approach(self, chosen: Plan) -> tuple[bool, Plan]:
-        """Pre-grasp, then descend. With re-perception, look again whenever the camera passes a look height
-        above the target and continue toward the refined grasp on a motion re-timed from the current
-        state, so the arm does not stop (unless capture is "stop")."""
-        rp = self.cfg.perception.reperceive
-        heights = rp.heights() if rp.enabled else []
-        ok = True
-        for leg in ("pre", "grasp"):
-            limits = self.fast if leg == "pre" else self.slow
-            seg = plan(self.robot.q(), self._leg_goal(chosen, leg), limits, dq0=self.robot.dq())
-            k = 0
-            while True:
-                self._phase = "motion"
-                if not heights:
-                    k, _ = self._follow(seg, k)
-                    break
-                h = heights[0]
-                k, reached = self._follow(seg, k, until=lambda g=chosen.grasp, h=h: self._camera_height(g) <= h)
-                if not reached:
-                    break
-                heights.pop(0)
-                chosen, seg, k = self._look(chosen, seg, k, limits, leg, h)
-            ok &= self._settle(self._leg_goal(chosen, leg))
+        """Pre-grasp, then descend. With re-perception, pass through a look pose on the way to the
+        pre-grasp, capture there without stopping, and go on toward the refined grasp on a motion re-timed
+        from the current state (capture "stop" halts at the look pose instead)."""
+        rp, dt = self.cfg.perception.reperceive, self.world.dt
+        seg, k = plan(self.robot.q(), chosen.q_pre, self.fast, dq0=self.robot.dq()), 0
+        for height in rp.heights() if rp.enabled else []:
+            waypoint = self._look_waypoint(chosen, height)
+            if waypoint is None:
+                self.event.looks.append({"height_m": height, "status": "skipped", "detail": "look pose out of reach"})
+                continue
+            q_look, dq_look = waypoint
+            q, dq, ddq = seg.at(k * dt)
+            self._phase = "motion"
+            self._follow(plan(q, q_look, self.fast, dq0=dq, ddq0=ddq, dq1=dq_look))
+            onward = plan(q_look, chosen.q_pre, self.fast, dq0=dq_look)
+            chosen, seg, k = self._look(chosen, onward, 0, self.fast, height)
+        self._phase = "motion"
+        self._follow(seg, k)
+        ok = self._settle(chosen.q_pre)
+        ok &= self._move(chosen.q_grasp, self.slow)
         return ok, chosen
 
-    @staticmethod
-    def _leg_goal(chosen: Plan, leg: str) -> np.ndarray:
-        return chosen.q_pre if leg == "pre" else chosen.q_grasp
+    def _look_waypoint(self, chosen: Plan, height: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Joint position and velocity that put the camera `height` above the target, looking straight
+        down as in the first look, and moving straight down at the look speed (zero for capture "stop")."""
+        rp = self.cfg.perception.reperceive
+        cam_in_tcp = self._camera_in_tcp()
+        T_cam = np.eye(4)
+        T_cam[:3, :3] = chosen.rotation @ cam_in_tcp[:3, :3]
+        T_cam[:3, 3] = chosen.grasp.position + [0.0, 0.0, height]
+        q = self._ik(T_cam @ np.linalg.inv(cam_in_tcp), chosen.q_pre)
+        if q is None:
+            return None
+        if rp.capture == "stop":
+            return q, np.zeros_like(q)
+        _, J = self.chain.jacobian(q)
+        twist = np.zeros(6)
+        twist[:3] = self.base_from_world[:3, :3] @ [0.0, 0.0, -rp.look_speed_mps]
+        dq = np.linalg.pinv(J) @ twist  # no rotation, so the camera moves as the TCP does
+        dq *= min(1.0, float(np.min(0.5 * self.fast.velocity / np.maximum(np.abs(dq), 1e-9))))
+        return q, dq
 
-    def _camera_height(self, grasp: Grasp) -> float:
-        return float(self.robot.camera_pose()[0][2] - grasp.position[2])
-
-    def _look(self, chosen: Plan, seg: Segment, k: int, limits: Limits, leg: str, height: float):
+    def _look(self, chosen: Plan, seg: Segment, k: int, limits: Limits, height: float):
         """One extra look: capture, propose, match the target, re-plan; returns the plan and the motion to
         follow from here, and the step to follow it from."""
         rp, dt = self.cfg.perception.reperceive, self.world.dt
-        look = {"leg": leg, "height_m": round(height, 3), "camera_speed_mps": round(self.robot.camera_speed(), 3)}
+        axis = pose_matrix(*self.robot.camera_pose())[:3, 2]
+        look = {
+            "height_m": round(height, 3),
+            "camera_speed_mps": round(self.robot.camera_speed(), 3),
+            "camera_tilt_deg": round(float(np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0)))), 1),
+        }
         if rp.capture == "stop":
             self._phase = "perception"  # braking for the look is part of its cost
             seg = brake(*seg.at(k * dt), limits)
@@ -385,7 +401,7 @@ class Cell:
             chosen = refined
             self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
             q, dq, ddq = seg.at(k * dt)
-            seg, k = plan(q, self._leg_goal(chosen, leg), limits, dq0=dq, ddq0=ddq), 0
+            seg, k = plan(q, chosen.q_pre, limits, dq0=dq, ddq0=ddq), 0
         moved_mm, moved_deg = change(before, chosen.grasp)
         look.update(
             detections=len(grasps),
@@ -469,6 +485,7 @@ class Cell:
     def attempt(self) -> PickEvent:
         t0 = self.clock_s
         self.event = ev = PickEvent(self.metrics.attempts, "failure", "no_grasp", t0, t0)
+        ev.pile = int(sum(self.source.contains(self.world.body_position(o.body), margin_m=0.03) for o in self.objects))
         frame = self.capture()
         grasps = self.perceive(frame)
         ev.candidates = len(grasps)

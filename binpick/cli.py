@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from binpick.errors import BinpickError
+from binpick.sweep import PROTOCOLS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -94,6 +95,38 @@ def build_parser() -> argparse.ArgumentParser:
     ds.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
     ds.add_argument("--config", type=Path, help="cell YAML config (camera, totes, scene physics)")
     ds.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    sw = sub.add_parser(
+        "sweep",
+        help="run a grid of configurations x seeds in parallel; resumable",
+        description="Run every configuration of the grid (--set KEY=V1,V2 is an axis, --set KEY=V a fixed "
+        "setting) for every seed, over worker processes or a Ray cluster. Each episode's report.json and run.rrd "
+        "land under <out>/<config>/seed_<s>/, and one line per episode in <out>/episodes.jsonl. Rerunning the same "
+        "command skips finished episodes; an episode whose worker crashed is recorded as an error and runs again.",
+        epilog="Example: binpick sweep --objects 30 --seeds 0:50 --set motion.speed_frac=0.5,1.0 "
+        "--set perception.modality=rgb,depth --workers 2 --out logs/sweep. Then: binpick report logs/sweep",
+    )
+    sw.add_argument("--seeds", required=True, help="A:B (A to B-1), a comma list, or one seed")
+    sw.add_argument("--objects", type=_positive_int, help="objects per pile (default: the config's 30)")
+    sw.add_argument("--set", action="append", default=[], metavar="KEY=V[,V...]", help="a setting or a grid axis")
+    sw.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
+    sw.add_argument(
+        "--protocol",
+        choices=sorted(PROTOCOLS),
+        help="pile5: the VGN/GIGA clutter-removal protocol, rounds of 5 objects ending after 2 failures in a row",
+    )
+    sw.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
+    sw.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
+    sw.add_argument("--out", type=Path, required=True, help="sweep directory")
+    sw.add_argument("--no-record", action="store_true", help="do not write rerun recordings")
+    rp = sub.add_parser(
+        "report",
+        help="write Markdown and HTML reports with plots for a sweep directory",
+        description="Aggregate a sweep per configuration (means with 95%% confidence intervals of success rate "
+        "and MPPH, clearance, cycle breakdown, failure reasons, GSR and DR) and write <dir>/report.md and a "
+        "self-contained <dir>/report.html with plots, listing every failed pick with the command that opens "
+        "its recording there.",
+    )
+    rp.add_argument("dir", type=Path, help="a directory written by binpick sweep")
     tr = sub.add_parser(
         "train",
         help="train GraspVDN on scenes from binpick dataset",
@@ -134,7 +167,57 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    return {"run": _episode, "dataset": _dataset, "train": _train, "evaluate": _evaluate}[args.command](args)
+    commands = {
+        "run": _episode,
+        "dataset": _dataset,
+        "train": _train,
+        "evaluate": _evaluate,
+        "sweep": _sweep,
+        "report": _report,
+    }
+    return commands[args.command](args)
+
+
+def _sweep(args) -> int:
+    from binpick.display import TaskProgress
+    from binpick.sweep import SweepSpec, parse_seeds, parse_sets, run_sweep
+
+    base, grid = parse_sets(args.set)
+    spec = SweepSpec(
+        objects=args.objects,
+        config=str(args.config) if args.config else None,
+        base=base,
+        grid=grid,
+        seeds=parse_seeds(args.seeds),
+        protocol=args.protocol,
+        record=not args.no_record,
+    )
+    bar = TaskProgress("episodes")
+    try:
+        counts = run_sweep(spec, args.out, args.workers, ray=args.ray, progress=lambda d, t, c: bar(d, t, _note(c)))
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"interrupted; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    print(
+        f"{counts['ok']} episodes ran, {counts['skipped']} were already done, {counts['error']} errored; "
+        f"table: {args.out / 'episodes.jsonl'}; next: binpick report {args.out}"
+    )
+    return 1 if counts["error"] else 0
+
+
+def _note(counts: dict) -> str:
+    return f"{counts['error']} errored" if counts["error"] else ""
+
+
+def _report(args) -> int:
+    from binpick.report import write
+
+    paths = write(args.dir)
+    print(f"wrote {paths['markdown']} and {paths['html']}")
+    return 0
 
 
 def _train(args) -> int:

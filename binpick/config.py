@@ -118,7 +118,7 @@ class SceneConfig(Strict):
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
 
 
-MIN_LOOK_HEIGHT_M = 0.15  # closer, the pile fills the view and the fingers' stand-off leaves little to refine
+MIN_LOOK_HEIGHT_M = 0.23  # the camera's height above the grasp at the pre-grasp pose: looks come before it
 
 
 class ReperceiveConfig(Strict):
@@ -129,7 +129,10 @@ class ReperceiveConfig(Strict):
         0.35, gt=0, le=1.0, description="Camera height above the chosen grasp at the first extra look."
     )
     looks: int = Field(1, ge=1, le=4, description="Extra looks during one approach.")
-    spacing_m: float = Field(0.08, gt=0, description="Height between consecutive extra looks.")
+    look_speed_mps: float = Field(
+        0.25, gt=0, le=1.0, description="Camera speed, straight down, as it passes the look pose (capture move)."
+    )
+    spacing_m: float = Field(0.06, gt=0, description="Height between consecutive extra looks.")
     capture: Literal["move", "stop"] = Field(
         "move",
         description="move: capture on the move, with motion blur, while the arm keeps going; "

@@ -175,9 +175,8 @@ def _work(args) -> tuple[int, int]:
 
 
 def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, workers: int, progress=None) -> dict:
-    """Generate the scenes not yet on disk (resumable) over worker processes."""
-    import multiprocessing as mp
-
+    """Generate the scenes not yet on disk (resumable) over the sweep's worker processes."""
+    from binpick.parallel import run_tasks
     from binpick.sim.objects import list_object_set
 
     list_object_set(spec.object_set)  # a bad set fails here, in one line, not inside a worker
@@ -188,13 +187,19 @@ def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, worker
     done = scenes - len(todo)
     if progress is not None:
         progress(done, scenes)
-    if todo:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(max(1, workers)) as pool:
-            for _ in pool.imap_unordered(_work, [(cfg, spec, out, i) for i in todo]):
-                done += 1
-                if progress is not None:
-                    progress(done, scenes)
+    failed = []
+
+    def tick(outcome) -> None:
+        nonlocal done
+        done += outcome.ok
+        if not outcome.ok:
+            failed.append(f"scene {outcome.key}: {outcome.error}")
+        if progress is not None:
+            progress(done, scenes)
+
+    run_tasks("binpick.dataset:_work", [(str(i), (cfg, spec, out, i)) for i in todo], workers, tick)
+    if failed:
+        raise BinpickError(f"{len(failed)} scenes failed (rerun to retry them); first: {failed[0]}")
     return summarize(out)
 
 

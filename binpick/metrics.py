@@ -26,6 +26,7 @@ class PickEvent:
     object: str | None = None
     grasp: dict | None = None
     candidates: int = 0
+    pile: int = 0  # objects in the source tote at the capture
     perception_measured_s: float = 0.0
     planning_measured_s: float = 0.0
     collision: bool = False

@@ -82,6 +82,26 @@ def _vector_colour(scalar: np.ndarray) -> np.ndarray:
     return np.stack([rg[0], rg[1], np.full_like(rg[0], 128)], axis=-1)
 
 
+def blueprint_views():
+    """The default layout: the cell in 3D; the camera views, the series and the pick log beside it."""
+    import rerun.blueprint as rrb
+
+    return rrb.Horizontal(
+        rrb.Spatial3DView(origin="world", name="Cell"),
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
+                rrb.Spatial2DView(origin="world/look/image", name="Second look"),
+                rrb.Spatial2DView(origin="perception/heatmap", name="GraspVDN heatmap"),
+                rrb.Spatial2DView(origin="perception/scalarmap", name="GraspVDN scalarmap"),
+            ),
+            rrb.TimeSeriesView(origin="metrics", name="MPPH and success rate"),
+            rrb.TextLogView(origin="picks", name="Picks"),
+        ),
+        column_shares=[3, 2],
+    )
+
+
 class RerunRecorder:
     """Writes one .rrd file per episode, with a default blueprint."""
 
@@ -98,23 +118,7 @@ class RerunRecorder:
     def _blueprint(self):
         import rerun.blueprint as rrb
 
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(origin="world", name="Cell"),
-                rrb.Vertical(
-                    rrb.Horizontal(
-                        rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
-                        rrb.Spatial2DView(origin="world/look/image", name="Second look"),
-                        rrb.Spatial2DView(origin="perception/heatmap", name="GraspVDN heatmap"),
-                        rrb.Spatial2DView(origin="perception/scalarmap", name="GraspVDN scalarmap"),
-                    ),
-                    rrb.TimeSeriesView(origin="metrics", name="MPPH and success rate"),
-                    rrb.TextLogView(origin="picks", name="Picks"),
-                ),
-                column_shares=[3, 2],
-            ),
-            collapse_panels=True,
-        )
+        return rrb.Blueprint(blueprint_views(), collapse_panels=True)
 
     def _time(self, cell) -> None:
         self.rec.set_time("sim_time", duration=cell.clock_s)

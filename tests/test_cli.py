@@ -27,7 +27,7 @@ def _run(*args, timeout=120):
         (["run", "--proposer", "analytic", "--checkpoint", "x.pt", "--no-record"], "graspvdn proposer only"),
         (["run", "--modality", "thermal"], "invalid choice"),
         (["run", "--reperceive", "--looks", "9"], "perception.reperceive.looks"),
-        (["run", "--reperceive", "--look-height", "0.1"], "keep it at 0.15 m or more"),
+        (["run", "--reperceive", "--look-height", "0.1"], "keep it at 0.23 m or more"),
         (["run", "--look-height", "-1"], "must be above 0"),
         (["fly"], "invalid choice"),
         (["dataset", "--scenes", "0", "--out", "OUT"], "must be at least 1"),

@@ -1,0 +1,82 @@
+"""Per-configuration statistics over the episodes of a sweep: means with 95% confidence intervals.
+
+Pure arithmetic on the rows of episodes.jsonl (see binpick.sweep); no simulator, no plotting.
+Per-episode figures (success rate, MPPH, clearance) get Student-t intervals over episodes, since
+episodes are the independent units. Pooled proportions over grasps (GSR) get Wilson intervals.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+from scipy import stats
+
+from binpick.metrics import PHASES, REASONS
+
+Z95 = 1.959963984540054
+
+
+def mean_ci(values: list[float], level: float = 0.95) -> tuple[float, float]:
+    """Mean and the half-width of its t confidence interval; the half-width is nan below 2 values."""
+    n = len(values)
+    if n == 0:
+        return math.nan, math.nan
+    mean = sum(values) / n
+    if n < 2:
+        return mean, math.nan
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    return mean, float(stats.t.ppf(0.5 + level / 2, n - 1)) * sd / math.sqrt(n)
+
+
+def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float, float]:
+    """A proportion and its Wilson score interval (lo, hi); nan for n = 0."""
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return p, centre - half, centre + half
+
+
+def by_config(rows: list[dict]) -> dict[str, dict]:
+    """Aggregate the rows of each configuration, in first-seen order."""
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(r["config"], []).append(r)
+    return {name: aggregate(group) for name, group in groups.items()}
+
+
+def aggregate(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["status"] == "ok"]
+    out = {
+        "episodes": len(ok),
+        "errors": len(rows) - len(ok),
+        "overrides": rows[0].get("overrides", []) if rows else [],
+    }
+    for name in ("success_rate", "mpph", "clearance"):
+        mean, half = mean_ci([r[name] for r in ok])
+        out[name] = {"mean": mean, "ci95": half}
+    ideal = [r["ideal_mpph"] for r in ok if r.get("ideal_mpph")]
+    out["ideal_mpph"] = sum(ideal) / len(ideal) if ideal else math.nan
+    attempts = sum(r["attempts"] for r in ok)
+    successes = sum(r["successes"] for r in ok)
+    out["attempts"], out["successes"] = attempts, successes
+    out["pooled_success_rate"] = successes / attempts if attempts else math.nan
+    # The clutter-removal metrics of VGN and GIGA: grasp success rate over executed grasps, and the
+    # declutter rate, the mean share of each pile's objects removed.
+    executed = sum(r.get("executed", 0) for r in ok)
+    held = sum(r.get("executed_successes", 0) for r in ok)
+    gsr, lo, hi = wilson(held, executed)
+    out["gsr"] = {"mean": gsr, "lo": lo, "hi": hi, "executed": executed, "successes": held}
+    dr, half = mean_ci([r["delivered"] / r["objects"] for r in ok if r["objects"]])
+    out["declutter_rate"] = {"mean": dr, "ci95": half}
+    phases = Counter()
+    for r in ok:
+        phases.update(r["cycle_breakdown_s"])
+    out["cycle_s_per_attempt"] = {p: phases.get(p, 0.0) / attempts if attempts else math.nan for p in PHASES}
+    failures = Counter()
+    for r in ok:
+        failures.update(r["failures"])
+    out["failures"] = {k: failures.get(k, 0) for k in REASONS}
+    return out

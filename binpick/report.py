@@ -1,0 +1,253 @@
+"""`binpick report DIR`: a sweep's episodes turned into Markdown and a self-contained HTML page with plots.
+
+Reads episodes.jsonl and each episode's report.json (for its picks); writes report.md, report.html,
+plots/*.png (for the Markdown) and, per failed pick, a rerun blueprint that opens the recording with that
+pick's time span selected.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from pathlib import Path
+
+from binpick.aggregate import by_config
+from binpick.errors import BinpickError
+from binpick.metrics import PHASES, REASONS
+from binpick.sweep import load_rows
+
+MAX_FAILED_LISTED = 200
+
+
+def _fmt(x: float, digits: int = 1) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _pm(stat: dict, digits: int = 1) -> str:
+    half = stat["ci95"]
+    return _fmt(stat["mean"], digits) + ("" if math.isnan(half) else f" ± {_fmt(half, digits)}")
+
+
+def load(out: Path) -> tuple[list[dict], dict[str, dict], list[dict]]:
+    """Rows, per-config aggregates, and every pick of every finished episode (with its episode's row)."""
+    rows = list(load_rows(out).values())
+    if not rows:
+        raise BinpickError(f"no episodes in {out}; run one with: binpick sweep --out {out} ...")
+    picks = []
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        path = out / r["dir"] / "report.json"
+        try:
+            report = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue  # the row holds the figures; only the per-pick views lose this episode
+        for p in report["picks"]:
+            picks.append(p | {"_row": r, "_recording": report.get("recording")})
+    return rows, by_config(rows), picks
+
+
+# ---- plots ------------------------------------------------------------------------------------
+def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(aggs)
+    x = range(len(names))
+    figs = {}
+    short = [n if len(n) <= 28 else n[:27] + "…" for n in names]
+
+    def err(key):
+        return [0 if math.isnan(aggs[n][key]["ci95"]) else aggs[n][key]["ci95"] for n in names]
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    a.bar(x, [aggs[n]["mpph"]["mean"] for n in names], yerr=err("mpph"), capsize=4, color="#4c72b0")
+    a.set_title("MPPH (mean, 95% CI)")
+    b.bar(x, [aggs[n]["success_rate"]["mean"] for n in names], yerr=err("success_rate"), capsize=4, color="#55a868")
+    b.set_title("Success rate (mean, 95% CI)")
+    b.set_ylim(0, 1.05)
+    for ax in (a, b):
+        ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
+    figs["mpph_success"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    bottom = [0.0] * len(names)
+    for phase in PHASES:
+        vals = [aggs[n]["cycle_s_per_attempt"][phase] for n in names]
+        ax.bar(x, vals, bottom=bottom, label=phase)
+        bottom = [b_ + v for b_, v in zip(bottom, vals)]
+    ax.set_ylabel("seconds per attempt")
+    ax.set_title("Where the cycle time goes")
+    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+    figs["cycle_breakdown"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    width = 0.8 / len(REASONS)
+    for i, reason in enumerate(REASONS):
+        ax.bar([k + (i - len(REASONS) / 2) * width for k in x], [aggs[n]["failures"][reason] for n in names],
+               width=width, label=reason)  # fmt: skip
+    ax.set_ylabel("failed attempts")
+    ax.set_title("Failure reasons")
+    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+    figs["failures"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.bar(x, [aggs[n]["ideal_mpph"] for n in names], color="#dddddd", label="ideal-cycle limit")
+    ax.bar(x, [aggs[n]["mpph"]["mean"] for n in names], width=0.5, yerr=err("mpph"), capsize=4, label="measured")
+    ax.set_ylabel("MPPH")
+    ax.set_title("MPPH against the ideal-cycle limit")
+    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
+    ax.legend(fontsize=8)
+    figs["ideal"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for n in names:
+        tally: dict[int, list[int]] = {}
+        for p in picks:
+            if p["_row"]["config"] == n and p.get("grasp") is not None:
+                tally.setdefault(p.get("pile", 0), []).append(p["outcome"] == "success")
+        if tally:
+            sizes = sorted(tally)
+            ax.plot(sizes, [sum(tally[s]) / len(tally[s]) for s in sizes], marker="o", label=n[:40])
+    ax.set_xlabel("objects in the source tote at the capture")
+    ax.set_ylabel("success of executed grasps")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title("Success against the pile's object count")
+    ax.legend(fontsize=7)
+    figs["pile_size"] = fig
+    for f in figs.values():
+        f.tight_layout()
+    return figs
+
+
+# ---- text -------------------------------------------------------------------------------------
+def _table(aggs: dict[str, dict]) -> tuple[list[str], list[list[str]]]:
+    head = ["configuration", "episodes", "success rate", "MPPH", "ideal MPPH", "clearance", "GSR", "DR", "errors"]
+    body = []
+    for name, a in aggs.items():
+        g = a["gsr"]
+        gsr = f"{_fmt(100 * g['mean'])}% [{_fmt(100 * g['lo'])}, {_fmt(100 * g['hi'])}]"
+        gsr += f" ({g['successes']}/{g['executed']})"
+        body.append([
+            name, str(a["episodes"]), _pm(a["success_rate"], 3), _pm(a["mpph"]), _fmt(a["ideal_mpph"]),
+            _pm(a["clearance"], 3), gsr, f"{_fmt(100 * a['declutter_rate']['mean'])}%", str(a["errors"]),
+        ])  # fmt: skip
+    return head, body
+
+
+def _failed(out: Path, picks: list[dict]) -> list[dict]:
+    failed = [p for p in picks if p["outcome"] == "failure"]
+    listed = []
+    for p in failed[:MAX_FAILED_LISTED]:
+        row = p["_row"]
+        rrd = p["_recording"]
+        command = None
+        if rrd:
+            blueprint = out / row["dir"] / f"pick_{p['index']:03d}.rbl"
+            if _write_blueprint(blueprint, p["start_s"], p["end_s"]):
+                command = f"rerun {rrd} {blueprint}"
+        listed.append(dict(
+            config=row["config"], seed=row["seed"], pick=p["index"], reason=p["reason"], detail=p.get("detail") or "",
+            at_s=p["start_s"], command=command or "(not recorded)",
+        ))  # fmt: skip
+    return listed
+
+
+def _write_blueprint(path: Path, start_s: float, end_s: float) -> bool:
+    """The recording's default layout with the pick's time span selected and playback paused."""
+    try:
+        import rerun as rr
+        import rerun.blueprint as rrb
+
+        from binpick.recording import blueprint_views
+
+        bp = rrb.Blueprint(
+            blueprint_views(),
+            rrb.TimePanel(
+                timeline="sim_time",
+                play_state="paused",
+                loop_mode="selection",
+                time_selection=rrb.components.AbsoluteTimeRange(
+                    min=rr.TimeInt(seconds=max(start_s - 0.5, 0.0)), max=rr.TimeInt(seconds=end_s + 0.5)
+                ),
+            ),
+            collapse_panels=True,
+        )
+        bp.save("binpick", str(path))
+        return True
+    except Exception:  # noqa: BLE001  (a missing blueprint only drops the shortcut, not the listing)
+        return False
+
+
+def write(out: Path) -> dict[str, Path]:
+    out = Path(out)
+    rows, aggs, picks = load(out)
+    figs = _figures(aggs, picks)
+    plots = out / "plots"
+    plots.mkdir(exist_ok=True)
+    images = {}
+    for name, fig in figs.items():
+        fig.savefig(plots / f"{name}.png", dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        images[name] = base64.b64encode(buf.getvalue()).decode()
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    head, body = _table(aggs)
+    failed = _failed(out, picks)
+    errors = [r for r in rows if r["status"] == "error"]
+    md = [f"# binpick sweep: {out}", "", f"{len(rows)} episodes, {len(errors)} errored.", ""]
+    md += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    md += ["| " + " | ".join(cells) + " |" for cells in body]
+    md += ["", "Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps, with its"
+           " 95% Wilson interval. DR: mean share of each pile's objects delivered.", ""]  # fmt: skip
+    md += [f"![{n}](plots/{n}.png)" for n in figs] + [""]
+    if errors:
+        md += ["## Episodes that errored", ""] + [f"- `{r['key']}`: {r['error']}" for r in errors] + [""]
+    md += ["## Failed picks", "", "| configuration | seed | pick | reason | detail | at (s) | open |"]
+    md += ["|---|---|---|---|---|---|---|"]
+    md += [
+        f"| {f['config']} | {f['seed']} | {f['pick']} | {f['reason']} | {f['detail']} | {f['at_s']:.1f} "
+        f"| `{f['command']}` |"
+        for f in failed
+    ]
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    (out / "report.html").write_text(_html(out, rows, head, body, images, failed, errors))
+    return {"markdown": out / "report.md", "html": out / "report.html"}
+
+
+def _html(out, rows, head, body, images, failed, errors) -> str:
+    e = html.escape
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>binpick sweep report</title><style>",
+        "body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:collapse;font-size:13px}",
+        "td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}th{background:#f3f3f3}",
+        "code{font-size:12px}img{max-width:100%;display:block;margin:1em 0}</style></head><body>",
+        f"<h1>binpick sweep</h1><p>{e(str(out))}: {len(rows)} episodes, {len(errors)} errored.</p>",
+        "<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in head) + "</tr>",
+    ]
+    parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>" for cells in body]
+    parts += ["</table><p>Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps "
+              "with its 95% Wilson interval. DR: mean share of each pile's objects delivered.</p>"]  # fmt: skip
+    parts += [f"<h2>{e(n.replace('_', ' '))}</h2><img class='plot' alt='{e(n)}' src='data:image/png;base64,{b}'>"
+              for n, b in images.items()]  # fmt: skip
+    if errors:
+        parts += ["<h2>Episodes that errored</h2><ul>"]
+        parts += [f"<li><code>{e(r['key'])}</code>: {e(r['error'])}</li>" for r in errors] + ["</ul>"]
+    parts += ["<h2>Failed picks</h2><table><tr><th>configuration</th><th>seed</th><th>pick</th><th>reason</th>"
+              "<th>detail</th><th>at (s)</th><th>open the recording there</th></tr>"]  # fmt: skip
+    parts += [
+        f"<tr><td>{e(f['config'])}</td><td>{f['seed']}</td><td>{f['pick']}</td><td>{e(f['reason'])}</td>"
+        f"<td>{e(f['detail'])}</td><td>{f['at_s']:.1f}</td><td><code>{e(f['command'])}</code></td></tr>"
+        for f in failed
+    ]
+    parts += ["</table></body></html>"]
+    return "\n".join(parts)

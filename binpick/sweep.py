@@ -1,0 +1,289 @@
+"""Sweeps: a grid of configurations x seeds, run in parallel, resumable, one table of episodes.
+
+Layout of a sweep directory:
+  sweep.json                      what was asked (base settings, grid, seeds); a rerun must match it
+  episodes.jsonl                  one line per finished or failed episode, appended as they end
+  <config>/seed_<s>/report.json   each episode's report, and run.rrd its recording
+
+Episodes run on `binpick.parallel` worker processes, or on a Ray cluster with `ray=`. A rerun skips every
+episode with an "ok" line; episodes that errored run again, and their newest line wins.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from binpick.errors import BinpickError
+
+EPISODES = "episodes.jsonl"
+SPEC = "sweep.json"
+PROTOCOLS = {
+    # The VGN / GIGA clutter-removal protocol: rounds of 5 objects, a round ends after 2 failures in a row.
+    "pile5": ["scene.objects=5", "episode.max_consecutive_failures=2"],
+}
+ROW_KEYS = (
+    "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph",
+    "sim_time_s", "wall_time_s", "failures", "cycle_breakdown_s", "stop_reason",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Episode:
+    config: str  # directory-safe name of the grid point
+    overrides: tuple[str, ...]  # the grid point's KEY=VALUE settings
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.config}/seed_{self.seed}"
+
+
+@dataclass
+class SweepSpec:
+    objects: int | None = None
+    config: str | None = None  # YAML path
+    base: list[str] = field(default_factory=list)  # --set KEY=VALUE with one value
+    grid: dict[str, list[str]] = field(default_factory=dict)  # --set KEY=V1,V2,...
+    seeds: list[int] = field(default_factory=list)
+    protocol: str | None = None
+    record: bool = True
+
+    def episodes(self) -> list[Episode]:
+        keys = list(self.grid)
+        points = itertools.product(*(self.grid[k] for k in keys)) if keys else [()]
+        out = []
+        for values in points:
+            overrides = tuple(f"{k}={v}" for k, v in zip(keys, values))
+            name = config_name(keys, values)
+            out.extend(Episode(name, overrides, s) for s in self.seeds)
+        return out
+
+    def overrides_for(self, ep: Episode) -> list[str]:
+        out = list(PROTOCOLS.get(self.protocol, []))
+        if self.objects is not None:
+            out.append(f"scene.objects={self.objects}")
+        return [*out, *self.base, *ep.overrides, f"seed={ep.seed}"]
+
+
+def config_name(keys, values) -> str:
+    if not keys:
+        return "default"
+    parts = [f"{k.split('.')[-1]}={v}" for k, v in zip(keys, values)]
+    return re.sub(r"[^A-Za-z0-9_.=+-]", "_", ",".join(parts))
+
+
+def parse_seeds(text: str) -> list[int]:
+    """ "0:50" (50 seeds, 0..49), "3,5,8", or "7"."""
+    try:
+        if ":" in text:
+            lo, hi = (int(x) for x in text.split(":", 1))
+            seeds = list(range(lo, hi))
+        else:
+            seeds = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise BinpickError(f"--seeds '{text}': expected A:B (A up to B-1), a comma list, or one seed") from None
+    if not seeds:
+        raise BinpickError(f"--seeds '{text}' names no seed")
+    return seeds
+
+
+def split_values(text: str) -> list[str]:
+    """Split on commas outside brackets, so list values like [0.5,0,0] survive."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += ch in "[{(" and 1 or 0
+        depth -= ch in "]})" and 1 or 0
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    return [v.strip() for v in out]
+
+
+def parse_sets(items: list[str]) -> tuple[list[str], dict[str, list[str]]]:
+    """--set KEY=VALUE stays a base override; --set KEY=V1,V2 becomes a grid axis."""
+    base, grid = [], {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise BinpickError(f"--set '{item}': expected KEY=VALUE or KEY=V1,V2,...")
+        values = split_values(value)
+        if len(values) == 1:
+            base.append(item)
+        else:
+            if key in grid:
+                raise BinpickError(f"--set {key} is given twice")
+            grid[key] = values
+    return base, grid
+
+
+# ---- one episode, in a worker ------------------------------------------------------------------
+def run_one(payload: dict) -> dict:
+    """Worker entry: run one episode and return its row for the table."""
+    from binpick.config import load_config
+    from binpick.runner import run_episode
+
+    cfg = load_config(payload["config"], payload["overrides"])
+    out = Path(payload["out"])
+    report = run_episode(cfg, out, record=payload["record"])
+    return summary_row(report)
+
+
+def summary_row(report: dict) -> dict:
+    row = {k: report.get(k) for k in ROW_KEYS}
+    executed = [p for p in report["picks"] if p.get("grasp") is not None]
+    row["executed"] = len(executed)
+    row["executed_successes"] = sum(p["outcome"] == "success" for p in executed)
+    return row
+
+
+# ---- the sweep ------------------------------------------------------------------------------------
+def load_rows(out: Path) -> dict[str, dict]:
+    """The newest line per episode key; a torn last line (a killed run) is skipped."""
+    rows: dict[str, dict] = {}
+    path = Path(out) / EPISODES
+    if not path.is_file():
+        return rows
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        rows[row["key"]] = row
+    return rows
+
+
+def _check_spec(out: Path, spec: SweepSpec) -> None:
+    path = out / SPEC
+    mine = asdict(spec)
+    if path.is_file():
+        theirs = json.loads(path.read_text())
+        same = {k: theirs.get(k) for k in ("objects", "config", "base", "protocol")}
+        if same != {k: mine[k] for k in same}:
+            raise BinpickError(f"{out} holds a sweep with other base settings ({path}); use another --out")
+        # The grid and seeds may grow: union, so the directory keeps describing everything in it.
+        for k, vals in theirs.get("grid", {}).items():
+            mine["grid"][k] = list(dict.fromkeys([*vals, *mine["grid"].get(k, [])]))
+        mine["seeds"] = sorted(set(theirs.get("seeds", [])) | set(mine["seeds"]))
+    path.write_text(json.dumps(mine, indent=2) + "\n")
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    workers: int,
+    ray: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+    task: str = "binpick.sweep:run_one",
+) -> dict:
+    """Run every episode of the spec not already finished in `out`; returns counts.
+
+    `task` ("module:function") runs one episode from its payload and returns its row; tests swap it.
+    """
+    from binpick.config import load_config
+
+    out = Path(out)
+    episodes = spec.episodes()
+    for ep in {e.config: e for e in episodes}.values():
+        load_config(spec.config, spec.overrides_for(ep))  # a bad key or value fails here, once, in one line
+    out.mkdir(parents=True, exist_ok=True)
+    _check_spec(out, spec)
+    done = {k for k, r in load_rows(out).items() if r["status"] == "ok"}
+    todo = [e for e in episodes if e.key not in done]
+    by_key = {e.key: e for e in todo}
+    finished = len(episodes) - len(todo)
+    counts = {"skipped": finished, "ok": 0, "error": 0}
+    if progress is not None:
+        progress(finished, len(episodes), counts)
+    tasks = [
+        (
+            e.key,
+            dict(
+                config=spec.config,
+                overrides=spec.overrides_for(e),
+                out=str(out / e.config / f"seed_{e.seed}"),
+                record=spec.record,
+            ),
+        )
+        for e in todo
+    ]
+    with open(out / EPISODES, "a") as table:
+
+        def on_outcome(o) -> None:
+            nonlocal finished
+            ep = by_key[o.key]
+            row = {"key": o.key, "config": ep.config, "overrides": list(ep.overrides), "seed": ep.seed}
+            row["dir"] = f"{ep.config}/seed_{ep.seed}"
+            row |= {"status": "ok", **o.value} if o.ok else {"status": "error", "error": o.error}
+            table.write(json.dumps(row) + "\n")
+            table.flush()
+            counts[row["status"]] += 1
+            finished += 1
+            if progress is not None:
+                progress(finished, len(episodes), counts)
+
+        if ray:
+            _run_ray(ray, tasks, on_outcome, task)
+        else:
+            from binpick.parallel import run_tasks
+
+            run_tasks(task, tasks, workers, on_outcome)
+    return counts
+
+
+def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
+    """The same episodes as Ray tasks: `local` starts a Ray instance here, `auto` or an address joins a
+    running cluster (every node needs binpick installed and the sweep directory on a shared path)."""
+    try:
+        import ray
+    except ImportError:
+        raise BinpickError("--ray needs Ray: pip install 'binpick[ray]'") from None
+    from binpick.parallel import Outcome, _resolve
+
+    try:
+        ray.init(
+            address=None if address == "local" else address,
+            include_dashboard=False,
+            log_to_driver=False,
+            ignore_reinit_error=True,
+        )
+    except (ConnectionError, RuntimeError) as exc:
+        raise BinpickError(f"cannot reach a Ray cluster at '{address}': {str(exc).splitlines()[0]}") from None
+    remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+    fn = _resolve(task)
+    refs = {remote.remote(fn, payload): key for key, payload in tasks}
+    try:
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                key = refs.pop(ref)
+                try:
+                    on_outcome(Outcome(key, True, ray.get(ref)))
+                except ray.exceptions.RayError as exc:
+                    on_outcome(Outcome(key, False, error=_ray_error(exc)))
+    finally:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        if address == "local":
+            ray.shutdown()
+
+
+def _ray_task(fn, payload: dict) -> dict:
+    import torch
+
+    torch.set_num_threads(1)
+    return fn(payload)
+
+
+def _ray_error(exc) -> str:
+    cause = getattr(exc, "cause", None)
+    if cause is not None:
+        return f"{type(cause).__name__}: {str(cause).splitlines()[0] if str(cause) else ''}"
+    return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
