@@ -345,7 +345,7 @@ class Cell:
             chosen, seg, k = self._look(chosen, onward, 0, self.fast, height)
         self._phase = "motion"
         self._follow(seg, k)
-        ok = self._settle(chosen.q_pre)
+        ok = self._settle(seg.at(seg.duration_s)[0])
         ok &= self._move(chosen.q_grasp, self.slow)
         return ok, chosen
 
