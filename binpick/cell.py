@@ -445,22 +445,23 @@ class Cell:
         return k
 
     def _refine(self, chosen: Plan, grasps: list[Grasp], frame, look: dict) -> tuple[Plan | None, str]:
-        """The target seen again and re-planned ("refined"). If the new view does not propose it (it moved,
-        something covers it, or the closer view finds no grasp on it) or it is no longer reachable, the best
-        grasp of the new view ("replanned"). If the target is out of the new view, or nothing new is
-        reachable, None: the approach goes on as planned ("kept")."""
+        """The target seen again and re-planned ("refined"). If the new view does not propose it but its
+        depth shows it where it was, or it is out of view, None: the approach goes on as planned ("kept"),
+        since a missed detection is not evidence against a grasp the first look found. If it moved or is
+        covered, or its refined grasp is out of reach, the best grasp of the new view ("replanned")."""
         rp = self.cfg.perception.reperceive
         approach = chosen.grasp.rotation[:, 2]
         seed = chosen.q_pre
         offset = surface_offset(chosen.grasp, frame)
-        look["target"] = "out of view" if offset is None else "in place" if still_there(offset) else "moved or covered"
+        there = still_there(offset)
+        look["target"] = "out of view" if offset is None else "in place" if there else "moved or covered"
         seen = match(chosen.grasp, grasps, rp.match_radius_m)
         if seen is not None:
             seen = reapproach(seen, approach)
             refined = self._plan_grasps([(seen, chosen.target)], reference=chosen.rotation, seed=seed)
             if refined is not None:
                 return refined, "refined"
-        elif offset is None:
+        elif there:
             return None, "kept"
         tries = [(reapproach(g, approach), t) for g, t in self._candidates(grasps)[:REPLAN_GRASPS]]
         refined = self._plan_grasps(tries, reference=chosen.rotation, seed=seed)

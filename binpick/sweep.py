@@ -11,6 +11,7 @@ episode with an "ok" line; episodes that errored run again, and their newest lin
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import json
 import re
@@ -258,6 +259,12 @@ def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
         raise BinpickError(f"cannot reach a Ray cluster at '{address}': {str(exc).splitlines()[0]}") from None
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
     fn = _resolve(task)
+    if not fn.__module__.startswith("binpick."):
+        # A task from outside the package (a user's, or a test's) travels by value: the nodes have binpick,
+        # not necessarily the module it came from.
+        from ray import cloudpickle
+
+        cloudpickle.register_pickle_by_value(importlib.import_module(fn.__module__))
     refs = {remote.remote(fn, payload): key for key, payload in tasks}
     try:
         while refs:

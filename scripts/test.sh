@@ -3,5 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
+# Headless Chromium renders the sweep report in a test; Debian's package, where this machine can install it.
+if ! command -v chromium >/dev/null && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+  apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q chromium >/dev/null 2>&1; } || echo "chromium not installed; its test will skip"
+fi
 .venv/bin/python -m ruff check binpick tests benchmarks
 .venv/bin/python -m pytest -q "$@"
