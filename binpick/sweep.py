@@ -75,7 +75,7 @@ def config_name(keys, values) -> str:
     if not keys:
         return "default"
     parts = [f"{k.split('.')[-1]}={v}" for k, v in zip(keys, values)]
-    return re.sub(r"[^A-Za-z0-9_.=+-]", "_", ",".join(parts))
+    return re.sub(r"[^A-Za-z0-9_.=+-]", "_", "_".join(parts))
 
 
 def parse_seeds(text: str) -> list[int]:

@@ -12,6 +12,7 @@ def fake_episode(payload: dict) -> dict:
         os.kill(os.getpid(), signal.SIGKILL)  # as the OOM killer would
     if "raise" in payload["out"] and seed == 1:
         raise RuntimeError("episode blew up")
+    os.makedirs(payload["out"], exist_ok=True)
     with open(os.path.join(os.path.dirname(payload["out"]), "..", "calls.log"), "a") as f:
         f.write(f"{payload['out']}\n")
     return dict(

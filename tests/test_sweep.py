@@ -24,7 +24,7 @@ def test_seeds_and_sets_parse_into_a_grid():
     spec = SweepSpec(grid={"motion.speed_frac": ["0.5", "1.0"], "perception.modality": ["rgb", "depth"]}, seeds=[0, 1])
     episodes = spec.episodes()
     assert len(episodes) == 8 and len({e.key for e in episodes}) == 8
-    assert episodes[0].config == "speed_frac=0.5,modality=rgb"
+    assert episodes[0].config == "speed_frac=0.5_modality=rgb"
     assert spec.overrides_for(episodes[0])[-1] == "seed=0"
 
 
