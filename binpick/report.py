@@ -20,6 +20,13 @@ from binpick.metrics import PHASES, REASONS
 from binpick.sweep import load_rows
 
 MAX_FAILED_LISTED = 200
+TITLES = {
+    "mpph_success": "MPPH and success rate",
+    "cycle_breakdown": "Cycle-time breakdown",
+    "failures": "Failure reasons",
+    "ideal": "MPPH against the ideal-cycle limit",
+    "pile_size": "Success against the pile's object count",
+}
 
 
 def _fmt(x: float, digits: int = 1) -> str:
@@ -62,6 +69,15 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     figs = {}
     short = [n if len(n) <= 28 else n[:27] + "…" for n in names]
 
+    def label(ax, title: str, ylabel: str, outside: bool = False) -> None:
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
+        if outside:
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+        else:
+            ax.legend(fontsize=8)
+
     def err(key):
         return [0 if math.isnan(aggs[n][key]["ci95"]) else aggs[n][key]["ci95"] for n in names]
 
@@ -81,10 +97,7 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
         vals = [aggs[n]["cycle_s_per_attempt"][phase] for n in names]
         ax.bar(x, vals, bottom=bottom, label=phase)
         bottom = [b_ + v for b_, v in zip(bottom, vals)]
-    ax.set_ylabel("seconds per attempt")
-    ax.set_title("Where the cycle time goes")
-    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+    label(ax, "Where the cycle time goes", "seconds per attempt", outside=True)
     figs["cycle_breakdown"] = fig
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
@@ -92,19 +105,13 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     for i, reason in enumerate(REASONS):
         ax.bar([k + (i - len(REASONS) / 2) * width for k in x], [aggs[n]["failures"][reason] for n in names],
                width=width, label=reason)  # fmt: skip
-    ax.set_ylabel("failed attempts")
-    ax.set_title("Failure reasons")
-    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+    label(ax, "Failure reasons", "failed attempts", outside=True)
     figs["failures"] = fig
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.bar(x, [aggs[n]["ideal_mpph"] for n in names], color="#dddddd", label="ideal-cycle limit")
     ax.bar(x, [aggs[n]["mpph"]["mean"] for n in names], width=0.5, yerr=err("mpph"), capsize=4, label="measured")
-    ax.set_ylabel("MPPH")
-    ax.set_title("MPPH against the ideal-cycle limit")
-    ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
-    ax.legend(fontsize=8)
+    label(ax, "MPPH against the ideal-cycle limit", "MPPH")
     figs["ideal"] = fig
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
@@ -209,7 +216,7 @@ def write(out: Path) -> dict[str, Path]:
     md += ["| " + " | ".join(cells) + " |" for cells in body]
     md += ["", "Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps, with its"
            " 95% Wilson interval. DR: mean share of each pile's objects delivered.", ""]  # fmt: skip
-    md += [f"![{n}](plots/{n}.png)" for n in figs] + [""]
+    md += [f"![{TITLES[n]}](plots/{n}.png)" for n in figs] + [""]
     if errors:
         md += ["## Episodes that errored", ""] + [f"- `{r['key']}`: {r['error']}" for r in errors] + [""]
     md += ["## Failed picks", "", "| configuration | seed | pick | reason | detail | at (s) | open |"]
@@ -237,7 +244,7 @@ def _html(out, rows, head, body, images, failed, errors) -> str:
     parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>" for cells in body]
     parts += ["</table><p>Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps "
               "with its 95% Wilson interval. DR: mean share of each pile's objects delivered.</p>"]  # fmt: skip
-    parts += [f"<h2>{e(n.replace('_', ' '))}</h2><img class='plot' alt='{e(n)}' src='data:image/png;base64,{b}'>"
+    parts += [f"<h2>{e(TITLES[n])}</h2><img class='plot' alt='{e(TITLES[n])}' src='data:image/png;base64,{b}'>"
               for n, b in images.items()]  # fmt: skip
     if errors:
         parts += ["<h2>Episodes that errored</h2><ul>"]
