@@ -201,6 +201,8 @@ def run_sweep(
     by_key = {e.key: e for e in todo}
     finished = len(episodes) - len(todo)
     counts = {"skipped": finished, "ok": 0, "error": 0}
+    if ray and todo:
+        _connect_ray(ray)  # before the progress bar, so a bad address is one clear line
     if progress is not None:
         progress(finished, len(episodes), counts)
     tasks = [
@@ -242,21 +244,11 @@ def run_sweep(
 def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
     """The same episodes as Ray tasks: `local` starts a Ray instance here, `auto` or an address joins a
     running cluster (every node needs binpick installed and the sweep directory on a shared path)."""
-    try:
-        import ray
-    except ImportError:
-        raise BinpickError("--ray needs Ray: pip install 'binpick[ray]'") from None
+    import ray
+
     from binpick.parallel import Outcome, _resolve
 
-    try:
-        ray.init(
-            address=None if address == "local" else address,
-            include_dashboard=False,
-            log_to_driver=False,
-            ignore_reinit_error=True,
-        )
-    except (ConnectionError, RuntimeError) as exc:
-        raise BinpickError(f"cannot reach a Ray cluster at '{address}': {str(exc).splitlines()[0]}") from None
+    _connect_ray(address)
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
     fn = _resolve(task)
     if not fn.__module__.startswith("binpick."):
@@ -280,6 +272,31 @@ def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
             ray.cancel(ref, force=True)
         if address == "local":
             ray.shutdown()
+
+
+def _connect_ray(address: str) -> None:
+    import logging
+    import os
+
+    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")
+    try:
+        import ray
+    except ImportError:
+        raise BinpickError("--ray needs Ray: pip install 'binpick[ray]'") from None
+    if ray.is_initialized():
+        return
+    from binpick.sim.quiet import quiet_stdout
+
+    try:
+        with quiet_stdout():  # Ray's C++ core logs every retry of a failing connection on stderr
+            ray.init(
+                address=None if address == "local" else address,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level=logging.ERROR,
+            )
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise BinpickError(f"cannot reach a Ray cluster at '{address}': {str(exc).splitlines()[0]}") from None
 
 
 def _ray_task(fn, payload: dict) -> dict:

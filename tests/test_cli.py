@@ -36,6 +36,10 @@ def _run(*args, timeout=120):
         (["train", "--data", "/no/such/dir", "--val", "/no/such/dir", "--out", "OUT"], "no scenes in"),
         (["train", "--data", "OUT", "--val", "OUT", "--out", "OUT", "--set", "bogus=1"], "unknown config key"),
         (["evaluate", "--data", "/no/such/dir"], "no scenes in"),
+        (["sweep", "--seeds", "x", "--out", "OUT"], "expected A:B"),
+        (["sweep", "--seeds", "0:2", "--set", "motion.speed_frac=0.5,9", "--out", "OUT"], "motion.speed_frac"),
+        (["sweep", "--seeds", "0:2", "--set", "nokey", "--out", "OUT"], "expected KEY=VALUE"),
+        (["report", "/no/such/dir"], "no episodes in"),
         (["evaluate", "--data", "OUT", "--checkpoint", "JUNK"], "not a readable torch file"),
     ],
 )
