@@ -4,7 +4,9 @@ perception and planning.
 Each attempt: capture at the observation pose above the source tote; the proposer ranks grasps; IK
 drops unreachable ones; ruckig times every motion, which the arm tracks under motor control:
 pre-grasp, descend, close, lift, transfer, release over the destination tote, return. The attempt
-succeeds only when the object comes to rest inside the destination tote.
+succeeds only when the object comes to rest inside the destination tote. With re-perception, the move to
+the pre-grasp passes through a look pose, captures there on the move, and is re-timed toward the grasp
+refined from that closer view.
 
 Stop rules: the episode ends when the source tote holds no object that may still be attempted (each
 object gets at most `max_attempts_per_object`), after `max_consecutive_failures` failures in a row, or

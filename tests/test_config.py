@@ -1,6 +1,6 @@
 import pytest
 
-from binpick.config import Config, load_config
+from binpick.config import CONFIG_DIR, Config, load_config
 from binpick.errors import BinpickError
 
 
@@ -54,3 +54,17 @@ def test_missing_and_corrupt_files(tmp_path):
     bad.write_text("scene: [1, 2\n")
     with pytest.raises(BinpickError, match="not valid YAML"):
         load_config(bad)
+
+
+@pytest.mark.parametrize("path", sorted(p.name for p in CONFIG_DIR.glob("cell_*.yaml")))
+def test_every_shipped_cell_config_loads(path):
+    cfg = load_config(CONFIG_DIR / path)
+    assert cfg.scene.objects >= 1
+
+
+def test_reperception_heights_and_their_floor():
+    from binpick.config import ReperceiveConfig
+
+    assert ReperceiveConfig(height_m=0.35, looks=3, spacing_m=0.06).heights() == pytest.approx([0.35, 0.29, 0.23])
+    with pytest.raises(ValueError, match="keep it at 0.23 m or more"):
+        ReperceiveConfig(height_m=0.3, looks=3, spacing_m=0.06)
