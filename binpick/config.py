@@ -145,7 +145,7 @@ class ReperceiveConfig(Strict):
     @model_validator(mode="after")
     def _lowest(self) -> ReperceiveConfig:
         lowest = self.height_m - (self.looks - 1) * self.spacing_m
-        if lowest < MIN_LOOK_HEIGHT_M:
+        if lowest < MIN_LOOK_HEIGHT_M - 1e-9:
             raise ValueError(
                 f"the last look would be {lowest:.2f} m above the grasp; keep it at {MIN_LOOK_HEIGHT_M} m or more "
                 "(fewer looks, smaller spacing or a greater height)"
