@@ -26,11 +26,14 @@ def _job(args):
 
     torch.set_num_threads(1)
     from binpick.config import load_config
+    from binpick.errors import BinpickError
     from binpick.runner import run_episode
 
     cfg = load_config(overrides=[f"scene.objects={objects}", f"seed={seed}", *overrides])
-    report = run_episode(cfg, Path(out) / name / str(seed), record=False)
-    return name, seed, report
+    try:
+        return name, seed, run_episode(cfg, Path(out) / name / str(seed), record=False)
+    except BinpickError as exc:  # e.g. a pile that does not fit: that seed leaves the comparison
+        return name, seed, {"error": str(exc)}
 
 
 def parse_variant(text: str) -> tuple[str, list[str]]:
@@ -52,9 +55,18 @@ def main() -> None:
     with mp.get_context("spawn").Pool(args.workers) as pool:
         for name, seed, report in pool.imap_unordered(_job, jobs):
             results[(name, seed)] = report
+            if "error" in report:
+                print(f"error {name} seed {seed}: {report['error']}", flush=True)
+                continue
             print(
                 f"done {name} seed {seed}: success {report['success_rate']:.2f} MPPH {report['mpph']:.0f}", flush=True
             )
+    failed = sorted({s for (_, s), r in results.items() if "error" in r})
+    if failed:
+        print(f"seeds {failed} errored for some variant and are left out of every row, to keep the rows paired")
+        args.seeds = [s for s in args.seeds if s not in failed]
+        if not args.seeds:
+            raise SystemExit("no seed ran for every variant; nothing to compare")
     head = (
         "| variant | "
         + " | ".join(f"seed {s}" for s in args.seeds)
