@@ -164,12 +164,15 @@ class Cell:
         """
         stepped = budget_s if self.cfg.compute.clock == "budget" else 0.0
         self._hold(stepped, phase)
-        extra = max(0.0, measured_s - stepped)
-        if extra > 0:
-            self.unstepped_s += extra
-            self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra
+        self._charge_unstepped(measured_s - stepped, phase)
+
+    def _charge_unstepped(self, extra_s: float, phase: str) -> None:
+        """Compute beyond what physics stepped through: clock time with the world frozen."""
+        if extra_s > 0:
+            self.unstepped_s += extra_s
+            self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra_s
             if self.cfg.compute.clock == "budget":
-                self.event.overrun_s += extra
+                self.event.overrun_s += extra_s
 
     def _follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
         """Track seg's reference under motor control from step k (past its end: hold its final point).
@@ -243,12 +246,18 @@ class Cell:
         hi = self.source.center + np.append(self.source.half_inner, self.cfg.source.inner_size_m[2])
         return PerceptionRequest(frame, lo, hi, self.cfg.robot.gripper.max_width_m, max_grasps)
 
-    def perceive(self, frame) -> list[Grasp]:
+    def _propose(self, frame) -> tuple[list[Grasp], float]:
+        """Run the proposer on a frame; returns the grasps and the measured compute, also added to the event."""
         req = self._request(frame, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
         grasps = self.proposer(req)
         measured = time.perf_counter() - t0
         self.event.perception_measured_s += measured
+        return grasps, measured
+
+    def perceive(self, frame) -> list[Grasp]:
+        """Propose with the arm at rest, charging the compute to the clock."""
+        grasps, measured = self._propose(frame)
         self._charge(measured, perception_budget_s(self.cfg), "perception")
         return grasps
 
@@ -390,10 +399,7 @@ class Cell:
             grasps = self.perceive(frame)
         else:
             frame, k = self._capture_moving(seg, k)
-            t0 = time.perf_counter()
-            grasps = self.proposer(self._request(frame, self.cfg.perception.max_grasps))
-            measured = time.perf_counter() - t0
-            self.event.perception_measured_s += measured
+            grasps, measured = self._propose(frame)
             k = self._charge_moving(seg, k, measured, perception_budget_s(self.cfg))
         t0 = time.perf_counter()
         refined, status = self._refine(chosen, grasps, frame, look)
@@ -401,7 +407,7 @@ class Cell:
         before = chosen.grasp
         if refined is not None:
             chosen = refined
-            self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
+            self._open_for(chosen.grasp)
             q, dq, ddq = seg.at(k * dt)
             seg, k = plan(q, chosen.q_pre, limits, dq0=dq, ddq0=ddq), 0
         moved_mm, moved_deg = change(before, chosen.grasp)
@@ -439,11 +445,7 @@ class Cell:
         self._phase = "perception"
         stepped = budget_s if self.cfg.compute.clock == "budget" else measured_s
         k, _ = self._follow(seg, k, steps=int(round(stepped / self.world.dt)))
-        extra = max(0.0, measured_s - stepped)
-        if extra > 0:
-            self.unstepped_s += extra
-            self.event.phases_s["perception"] = self.event.phases_s.get("perception", 0.0) + extra
-            self.event.overrun_s += extra
+        self._charge_unstepped(measured_s - stepped, "perception")
         return k
 
     def _refine(self, chosen: Plan, grasps: list[Grasp], frame, look: dict) -> tuple[Plan | None, str]:
@@ -488,7 +490,7 @@ class Cell:
     def attempt(self) -> PickEvent:
         t0 = self.clock_s
         self.event = ev = PickEvent(self.metrics.attempts, "failure", "no_grasp", t0, t0)
-        ev.pile = int(sum(self.source.contains(self.world.body_position(o.body), margin_m=0.03) for o in self.objects))
+        ev.pile = len(self.in_source())
         frame = self.capture()
         grasps = self.perceive(frame)
         ev.candidates = len(grasps)
@@ -499,11 +501,11 @@ class Cell:
             return self._finish(ev)
         ev.grasp = chosen.grasp.to_dict()
         ev.object = chosen.target.name if chosen.target else None
-        self.robot.grip(min(chosen.grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
+        self._open_for(chosen.grasp)
         first = chosen.grasp
         ok, chosen = self._approach(chosen)
         if ev.looks:
-            ev.refined = any(look["status"] != "kept" for look in ev.looks)
+            ev.refined = any(look["status"] in ("refined", "replanned") for look in ev.looks)
             mm, deg = change(first, chosen.grasp)
             ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
             ev.grasp = chosen.grasp.to_dict()
@@ -537,6 +539,10 @@ class Cell:
             ev.reason = "missed_destination" if still_held else "slipped"
             ev.detail = "came to rest outside the destination" if still_held else "lost during transfer"
         return self._finish(ev)
+
+    def _open_for(self, grasp: Grasp) -> None:
+        """Open the fingers 1 cm wider than the grasp's opening while the arm approaches."""
+        self.robot.grip(min(grasp.width_m + 0.01, self.cfg.robot.gripper.max_width_m))
 
     def _arm_hits_tote(self) -> bool:
         return self.robot.touching(self.source.body) or self.robot.touching(self.destination.body)
@@ -582,13 +588,13 @@ class Cell:
         return motion + gripper + compute
 
     # ---- the episode -----------------------------------------------------------------------------
+    def in_source(self) -> list[SceneObject]:
+        """Objects still in the source tote (3 cm of slack for one resting on the wall)."""
+        return [o for o in self.objects if self.source.contains(self.world.body_position(o.body), margin_m=0.03)]
+
     def pickable(self) -> list[SceneObject]:
         cap = self.cfg.episode.max_attempts_per_object
-        return [
-            o
-            for o in self.objects
-            if self.source.contains(self.world.body_position(o.body), margin_m=0.03) and self.attempts_on[o.body] < cap
-        ]
+        return [o for o in self.in_source() if self.attempts_on[o.body] < cap]
 
     def _warm_up(self) -> None:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:

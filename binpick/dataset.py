@@ -94,8 +94,7 @@ def _recolour(cell, rng: np.random.Generator) -> None:
 
 def _label_source(cell, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
-    inside = [o.body for o in cell.objects if cell.source.contains(cell.world.body_position(o.body), 0.03)]
-    return labeller.label(inside, [cell.source.body], rng)
+    return labeller.label([o.body for o in cell.in_source()], [cell.source.body], rng)
 
 
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:

@@ -26,6 +26,12 @@ class Outcome:
     error: str | None = None  # one line when not ok
 
 
+def one_line(exc: BaseException) -> str:
+    """An exception as one line: its type and the first line of its message."""
+    text = str(exc)
+    return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+
+
 def _resolve(path: str) -> Callable:
     module, _, name = path.partition(":")
     return getattr(importlib.import_module(module), name)
@@ -49,7 +55,7 @@ def _worker(fn_path: str, tasks, results, threads: int) -> None:
         try:
             results.put((key, True, fn(payload), None))
         except BaseException as exc:  # noqa: BLE001  (any failure of one task is that task's error)
-            results.put((key, False, None, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"))
+            results.put((key, False, None, one_line(exc)))
 
 
 class _Slot:

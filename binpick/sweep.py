@@ -307,7 +307,7 @@ def _ray_task(fn, payload: dict) -> dict:
 
 
 def _ray_error(exc) -> str:
+    from binpick.parallel import one_line
+
     cause = getattr(exc, "cause", None)
-    if cause is not None:
-        return f"{type(cause).__name__}: {str(cause).splitlines()[0] if str(cause) else ''}"
-    return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+    return one_line(cause if cause is not None else exc)
