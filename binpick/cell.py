@@ -27,7 +27,7 @@ from binpick.errors import BinpickError
 from binpick.geometry import pose_matrix
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import Grasp, PerceptionRequest
-from binpick.perception.grasp import top_down_rotation
+from binpick.perception.grasp import rank, top_down_rotation
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, Segment, brake, plan
@@ -158,21 +158,25 @@ class Cell:
         return self.world.sim_time_s + self.unstepped_s
 
     def _charge(self, measured_s: float, budget_s: float, phase: str) -> None:
-        """Charge compute to the clock. Physics steps through the budgeted slot only, so the picks do not
-        depend on how fast this machine is; what the measured compute adds on top (an overrun, or all of
-        it with clock=measured) is clock time during which the arm holds still at the same pose.
+        """Charge compute to the clock. With clock=budget, physics steps through the budgeted slot, so
+        neither the picks nor the cell time depend on how fast this machine is; with clock=measured, the
+        measured compute is clock time during which the arm holds still at the same pose.
         """
         stepped = budget_s if self.cfg.compute.clock == "budget" else 0.0
         self._hold(stepped, phase)
         self._charge_unstepped(measured_s - stepped, phase)
 
     def _charge_unstepped(self, extra_s: float, phase: str) -> None:
-        """Compute beyond what physics stepped through: clock time with the world frozen."""
-        if extra_s > 0:
-            self.unstepped_s += extra_s
-            self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra_s
-            if self.cfg.compute.clock == "budget":
-                self.event.overrun_s += extra_s
+        """Compute beyond what physics stepped through. With clock=measured: clock time with the world
+        frozen. With clock=budget: an overrun, recorded but not charged, since the same seed must give the
+        same cell time on every machine; the report gives MPPH with the overruns charged beside it."""
+        if extra_s <= 0:
+            return
+        if self.cfg.compute.clock == "budget":
+            self.event.overrun_s += extra_s
+            return
+        self.unstepped_s += extra_s
+        self.event.phases_s[phase] = self.event.phases_s.get(phase, 0.0) + extra_s
 
     def _follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
         """Track seg's reference under motor control from step k (past its end: hold its final point).
@@ -250,7 +254,7 @@ class Cell:
         """Run the proposer on a frame; returns the grasps and the measured compute, also added to the event."""
         req = self._request(frame, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
-        grasps = self.proposer(req)
+        grasps = rank(self.proposer(req))
         measured = time.perf_counter() - t0
         self.event.perception_measured_s += measured
         return grasps, measured

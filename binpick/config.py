@@ -177,8 +177,9 @@ class ComputeConfig(Strict):
 
     clock: Literal["budget", "measured"] = Field(
         "budget",
-        description="budget: charge max(budget, measured compute), so runs reproduce unless compute overruns; "
-        "measured: charge the measured compute alone (MPPH then varies with the machine and its load).",
+        description="budget: charge the budgeted slot, so the same seed gives the same picks and cell time on "
+        "every machine; compute that overruns it is reported (compute_overrun_s, mpph_with_overrun) and warned "
+        "about. measured: charge the measured compute (MPPH then varies with the machine and its load).",
     )
     perception_budget_s: float | None = Field(
         None,

@@ -56,6 +56,14 @@ def summary_table(report: dict) -> Table:
         ("wall time", f"{report['wall_time_s']:.1f} s"),
         ("stopped because", report["stop_reason"]),
     ]
+    if report.get("compute_overrun_s"):
+        rows.append(
+            (
+                "[yellow]compute over budget",
+                f"[yellow]{report['compute_overrun_s']:.2f} s on this machine, not charged; "
+                f"MPPH {report['mpph_with_overrun']:.1f} with it",
+            )
+        )
     total = sum(report["cycle_breakdown_s"].values()) or 1.0
     for phase in PHASES:
         v = report["cycle_breakdown_s"][phase]

@@ -11,6 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+# Every float that crosses into the simulation or into a decision is snapped to this grid first: about 1e-6
+# (1 um, 1 urad, a millionth of a score). SIMD code paths (numpy's vectorised sin/cos, BLAS and LAPACK
+# kernels, oneDNN) differ in the last bit, about 1e-16, and a pile amplifies one bit into another episode;
+# a grid ten orders coarser makes that difference vanish, yet lies far below anything physical. A power
+# of two, so that snapping itself rounds nothing: x * 2**20 is exact, and so are sums of products of
+# snapped unit vectors.
+SNAP = 2.0**-20
+
 
 @dataclass(frozen=True)
 class Intrinsics:
@@ -58,6 +66,11 @@ def project(points, intr: Intrinsics) -> np.ndarray:
 def transform(T: np.ndarray, points) -> np.ndarray:
     pts = np.asarray(points, dtype=float)
     return pts @ T[:3, :3].T + T[:3, 3]
+
+
+def snap(x) -> np.ndarray:
+    """x on the SNAP grid, as float64: identical for inputs that differ by ULPs of rounding noise."""
+    return np.round(np.asarray(x, dtype=np.float64) / SNAP) * SNAP
 
 
 def pose_matrix(position, quat_xyzw) -> np.ndarray:

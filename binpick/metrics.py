@@ -32,7 +32,7 @@ class PickEvent:
     collision: bool = False
     closed_width_m: float | None = None
     detail: str | None = None  # where in the cycle it went wrong, e.g. "lost during lift"
-    overrun_s: float = 0.0  # compute beyond its budget, charged to the clock
+    overrun_s: float = 0.0  # measured compute beyond its budget (clock=budget): recorded, not charged
     tracking_error_rad: float = 0.0  # largest joint tracking error while following trajectories
     looks: list[dict] = field(default_factory=list)  # extra looks on the way down (re-perception)
     refined: bool = False  # an extra look changed the grasp

@@ -12,6 +12,7 @@ from pathlib import Path
 from binpick.cell import Cell
 from binpick.config import ROOT, Config
 from binpick.errors import BinpickError
+from binpick.metrics import mpph
 from binpick.perception import make_proposer
 
 REPORT_KEYS = (
@@ -64,6 +65,7 @@ def build_report(cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recor
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
     ideal = cell.ideal_cycle_s()
+    overrun = sum(e.overrun_s for e in m.events)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,
         ideal_cycle_s=round(ideal, 4),
@@ -77,7 +79,8 @@ def build_report(cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recor
         compute_clock=cfg.compute.clock,
         perception_measured_s=round(sum(e.perception_measured_s for e in m.events), 4),
         planning_measured_s=round(sum(e.planning_measured_s for e in m.events), 4),
-        compute_overrun_s=round(sum(e.overrun_s for e in m.events), 4),
+        compute_overrun_s=round(overrun, 4),
+        mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
         picks=[e.to_dict() for e in m.events],
         config=cfg.model_dump(mode="json"),
     )

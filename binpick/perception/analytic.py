@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from binpick.geometry import deproject, project, transform
+from binpick.geometry import deproject, project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
 
 GRID_M = 0.003
@@ -43,7 +43,8 @@ def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarr
     f = req.frame
     h, w = f.depth_m.shape
     v, u = np.mgrid[0:h, 0:w]
-    pts = transform(f.cam_to_world, deproject(u, v, f.depth_m, f.intrinsics).reshape(-1, 3))
+    # Snapped: a BLAS kernel's rounding must not move a point across a cell boundary.
+    pts = snap(transform(f.cam_to_world, deproject(u, v, f.depth_m, f.intrinsics).reshape(-1, 3)))
     lo, hi = req.roi_min, req.roi_max
     shape = np.ceil((hi[:2] - lo[:2]) / GRID_M).astype(int)
     idx = np.floor((pts[:, :2] - lo[:2]) / GRID_M).astype(int)
@@ -108,7 +109,7 @@ class _Candidates:
         self.hmap, self.req = hmap, req
         self.floor, self.wall = float(req.roi_min[2]), float(req.roi_max[2])
         theta = np.arange(ANGLES) * np.pi / ANGLES
-        self.dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (A, 2) in grid (x, y) axes
+        self.dirs = snap(np.stack([np.cos(theta), np.sin(theta)], axis=1))  # (A, 2) in grid (x, y) axes
         perp = np.stack([-self.dirs[:, 1], self.dirs[:, 0]], axis=1)
         self.centers = (cells + 0.5) * GRID_M  # (C, 2) metres from the ROI corner
         shape = (len(cells), ANGLES, 2)

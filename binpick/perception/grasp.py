@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.errors import BinpickError
-from binpick.geometry import Frame
+from binpick.geometry import Frame, snap
 
 
 @dataclass
@@ -25,6 +25,16 @@ class Grasp:
     score: float
     pixel: tuple[float, float] = (0.0, 0.0)
     info: dict = field(default_factory=dict)
+
+    def snapped(self) -> Grasp:
+        """The grasp on the SNAP grid: the same on every CPU whatever rounding noise its proposer carried."""
+        pixel = tuple(float(x) for x in snap(self.pixel))
+        return Grasp(snap(self.position), snap(self.rotation), float(snap(self.width_m)), float(snap(self.score)),
+                     pixel, self.info)  # fmt: skip
+
+    def key(self) -> tuple:
+        """Best first; equal scores by position, so that ties fall the same way everywhere."""
+        return (-self.score, *self.position.tolist(), *self.rotation[:, 1].tolist())
 
     def to_dict(self) -> dict:
         return {
@@ -64,6 +74,11 @@ def make_proposer(name: str, **kwargs) -> Proposer:
     if name not in PROPOSERS:
         raise BinpickError(f"unknown proposer '{name}'; choose one of: {', '.join(sorted(PROPOSERS))}")
     return PROPOSERS[name](**kwargs)
+
+
+def rank(grasps: list[Grasp]) -> list[Grasp]:
+    """A proposer's grasps snapped and ranked by a stable key: where a pick goes never hangs on a last bit."""
+    return sorted((g.snapped() for g in grasps), key=Grasp.key)
 
 
 def top_down_rotation(opening_xy) -> np.ndarray:

@@ -10,6 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.errors import BinpickError
+from binpick.geometry import snap
 
 
 def _origin(el) -> np.ndarray:
@@ -136,8 +137,10 @@ def solve_ik(
 ) -> np.ndarray | None:
     """Damped least squares with joint limits, pulled towards `rest_q` in the null space.
 
-    Tries the seed first, then random restarts; returns None when no solution is within tolerance.
+    Tries the seed first, then random restarts; returns None when no solution is within tolerance. The
+    target and the solution are snapped, so that BLAS and sin/cos rounding noise never reaches the arm.
     """
+    target = snap(target)
     rest_q = seed_q if rest_q is None else rest_q
     margin = 1e-3
     lo, hi = chain.lower + margin, chain.upper - margin
@@ -151,7 +154,7 @@ def solve_ik(
             T, J = chain.jacobian(q)
             err = pose_error(T, target)
             if np.linalg.norm(err[:3]) < pos_tol and np.linalg.norm(err[3:]) < rot_tol:
-                return q
+                return snap(q)
             bias = 0.1 * (rest_q - q)
             JJt = J @ J.T
             dq = J.T @ np.linalg.solve(JJt + lam**2 * np.eye(6), err)

@@ -8,6 +8,7 @@ import numpy as np
 from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
 
 from binpick.errors import BinpickError
+from binpick.geometry import snap
 
 
 @dataclass(frozen=True)
@@ -65,11 +66,12 @@ def _solve(q0, q1, limits, dq0, ddq0, dq1, interface=ControlInterface.Position) 
     n = len(q0)
     zeros = np.zeros(n)
     inp = InputParameter(n)
-    inp.current_position = list(q0)
-    inp.current_velocity = list(zeros if dq0 is None else dq0)
-    inp.current_acceleration = list(zeros if ddq0 is None else ddq0)
-    inp.target_position = list(q1)
-    inp.target_velocity = list(zeros if dq1 is None else dq1)
+    # Snapped: a target velocity from a pseudo-inverse carries LAPACK rounding noise.
+    inp.current_position = list(snap(q0))
+    inp.current_velocity = list(snap(zeros if dq0 is None else dq0))
+    inp.current_acceleration = list(snap(zeros if ddq0 is None else ddq0))
+    inp.target_position = list(snap(q1))
+    inp.target_velocity = list(snap(zeros if dq1 is None else dq1))
     inp.target_acceleration = list(zeros)
     inp.max_velocity = list(limits.velocity)
     inp.max_acceleration = list(limits.acceleration)

@@ -6,7 +6,7 @@ import numpy as np
 import pybullet as p
 
 from binpick.config import CameraConfig
-from binpick.geometry import Frame, Intrinsics
+from binpick.geometry import Frame, Intrinsics, snap
 
 
 def intrinsics(cfg: CameraConfig) -> Intrinsics:
@@ -16,7 +16,7 @@ def intrinsics(cfg: CameraConfig) -> Intrinsics:
 def _gl_matrices(intr: Intrinsics, cam_to_world: np.ndarray, near: float, far: float):
     # OpenGL looks down -z with y up: flip the optical frame's y and z axes.
     gl_to_world = cam_to_world @ np.diag([1.0, -1.0, -1.0, 1.0])
-    view = np.linalg.inv(gl_to_world)
+    view = snap(np.linalg.inv(gl_to_world))
     w, h = intr.width, intr.height
     proj = np.array(
         [
@@ -26,6 +26,7 @@ def _gl_matrices(intr: Intrinsics, cam_to_world: np.ndarray, near: float, far: f
             [0, 0, -1, 0],
         ]
     )
+    proj = snap(proj)
     # pybullet takes column-major flat lists.
     return view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist()
 
@@ -38,6 +39,7 @@ def render(
     `light` passes lighting keywords (lightDirection, lightColor, lightAmbientCoeff, ...) to the renderer.
     """
     intr = intrinsics(cfg)
+    cam_to_world = snap(cam_to_world)  # what the images and the proposers see
     view, proj = _gl_matrices(intr, cam_to_world, cfg.near_m, cfg.far_m)
     _, _, rgba, zbuf, _ = client.getCameraImage(
         intr.width,

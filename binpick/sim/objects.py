@@ -20,12 +20,19 @@ import trimesh
 
 from binpick.config import ROOT, PhysicsConfig, SceneConfig
 from binpick.errors import BinpickError
+from binpick.geometry import snap
 
 MESH_SUFFIXES = (".obj", ".stl")
 CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful
 MAX_PARTS = 6
 OBJECT_SPINNING_FRICTION = 0.1
 HULL_VERTICES = 24
+# What Bullet can simulate and the hand can hold: thinner than two collision margins, contacts jitter
+# through the part; smaller than a finger pad, nothing holds it.
+MIN_THICKNESS_M = 0.002
+MIN_SIZE_M = 0.01
+# random_urdfs meshes that load_mesh rejects (tests/test_objects.py checks the list): never drawn into a pile.
+UNSIMULATABLE_RANDOM = frozenset({"168", "295", "297", "602", "824"})
 
 
 @dataclass(frozen=True)
@@ -44,7 +51,7 @@ def _random_urdfs(split: str) -> list[ObjectSpec]:
     root = Path(pybullet_data.getDataPath()) / "random_urdfs"
     specs = []
     for folder in sorted(root.iterdir()):
-        if not folder.is_dir():
+        if not folder.is_dir() or folder.name in UNSIMULATABLE_RANDOM:
             continue
         is_test = folder.name.endswith("0")
         if (split == "train" and is_test) or (split == "test" and not is_test):
@@ -92,8 +99,19 @@ def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < 4 or not np.isfinite(mesh.vertices).all():
         raise BinpickError(f"mesh {path} is empty or corrupt (needs at least 4 faces of finite vertices)")
     mesh.apply_scale(scale)
-    if mesh.extents.max() > 1.0:
-        raise BinpickError(f"mesh {path} is {mesh.extents.max():.2f} m across; meshes must be in metres")
+    size = mesh.extents
+    if size.max() > 1.0:
+        raise BinpickError(f"mesh {path} is {size.max():.2f} m across; meshes must be in metres")
+    if size.max() < MIN_SIZE_M:
+        raise BinpickError(
+            f"mesh {path} is {size.max() * 1e3:.1f} mm across; objects must be at least {MIN_SIZE_M * 1e3:.0f} mm "
+            "(a mesh in metres? scale it with scene.scale)"
+        )
+    if size.min() < MIN_THICKNESS_M:
+        raise BinpickError(
+            f"mesh {path} is {size.min() * 1e3:.2f} mm thin (flat or degenerate); Bullet cannot simulate objects "
+            f"thinner than {MIN_THICKNESS_M * 1e3:.0f} mm"
+        )
     return mesh
 
 
@@ -102,22 +120,39 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH:
         return [np.asarray(mesh.vertices)]
-    params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}".encode()
+    params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}|snapped".encode()
     digest = hashlib.sha1(params + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
     cached = cache_dir() / "vhacd" / f"{digest}.npz"
-    if cached.is_file():
-        with np.load(cached) as data:
-            return [data[k] for k in sorted(data.files, key=int)]
+    parts = _read_parts(cached)
+    if parts is not None:
+        return parts
     import vhacdx
 
     raw = vhacdx.compute_vhacd(
         mesh.vertices, mesh.faces, maxConvexHulls=MAX_PARTS, resolution=20000, maxNumVerticesPerCH=HULL_VERTICES
     )
-    parts = [np.asarray(v) for v, _ in raw if len(v) >= 4] or [np.asarray(hull.vertices)]
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_suffix(".tmp.npz")
-    np.savez(tmp, **{str(i): v for i, v in enumerate(parts)})
-    tmp.replace(cached)
+    parts = [snap(v) for v, _ in raw if len(v) >= 4] or [snap(hull.vertices)]
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_name(f"{cached.stem}.{os.getpid()}.tmp.npz")  # one per process: workers race here
+        np.savez(tmp, **{str(i): v for i, v in enumerate(parts)})
+        tmp.replace(cached)
+    except OSError:
+        pass  # a cache that cannot be written costs time, not results
+    return parts
+
+
+def _read_parts(path: Path) -> list[np.ndarray] | None:
+    """Cached convex parts, or None when the entry is missing or does not read back (then it is recomputed)."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            parts = [np.asarray(data[k], dtype=float) for k in sorted(data.files, key=int)]
+    except Exception:  # a torn or foreign file: zipfile, pickle and value errors alike
+        return None
+    if not parts or any(v.ndim != 2 or v.shape[1] != 3 or len(v) < 4 or not np.isfinite(v).all() for v in parts):
+        return None
     return parts
 
 

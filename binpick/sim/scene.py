@@ -9,6 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from binpick.config import PhysicsConfig, SceneConfig
 from binpick.errors import BinpickError
+from binpick.geometry import snap
 from binpick.sim import objects as obj
 from binpick.sim.world import Tote, World
 
@@ -66,10 +67,10 @@ def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Gene
                 margin = np.maximum(tote.half_inner - r, 0.0)
                 xy = tote.center[:2] + rng.uniform(-margin, margin)
                 top += r + 0.005
-                pos = (xy[0], xy[1], top + scene.drop_height_m)
+                pos = snap((xy[0], xy[1], top + scene.drop_height_m))
                 top += r
-                orn = Rotation.random(random_state=rng).as_quat()
-                rgba = (*rng.uniform(0.15, 0.95, 3), 1.0)
+                orn = snap(Rotation.random(random_state=rng).as_quat())
+                rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
             world.step(int(0.6 / world.dt))
         world.step(int(scene.settle_s / world.dt))

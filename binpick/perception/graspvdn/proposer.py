@@ -21,9 +21,9 @@ import numpy as np
 import torch
 
 from binpick.errors import BinpickError
-from binpick.geometry import deproject, transform
+from binpick.geometry import deproject, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, register
-from binpick.perception.graspvdn import decode
+from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import compose, input_to_map, resize_matrix
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
@@ -53,14 +53,7 @@ def shipped_checkpoint(modality: str) -> Path:
 def load_model(path: Path, modality: str | None = None) -> GraspVDN:
     """A model from a checkpoint, with errors that say what is wrong with the file."""
     path = Path(path)
-    if not path.is_file():
-        raise BinpickError(f"checkpoint {path} does not exist")
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:
-        raise BinpickError(f"checkpoint {path} is not a readable torch file ({type(exc).__name__})") from None
-    if not isinstance(ck, dict) or "model_config" not in ck or "state_dict" not in ck:
-        raise BinpickError(f"checkpoint {path} is not a GraspVDN checkpoint (no model_config/state_dict)")
+    ck = checkpoint.read(path)
     try:
         cfg = ModelConfig(**ck["model_config"])
     except Exception as exc:
@@ -94,7 +87,7 @@ class GraspVDNProposer:
         path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
         if not checkpoint and not path.is_file():
             raise BinpickError(f"no shipped GraspVDN checkpoint for {modality} input; pass --checkpoint PATH")
-        self.model = load_model(path, modality if not checkpoint else None)
+        self.model = load_model(path, modality if not checkpoint else None).double()
         self.cfg = self.model.cfg
         self.width_mode, self.approach = width, approach
         # The peak threshold calibrated on the validation split when the checkpoint was exported.
@@ -105,13 +98,17 @@ class GraspVDNProposer:
         self.last_seconds = 0.0
 
     def maps(self, rgb, depth_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """H, S and the image -> map affine for one image."""
+        """H, S and the image -> map affine for one image.
+
+        In float64, and snapped: float32 convolutions differ between oneDNN's AVX2 and AVX-512 kernels by
+        about 2e-8, close enough to any grid to move a peak; float64 differs by about 2e-17 (measured).
+        """
         m = self.cfg
         to_input = resize_matrix(depth_m.shape, m.input_hw)
-        x = warp(normalise(rgb, depth_m, m.modality), to_input, m.input_hw)
+        x = snap(warp(normalise(rgb, depth_m, m.modality).astype(np.float64), to_input, m.input_hw))
         with torch.no_grad():
             heat, scalar = self.model(torch.from_numpy(x)[None])
-        return heat[0, 0].numpy(), scalar[0].numpy(), compose(input_to_map(m.shrink), to_input)
+        return snap(heat[0, 0].numpy()), snap(scalar[0].numpy()), compose(input_to_map(m.shrink), to_input)
 
     def __call__(self, req: PerceptionRequest) -> list[Grasp]:
         t0 = time.perf_counter()

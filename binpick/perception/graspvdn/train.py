@@ -15,7 +15,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.errors import BinpickError
-from binpick.perception.graspvdn import decode
+from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import VectorLabel, compose, random_affine, resize_matrix, targets
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
@@ -129,7 +129,7 @@ def calibrate_threshold(model: GraspVDN, data: SceneImages, cfg: TrainConfig) ->
 
 def export_fp16(src: Path, dst: Path, peak_threshold: float | None = None) -> int:
     """The shipped form: weights in fp16 plus the configs and history; returns its size in bytes."""
-    ck = torch.load(src, map_location="cpu", weights_only=False)
+    ck = checkpoint.read(src)
     keep = {k: ck[k] for k in ("format", "model_config", "train_config", "history", "epoch") if k in ck}
     if peak_threshold is not None:
         keep["peak_threshold"] = peak_threshold
@@ -142,8 +142,10 @@ def export_fp16(src: Path, dst: Path, peak_threshold: float | None = None) -> in
 def init_from(model: GraspVDN, path: Path) -> None:
     """Warm-start from another checkpoint, e.g. an rgbd model for an rgb or depth one: every weight that
     fits is copied, and the first convolution keeps the input channels the two modalities share."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    src_mod = ck["model_config"]["modality"]
+    ck = checkpoint.read(path)
+    src_mod = ck["model_config"].get("modality")
+    if src_mod not in ("rgb", "depth", "rgbd"):
+        raise BinpickError(f"checkpoint {path} has no valid model_config.modality")
     channels = {"rgb": [0, 1, 2], "depth": [3], "rgbd": [0, 1, 2, 3]}
     own = model.state_dict()
     for k, v in ck["state_dict"].items():
@@ -185,13 +187,17 @@ def train(
     history, start, best = [], 0, -1.0
     last = out / "last.pt"
     if last.exists():
-        ck = torch.load(last, map_location="cpu", weights_only=False)
+        ck = checkpoint.read(last)
         if ck.get("model_config") != cfg.model.model_dump():
             raise BinpickError(f"{last} was trained with another model config; use a new --out")
-        model.load_state_dict(ck["state_dict"])
-        opt.load_state_dict(ck["optimizer"])
-        sched.load_state_dict(ck["scheduler"])
-        history, start, best = ck["history"], ck["epoch"] + 1, ck.get("best_accuracy", -1.0)
+        try:
+            model.load_state_dict(ck["state_dict"])
+            opt.load_state_dict(checkpoint.section(ck, "optimizer", last))
+            sched.load_state_dict(checkpoint.section(ck, "scheduler", last))
+        except (RuntimeError, ValueError, KeyError) as exc:
+            raise BinpickError(f"{last} does not fit this training run ({type(exc).__name__}); use a new --out") from None
+        history = checkpoint.section(ck, "history", last, list)
+        start, best = checkpoint.section(ck, "epoch", last, int) + 1, ck.get("best_accuracy", -1.0)
         log(f"resumed from {last} at epoch {start}")
     rng = np.random.default_rng([cfg.seed, start])
     per_epoch = (len(data) + cfg.batch_size - 1) // cfg.batch_size

@@ -1,0 +1,48 @@
+"""Reading GraspVDN checkpoints safely: tensors and plain data only, never code.
+
+A .pt file is a pickle, and a pickle can call any function while it loads. Checkpoints are shared
+between users, so every load goes through `read`, which lets torch rebuild only tensors and plain
+containers (weights_only=True) and checks the shape of what came back.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import torch
+
+from binpick.errors import BinpickError
+
+
+def read(path: str | Path) -> dict:
+    """The checkpoint's dict, with a model_config mapping and a state_dict of named tensors."""
+    path = Path(path)
+    if not path.is_file():
+        raise BinpickError(f"checkpoint {path} does not exist")
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        raise BinpickError(
+            f"checkpoint {path} holds objects other than tensors and plain data; refusing to load it, "
+            "since such a file can run code"
+        ) from None
+    except Exception as exc:  # torch raises many types for a torn or foreign file
+        raise BinpickError(f"checkpoint {path} is not a readable torch file ({type(exc).__name__})") from None
+    if not isinstance(ck, dict) or not isinstance(ck.get("model_config"), dict):
+        raise BinpickError(f"checkpoint {path} is not a GraspVDN checkpoint (no model_config mapping)")
+    state = ck.get("state_dict")
+    if not isinstance(state, dict) or not state:
+        raise BinpickError(f"checkpoint {path} is not a GraspVDN checkpoint (its state_dict is not a mapping)")
+    for name, value in state.items():
+        if not isinstance(name, str) or not isinstance(value, torch.Tensor):
+            raise BinpickError(f"checkpoint {path}: state_dict entry {name!r} is not a tensor")
+    return ck
+
+
+def section(ck: dict, key: str, path: Path, kind: type = dict):
+    """One more part of a checkpoint (an optimizer state, say), with an error that names it."""
+    value = ck.get(key)
+    if not isinstance(value, kind):
+        raise BinpickError(f"checkpoint {path} has no valid '{key}'; it cannot be resumed from")
+    return value
