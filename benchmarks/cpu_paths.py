@@ -46,8 +46,8 @@ def signature(report: dict) -> dict:
 
 
 def sweep(out: Path, args, env: dict) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "binpick.cli", "sweep", "--objects", str(args.objects), "--seeds", args.seeds,
-           "--set", f"perception.proposer={args.proposers}", "--workers", "1", "--no-record", "--out", str(out)]  # fmt: skip
+    cmd = [sys.executable, "-m", "binpick.cli", "sweep", "--objects", str(args.objects), "--seeds", args.seeds]
+    cmd += ["--set", f"perception.proposer={args.proposers}", "--workers", "1", "--no-record", "--out", str(out)]
     return subprocess.Popen(cmd, env=os.environ | env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

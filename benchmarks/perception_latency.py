@@ -62,7 +62,9 @@ def main() -> None:
         proposer = GraspVDNProposer(modality=modality)
         if args.device != "cpu":
             proposer.model.to(args.device)
-            x = torch.zeros(1, proposer.model.stem[0].in_channels, *proposer.cfg.input_hw, device=args.device, dtype=torch.float64)
+            x = torch.zeros(
+                1, proposer.model.stem[0].in_channels, *proposer.cfg.input_hw, device=args.device, dtype=torch.float64
+            )
 
             def net(_, m=proposer.model, x=x):
                 with torch.no_grad():

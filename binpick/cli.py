@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
+import signal
 import sys
 from pathlib import Path
 
-from binpick.errors import BinpickError
+from binpick.errors import BinpickError, Terminated, on_sigterm
 from binpick.sweep import PROTOCOLS
 
 
@@ -43,6 +45,13 @@ def _int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
 
 
+def _seed(text: str) -> int:
+    value = _int(text)
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"seeds are whole numbers from 0 to 2**32 - 1, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="binpick", description="Simulate a bin-picking cell and measure mean picks per hour.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -55,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Open a recording with: rerun <out>/run.rrd",
     )
     run.add_argument("--objects", type=_positive_int, help="objects in the pile (default 30)")
-    run.add_argument("--seed", type=_int, help="random seed for the scene and planning (default 0)")
+    run.add_argument("--seed", type=_seed, help="random seed for the scene and planning (default 0)")
     run.add_argument("--proposer", help="grasp proposer: graspvdn (default) or analytic")
     run.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="GraspVDN input (default rgbd)")
     run.add_argument("--checkpoint", type=Path, help="GraspVDN weights to use instead of the shipped ones")
@@ -91,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ds.add_argument("--min-objects", type=_positive_int, default=4, help="smallest pile (default 4)")
     ds.add_argument("--max-objects", type=_positive_int, default=30, help="largest pile (default 30)")
-    ds.add_argument("--seed-offset", type=_int, default=0, help="seed stream; use a different one per split")
+    ds.add_argument("--seed-offset", type=_seed, default=0, help="seed stream; use a different one per split")
     ds.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
     ds.add_argument("--config", type=Path, help="cell YAML config (camera, totes, scene physics)")
     ds.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
@@ -158,12 +167,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    code = _main(argv)
+    recording = sys.modules.get("binpick.recording")
+    if recording is not None and recording.ABANDONED:
+        # A recording's writer is stuck on a full disk, and rerun's exit flush would wait on it forever.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     try:
+        args = build_parser().parse_args(argv)
         return _run(args)
     except BinpickError as exc:
         print(f"binpick: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before the episode's own handler is in place, e.g. during imports
+        print("binpick: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("binpick: terminated", file=sys.stderr)
+        return 143
+    except Exception as exc:  # noqa: BLE001  (a bug: one line; the report of any episode is already saved)
+        print(f"binpick: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
+              "(please report it; rerun with BINPICK_DEBUG=1 for the traceback)", file=sys.stderr)  # fmt: skip
+        if os.environ.get("BINPICK_DEBUG"):
+            raise
+        return 1
 
 
 def _run(args) -> int:
@@ -193,12 +225,14 @@ def _sweep(args) -> int:
         record=not args.no_record,
     )
     bar = TaskProgress("episodes")
+    signal.signal(signal.SIGTERM, on_sigterm)  # stop the workers and keep every finished row, as for Ctrl-C
     try:
         counts = run_sweep(spec, args.out, args.workers, ray=args.ray, progress=lambda d, t, c: bar(d, t, _note(c)))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated) as exc:
         bar.close()
-        print(f"interrupted; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
-        return 130
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"{what}; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     finally:
         bar.close()
     print(
@@ -296,7 +330,7 @@ def _dataset(args) -> int:
 
 def _episode(args) -> int:
     from binpick.config import load_config
-    from binpick.runner import run_episode
+    from binpick.runner import default_out_dir, run_episode
 
     fields = {
         "scene.objects": args.objects,
@@ -315,7 +349,7 @@ def _episode(args) -> int:
         from binpick.display import LiveProgress
 
         show = LiveProgress()
-    report = run_episode(cfg, args.out, record=not args.no_record, gui=args.gui, show=show)
+    report = run_episode(cfg, args.out or default_out_dir(), record=not args.no_record, gui=args.gui, show=show)
     if not args.quiet:
         from rich.console import Console
 
@@ -323,11 +357,10 @@ def _episode(args) -> int:
 
         console = Console()
         console.print(summary_table(report))
-        out = Path(report["recording"]).parent if report["recording"] else args.out
-        console.print(f"report: {out / 'report.json' if out else 'report.json'}")
+        console.print(f"report: {report['report_path']}")
         if report["recording"]:
-            console.print(f"recording: rerun {report['recording']}")
-    return 130 if report["stop_reason"] == "interrupted" else 0
+            console.print(f"recording: rerun {shlex.quote(report['recording'])}")
+    return {"interrupted": 130, "terminated": 143}.get(report["stop_reason"], 0)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ Vec3 = tuple[float, float, float]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # Every float finite: inf and nan would overflow a step count or pass for "could not fit".
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class PhysicsConfig(Strict):
@@ -29,19 +30,19 @@ class PhysicsConfig(Strict):
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
-    gravity_mps2: float = -9.81
+    gravity_mps2: float = Field(-9.81, ge=-30.0, le=0.0, description="Along z; downwards, within a few g.")
 
 
 class ToteConfig(Strict):
     center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
     inner_size_m: Vec3 = Field(description="Inner length, width and wall height.")
-    wall_m: float = Field(0.01, gt=0)
+    wall_m: float = Field(0.01, gt=0, le=0.1)
 
     @field_validator("inner_size_m")
     @classmethod
     def _positive(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0:
-            raise ValueError("tote sizes must be positive")
+        if min(v) <= 0 or max(v) > 2.0:
+            raise ValueError("tote sizes must be positive and at most 2 m")
         return v
 
 
@@ -50,15 +51,23 @@ class CameraConfig(Strict):
     height_px: int = Field(240, ge=24, le=1080)
     hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
     near_m: float = Field(0.07, gt=0)
-    far_m: float = Field(2.0, gt=0)
+    far_m: float = Field(2.0, gt=0, le=100.0)
     depth_noise_m: float = Field(0.0, ge=0, description="Std of Gaussian depth noise, per pixel.")
-    frame_latency_s: float = Field(1 / 30, ge=0, description="Exposure + transfer of one frame, paid as a wait.")
+    frame_latency_s: float = Field(
+        1 / 30, ge=0, le=1.0, description="Exposure + transfer of one frame, paid as a wait."
+    )
     exposure_s: float = Field(
         0.008,
         ge=0,
         le=0.05,
         description="Shutter time. A frame taken on the move integrates the scene over it: motion blur.",
     )
+
+    @model_validator(mode="after")
+    def _clip_planes(self) -> CameraConfig:
+        if self.near_m >= self.far_m:
+            raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
+        return self
 
     @property
     def fx_px(self) -> float:
@@ -75,7 +84,7 @@ class GripperConfig(Strict):
         description="Pad friction. Bullet multiplies coefficients: with objects at 0.8 the pad contact has mu = 1.2, "
         "in the range of rubber pads on plastic and cardboard.",
     )
-    settle_s: float = Field(0.1, ge=0, description="Dwell after the fingers stop before lifting or leaving.")
+    settle_s: float = Field(0.1, ge=0, le=5.0, description="Dwell after the fingers stop before lifting or leaving.")
 
 
 class RobotConfig(Strict):
@@ -91,7 +100,9 @@ class RobotConfig(Strict):
     max_acceleration: list[float] = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
     max_jerk: list[float] = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
     max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
-    settle_tolerance_rad: float = Field(0.01, gt=0, description="Tracking error accepted at the end of a motion.")
+    settle_tolerance_rad: float = Field(
+        0.01, gt=0, le=0.5, description="Tracking error accepted at the end of a motion."
+    )
     gripper: GripperConfig = GripperConfig()
 
     @property
@@ -110,11 +121,13 @@ class RobotConfig(Strict):
 class SceneConfig(Strict):
     objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
     object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
-    mass_kg: float = Field(0.1, gt=0)
-    friction: float = Field(0.8, gt=0)
-    scale: float = Field(1.0, gt=0, description="Extra scale on every object mesh.")
-    drop_height_m: float = Field(0.05, ge=0, description="Gap above the pile at which each new object is released.")
-    settle_s: float = Field(1.0, gt=0)
+    mass_kg: float = Field(0.1, gt=0, le=10.0)
+    friction: float = Field(0.8, gt=0, le=10.0)
+    scale: float = Field(1.0, gt=0, le=10.0, description="Extra scale on every object mesh.")
+    drop_height_m: float = Field(
+        0.05, ge=0, le=1.0, description="Gap above the pile at which each new object is released."
+    )
+    settle_s: float = Field(1.0, gt=0, le=60.0)
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
 
 
@@ -184,15 +197,20 @@ class ComputeConfig(Strict):
     perception_budget_s: float | None = Field(
         None,
         ge=0,
+        le=10.0,
         description="Slot charged per perception call in budget mode; unset takes the proposer's own "
         "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
     )
     planning_budget_s: float = Field(
-        0.2, ge=0, description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s."
+        0.2,
+        ge=0,
+        le=10.0,
+        description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s.",
     )
     refine_budget_s: float = Field(
         0.1,
         ge=0,
+        le=10.0,
         description="Slot charged per extra look for matching and re-solving IK, in budget mode; re-planning on "
         "a new target measures up to ~0.08 s here.",
     )
@@ -228,14 +246,14 @@ class EpisodeConfig(Strict):
     max_attempts_per_object: int = Field(3, ge=1)
     max_consecutive_failures: int = Field(5, ge=1)
     time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
-    rest_timeout_s: float = Field(1.5, gt=0, description="Longest wait for a released object to come to rest.")
+    rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
     avoid_radius_m: float = Field(
         0.025, ge=0, description="Skip proposals this close to a grasp that failed on an object still in place."
     )
 
 
 class Config(Strict):
-    seed: int = 0
+    seed: int = Field(0, ge=0, lt=2**32, description="Seeds the pile, planning and camera noise.")
     physics: PhysicsConfig = PhysicsConfig()
     robot: RobotConfig = RobotConfig()
     camera: CameraConfig = CameraConfig()

@@ -2,4 +2,22 @@
 
 
 class BinpickError(Exception):
-    """Bad input: a flag, a config, a mesh or a layout the user can fix."""
+    """Bad input: a flag, a config, a mesh or a layout the user can fix, or an output that cannot be written.
+
+    `report` carries an episode's report when there is one to show despite the error.
+    """
+
+    def __init__(self, message: str, report: dict | None = None):
+        super().__init__(message)
+        self.report = report
+
+
+class Terminated(BaseException):
+    """SIGTERM (how Ray, Slurm, Docker and systemd stop work): stop now and save what is done.
+
+    A BaseException, like KeyboardInterrupt, so that no `except Exception` on the way swallows it.
+    """
+
+
+def on_sigterm(*_):
+    raise Terminated

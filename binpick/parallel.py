@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import queue
 import signal
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -114,12 +115,22 @@ def run_tasks(
                     finish(Outcome(slot.key, False, error=f"worker process died (exit code {code})"))
                     slots[i] = _Slot(ctx, fn_path, results, threads_per_worker)
     finally:
-        for slot in slots:
-            if slot.process.is_alive():
-                if slot.key is None:
-                    slot.tasks.put(None)
-                    slot.process.join(timeout=5)
-                if slot.process.is_alive():
-                    slot.process.terminate()
-                    slot.process.join(timeout=5)
+        _stop(slots)
     return outcomes
+
+
+def _stop(slots: list[_Slot], grace_s: float = 8.0) -> None:
+    """Every worker leaves: idle ones at once; busy ones get SIGTERM, save their episode's report, then
+    leave; any still there after the grace period are killed, so none outlives the parent."""
+    for slot in slots:
+        if slot.process.is_alive():
+            slot.tasks.put(None)
+            if slot.key is not None:
+                slot.process.terminate()
+    deadline = time.monotonic() + grace_s
+    for slot in slots:
+        slot.process.join(timeout=max(0.0, deadline - time.monotonic()))
+    for slot in slots:
+        if slot.process.is_alive():
+            slot.process.kill()
+            slot.process.join(timeout=5)

@@ -11,6 +11,7 @@ Recording layout (timeline `sim_time`, the cell clock):
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -38,6 +39,9 @@ class NullRecorder:
         pass
 
     def close(self) -> None:
+        return None
+
+    def discard(self) -> None:
         pass
 
 
@@ -102,10 +106,26 @@ def blueprint_views():
     )
 
 
+FLUSH_TIMEOUT_S = 5.0
+ABANDONED: list = []  # recordings whose writer is stuck (a full disk): rerun's exit flush would hang
+
+
+def _unless_failed(method):
+    """Once the file could not be written, logging stops: rerun's stuck writer must not stall the cell."""
+
+    def wrapped(self, *args, **kwargs):
+        if self.problem is None:
+            return method(self, *args, **kwargs)
+
+    return wrapped
+
+
 class RerunRecorder:
     """Writes one .rrd file per episode, with a default blueprint."""
 
     def __init__(self, path: str | Path):
+        # rerun's own log lines (a full disk, say) would break the one-line errors; close() reports instead.
+        os.environ.setdefault("RUST_LOG", "off")
         import rerun as rr
 
         self.rr = rr
@@ -114,6 +134,7 @@ class RerunRecorder:
         self.rec.save(str(self.path))
         self.rec.send_blueprint(self._blueprint())
         self.links: dict[str, int] = {}
+        self.problem: str | None = None  # set when the file could not be written; the episode goes on
 
     def _blueprint(self):
         import rerun.blueprint as rrb
@@ -163,8 +184,9 @@ class RerunRecorder:
         self.log_state(cell)
         # Encode and write the static geometry now, so that work does not compete with the first timed
         # perception call for the CPU.
-        rec.flush()
+        self._flush()
 
+    @_unless_failed
     def log_state(self, cell) -> None:
         rr, rec = self.rr, self.rec
         self._time(cell)
@@ -175,6 +197,7 @@ class RerunRecorder:
             pos, orn = cell.world.body_pose(o.body)
             rec.log(f"world/objects/{o.body}", rr.Transform3D(translation=pos, quaternion=orn))
 
+    @_unless_failed
     def log_perception(self, cell, frame, grasps, chosen) -> None:
         self._time(cell)
         self._log_view("world/camera", frame, grasps, chosen)
@@ -182,6 +205,7 @@ class RerunRecorder:
         self._log_grasp("world/grasp", chosen, [255, 220, 0])
         self._log_grasp("world/grasp_before", None, None)
 
+    @_unless_failed
     def log_look(self, cell, frame, grasps, before, after) -> None:
         """An extra look on the way down: its image and detections, and the grasp before and after it."""
         self._time(cell)
@@ -239,6 +263,7 @@ class RerunRecorder:
             rec.log("perception/heatmap", rr.Image(_false_colour(heat)))
             rec.log("perception/scalarmap", rr.Image(_vector_colour(scalar)))
 
+    @_unless_failed
     def log_pick(self, cell, event) -> None:
         rr, rec = self.rr, self.rec
         self._time(cell)
@@ -255,6 +280,35 @@ class RerunRecorder:
         rec.log("metrics/mpph", rr.Scalars(m.mpph))
         rec.log("metrics/success_rate", rr.Scalars(m.success_rate * 100))
 
-    def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+    def _flush(self) -> bool:
+        """A bounded flush: on a full disk rerun's own would wait forever. On failure the file is given up,
+        the episode goes on, and close() says what happened."""
+        if self.problem is not None:
+            return False
+        try:
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+            return True
+        except Exception as exc:  # noqa: BLE001  (rerun raises its own types)
+            why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            self.problem = f"could not write the recording {self.path} (disk full? {why})"
+            self._abandon()
+            return False
+
+    def close(self) -> str | None:
+        """Finish the file, footer included; None, or what went wrong."""
+        if self._flush():
+            self.rec.disconnect()
+            if not self.path.is_file() or self.path.stat().st_size == 0:
+                self.problem = f"could not write the recording {self.path}"
+        return self.problem
+
+    def discard(self) -> None:
+        """For a run that never started: close without a trace."""
+        if self._flush():
+            self.rec.disconnect()
+        self.path.unlink(missing_ok=True)
+
+    def _abandon(self) -> None:
+        # Nothing more is sent to rerun: its file writer is stuck, and every call that touches the sink
+        # (set_sinks, disconnect) would wait on it. ABANDONED tells the CLI to exit without rerun's shutdown.
+        ABANDONED.append(self.rec)  # kept alive: its destructor flushes, and would wait too

@@ -12,6 +12,7 @@ import html
 import io
 import json
 import math
+import shlex
 from pathlib import Path
 
 from binpick.aggregate import by_config
@@ -159,7 +160,7 @@ def _failed(out: Path, picks: list[dict]) -> list[dict]:
         if rrd:
             blueprint = out / row["dir"] / f"pick_{p['index']:03d}.rbl"
             if _write_blueprint(blueprint, p["start_s"], p["end_s"]):
-                command = f"rerun {rrd} {blueprint}"
+                command = f"rerun {shlex.quote(str(rrd))} {shlex.quote(str(blueprint))}"
         listed.append(dict(
             config=row["config"], seed=row["seed"], pick=p["index"], reason=p["reason"], detail=p.get("detail") or "",
             at_s=p["start_s"], command=command or "(not recorded)",

@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-import json
 import math
 import signal
 import time
 from datetime import datetime
 from pathlib import Path
 
+from binpick import files
 from binpick.cell import Cell
 from binpick.config import ROOT, Config
-from binpick.errors import BinpickError
+from binpick.errors import BinpickError, Terminated, on_sigterm
 from binpick.metrics import mpph
-from binpick.perception import make_proposer
+from binpick.perception import PROPOSERS, make_proposer
+
+BUILTIN_PROPOSERS = ("analytic", "graspvdn")
 
 REPORT_KEYS = (
     "objects", "attempts", "successes", "success_rate", "clearance", "mpph", "ideal_mpph", "sim_time_s",
@@ -29,6 +31,8 @@ def make_proposer_from(cfg: Config):
     import binpick.perception.analytic  # noqa: F401  (registers the proposers)
 
     p = cfg.perception
+    if p.proposer not in PROPOSERS and p.proposer not in BUILTIN_PROPOSERS:
+        raise BinpickError(f"unknown proposer '{p.proposer}'; choose one of: {', '.join(BUILTIN_PROPOSERS)}")
     if p.proposer == "graspvdn":
         import binpick.perception.graspvdn.proposer  # noqa: F401  (torch loads only when it is used)
     elif p.checkpoint:
@@ -37,14 +41,17 @@ def make_proposer_from(cfg: Config):
 
 
 class _StopFlag:
-    """First Ctrl-C: finish the current attempt, then stop. A second one aborts at once."""
+    """First Ctrl-C: finish the current attempt, then stop. A second one aborts at once. SIGTERM stops at
+    once (raises Terminated); the picks finished so far are reported either way."""
 
     def __init__(self):
         self.requested = False
         self._previous = None
+        self._previous_term = None
 
     def __enter__(self):
         self._previous = signal.signal(signal.SIGINT, self._handle)
+        self._previous_term = signal.signal(signal.SIGTERM, on_sigterm)
         return self
 
     def _handle(self, *_):
@@ -54,13 +61,16 @@ class _StopFlag:
 
     def __exit__(self, *exc):
         signal.signal(signal.SIGINT, self._previous)
+        signal.signal(signal.SIGTERM, self._previous_term)
         return False
 
     def __call__(self) -> bool:
         return self.requested
 
 
-def build_report(cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None) -> dict:
+def build_report(
+    cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error: str | None = None
+) -> dict:
     where = cell.accounting()
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
@@ -75,6 +85,7 @@ def build_report(cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recor
         seed=cfg.seed,
         object_set=cfg.scene.object_set,
         stop_reason=stop_reason,
+        error=error,
         recording=str(recording) if recording else None,
         compute_clock=cfg.compute.clock,
         perception_measured_s=round(sum(e.perception_measured_s for e in m.events), 4),
@@ -87,44 +98,67 @@ def build_report(cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recor
     return {k: report[k] for k in REPORT_KEYS} | {k: v for k, v in report.items() if k not in REPORT_KEYS}
 
 
-def write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
-
-
 def run_episode(cfg: Config, out_dir: Path | None = None, record: bool = True, gui: bool = False, show=None):
-    """Run until a stop rule fires (or Ctrl-C); returns the report, also written to out_dir/report.json."""
-    out_dir = Path(out_dir) if out_dir else default_out_dir()
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BinpickError(f"cannot create output directory {out_dir}: {exc.strerror}") from None
-    recorder = None
-    if record:
-        from binpick.recording import RerunRecorder
+    """Run until a stop rule fires, Ctrl-C or SIGTERM; returns the report, also written to out_dir/report.json.
 
-        recorder = RerunRecorder(out_dir / "run.rrd")
+    The report is written whatever ended the episode, a crash included (stop_reason "error", with the
+    error), and falls back to another path when out_dir cannot take it; `report["report_path"]` says where
+    it went. A crash is re-raised after the report is saved.
+    """
+    out_dir = Path(out_dir) if out_dir else default_out_dir()
+    with files.claim(out_dir):
+        return _run_claimed(cfg, out_dir, record, gui, show)
+
+
+def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> dict:
+    recorder = None
     t0 = time.perf_counter()
-    cell = Cell(cfg, make_proposer_from(cfg), recorder=recorder, gui=gui)
-    stop_reason = "interrupted"
     try:
-        with _StopFlag() as stop:
+        proposer = make_proposer_from(cfg)
+        if record:
+            from binpick.recording import RerunRecorder
+
+            recorder = RerunRecorder(out_dir / "run.rrd")
+        cell = Cell(cfg, proposer, recorder=recorder, gui=gui)
+    except BaseException:
+        if recorder is not None:
+            recorder.discard()  # a run that never started leaves no recording behind
+        raise
+    stop_reason, error, crash = "interrupted", None, None
+    with _StopFlag() as stop:
+        try:
             if show is not None:
                 show.start(cell)
-            try:
-                stop_reason = cell.run(on_pick=show.update if show else None, should_stop=stop)
-            except KeyboardInterrupt:
-                stop_reason = "interrupted"
-    finally:
-        if show is not None:
-            show.stop()
-        report = build_report(cell, cfg, stop_reason, time.perf_counter() - t0, recorder.path if recorder else None)
-        write_json(out_dir / "report.json", report)
+            stop_reason = cell.run(on_pick=show.update if show else None, should_stop=stop)
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+        except Terminated:
+            stop_reason = "terminated"
+        except Exception as exc:  # noqa: BLE001  (recorded as what it is, then re-raised)
+            stop_reason, error, crash = "error", f"{type(exc).__name__}: {exc}".splitlines()[0], exc
+        finally:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)  # saving what was done is not interrupted again
+            if show is not None:
+                show.stop()
+        report = build_report(
+            cell, cfg, stop_reason, time.perf_counter() - t0, recorder.path if recorder else None, error
+        )
+        problems = []
         if recorder is not None:
-            recorder.close()
+            problem = recorder.close()
+            if problem:
+                problems.append(problem)
+                report["recording"] = None
+        where, problem = files.save_report(out_dir / "report.json", report)
         cell.close()
+    report["report_path"] = str(where) if where else None
+    if problem:
+        problems.append(problem + (f"; the report went to {where}" if where else "; the report went to stdout"))
+    if crash is not None:
+        raise crash
+    if problems:
+        raise BinpickError("; ".join(problems), report=report)
     return report
 
 
-__all__ = ["run_episode", "build_report", "REPORT_KEYS"]
+__all__ = ["run_episode", "build_report", "REPORT_KEYS", "BUILTIN_PROPOSERS"]

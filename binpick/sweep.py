@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from binpick import files
 from binpick.errors import BinpickError
 
 EPISODES = "episodes.jsonl"
@@ -147,16 +148,28 @@ def summary_row(report: dict) -> dict:
 
 # ---- the sweep ------------------------------------------------------------------------------------
 def load_rows(out: Path) -> dict[str, dict]:
-    """The newest line per episode key; a torn last line (a killed run) is skipped."""
+    """The newest line per episode key. A torn line (a run killed mid-write) is skipped; a file that is not
+    UTF-8 or a row of the wrong shape is an error, since it is not a table this tool wrote."""
     rows: dict[str, dict] = {}
-    path = Path(out) / EPISODES
+    out = Path(out)
+    path = out / EPISODES
     if not path.is_file():
         return rows
-    for line in path.read_text().splitlines():
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise BinpickError(f"{path} is not UTF-8 text; it is not a table binpick sweep wrote") from None
+    for n, line in enumerate(text.splitlines(), 1):
         try:
             row = json.loads(line)
         except json.JSONDecodeError:
             continue
+        if not isinstance(row, dict) or not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "error"):
+            raise BinpickError(f"{path}, line {n}: not an episode row (needs a key and a status of ok or error)")
+        if row["status"] == "ok" and not isinstance(row.get("dir"), str):
+            raise BinpickError(f"{path}, line {n}: an ok row without its episode's dir")
+        if isinstance(row.get("dir"), str) and not (out / row["dir"]).resolve().is_relative_to(out.resolve()):
+            raise BinpickError(f"{path}, line {n}: its dir {row['dir']!r} lies outside the sweep directory")
         rows[row["key"]] = row
     return rows
 
@@ -165,7 +178,12 @@ def _check_spec(out: Path, spec: SweepSpec) -> None:
     path = out / SPEC
     mine = asdict(spec)
     if path.is_file():
-        theirs = json.loads(path.read_text())
+        try:
+            theirs = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise BinpickError(f"{path} is corrupt (not JSON); move it away to start this sweep afresh") from None
+        if not isinstance(theirs, dict) or not isinstance(theirs.get("grid", {}), dict):
+            raise BinpickError(f"{path} is not a sweep description; move it away to start this sweep afresh")
         same = {k: theirs.get(k) for k in ("objects", "config", "base", "protocol")}
         if same != {k: mine[k] for k in same}:
             raise BinpickError(f"{out} holds a sweep with other base settings ({path}); use another --out")
@@ -173,7 +191,7 @@ def _check_spec(out: Path, spec: SweepSpec) -> None:
         for k, vals in theirs.get("grid", {}).items():
             mine["grid"][k] = list(dict.fromkeys([*vals, *mine["grid"].get(k, [])]))
         mine["seeds"] = sorted(set(theirs.get("seeds", [])) | set(mine["seeds"]))
-    path.write_text(json.dumps(mine, indent=2) + "\n")
+    files.write_json(path, mine)
 
 
 def run_sweep(
@@ -194,7 +212,11 @@ def run_sweep(
     episodes = spec.episodes()
     for ep in {e.config: e for e in episodes}.values():
         load_config(spec.config, spec.overrides_for(ep))  # a bad key or value fails here, once, in one line
-    out.mkdir(parents=True, exist_ok=True)
+    with files.claim(out, "sweep directory"):
+        return _run_claimed(spec, out, episodes, workers, ray, progress, task)
+
+
+def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dict:
     _check_spec(out, spec)
     done = {k for k, r in load_rows(out).items() if r["status"] == "ok"}
     todo = [e for e in episodes if e.key not in done]
@@ -217,6 +239,7 @@ def run_sweep(
         )
         for e in todo
     ]
+    files.terminate_torn_line(out / EPISODES)  # else the next row joins the fragment and is lost with it
     with open(out / EPISODES, "a") as table:
 
         def on_outcome(o) -> None:

@@ -20,3 +20,13 @@ def fake_episode(payload: dict) -> dict:
         ideal_mpph=900.0, sim_time_s=18.0, wall_time_s=1.0, failures={r: 0 for r in REASONS},
         cycle_breakdown_s={p: 1.0 for p in PHASES}, stop_reason="source_empty", executed=4, executed_successes=3,
     )  # fmt: skip
+
+
+def slow_episode(payload: dict) -> dict:
+    """Seeds 0 and 1 finish at once; the rest run until stopped (for SIGTERM to a sweep)."""
+    import time
+
+    seed = int(next(o for o in payload["overrides"] if o.startswith("seed=")).split("=")[1])
+    if seed >= 2:
+        time.sleep(120)
+    return fake_episode(payload)

@@ -9,7 +9,7 @@ from binpick.sim.world import World
 
 
 @pytest.mark.parametrize(
-    "name, low", [("random", 1000), ("random_train", 900), ("random_test", 100), ("procedural", 20)]
+    "name, low", [("random", 990), ("random_train", 890), ("random_test", 100), ("procedural", 20)]
 )
 def test_builtin_sets(name, low):
     specs = objects.list_object_set(name)

@@ -195,7 +195,9 @@ def train(
             opt.load_state_dict(checkpoint.section(ck, "optimizer", last))
             sched.load_state_dict(checkpoint.section(ck, "scheduler", last))
         except (RuntimeError, ValueError, KeyError) as exc:
-            raise BinpickError(f"{last} does not fit this training run ({type(exc).__name__}); use a new --out") from None
+            raise BinpickError(
+                f"{last} does not fit this training run ({type(exc).__name__}); use a new --out"
+            ) from None
         history = checkpoint.section(ck, "history", last, list)
         start, best = checkpoint.section(ck, "epoch", last, int) + 1, ck.get("best_accuracy", -1.0)
         log(f"resumed from {last} at epoch {start}")
@@ -258,7 +260,10 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
 
     path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
     model = load_model(path, None if checkpoint else modality)
-    cfg = TrainConfig(**model.meta.get("train_config", {"model": model.cfg.model_dump()}))
+    try:
+        cfg = TrainConfig(**model.meta.get("train_config", {"model": model.cfg.model_dump()}))
+    except Exception as exc:  # pydantic's errors, or a train_config that is not a mapping
+        raise BinpickError(f"checkpoint {path} has an invalid train_config ({type(exc).__name__})") from None
     data = SceneImages(files, model.cfg.modality)
     t0 = time.perf_counter()
     result = evaluate(model, data, cfg)

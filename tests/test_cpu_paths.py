@@ -1,0 +1,52 @@
+"""The same seed gives the same picks and cell time whichever SIMD code paths numpy, OpenBLAS and torch take.
+
+Each episode runs in its own process, once as this CPU chooses and once forced onto the AVX2 paths,
+and every pick must match. On a CPU without AVX-512 both runs take the same paths, so there this test
+proves only that runs repeat (it is a no-op for the cross-path claim); `benchmarks/cpu_paths.py` runs the
+full comparison over many seeds.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+AVX2 = {
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
+    "OPENBLAS_CORETYPE": "Haswell",
+    "ATEN_CPU_CAPABILITY": "avx2",
+    # What a real AVX2 machine changes as well: torch's convolutions (oneDNN) and BLAS (MKL).
+    "ONEDNN_MAX_CPU_ISA": "AVX2",
+    "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+}
+
+
+def _has_avx512() -> bool:
+    try:
+        return "avx512f" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+def _episode(out: Path, proposer: str, env: dict) -> dict:
+    cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", "8", "--seed", "3", "--proposer", proposer]
+    cmd += ["--no-record", "--quiet", "--out", str(out)]
+    result = subprocess.run(cmd, env=os.environ | env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads((out / "report.json").read_text())
+    picks = [(p["object"], p["outcome"], p["reason"], p["end_s"], p["grasp"]) for p in report["picks"]]
+    return {"picks": picks, "sim_time_s": report["sim_time_s"], "mpph": report["mpph"]}
+
+
+@pytest.mark.parametrize("proposer", ["analytic", "graspvdn"])
+def test_default_and_avx2_code_paths_give_the_same_picks(tmp_path, proposer):
+    with ThreadPoolExecutor(2) as pool:
+        native = pool.submit(_episode, tmp_path / "native", proposer, {})
+        forced = pool.submit(_episode, tmp_path / "avx2", proposer, AVX2)
+        a, b = native.result(), forced.result()
+    assert a["picks"], "the episode made no attempt"
+    assert a == b, f"AVX-512 on this CPU: {_has_avx512()}"
