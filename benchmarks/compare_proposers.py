@@ -55,13 +55,13 @@ def main() -> None:
     with mp.get_context("spawn").Pool(args.workers) as pool:
         for name, seed, report in pool.imap_unordered(_job, jobs):
             results[(name, seed)] = report
-            if "error" in report:
+            if "picks" not in report:
                 print(f"error {name} seed {seed}: {report['error']}", flush=True)
                 continue
             print(
                 f"done {name} seed {seed}: success {report['success_rate']:.2f} MPPH {report['mpph']:.0f}", flush=True
             )
-    failed = sorted({s for (_, s), r in results.items() if "error" in r})
+    failed = sorted({s for (_, s), r in results.items() if "picks" not in r})
     if failed:
         print(f"seeds {failed} errored for some variant and are left out of every row, to keep the rows paired")
         args.seeds = [s for s in args.seeds if s not in failed]

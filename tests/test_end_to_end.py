@@ -79,7 +79,7 @@ def test_recording_holds_the_pick_log(small_run):
 
 
 def _comparable(report):
-    skip = {"wall_time_s", "sim_per_wall", "recording", "perception_measured_s", "planning_measured_s"}
+    skip = {"wall_time_s", "sim_per_wall", "recording", "report_path", "perception_measured_s", "planning_measured_s"}
     out = {k: v for k, v in report.items() if k not in skip}
     out["picks"] = [
         {k: v for k, v in p.items() if k not in ("perception_measured_s", "planning_measured_s")}

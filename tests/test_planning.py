@@ -69,7 +69,7 @@ def test_trajectories_respect_velocity_acceleration_jerk(frac):
         q0 = rng.uniform(CHAIN.lower + 0.3, CHAIN.upper - 0.3)
         q1 = rng.uniform(CHAIN.lower + 0.3, CHAIN.upper - 0.3)
         seg = plan(q0, q1, limits)
-        np.testing.assert_allclose(seg.at(seg.duration_s)[0], q1, atol=1e-8)
+        np.testing.assert_allclose(seg.at(seg.duration_s)[0], q1, atol=1e-6)  # targets are snapped to 2**-20
         _check_limits(seg, limits)
 
 
@@ -84,7 +84,7 @@ def test_replanning_from_a_moving_state_respects_limits():
     first = plan(q0, q1, LIMITS)
     pos, vel, acc = first.at(first.duration_s / 3)
     again = plan(pos, q1 - 0.2, LIMITS, dq0=vel, ddq0=acc)
-    np.testing.assert_allclose(again.at(0.0)[1], vel, atol=1e-9)
+    np.testing.assert_allclose(again.at(0.0)[1], vel, atol=1e-6)  # ruckig's inputs are snapped to 2**-20
     _check_limits(again, LIMITS)
 
 

@@ -174,7 +174,9 @@ def test_a_full_disk_neither_hangs_nor_loses_the_report(full_disk, tmp_path):
     out = full_disk / "run"
     env = os.environ | {"TMPDIR": str(tmp_path)}
     t0 = time.monotonic()
-    result = _cli("run", "--objects", "4", "--seed", "0", "--proposer", "analytic", "--out", str(out), env=env)
+    result = _cli(
+        "run", "--objects", "4", "--seed", "0", "--proposer", "analytic", "--quiet", "--out", str(out), env=env
+    )
     assert time.monotonic() - t0 < 170
     assert result.returncode == 2
     line = _one_line(result)
@@ -314,10 +316,13 @@ def test_meshes_that_cannot_be_simulated_are_rejected(tmp_path, size, message):
 def test_the_random_set_leaves_out_exactly_the_meshes_load_mesh_rejects():
     import pybullet_data
 
+    import re
+
     root = Path(pybullet_data.getDataPath()) / "random_urdfs"
     for name in objects.UNSIMULATABLE_RANDOM:
+        scale = float(re.search(r'scale="([0-9.eE+-]+)', (root / name / f"{name}.urdf").read_text()).group(1))
         with pytest.raises(BinpickError):
-            objects.load_mesh(root / name / f"{name}.obj")
+            objects.load_mesh(root / name / f"{name}.obj", scale)
     names = {s.name.split("/")[1] for s in objects.list_object_set("random")}
     assert not names & objects.UNSIMULATABLE_RANDOM
 

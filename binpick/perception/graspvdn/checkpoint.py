@@ -22,7 +22,9 @@ def read(path: str | Path) -> dict:
         raise BinpickError(f"checkpoint {path} does not exist")
     try:
         ck = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError:
+    except pickle.UnpicklingError as exc:
+        if "GLOBAL" not in str(exc):  # torn or foreign bytes, not a pickle that names a callable
+            raise BinpickError(f"checkpoint {path} is not a readable torch file (UnpicklingError)") from None
         raise BinpickError(
             f"checkpoint {path} holds objects other than tensors and plain data; refusing to load it, "
             "since such a file can run code"
