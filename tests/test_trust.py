@@ -314,9 +314,9 @@ def test_meshes_that_cannot_be_simulated_are_rejected(tmp_path, size, message):
 
 
 def test_the_random_set_leaves_out_exactly_the_meshes_load_mesh_rejects():
-    import pybullet_data
-
     import re
+
+    import pybullet_data
 
     root = Path(pybullet_data.getDataPath()) / "random_urdfs"
     for name in objects.UNSIMULATABLE_RANDOM:
