@@ -15,22 +15,20 @@ import time
 
 import torch
 
-from binpick.cell import Cell
+from binpick.cell import perception_request
 from binpick.config import load_config
-from binpick.geometry import pose_matrix
 from binpick.perception.analytic import propose_analytic
 from binpick.perception.graspvdn.proposer import GraspVDNProposer, shipped_checkpoint
-from binpick.sim import camera
+from binpick.sim.workcell import Workcell
 
 
 def frames(n: int, objects: int):
     out = []
     for seed in range(n):
-        cell = Cell(load_config(overrides=[f"seed={seed}", f"scene.objects={objects}"]), proposer=None)
-        cell.robot._init_state(cell.q_observe, cell.cfg.robot.gripper.max_width_m)  # benchmark set-up only
-        frame = camera.render(cell.world.client, cell.cfg.camera, pose_matrix(*cell.robot.camera_pose()))
-        out.append(cell._request(frame, cell.cfg.perception.max_grasps))
-        cell.close()
+        wc = Workcell(load_config(overrides=[f"seed={seed}", f"scene.objects={objects}"]))
+        wc.reset_arm(wc.q_observe)
+        out.append(perception_request(wc, wc.render(), wc.cfg.perception.max_grasps))
+        wc.close()
     return out
 
 

@@ -7,20 +7,17 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from binpick.errors import BinpickError
+from binpick.perception.configs import PROPOSER_CONFIGS, GraspVDNConfig, PerceptionConfig, common_keys
+from binpick.strict import Strict
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG_DIR = ROOT / "configs"
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
 
 Vec3 = tuple[float, float, float]
-
-
-class Strict(BaseModel):
-    # Every float finite: inf and nan would overflow a step count or pass for "could not fit".
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class PhysicsConfig(Strict):
@@ -131,60 +128,6 @@ class SceneConfig(Strict):
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
 
 
-MIN_LOOK_HEIGHT_M = 0.23  # the camera's height above the grasp at the pre-grasp pose: looks come before it
-
-
-class ReperceiveConfig(Strict):
-    """A second look from the wrist camera on the way down, to refine the chosen grasp."""
-
-    enabled: bool = Field(False, description="Look again during the approach and refine the grasp.")
-    height_m: float = Field(
-        0.35, gt=0, le=1.0, description="Camera height above the chosen grasp at the first extra look."
-    )
-    looks: int = Field(1, ge=1, le=4, description="Extra looks during one approach.")
-    look_speed_mps: float = Field(
-        0.25, gt=0, le=1.0, description="Camera speed, straight down, as it passes the look pose (capture move)."
-    )
-    spacing_m: float = Field(0.06, gt=0, description="Height between consecutive extra looks.")
-    capture: Literal["move", "stop"] = Field(
-        "move",
-        description="move: capture on the move, with motion blur, while the arm keeps going; "
-        "stop: brake, capture at rest, then go on.",
-    )
-    match_radius_m: float = Field(
-        0.03, gt=0, description="A detection this close to the target grasp (3D) is the target seen again."
-    )
-
-    @model_validator(mode="after")
-    def _lowest(self) -> ReperceiveConfig:
-        lowest = self.height_m - (self.looks - 1) * self.spacing_m
-        if lowest < MIN_LOOK_HEIGHT_M - 1e-9:
-            raise ValueError(
-                f"the last look would be {lowest:.2f} m above the grasp; keep it at {MIN_LOOK_HEIGHT_M} m or more "
-                "(fewer looks, smaller spacing or a greater height)"
-            )
-        return self
-
-    def heights(self) -> list[float]:
-        return [self.height_m - k * self.spacing_m for k in range(self.looks)]
-
-
-class PerceptionConfig(Strict):
-    proposer: str = Field("graspvdn", description="Registered grasp proposer: graspvdn or analytic.")
-    max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
-    modality: Literal["rgb", "depth", "rgbd"] = Field("rgbd", description="GraspVDN input; picks the shipped weights.")
-    checkpoint: str | None = Field(None, description="GraspVDN weights of your own instead of the shipped ones.")
-    width: Literal["paper", "depth"] = Field(
-        "depth",
-        description="GraspVDN width and depth: paper = open fully, fixed depth (Eq. 10's w at half the maximum "
-        "opening); depth = from the depth profile along the opening line.",
-    )
-    approach: Literal["axis", "ray"] = Field(
-        "axis", description="GraspVDN approach: the optical axis, or the ray to the grasp point (Eq. 15)."
-    )
-    reperceive: ReperceiveConfig = ReperceiveConfig()
-
-
 class ComputeConfig(Strict):
     """How measured compute (perception, planning) is charged to the cell clock."""
 
@@ -216,14 +159,11 @@ class ComputeConfig(Strict):
     )
 
 
-PERCEPTION_BUDGET_S = {"analytic": 0.3, "graspvdn": 0.1}
-DEFAULT_PERCEPTION_BUDGET_S = 0.3
-
-
 def perception_budget_s(cfg: Config) -> float:
+    """The slot charged per perception call: the compute section's, else the proposer's own."""
     if cfg.compute.perception_budget_s is not None:
         return cfg.compute.perception_budget_s
-    return PERCEPTION_BUDGET_S.get(cfg.perception.proposer, DEFAULT_PERCEPTION_BUDGET_S)
+    return cfg.perception.budget_s
 
 
 class MotionConfig(Strict):
@@ -260,7 +200,7 @@ class Config(Strict):
     source: ToteConfig = ToteConfig(center_m=(0.52, 0.0, 0.0), inner_size_m=(0.44, 0.34, 0.15))
     destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.40, 0.28, 0.15))
     scene: SceneConfig = SceneConfig()
-    perception: PerceptionConfig = PerceptionConfig()
+    perception: PerceptionConfig = GraspVDNConfig()
     compute: ComputeConfig = ComputeConfig()
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()
@@ -268,9 +208,18 @@ class Config(Strict):
 
 def _format_error(err: ValidationError, source: str) -> str:
     first = err.errors()[0]
-    where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    loc = [str(p) for p in first["loc"]]
+    proposer = None
+    if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in PROPOSER_CONFIGS:
+        proposer = loc.pop(1)  # the union's tag, not a key the user wrote
+    where = ".".join(loc) or "(top level)"
     if first["type"] == "extra_forbidden":
+        if proposer is not None:
+            return f"{source}: the {proposer} proposer has no option '{where}'"
         return f"{source}: unknown config key '{where}'"
+    if first["type"] == "union_tag_invalid":
+        tag = first.get("ctx", {}).get("tag")
+        return f"{source}: unknown proposer '{tag}'; choose one of: {', '.join(PROPOSER_CONFIGS)}"
     return f"{source}: {where}: {first['msg']}"
 
 
@@ -311,6 +260,13 @@ def load_config(path: str | Path | None = None, overrides: list[str] = (), field
     return load_yaml_model(Config, Path(path) if path else DEFAULT_CONFIG, overrides, fields)
 
 
+def _config_defaults() -> dict:
+    # Only the keys every proposer shares: the chosen proposer's class supplies its own defaults.
+    data = Config().model_dump(mode="json")
+    data["perception"] = {k: v for k, v in data["perception"].items() if k in common_keys()}
+    return data
+
+
 def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict | None = None):
     """A typed config from defaults <- YAML <- `--set key=value` <- dotted CLI fields; one-line errors."""
     if not path.is_file():
@@ -321,7 +277,8 @@ def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict
         raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
         raise BinpickError(f"{path}: expected a mapping of config sections at the top level")
-    data = _merge(cls().model_dump(mode="json"), data)  # partial sections keep their defaults
+    defaults = _config_defaults() if cls is Config else cls().model_dump(mode="json")
+    data = _merge(defaults, data)  # partial sections keep their defaults
     for item in overrides:
         apply_override(data, item)
     for dotted, value in (fields or {}).items():

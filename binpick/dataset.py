@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from binpick.config import Config
 from binpick.errors import BinpickError
-from binpick.geometry import pose_matrix, project, transform
+from binpick.geometry import project, top_down_camera, transform
 
 VIEWS_PER_STAGE = 4
 STAGES = 3
@@ -52,11 +52,9 @@ def _random_light(rng: np.random.Generator) -> dict:
     )
 
 
-def _view_pose(cell, rng: np.random.Generator, nominal: bool) -> np.ndarray:
+def _view_pose(wc, rng: np.random.Generator, nominal: bool) -> np.ndarray:
     """A camera pose near the observation pose: shifted, higher or lower, slightly tilted."""
-    T = np.eye(4)
-    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    T[:3, 3] = cell.source.center + [0, 0, cell.cfg.motion.observe_height_m]
+    T = top_down_camera(wc.source.center, wc.cfg.motion.observe_height_m)
     if nominal:
         return T
     tilt = Rotation.from_rotvec(np.append(rng.normal(size=2), 0) * MAX_TILT_RAD / 2.5)
@@ -84,24 +82,17 @@ def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.nda
     return np.asarray(rows, np.float32).reshape(-1, len(LABEL_COLUMNS))
 
 
-def _recolour(cell, rng: np.random.Generator) -> None:
-    c = cell.world.client
-    for o in cell.objects:
-        c.changeVisualShape(o.body, -1, rgbaColor=[*rng.uniform(0.1, 0.95, 3), 1.0])
-    for tote in (cell.source, cell.destination):
-        c.changeVisualShape(tote.body, -1, rgbaColor=[*rng.uniform(0.1, 0.8, 3), 1.0])
-
-
-def _label_source(cell, labeller, rng: np.random.Generator):
+def _label_source(wc, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
-    return labeller.label([o.body for o in cell.in_source()], [cell.source.body], rng)
+    return labeller.label([o.body for o in wc.in_source()], [wc.source.body], rng)
 
 
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
-    from binpick.cell import Cell
+    from binpick.hand import HandGeometry
     from binpick.sim import camera
     from binpick.sim.grasp_truth import GraspLabeller
+    from binpick.sim.workcell import Workcell
 
     rng = np.random.default_rng([spec.seed_offset, index, 7])
     n = int(rng.integers(spec.min_objects, spec.max_objects + 1))
@@ -111,41 +102,39 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
     cfg.scene.object_set = spec.object_set
     while True:
         try:
-            cell = Cell(cfg, proposer=None)
+            wc = Workcell(cfg)
             break
         except BinpickError:
             if cfg.scene.objects <= spec.min_objects:
                 raise
             cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)  # that draw of objects did not fit
     try:
-        labeller = GraspLabeller(cell.world.client)
+        labeller = GraspLabeller(wc.world.client, HandGeometry.of(cfg.robot.gripper))  # labels follow the stroke
         intr = camera.intrinsics(cfg.camera)
         rgbs, depths, poses, labels = [], [], [], []
         for stage in range(STAGES):
             if stage > 0:
-                gone = rng.choice(
-                    len(cell.objects), size=int(len(cell.objects) * rng.uniform(0.25, 0.5)), replace=False
-                )
+                gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
                 for i in sorted(gone, reverse=True):
-                    cell.world.remove(cell.objects.pop(i).body)
-                cell.world.step(int(1.5 / cell.world.dt))
-            grasps = _label_source(cell, labeller, rng)
-            _recolour(cell, rng)
+                    wc.world.remove(wc.objects.pop(i).body)
+                wc.world.step(int(1.5 / wc.world.dt))
+            grasps = _label_source(wc, labeller, rng)
+            wc.recolour(rng)
             for v in range(VIEWS_PER_STAGE):
-                T_cam = _view_pose(cell, rng, nominal=(v == 0))
-                q = cell._ik(T_cam @ np.linalg.inv(cell._camera_in_tcp()), cell.q_observe)
+                T_cam = _view_pose(wc, rng, nominal=(v == 0))
+                q = wc.ik(wc.tcp_for_camera(T_cam), wc.q_observe)
                 if q is None:
                     continue
-                cell.robot._init_state(q, cfg.robot.gripper.max_width_m)  # data generation only, never in a run
-                T_cam = pose_matrix(*cell.robot.camera_pose())
-                frame = camera.render(cell.world.client, cfg.camera, T_cam, rng, light=_random_light(rng))
+                wc.reset_arm(q)
+                T_cam = wc.camera_pose()
+                frame = wc.render(T_cam, rng, light=_random_light(rng))
                 view = len(rgbs)
                 rgbs.append(frame.rgb)
                 depths.append(frame.depth_m.astype(np.float16))
                 poses.append(T_cam)
                 labels.append(_labels_in_view(grasps, T_cam, intr, view))
     finally:
-        cell.close()
+        wc.close()
     return dict(
         rgb=np.stack(rgbs),
         depth=np.stack(depths),
@@ -231,14 +220,16 @@ class LabelOracle:
     measuring instrument, not a perception method."""
 
     def __init__(self):
-        self.cell = None
+        self.wc = None
 
     def __call__(self, req):
+        from binpick.hand import HandGeometry
         from binpick.perception.grasp import Grasp, top_down_rotation
         from binpick.sim.grasp_truth import GraspLabeller
 
-        cell = self.cell
-        truth = _label_source(cell, GraspLabeller(cell.world.client), np.random.default_rng(0))
+        wc = self.wc
+        hand = HandGeometry.of(wc.cfg.robot.gripper)
+        truth = _label_source(wc, GraspLabeller(wc.world.client, hand), np.random.default_rng(0))
         truth.sort(key=lambda g: -g.score)
         return [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
 
@@ -254,10 +245,10 @@ def verify_labels(cfg: Config, seeds: list[int]) -> dict:
         cfg.seed = seed
         oracle = LabelOracle()
         cell = Cell(cfg, proposer=oracle)
-        oracle.cell = cell
+        oracle.wc = cell.wc
         try:
             cell.run()
-            executed = [e for e in cell.metrics.events if e.grasp is not None]
+            executed = [e for e in cell.metrics.events if e.executed]
             attempts += len(executed)
             successes += sum(e.outcome == "success" for e in executed)
         finally:

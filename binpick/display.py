@@ -6,7 +6,8 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from binpick.metrics import PHASES
+from binpick.events import EpisodeStarted, PickDone
+from binpick.metrics import PHASES, EpisodeMetrics
 
 
 class LiveProgress:
@@ -24,19 +25,21 @@ class LiveProgress:
             transient=False,
         )
         self.task = None
+        self.metrics = EpisodeMetrics(objects=0)  # this observer's own tally of the picks it was told of
 
-    def start(self, cell) -> None:
-        self.progress.start()
-        self.task = self.progress.add_task("episode", total=len(cell.objects), stats="starting")
-
-    def update(self, cell, event) -> None:
-        m = cell.metrics
-        what = "ok" if event.outcome == "success" else event.reason
-        stats = (
-            f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
-            f"cell {m.cell_time_s:.0f} s  last: {what}"
-        )
-        self.progress.update(self.task, completed=m.successes, stats=stats)
+    def notify(self, event) -> None:
+        if isinstance(event, EpisodeStarted):
+            self.progress.start()
+            self.task = self.progress.add_task("episode", total=len(event.scene.objects), stats="starting")
+        elif isinstance(event, PickDone):
+            m, ev = self.metrics, event.event
+            m.add(ev)
+            what = "ok" if ev.outcome == "success" else ev.reason
+            stats = (
+                f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
+                f"cell {m.cell_time_s:.0f} s  last: {what}"
+            )
+            self.progress.update(self.task, completed=m.successes, stats=stats)
 
     def stop(self) -> None:
         self.progress.stop()

@@ -78,3 +78,11 @@ def pose_matrix(position, quat_xyzw) -> np.ndarray:
     T[:3, :3] = Rotation.from_quat(quat_xyzw).as_matrix()
     T[:3, 3] = position
     return T
+
+
+def top_down_camera(center, height_m: float) -> np.ndarray:
+    """A camera pose `height_m` above `center`, looking straight down (image x along world x)."""
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = np.asarray(center, dtype=float) + [0.0, 0.0, height_m]
+    return T

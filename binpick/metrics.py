@@ -46,6 +46,11 @@ class PickEvent:
             raise ValueError(f"unknown failure reason {self.reason}")
 
     @property
+    def executed(self) -> bool:
+        """A grasp was planned and carried out (not a look that found nothing to pick)."""
+        return self.grasp is not None
+
+    @property
     def cycle_s(self) -> float:
         return self.end_s - self.start_s
 

@@ -17,25 +17,20 @@ from pathlib import Path
 
 import numpy as np
 
+from binpick import blueprint
+from binpick.blueprint import MPPH_RGB, SUCCESS_RGB
+from binpick.events import EpisodeStarted, Looked, Perceived, PickDone, StateTick
+from binpick.hand import FRANKA_HAND, HandGeometry
+from binpick.metrics import EpisodeMetrics
+
 
 class NullRecorder:
     """Records nothing."""
 
     path = None
+    wants_ticks = False
 
-    def setup(self, cell) -> None:
-        pass
-
-    def log_state(self, cell) -> None:
-        pass
-
-    def log_perception(self, cell, frame, grasps, chosen) -> None:
-        pass
-
-    def log_look(self, cell, frame, grasps, before, after) -> None:
-        pass
-
-    def log_pick(self, cell, event) -> None:
+    def notify(self, event) -> None:
         pass
 
     def close(self) -> None:
@@ -61,14 +56,16 @@ def _visuals(urdf: Path) -> dict[str, list[tuple[Path, list[float], list[float]]
     return out
 
 
-def _gripper_lines(grasp) -> list[np.ndarray]:
-    """A parallel-jaw gripper drawn as three strokes, in the world frame."""
+def _gripper_lines(grasp, hand: HandGeometry = FRANKA_HAND) -> list[np.ndarray]:
+    """A parallel-jaw gripper drawn as three strokes, in the world frame: the fingers to their tips, the
+    palm across them and a stem along the approach."""
     R, p, w = grasp.rotation, grasp.position, grasp.width_m / 2
     y, z = R[:, 1], R[:, 2]
-    base = p - z * 0.045
+    finger = hand.finger_length_m
+    base = p + z * hand.finger_below_tcp_m - z * finger
     left, right = base + y * w, base - y * w
     return [
-        np.array([left + z * 0.045, left, right, right + z * 0.045]),
+        np.array([left + z * finger, left, right, right + z * finger]),
         np.array([base, base - z * 0.06]),
     ]
 
@@ -86,38 +83,8 @@ def _vector_colour(scalar: np.ndarray) -> np.ndarray:
     return np.stack([rg[0], rg[1], np.full_like(rg[0], 128)], axis=-1)
 
 
-def blueprint_views():
-    """The default layout: the cell in 3D; the camera views, the series and the pick log beside it."""
-    import rerun.blueprint as rrb
-
-    return rrb.Horizontal(
-        rrb.Spatial3DView(origin="world", name="Cell"),
-        rrb.Vertical(
-            rrb.Horizontal(
-                rrb.Spatial2DView(origin="world/camera/image", name="Wrist camera"),
-                rrb.Spatial2DView(origin="world/look/image", name="Second look"),
-                rrb.Spatial2DView(origin="perception/heatmap", name="GraspVDN heatmap"),
-                rrb.Spatial2DView(origin="perception/scalarmap", name="GraspVDN scalarmap"),
-            ),
-            rrb.TimeSeriesView(origin="metrics", name="MPPH and success rate"),
-            rrb.TextLogView(origin="picks", name="Picks"),
-        ),
-        column_shares=[3, 2],
-    )
-
-
 FLUSH_TIMEOUT_S = 5.0
 ABANDONED: list = []  # recordings whose writer is stuck (a full disk): rerun's exit flush would hang
-
-
-def _unless_failed(method):
-    """Once the file could not be written, logging stops: rerun's stuck writer must not stall the cell."""
-
-    def wrapped(self, *args, **kwargs):
-        if self.problem is None:
-            return method(self, *args, **kwargs)
-
-    return wrapped
 
 
 class RerunRecorder:
@@ -132,88 +99,103 @@ class RerunRecorder:
         self.path = Path(path)
         self.rec = rr.RecordingStream("binpick", recording_id=f"binpick-{self.path.parent.name}")
         self.rec.save(str(self.path))
-        self.rec.send_blueprint(self._blueprint())
+        self._layout = {"points": [[0.0, 0.0, 0.0]], "looks": False, "maps": False}
         self.links: dict[str, int] = {}
+        self.metrics = EpisodeMetrics(objects=0)  # this observer's own tally of the picks it was told of
+        self._flush_next_tick = False
         self.problem: str | None = None  # set when the file could not be written; the episode goes on
 
-    def _blueprint(self):
-        import rerun.blueprint as rrb
+    def _show(self, **what) -> None:
+        """Send the layout again when something new is logged, so that no panel stays empty."""
+        if any(self._layout[k] != v for k, v in what.items()):
+            self._layout.update(what)
+            self.rec.send_blueprint(blueprint.blueprint(**self._layout))
 
-        return rrb.Blueprint(blueprint_views(), collapse_panels=True)
+    wants_ticks = True
 
-    def _time(self, cell) -> None:
-        self.rec.set_time("sim_time", duration=cell.clock_s)
+    def notify(self, event) -> None:
+        if self.problem is not None:
+            return  # once the file could not be written, logging stops: a stuck writer must not stall the cell
+        self.rec.set_time("sim_time", duration=event.time_s)
+        match event:
+            case StateTick():
+                self._log_state(event)
+            case Perceived():
+                self._show(maps=bool(event.maps) or self._layout["maps"])
+                self._log_view("world/camera", event.frame, event.grasps, event.chosen)
+                self._log_maps(event.maps)
+                self._log_grasp("world/grasp", event.chosen, [255, 220, 0])
+                self._log_grasp("world/grasp_before", None, None)
+            case Looked():
+                self._show(looks=True, maps=bool(event.maps) or self._layout["maps"])
+                matched = next((g for g in event.grasps if np.allclose(g.position, event.after.position)), None)
+                self._log_view("world/look", event.frame, event.grasps, matched)
+                self._log_maps(event.maps)
+                self._log_grasp("world/grasp_before", event.before, [150, 150, 150])
+                self._log_grasp("world/grasp", event.after, [255, 220, 0])
+            case PickDone():
+                self._log_pick(event.event)
+            case EpisodeStarted():
+                self._setup(event.scene)
 
-    def setup(self, cell) -> None:
+    def _setup(self, scene) -> None:
         rr, rec = self.rr, self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for name, tote in (("source", cell.source), ("destination", cell.destination)):
-            lx, ly, h = tote.cfg.inner_size_m
-            rec.log(
-                f"world/totes/{name}",
-                rr.Boxes3D(centers=[tote.center + [0, 0, h / 2]], half_sizes=[[lx / 2, ly / 2, h / 2]], labels=[name]),
-                static=True,
+        for name, (center, (lx, ly, h), rgba) in scene.totes.items():
+            box = rr.Boxes3D(
+                centers=[center + [0, 0, h / 2]],
+                half_sizes=[[lx / 2, ly / 2, h / 2]],
+                labels=[name],
+                colors=[[int(255 * v) for v in rgba]],
+                radii=0.004,
             )
+            rec.log(f"world/totes/{name}", box, static=True)
+        rec.log("metrics/mpph", rr.SeriesLines(colors=[MPPH_RGB], names=["MPPH"], widths=2), static=True)
+        rec.log("metrics/mpph", rr.SeriesPoints(colors=[MPPH_RGB], marker_sizes=3), static=True)
+        ok = rr.SeriesLines(colors=[SUCCESS_RGB], names=["success rate, %"], widths=2)
+        rec.log("metrics/success_rate", ok, static=True)
+        rec.log("metrics/success_rate", rr.SeriesPoints(colors=[SUCCESS_RGB], marker_sizes=3), static=True)
+        points = [[0.0, 0.0, 0.0], *(center for center, _, _ in scene.totes.values())]
+        self._layout["points"] = [list(map(float, p)) for p in points]
+        rec.send_blueprint(blueprint.blueprint(**self._layout))
         from scipy.spatial.transform import Rotation
 
-        c = cell.world.client
-        names = {c.getJointInfo(cell.robot.body, j)[12].decode(): j for j in range(c.getNumJoints(cell.robot.body))}
-        for link, visuals in _visuals(cell.cfg.robot.urdf_path).items():
-            self.links[link] = names.get(link, -1)
+        for link, visuals in _visuals(scene.urdf_path).items():
+            self.links[link] = scene.links.get(link, -1)
             for k, (path, xyz, rpy) in enumerate(visuals):
                 entity = f"world/robot/{link}/visual{k}"
                 q = Rotation.from_euler("xyz", rpy).as_quat()
                 rec.log(entity, rr.Transform3D(translation=xyz, quaternion=q), static=True)
                 if path.is_file():
                     rec.log(entity, rr.Asset3D(path=str(path)), static=True)
-        for o in cell.objects:
+        for o in scene.objects:
             entity = f"world/objects/{o.body}"
             if o.mesh is not None:
-                rgba = c.getVisualShapeData(o.body)[0][7]
                 rec.log(
                     entity,
                     rr.Mesh3D(
                         vertex_positions=o.mesh.vertices,
                         triangle_indices=o.mesh.faces,
-                        albedo_factor=[int(255 * v) for v in rgba],
+                        albedo_factor=[int(255 * v) for v in o.rgba],
                     ),
                     static=True,
                 )
             else:
                 rec.log(entity, rr.Boxes3D(half_sizes=[o.extents_m / 2]), static=True)
-        self.log_state(cell)
-        # Encode and write the static geometry now, so that work does not compete with the first timed
-        # perception call for the CPU.
-        self._flush()
+        self._flush_next_tick = True
 
-    @_unless_failed
-    def log_state(self, cell) -> None:
+    def _log_state(self, tick) -> None:
         rr, rec = self.rr, self.rec
-        self._time(cell)
         for link, index in self.links.items():
-            pos, orn = cell.robot.link_pose(index)
-            rec.log(f"world/robot/{link}", rr.Transform3D(translation=pos, quaternion=orn))
-        for o in cell.objects:
-            pos, orn = cell.world.body_pose(o.body)
-            rec.log(f"world/objects/{o.body}", rr.Transform3D(translation=pos, quaternion=orn))
-
-    @_unless_failed
-    def log_perception(self, cell, frame, grasps, chosen) -> None:
-        self._time(cell)
-        self._log_view("world/camera", frame, grasps, chosen)
-        self._log_maps(cell)
-        self._log_grasp("world/grasp", chosen, [255, 220, 0])
-        self._log_grasp("world/grasp_before", None, None)
-
-    @_unless_failed
-    def log_look(self, cell, frame, grasps, before, after) -> None:
-        """An extra look on the way down: its image and detections, and the grasp before and after it."""
-        self._time(cell)
-        matched = next((g for g in grasps if np.allclose(g.position, after.position)), None)
-        self._log_view("world/look", frame, grasps, matched)
-        self._log_maps(cell)
-        self._log_grasp("world/grasp_before", before, [150, 150, 150])
-        self._log_grasp("world/grasp", after, [255, 220, 0])
+            pose = tick.links[index]
+            rec.log(f"world/robot/{link}", rr.Transform3D(translation=pose.position, quaternion=pose.quaternion))
+        for body, pose in tick.objects.items():
+            rec.log(f"world/objects/{body}", rr.Transform3D(translation=pose.position, quaternion=pose.quaternion))
+        if self._flush_next_tick:
+            # Encode and write the static geometry now, so that work does not compete with the first timed
+            # perception call for the CPU.
+            self._flush_next_tick = False
+            self._flush()
 
     def _log_grasp(self, entity: str, grasp, colour) -> None:
         rr = self.rr
@@ -255,18 +237,16 @@ class RerunRecorder:
             rr.LineStrips2D(strips, colors=colors) if strips else rr.Clear(recursive=False),
         )
 
-    def _log_maps(self, cell) -> None:
+    def _log_maps(self, maps: dict) -> None:
         rr, rec = self.rr, self.rec
-        maps = getattr(cell.proposer, "last_maps", None)
-        if maps is not None:
-            heat, scalar = maps
-            rec.log("perception/heatmap", rr.Image(_false_colour(heat)))
-            rec.log("perception/scalarmap", rr.Image(_vector_colour(scalar)))
+        if "heatmap" in maps:
+            rec.log("perception/heatmap", rr.Image(_false_colour(maps["heatmap"])))
+        if "scalarmap" in maps:
+            rec.log("perception/scalarmap", rr.Image(_vector_colour(maps["scalarmap"])))
 
-    @_unless_failed
-    def log_pick(self, cell, event) -> None:
+    def _log_pick(self, event) -> None:
         rr, rec = self.rr, self.rec
-        self._time(cell)
+        self.metrics.add(event)
         what = "success" if event.outcome == "success" else event.reason
         text = f"pick {event.index}: {what}"
         if event.detail:
@@ -276,9 +256,8 @@ class RerunRecorder:
         text += f", cycle {event.cycle_s:.2f} s, started at {event.start_s:.2f} s"
         level = rr.TextLogLevel.INFO if event.outcome == "success" else rr.TextLogLevel.WARN
         rec.log("picks", rr.TextLog(text, level=level))
-        m = cell.metrics
-        rec.log("metrics/mpph", rr.Scalars(m.mpph))
-        rec.log("metrics/success_rate", rr.Scalars(m.success_rate * 100))
+        rec.log("metrics/mpph", rr.Scalars(self.metrics.mpph))
+        rec.log("metrics/success_rate", rr.Scalars(self.metrics.success_rate * 100))
 
     def _flush(self) -> bool:
         """A bounded flush: on a full disk rerun's own would wait forever. On failure the file is given up,

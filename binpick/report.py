@@ -54,7 +54,7 @@ def load(out: Path) -> tuple[list[dict], dict[str, dict], list[dict]]:
         except (OSError, json.JSONDecodeError):
             continue  # the row holds the figures; only the per-pick views lose this episode
         for p in report["picks"]:
-            picks.append(p | {"_row": r, "_recording": report.get("recording")})
+            picks.append(p | {"_row": r, "_recording": report.get("recording"), "_config": report.get("config")})
     return rows, by_config(rows), picks
 
 
@@ -159,7 +159,7 @@ def _failed(out: Path, picks: list[dict]) -> list[dict]:
         command = None
         if rrd:
             blueprint = out / row["dir"] / f"pick_{p['index']:03d}.rbl"
-            if _write_blueprint(blueprint, p["start_s"], p["end_s"]):
+            if _write_blueprint(blueprint, p, looks=bool(p.get("looks"))):
                 command = f"rerun {shlex.quote(str(rrd))} {shlex.quote(str(blueprint))}"
         listed.append(dict(
             config=row["config"], seed=row["seed"], pick=p["index"], reason=p["reason"], detail=p.get("detail") or "",
@@ -168,16 +168,19 @@ def _failed(out: Path, picks: list[dict]) -> list[dict]:
     return listed
 
 
-def _write_blueprint(path: Path, start_s: float, end_s: float) -> bool:
+def _write_blueprint(path: Path, pick: dict, looks: bool) -> bool:
     """The recording's default layout with the pick's time span selected and playback paused."""
     try:
         import rerun as rr
         import rerun.blueprint as rrb
 
-        from binpick.recording import blueprint_views
+        from binpick import blueprint
 
+        cfg = pick["_config"]
+        points = [cfg["robot"]["base_m"], cfg["source"]["center_m"], cfg["destination"]["center_m"]]
+        start_s, end_s = pick["start_s"], pick["end_s"]
         bp = rrb.Blueprint(
-            blueprint_views(),
+            blueprint.views(points, looks=looks, maps=True),
             rrb.TimePanel(
                 timeline="sim_time",
                 play_state="paused",

@@ -13,14 +13,9 @@ from binpick.cell import Cell
 from binpick.config import ROOT, Config
 from binpick.errors import BinpickError, Terminated, on_sigterm
 from binpick.metrics import mpph
-from binpick.perception import PROPOSERS, make_proposer
+from binpick.schema import EpisodeReport
 
-BUILTIN_PROPOSERS = ("analytic", "graspvdn")
-
-REPORT_KEYS = (
-    "objects", "attempts", "successes", "success_rate", "clearance", "mpph", "ideal_mpph", "sim_time_s",
-    "wall_time_s", "failures", "cycle_breakdown_s", "proposer", "seed", "recording", "picks",
-)  # fmt: skip
+REPORT_KEYS = tuple(EpisodeReport.model_fields)
 
 
 def default_out_dir() -> Path:
@@ -28,16 +23,7 @@ def default_out_dir() -> Path:
 
 
 def make_proposer_from(cfg: Config):
-    import binpick.perception.analytic  # noqa: F401  (registers the proposers)
-
-    p = cfg.perception
-    if p.proposer not in PROPOSERS and p.proposer not in BUILTIN_PROPOSERS:
-        raise BinpickError(f"unknown proposer '{p.proposer}'; choose one of: {', '.join(BUILTIN_PROPOSERS)}")
-    if p.proposer == "graspvdn":
-        import binpick.perception.graspvdn.proposer  # noqa: F401  (torch loads only when it is used)
-    elif p.checkpoint:
-        raise BinpickError("--checkpoint applies to the graspvdn proposer only")
-    return make_proposer(p.proposer, checkpoint=p.checkpoint, modality=p.modality, width=p.width, approach=p.approach)
+    return cfg.perception.build()
 
 
 class _StopFlag:
@@ -78,7 +64,7 @@ def build_report(
     overrun = sum(e.overrun_s for e in m.events)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,
-        ideal_cycle_s=round(ideal, 4),
+        ideal_cycle_s=None if math.isnan(ideal) else round(ideal, 4),
         wall_time_s=round(wall_s, 2),
         sim_per_wall=round(m.cell_time_s / wall_s, 3) if wall_s > 0 else None,
         proposer=cfg.perception.proposer,
@@ -95,7 +81,7 @@ def build_report(
         picks=[e.to_dict() for e in m.events],
         config=cfg.model_dump(mode="json"),
     )
-    return {k: report[k] for k in REPORT_KEYS} | {k: v for k, v in report.items() if k not in REPORT_KEYS}
+    return EpisodeReport(**report).to_json()
 
 
 def run_episode(cfg: Config, out_dir: Path | None = None, record: bool = True, gui: bool = False, show=None):
@@ -119,7 +105,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
             from binpick.recording import RerunRecorder
 
             recorder = RerunRecorder(out_dir / "run.rrd")
-        cell = Cell(cfg, proposer, recorder=recorder, gui=gui)
+        cell = Cell(cfg, proposer, observers=[recorder, show], gui=gui)
     except BaseException:
         if recorder is not None:
             recorder.discard()  # a run that never started leaves no recording behind
@@ -127,9 +113,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
     stop_reason, error, crash = "interrupted", None, None
     with _StopFlag() as stop:
         try:
-            if show is not None:
-                show.start(cell)
-            stop_reason = cell.run(on_pick=show.update if show else None, should_stop=stop)
+            stop_reason = cell.run(should_stop=stop)
         except KeyboardInterrupt:
             stop_reason = "interrupted"
         except Terminated:
@@ -161,4 +145,4 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
     return report
 
 
-__all__ = ["run_episode", "build_report", "REPORT_KEYS", "BUILTIN_PROPOSERS"]
+__all__ = ["run_episode", "build_report", "REPORT_KEYS"]

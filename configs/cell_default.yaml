@@ -5,7 +5,6 @@ scene:
   objects: 30
   object_set: random
 perception:
-  proposer: graspvdn
-  modality: rgbd
+  proposer: graspvdn  # graspvdn options (modality, checkpoint, width, approach) default as in binpick/perception/configs.py
 motion:
   speed_frac: 1.0

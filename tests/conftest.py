@@ -10,3 +10,40 @@ def default_config():
     from binpick.config import load_config
 
     return load_config()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Every report.json the tests wrote validates against the published schema (docs/report.schema.json).
+
+    Reports land under pytest's base temp directory (tmp_path and friends), or as the fallback report when
+    a test fills the out directory's disk.
+    """
+    import json
+    from pathlib import Path
+
+    factory = getattr(session.config, "_tmp_path_factory", None)
+    if factory is None:
+        return
+    import jsonschema
+
+    root = Path(factory.getbasetemp())
+    schema = json.loads((Path(__file__).resolve().parent.parent / "docs" / "report.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    bad, checked = [], 0
+    for path in [*root.rglob("report.json"), *root.rglob("binpick-report-*.json")]:
+        try:
+            report = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue  # the tests that tear files on purpose check those themselves
+        checked += 1
+        errors = sorted(validator.iter_errors(report), key=lambda e: list(e.path))
+        if errors:
+            bad.append(f"{path}: {'/'.join(map(str, errors[0].path))}: {errors[0].message}")
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"report schema: {checked} report.json files checked, {len(bad)} invalid")
+    if bad:
+        if reporter is not None:
+            for line in bad[:10]:
+                reporter.write_line(f"  invalid report: {line}")
+        session.exitstatus = 1

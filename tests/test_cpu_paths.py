@@ -32,8 +32,9 @@ def _has_avx512() -> bool:
         return False
 
 
-def _episode(out: Path, proposer: str, env: dict) -> dict:
-    cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", "8", "--seed", "3", "--proposer", proposer]
+def _episode(out: Path, proposer: str, env: dict, objects: int = 8, seed: int = 3) -> dict:
+    cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", str(objects), "--seed", str(seed)]
+    cmd += ["--proposer", proposer]
     cmd += ["--no-record", "--quiet", "--out", str(out)]
     result = subprocess.run(cmd, env=os.environ | env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
@@ -42,11 +43,24 @@ def _episode(out: Path, proposer: str, env: dict) -> dict:
     return {"picks": picks, "sim_time_s": report["sim_time_s"], "mpph": report["mpph"]}
 
 
+def _both_paths(tmp_path: Path, proposer: str, **episode) -> tuple[dict, dict]:
+    with ThreadPoolExecutor(2) as pool:
+        native = pool.submit(_episode, tmp_path / "native", proposer, {}, **episode)
+        forced = pool.submit(_episode, tmp_path / "avx2", proposer, AVX2, **episode)
+        return native.result(), forced.result()
+
+
 @pytest.mark.parametrize("proposer", ["analytic", "graspvdn"])
 def test_default_and_avx2_code_paths_give_the_same_picks(tmp_path, proposer):
-    with ThreadPoolExecutor(2) as pool:
-        native = pool.submit(_episode, tmp_path / "native", proposer, {})
-        forced = pool.submit(_episode, tmp_path / "avx2", proposer, AVX2)
-        a, b = native.result(), forced.result()
+    a, b = _both_paths(tmp_path, proposer)
     assert a["picks"], "the episode made no attempt"
+    assert a == b, f"AVX-512 on this CPU: {_has_avx512()}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("proposer", ["analytic", "graspvdn"])
+def test_a_full_30_object_bin_gives_the_same_picks_on_both_code_paths(tmp_path, proposer):
+    """The default episode, 30 objects: a long pile history in which one differing bit would show."""
+    a, b = _both_paths(tmp_path, proposer, objects=30, seed=0)
+    assert len(a["picks"]) >= 10
     assert a == b, f"AVX-512 on this CPU: {_has_avx512()}"

@@ -102,8 +102,8 @@ def test_accounting_counts_a_knocked_out_object_as_dropped():
     cfg = load_config(overrides=["scene.objects=2", "scene.object_set=procedural"])
     cell = Cell(cfg, make_proposer_from(cfg))
     body = cell.objects[0].body
-    cell.world.client.resetBasePositionAndOrientation(body, [0.0, -0.6, 0.1], [0, 0, 0, 1])
-    cell.world.step(240)
+    cell.wc.world.client.resetBasePositionAndOrientation(body, [0.0, -0.6, 0.1], [0, 0, 0, 1])
+    cell.wc.world.step(240)
     where = cell.accounting()
     assert where == {"source": 1, "destination": 0, "dropped": 1}
     assert np.isfinite(cell.ideal_cycle_s())
@@ -124,7 +124,10 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
         look = pick["looks"][0]
         assert look["status"] in ("refined", "replanned", "kept")
         assert look["camera_speed_mps"] > 0.05  # captured while the arm was moving
-        assert look["detections"] >= 0 and look["moved_mm"] >= 0 and 0 <= look["moved_deg"] <= 90
+        assert look["target"] in ("out of view", "in place", "moved or covered")
+        if look["status"] == "refined":  # the target was found again among the new view's grasps
+            assert look["detections"] >= 1
+        assert look["moved_mm"] >= 0 and 0 <= look["moved_deg"] <= 90
         assert pick["refined"] == (look["status"] != "kept")
         assert pick["moved_mm"] == pytest.approx(look["moved_mm"], abs=0.11)
         # Inference slot + refinement slot on the move, plus the first look's frame latency and slot.

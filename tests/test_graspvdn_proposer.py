@@ -5,7 +5,7 @@ import pytest
 
 from binpick.geometry import Frame, Intrinsics, deproject, project, transform
 from binpick.perception.grasp import PerceptionRequest
-from binpick.perception.graspvdn.proposer import GraspVDNProposer
+from binpick.perception.graspvdn.grasps import depth_profile, vertical_grasp
 
 INTR = Intrinsics.symmetric(320, 240, 300.0)
 
@@ -21,12 +21,6 @@ def _scene(box_w=0.04, box_l=0.06, height=0.05, floor=0.75, centre=(160.0, 120.0
     return depth
 
 
-def _proposer(width="depth", approach="axis"):
-    p = GraspVDNProposer.__new__(GraspVDNProposer)  # geometry only: no network needed
-    p.width_mode, p.approach = width, approach
-    return p
-
-
 def _request(depth):
     cam = np.eye(4)
     cam[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down
@@ -37,7 +31,7 @@ def _request(depth):
 
 def test_depth_profile_measures_the_object_and_frees_the_fingers():
     depth = _scene()
-    out = _proposer()._profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08)
+    out = depth_profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08)
     opening, grasp_depth, free, shift = out
     assert free
     assert grasp_depth == pytest.approx(0.02)
@@ -49,10 +43,9 @@ def test_depth_profile_measures_the_object_and_frees_the_fingers():
 def test_grasps_too_wide_for_the_stroke_or_to_hold_are_dropped(box_w):
     """9 cm does not fit the 8 cm stroke; 6 cm fits, but objects held wider than 5 cm slipped in the cell."""
     depth = _scene(box_w=box_w, box_l=0.03)
-    p = _proposer()
-    assert p._profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08) is None
-    assert p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([1.0, 0.0]), 1.0) is None
-    across = p._grasp(_request(depth), np.array([160.0, 120.0]), np.array([0.0, 1.0]), 1.0)
+    assert depth_profile(depth, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.70, INTR.fx, 0.08) is None
+    assert vertical_grasp(_request(depth), np.array([160.0, 120.0]), np.array([1.0, 0.0]), 1.0) is None
+    across = vertical_grasp(_request(depth), np.array([160.0, 120.0]), np.array([0.0, 1.0]), 1.0)
     assert across is not None and across.width_m == pytest.approx(0.03 + 0.016, abs=0.005)
 
 
@@ -61,7 +54,7 @@ def test_vertical_grasp_frame(approach):
     """Eq. 11-15: the grasp sits at the deprojected peak, opens along the image direction, and is a rotation."""
     depth = _scene(centre=(200.0, 100.0))
     u = np.array([np.cos(0.3), np.sin(0.3)])
-    g = _proposer("paper", approach)._grasp(_request(depth), np.array([200.0, 100.0]), u, 0.9)
+    g = vertical_grasp(_request(depth), np.array([200.0, 100.0]), u, 0.9, "paper", approach)
     R = g.rotation
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
     m_cam = deproject(200.0, 100.0, 0.70 + 0.015, INTR)

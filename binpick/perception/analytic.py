@@ -14,15 +14,17 @@ import cv2
 import numpy as np
 
 from binpick.geometry import deproject, project, snap, transform
+from binpick.hand import FRANKA_HAND
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
 
 GRID_M = 0.003
 ANGLES = 16
-FINGER_THICK_M = 0.014  # finger pad depth along the opening direction, with margin
-FINGER_WIDTH_M = 0.024  # finger pad width across the opening direction, with margin
-FINGER_BELOW_TCP_M = 0.009  # the fingertips reach this far below the TCP
-HAND_ABOVE_TCP_M = 0.039  # the palm's underside sits this far above the TCP
-HAND_SIZE_M = (0.07, 0.21)  # palm footprint: across, along the opening direction
+# The hand, with 2 mm more margin on the pads and 5 mm on the palm: a height map at GRID_M cells blurs edges.
+FINGER_THICK_M = FRANKA_HAND.finger_thick_m + 0.002
+FINGER_WIDTH_M = FRANKA_HAND.finger_width_m + 0.002
+FINGER_BELOW_TCP_M = FRANKA_HAND.finger_below_tcp_m
+HAND_ABOVE_TCP_M = FRANKA_HAND.palm_above_tcp_m
+HAND_SIZE_M = tuple(s + 0.005 for s in FRANKA_HAND.palm_size_m)
 OPEN_MARGINS_M = (0.012, 0.02, 0.03, 0.045)  # openings beyond the object's measured extent
 MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
 CANDIDATE_STRIDE_M = 0.012
@@ -30,7 +32,7 @@ MAX_CANDIDATES = 500
 NMS_M = 0.02
 WALL_BORDER_CELLS = int(0.015 / GRID_M)
 BURIED_RADIUS_M = 0.05
-MIN_DEPTH_M = 0.006  # object height the pads must overlap
+MIN_DEPTH_M = FRANKA_HAND.min_depth_m
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
 SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
 

@@ -58,7 +58,20 @@ class PerceptionRequest:
     max_grasps: int = 20
 
 
-Proposer = Callable[[PerceptionRequest], list[Grasp]]
+@dataclass
+class Proposal:
+    """A proposer's answer: its grasps, and any maps it wants shown beside them (e.g. GraspVDN's H and S)."""
+
+    grasps: list[Grasp]
+    maps: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def as_proposal(result) -> Proposal:
+    """A proposer may return a Proposal or a plain list of grasps."""
+    return result if isinstance(result, Proposal) else Proposal(list(result))
+
+
+Proposer = Callable[[PerceptionRequest], "list[Grasp] | Proposal"]
 PROPOSERS: dict[str, Callable[..., Proposer]] = {}
 
 

@@ -16,28 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from binpick.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
+
 MU_GRID = np.round(np.arange(0.2, 1.01, 0.1), 2)
 YAWS = 8
 SURFACE_STEP_M = 0.008
 POINTS_PER_OBJECT = 24
-DEPTHS_M = (0.02, 0.01)  # grasp centre below the local top surface, where the palm allows
-MIN_DEPTH_M = 0.006  # the pads must overlap at least this much of the object
 RAY_BATCH = 8000
 CLEARANCE_M = 0.002
-OPEN_MARGINS_M = (0.016, 0.03, 0.045)  # openings tried beyond the contacts' distance
-
-
-@dataclass(frozen=True)
-class HandGeometry:
-    """Boxes around the Franka Hand at a top-down grasp, relative to the TCP, with margins."""
-
-    max_width_m: float = 0.08
-    finger_thick_m: float = 0.012  # along the opening direction
-    finger_width_m: float = 0.022  # across it
-    finger_below_tcp_m: float = 0.009
-    palm_above_tcp_m: float = 0.039
-    palm_size_m: tuple[float, float] = (0.065, 0.205)  # across, along the opening direction
-    column_m: float = 0.12  # free space above the palm for the descent
 
 
 @dataclass
@@ -52,7 +38,7 @@ class TrueGrasp:
 
 
 class GraspLabeller:
-    def __init__(self, client, hand: HandGeometry = HandGeometry()):
+    def __init__(self, client, hand: HandGeometry = FRANKA_HAND):
         self.c, self.hand = client, hand
         h = hand
         finger_len = h.finger_below_tcp_m + h.palm_above_tcp_m
@@ -116,9 +102,11 @@ class GraspLabeller:
         # As deep as the palm allows: it must stay above everything under the hand's footprint.
         z_palm = self._palm_floor(tops, d) - self.hand.palm_above_tcp_m + CLEARANCE_M
         found: dict[int, TrueGrasp] = {}
-        for depth in DEPTHS_M:  # deep first; shallower where the fingers would hit the object's flanks
+        for depth in self.hand.grasp_depths_m:  # deep first; shallower where the fingers would hit the object's flanks
             z = np.maximum(tops[:, 2] - depth, z_palm)
-            todo = np.flatnonzero((tops[:, 2] - z >= MIN_DEPTH_M) & ~np.isin(np.arange(len(tops)), list(found)))
+            todo = np.flatnonzero(
+                (tops[:, 2] - z >= self.hand.min_depth_m) & ~np.isin(np.arange(len(tops)), list(found))
+            )
             c = np.column_stack([tops[todo, :2], z[todo]])
             for k, g in zip(todo, self._antipodal(body, c, d[todo], aabbs, bodies)):
                 if g is not None:

@@ -11,7 +11,7 @@ from binpick.config import PhysicsConfig, SceneConfig
 from binpick.errors import BinpickError
 from binpick.geometry import snap
 from binpick.sim import objects as obj
-from binpick.sim.world import Tote, World
+from binpick.sim.world import SOURCE_SLACK_M, Tote, World
 
 BATCH = 5
 REDROP_ROUNDS = 3
@@ -74,7 +74,7 @@ def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Gene
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
             world.step(int(0.6 / world.dt))
         world.step(int(scene.settle_s / world.dt))
-        outside = [o for o in placed if not tote.contains(world.body_position(o.body), margin_m=0.03)]
+        outside = [o for o in placed if not tote.contains(world.body_position(o.body), margin_m=SOURCE_SLACK_M)]
         if not outside:
             return placed
         for o in outside:

@@ -14,6 +14,7 @@ from binpick.sim.quiet import quiet_stdout
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
+SOURCE_SLACK_M = 0.03  # an object resting on a tote wall still counts as in it
 
 
 @dataclass

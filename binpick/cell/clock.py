@@ -1,0 +1,91 @@
+"""The cell clock: physics time plus compute charged without stepping, billed to explicit phases.
+
+Every step of physics is billed to the phase open at the time (`with clock.phase("motion"):`) and, during
+an attempt, to that attempt's ledger. Outside an attempt (the first move to the observation pose) time
+passes but is not billed: MPPH counts the time from each attempt's capture to its judgement.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+LOG_EVERY_S = 0.1
+
+
+class Clock:
+    def __init__(self, world, clock_mode: str, on_tick=None):
+        self.world = world
+        self.mode = clock_mode  # "budget" or "measured", see config.ComputeConfig
+        self.on_tick = on_tick  # called every LOG_EVERY_S of physics time
+        self.unstepped_s = 0.0
+        self.current: str | None = None
+        self.ledger = None  # the PickEvent being billed
+        self._next_tick = 0.0
+
+    @property
+    def dt(self) -> float:
+        return self.world.dt
+
+    @property
+    def now_s(self) -> float:
+        """Cell time: simulated physics time plus compute time charged without stepping physics."""
+        return self.world.sim_time_s + self.unstepped_s
+
+    @contextmanager
+    def phase(self, name: str):
+        previous, self.current = self.current, name
+        try:
+            yield
+        finally:
+            self.current = previous
+
+    @contextmanager
+    def attempt(self, ledger):
+        self.ledger = ledger
+        try:
+            yield ledger
+        finally:
+            self.ledger = None
+
+    def steps(self, seconds: float) -> int:
+        return int(round(seconds / self.world.dt))
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.world.step()
+            if self.ledger is not None and self.current is not None:
+                ph = self.ledger.phases_s
+                ph[self.current] = ph.get(self.current, 0.0) + self.world.dt
+            if self.world.sim_time_s >= self._next_tick:
+                self._next_tick = self.world.sim_time_s + LOG_EVERY_S
+                if self.on_tick is not None:
+                    self.on_tick()
+
+    def split(self, measured_s: float, budget_s: float) -> tuple[float, float]:
+        """(seconds physics steps through, seconds beyond that) for compute that took `measured_s`.
+
+        With clock=budget, physics steps through the budgeted slot, so neither the picks nor the cell time
+        depend on how fast this machine is; with clock=measured, the measured compute is clock time during
+        which the world is frozen.
+        """
+        stepped = budget_s if self.mode == "budget" else 0.0
+        return stepped, measured_s - stepped
+
+    def split_moving(self, measured_s: float, budget_s: float) -> tuple[float, float]:
+        """As split, for compute while the arm keeps moving: physics steps through the measured time
+        with clock=measured."""
+        stepped = budget_s if self.mode == "budget" else measured_s
+        return stepped, measured_s - stepped
+
+    def charge_unstepped(self, extra_s: float) -> None:
+        """Compute beyond what physics stepped through. With clock=measured: clock time with the world
+        frozen. With clock=budget: an overrun, recorded but not charged, since the same seed must give the
+        same cell time on every machine; the report gives MPPH with the overruns charged beside it."""
+        if extra_s <= 0:
+            return
+        if self.mode == "budget":
+            self.ledger.overrun_s += extra_s
+            return
+        self.unstepped_s += extra_s
+        ph = self.ledger.phases_s
+        ph[self.current] = ph.get(self.current, 0.0) + extra_s

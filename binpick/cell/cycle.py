@@ -1,0 +1,105 @@
+"""One pick: capture, propose, plan, approach (with its looks), close, lift, transfer, release, and the
+judgement of where the object came to rest. A pick succeeds only when the object rests in the
+destination tote.
+"""
+
+from __future__ import annotations
+
+from binpick.events import Perceived
+from binpick.metrics import PickEvent
+from binpick.perception.refine import change
+
+DETAILS = {
+    "collision": "approach blocked, nothing between the fingers",
+    "slipped": "lost during lift",
+    "empty_grasp": "nothing between the fingers after closing",
+}
+
+
+def lift_failure(held_at_close: bool, held_after_lift: bool, collision: bool) -> str | None:
+    """Why a grasp did not leave the pile with its object, or None when it did."""
+    if held_at_close and held_after_lift:
+        return None
+    if held_at_close:
+        return "slipped"
+    return "collision" if collision else "empty_grasp"
+
+
+def transfer_failure(held_at_release: bool, delivered: bool) -> tuple[str, str] | None:
+    """Why a lifted object is not in the destination, or None when it is."""
+    if delivered:
+        return None
+    if held_at_release:
+        return "missed_destination", "came to rest outside the destination"
+    return "slipped", "lost during transfer"
+
+
+def attempt(cell) -> PickEvent:
+    """One attempt of the pick cycle, recorded in the returned event."""
+    wc, ex, clock = cell.wc, cell.executor, cell.clock
+    t0 = clock.now_s
+    ev = PickEvent(cell.metrics.attempts, "failure", "no_grasp", t0, t0)
+    with clock.attempt(ev):
+        ev.pile = len(wc.in_source())
+        with clock.phase("perception"):
+            frame = ex.capture()
+            proposal = cell.perceive(frame)
+        ev.candidates = len(proposal.grasps)
+        with clock.phase("planning"):
+            chosen, reason = cell.plan_pick(proposal.grasps)
+        cell.observers.notify(
+            Perceived(clock.now_s, frame, proposal.grasps, chosen.grasp if chosen else None, proposal.maps)
+        )
+        if chosen is None:
+            ev.reason = reason
+            return cell.finish(ev)
+        return _execute(cell, ev, chosen)
+
+
+def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
+    wc, ex, clock = cell.wc, cell.executor, cell.clock
+    gripper = cell.cfg.robot.gripper
+    ev.grasp = chosen.grasp.to_dict()
+    ev.object = chosen.target.name if chosen.target else None
+    ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
+    first = chosen.grasp
+    ok, chosen = cell.looks.approach(chosen, ev.looks)
+    if ev.looks:
+        ev.refined = any(look["status"] in ("refined", "replanned") for look in ev.looks)
+        mm, deg = change(first, chosen.grasp)
+        ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
+        ev.grasp = chosen.grasp.to_dict()
+    ev.collision = not ok or wc.arm_hits_tote()
+    with clock.phase("gripper"):
+        ex.grip(0.0)
+    ev.closed_width_m = round(wc.robot.gripper_width(), 4)
+    held = wc.held_object()
+    touched = held or chosen.target
+    if touched is not None:
+        cell.planner.attempts_on[touched.body] += 1
+        ev.object = touched.name
+    with clock.phase("motion"):
+        ex.move(chosen.q_lift, cell.slow)
+    reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
+    if reason is not None:
+        ev.reason, ev.detail = reason, DETAILS[reason]
+        with clock.phase("gripper"):
+            ex.grip(gripper.max_width_m)
+        with clock.phase("motion"):
+            ex.move(wc.q_observe, cell.fast)
+        return cell.finish(ev, touched)
+    with clock.phase("motion"):
+        ex.move(chosen.q_release, cell.fast)
+    still_held = wc.held_object() is held
+    with clock.phase("gripper"):
+        ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
+    with clock.phase("motion"):
+        ex.move(wc.q_observe, cell.fast)
+    with clock.phase("wait"):
+        cell.wait_at_rest(held.body)
+    failure = transfer_failure(still_held, wc.delivered(held.body))
+    if failure is None:
+        ev.outcome, ev.reason = "success", None
+    else:
+        ev.reason, ev.detail = failure
+    return cell.finish(ev)

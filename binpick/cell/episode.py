@@ -1,0 +1,179 @@
+"""The episode: build the work cell, loop pick attempts until a stop rule fires, and count the objects.
+
+Stop rules: the episode ends when the source tote holds no object that may still be attempted (each
+object gets at most `max_attempts_per_object`), after `max_consecutive_failures` failures in a row, when
+the cell clock passes `time_budget_s`, or when a look finds nothing to pick: nothing moved since the
+capture, so looking again would see the same scene.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from binpick.cell import cycle
+from binpick.cell.clock import Clock
+from binpick.cell.executor import Executor
+from binpick.cell.ideal import ideal_cycle_s
+from binpick.cell.looks import Looks
+from binpick.cell.planner import Planner
+from binpick.config import Config, perception_budget_s
+from binpick.errors import BinpickError
+from binpick.events import EpisodeStarted, Observers, PickDone, StateTick
+from binpick.metrics import EpisodeMetrics, PickEvent
+from binpick.perception import PerceptionRequest
+from binpick.perception.grasp import Proposal, as_proposal, rank
+from binpick.planning.motion import Limits
+from binpick.sim.workcell import Workcell
+
+REST_POLL_STEPS = 10
+RESTING_MPS = 0.01
+
+
+def stop_rule(pickable: int, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:
+    """The rule that ends the episode before the next attempt, or None to go on."""
+    ep = cfg.episode
+    if not pickable:
+        return "source_empty"
+    if streak >= ep.max_consecutive_failures:
+        return "consecutive_failures"
+    if cell_time_s >= ep.time_budget_s:
+        return "time_budget"
+    if interrupted:
+        return "interrupted"
+    return None
+
+
+def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionRequest:
+    """What a proposer may know: the image, the tote's interior box and the gripper's stroke."""
+    lo, hi = wc.roi()
+    return PerceptionRequest(frame, lo, hi, wc.cfg.robot.gripper.max_width_m, max_grasps)
+
+
+class Cell:
+    OPEN_MARGIN_M = 0.01  # the fingers open this much wider than the grasp while the arm approaches
+
+    def __init__(self, cfg: Config, proposer, observers=(), gui: bool = False):
+        self.cfg = cfg
+        self.proposer = proposer
+        self.perception_budget_s = perception_budget_s(cfg)
+        self.observers = Observers(observers)
+        self.wc = Workcell(cfg, gui=gui)
+        self._check_looks()
+        r = cfg.robot
+        self.limits = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
+        self.fast = self.limits.scaled(cfg.motion.speed_frac)
+        self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
+        self._links = sorted(set(self.wc.robot.links.values()))
+        self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._tick if self.observers.wants_ticks else None)
+        self.executor = Executor(self.wc, self.clock)
+        self.planner = Planner(self.wc)
+        self.looks = Looks(self)
+        self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
+        if self.observers.all:
+            self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
+            self._tick()
+
+    def _check_looks(self) -> None:
+        rp, m = self.cfg.perception.reperceive, self.cfg.motion
+        lowest = min(rp.heights())
+        floor = m.pregrasp_m + self.wc.camera_height_above_tcp()
+        if rp.enabled and lowest < floor - 1e-9:
+            raise BinpickError(
+                f"the last extra look would be {lowest:.3f} m above the grasp, below the camera at the pre-grasp "
+                f"({floor:.3f} m); use fewer looks, a smaller spacing or a greater perception.reperceive.height_m"
+            )
+
+    def _tick(self) -> None:
+        links, objects = self.wc.poses(self._links)
+        self.observers.notify(StateTick(self.clock.now_s, links, objects))
+
+    # ---- perception and planning, on the clock ----------------------------------------------------
+    def request(self, frame, max_grasps: int) -> PerceptionRequest:
+        return perception_request(self.wc, frame, max_grasps)
+
+    def propose(self, frame) -> tuple[Proposal, float]:
+        """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
+        req = self.request(frame, self.cfg.perception.max_grasps)
+        t0 = time.perf_counter()
+        result = as_proposal(self.proposer(req))
+        proposal = Proposal(rank(result.grasps), result.maps)
+        measured = time.perf_counter() - t0
+        self.clock.ledger.perception_measured_s += measured
+        return proposal, measured
+
+    def perceive(self, frame) -> Proposal:
+        """Propose with the arm at rest, charging the compute to the clock."""
+        proposal, measured = self.propose(frame)
+        self.executor.charge(measured, self.perception_budget_s)
+        return proposal
+
+    def plan_pick(self, grasps):
+        t0 = time.perf_counter()
+        tries = self.planner.candidates(grasps)
+        reason = "no_grasp" if not tries else "unreachable"
+        result = self.planner.plan(tries[: self.cfg.motion.max_plan_grasps])
+        measured = time.perf_counter() - t0
+        self.clock.ledger.planning_measured_s += measured
+        self.executor.charge(measured, self.cfg.compute.planning_budget_s)
+        return result, reason
+
+    # ---- the cycle ---------------------------------------------------------------------------------
+    def wait_at_rest(self, body: int) -> None:
+        for _ in range(int(self.cfg.episode.rest_timeout_s / self.clock.dt / REST_POLL_STEPS)):
+            if self.wc.world.body_speed(body) < RESTING_MPS:
+                return
+            self.clock.step(REST_POLL_STEPS)
+
+    def attempt(self) -> PickEvent:
+        return cycle.attempt(self)
+
+    def finish(self, ev: PickEvent, target=None) -> PickEvent:
+        ev.end_s = self.clock.now_s
+        if ev.outcome == "failure" and target is not None and ev.executed:
+            self.planner.remember_failure(target.body, ev.grasp["position_m"])
+        self.metrics.add(ev)
+        self.observers.notify(PickDone(self.clock.now_s, ev))
+        return ev
+
+    def ideal_cycle_s(self) -> float:
+        return ideal_cycle_s(self)
+
+    # ---- the episode -----------------------------------------------------------------------------
+    @property
+    def objects(self):
+        return self.wc.objects
+
+    def in_source(self):
+        return self.wc.in_source()
+
+    def pickable(self):
+        return self.planner.pickable()
+
+    def accounting(self) -> dict[str, int]:
+        return self.wc.accounting()
+
+    def _warm_up(self) -> None:
+        """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
+        first calls pay for lazy initialisation that no later pick pays."""
+        self.proposer(self.request(self.wc.render(), 1))
+
+    def run(self, should_stop=None) -> str:
+        """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
+        with self.clock.phase("motion"):
+            self.executor.move(self.wc.q_observe, self.fast)
+        self._warm_up()
+        streak = 0
+        while True:
+            interrupted = should_stop is not None and should_stop()
+            rule = stop_rule(len(self.pickable()), streak, self.metrics.cell_time_s, self.cfg, interrupted)
+            if rule is not None:
+                return rule
+            ev = self.attempt()
+            streak = 0 if ev.outcome == "success" else streak + 1
+            if ev.reason in ("no_grasp", "unreachable"):
+                return ev.reason
+
+    def close(self) -> None:
+        self.wc.close()

@@ -1,0 +1,124 @@
+"""Motion under motor control, the gripper, holding still, and the camera: everything that steps physics.
+
+The executor commands the arm along ruckig trajectories and the fingers to a width; the clock bills the
+steps to whichever phase the caller opened.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from binpick.planning.motion import Limits, Segment, plan
+from binpick.sim import camera
+
+SETTLE_MAX_S = 0.3
+GRIP_STALL_WINDOW = 6  # steps over which a finger width that no longer changes has stalled on an object
+RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far past the held width
+
+
+class Executor:
+    def __init__(self, workcell, clock):
+        self.wc = workcell
+        self.robot = workcell.robot
+        self.clock = clock
+        self.cfg = workcell.cfg
+        self.q_target = np.asarray(self.cfg.robot.home_q, dtype=float)
+
+    def hold(self, seconds: float) -> None:
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        self.clock.step(self.clock.steps(seconds))
+
+    def follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
+        """Track seg's reference under motor control from step k (past its end: hold its final point).
+
+        Runs for `steps` steps, or else to the end of seg; stops early at the first step after which
+        until() holds. Returns the step reached and whether until fired.
+        """
+        dt = self.clock.dt
+        end = seg.steps(dt)
+        for _ in range(end - k if steps is None else steps):
+            k += 1
+            q, dq, _ = seg.at(k * dt)
+            self.robot.command(q, dq)
+            self.clock.step()
+            ledger = self.clock.ledger
+            if ledger is not None:
+                err = float(np.max(np.abs(self.robot.q() - q)))
+                ledger.tracking_error_rad = max(ledger.tracking_error_rad, err)
+            if until is not None and until():
+                return k, True
+        return k, False
+
+    def settle(self, q_goal: np.ndarray) -> bool:
+        """Hold the goal until the arm is within tolerance (at most 0.3 s); True when it got there."""
+        self.q_target = np.asarray(q_goal)
+        for _ in range(int(SETTLE_MAX_S / self.clock.dt)):
+            if np.max(np.abs(self.robot.q() - self.q_target)) < self.cfg.robot.settle_tolerance_rad:
+                return True
+            self.robot.command(self.q_target, np.zeros(self.robot.n))
+            self.clock.step()
+        return False
+
+    def execute(self, seg: Segment, k: int = 0) -> bool:
+        """Track a trajectory to its end; True when the arm arrived within tolerance."""
+        self.follow(seg, k)
+        return self.settle(seg.at(seg.duration_s)[0])
+
+    def move(self, q_goal, limits: Limits) -> bool:
+        return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
+
+    def grip(self, width_m: float, release_from_m: float | None = None, timeout_s: float = 1.5) -> None:
+        """Drive the fingers until they reach the width or stall on an object, then dwell.
+
+        With `release_from_m`, return as soon as the fingers have opened 2 cm past that width: the hand
+        keeps opening while the arm moves on, as a real cell overlaps them.
+        """
+        self.robot.grip(width_m)
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        history = [self.robot.gripper_width()]
+        for _ in range(int(timeout_s / self.clock.dt)):
+            self.clock.step()
+            w = self.robot.gripper_width()
+            history.append(w)
+            if release_from_m is not None and w > release_from_m + RELEASE_PAST_M:
+                return
+            stalled = len(history) > GRIP_STALL_WINDOW and abs(history[-GRIP_STALL_WINDOW] - w) < 2e-4
+            if abs(w - width_m) < 0.001 or stalled:
+                break
+        self.hold(self.cfg.robot.gripper.settle_s)
+
+    def preopen(self, width_m: float) -> None:
+        """Set the fingers moving toward a width while the arm goes on."""
+        self.robot.grip(min(width_m, self.cfg.robot.gripper.max_width_m))
+
+    def charge(self, measured_s: float, budget_s: float) -> None:
+        """Compute with the arm at rest: hold through the slot physics steps, charge the rest."""
+        stepped, extra = self.clock.split(measured_s, budget_s)
+        self.hold(stepped)
+        self.clock.charge_unstepped(extra)
+
+    def charge_moving(self, seg: Segment, k: int, measured_s: float, budget_s: float) -> int:
+        """Compute on the move: the arm keeps tracking seg through the slot."""
+        stepped, extra = self.clock.split_moving(measured_s, budget_s)
+        k, _ = self.follow(seg, k, steps=self.clock.steps(stepped))
+        self.clock.charge_unstepped(extra)
+        return k
+
+    def capture(self):
+        """A frame at rest: the arm holds through the frame latency, then the image is what it saw."""
+        self.hold(self.cfg.camera.frame_latency_s)
+        return self.wc.render(rng=self.wc.camera_rng, time_s=self.clock.now_s)
+
+    def capture_moving(self, seg: Segment, k: int):
+        """Expose while the arm keeps tracking seg, then wait out the rest of the frame latency, still moving."""
+        cam, dt = self.cfg.camera, self.clock.dt
+        n = max(1, int(round(cam.exposure_s / dt)))
+        renders = []
+        for i in range(n + 1):
+            renders.append(self.wc.render(time_s=self.clock.now_s))
+            if i < n:
+                k, _ = self.follow(seg, k, steps=1)
+        frame = camera.add_noise(camera.expose(renders), cam, self.wc.camera_rng)
+        rest = int(round(max(0.0, cam.frame_latency_s - n * dt) / dt))
+        k, _ = self.follow(seg, k, steps=rest)
+        return frame, k

@@ -1,0 +1,137 @@
+"""Re-perception during the approach: extra looks from the wrist camera that refine the chosen grasp.
+
+The move to the pre-grasp passes through a look pose above the target and captures there on the move
+(capture "move") or at rest (capture "stop"); the approach is re-timed from the current state toward the
+grasp refined from that closer view.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from binpick.events import Looked
+from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
+from binpick.planning.motion import Limits, Segment, brake, plan
+
+REPLAN_GRASPS = 3  # new-view grasps tried by IK when the target is gone: few, as the arm is moving meanwhile
+
+
+class Looks:
+    def __init__(self, cell):
+        self.cell = cell
+        self.cfg = cell.cfg
+        self.rp = cell.cfg.perception.reperceive
+
+    def approach(self, chosen, looks: list[dict]):
+        """Pre-grasp, then descend; with re-perception, through the look poses. Returns (arrived, plan)."""
+        c = self.cell
+        ex, clock, dt = c.executor, c.clock, c.clock.dt
+        robot = c.wc.robot
+        seg, k = plan(robot.q(), chosen.q_pre, c.fast, dq0=robot.dq()), 0
+        for height in self.rp.heights() if self.rp.enabled else []:
+            waypoint = self._waypoint(chosen, height)
+            if waypoint is None:
+                looks.append({"height_m": height, "status": "skipped", "detail": "look pose out of reach"})
+                continue
+            q_look, dq_look = waypoint
+            q, dq, ddq = seg.at(k * dt)
+            with clock.phase("motion"):
+                ex.follow(plan(q, q_look, c.fast, dq0=dq, ddq0=ddq, dq1=dq_look))
+            onward = plan(q_look, chosen.q_pre, c.fast, dq0=dq_look)
+            chosen, seg, k = self._look(chosen, onward, 0, c.fast, height, looks)
+        with clock.phase("motion"):
+            ok = ex.execute(seg, k)
+            ok &= ex.move(chosen.q_grasp, c.slow)
+        return ok, chosen
+
+    def _waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Joint position and velocity that put the camera `height` above the target, looking straight
+        down as in the first look, and moving straight down at the look speed (zero for capture "stop")."""
+        wc = self.cell.wc
+        cam_in_tcp = wc.camera_in_tcp()
+        T_cam = np.eye(4)
+        T_cam[:3, :3] = chosen.rotation @ cam_in_tcp[:3, :3]
+        T_cam[:3, 3] = chosen.grasp.position + [0.0, 0.0, height]
+        q = wc.ik(T_cam @ np.linalg.inv(cam_in_tcp), chosen.q_pre)
+        if q is None:
+            return None
+        if self.rp.capture == "stop":
+            return q, np.zeros_like(q)
+        _, J = wc.chain.jacobian(q)
+        twist = np.zeros(6)
+        twist[:3] = wc.base_from_world[:3, :3] @ [0.0, 0.0, -self.rp.look_speed_mps]
+        dq = np.linalg.pinv(J) @ twist  # no rotation, so the camera moves as the TCP does
+        fast = self.cell.fast
+        dq *= min(1.0, float(np.min(0.5 * fast.velocity / np.maximum(np.abs(dq), 1e-9))))
+        return q, dq
+
+    def _look(self, chosen, seg: Segment, k: int, limits: Limits, height: float, looks: list[dict]):
+        """One extra look: capture, propose, match the target, re-plan; returns the plan and the motion to
+        follow from here, and the step to follow it from."""
+        c = self.cell
+        ex, clock, dt, robot = c.executor, c.clock, c.clock.dt, c.wc.robot
+        axis = c.wc.camera_pose()[:3, 2]
+        look = {
+            "height_m": round(height, 3),
+            "camera_speed_mps": round(robot.camera_speed(), 3),
+            "camera_tilt_deg": round(float(np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0)))), 1),
+        }
+        with clock.phase("perception"):  # braking for the look is part of its cost
+            if self.rp.capture == "stop":
+                seg = brake(*seg.at(k * dt), limits)
+                k, _ = ex.follow(seg)
+                ex.settle(seg.at(seg.duration_s)[0])
+                frame = ex.capture()
+                proposal = c.perceive(frame)
+            else:
+                frame, k = ex.capture_moving(seg, k)
+                proposal, measured = c.propose(frame)
+                k = ex.charge_moving(seg, k, measured, c.perception_budget_s)
+            t0 = time.perf_counter()
+            refined, status, target = self._refine(chosen, proposal.grasps, frame)
+            k = ex.charge_moving(seg, k, time.perf_counter() - t0, self.cfg.compute.refine_budget_s)
+        before = chosen.grasp
+        if refined is not None:
+            chosen = refined
+            ex.preopen(chosen.grasp.width_m + c.OPEN_MARGIN_M)
+            q, dq, ddq = seg.at(k * dt)
+            seg, k = plan(q, chosen.q_pre, limits, dq0=dq, ddq0=ddq), 0
+        moved_mm, moved_deg = change(before, chosen.grasp)
+        look.update(
+            target=target,
+            detections=len(proposal.grasps),
+            status=status,
+            moved_mm=round(moved_mm, 1),
+            moved_deg=round(moved_deg, 1),
+            before=before.to_dict(),
+            after=chosen.grasp.to_dict(),
+        )
+        looks.append(look)
+        c.observers.notify(Looked(clock.now_s, frame, proposal.grasps, before, chosen.grasp, proposal.maps))
+        return chosen, seg, k
+
+    def _refine(self, chosen, grasps, frame):
+        """The target seen again and re-planned ("refined"). If the new view does not propose it but its
+        depth shows it where it was, or it is out of view, None: the approach goes on as planned ("kept"),
+        since a missed detection is not evidence against a grasp the first look found. If it moved or is
+        covered, or its refined grasp is out of reach, the best grasp of the new view ("replanned").
+        Returns (plan or None, status, what the depth shows at the target)."""
+        planner = self.cell.planner
+        approach = chosen.grasp.rotation[:, 2]
+        seed = chosen.q_pre
+        offset = surface_offset(chosen.grasp, frame)
+        there = still_there(offset)
+        target = "out of view" if offset is None else "in place" if there else "moved or covered"
+        seen = match(chosen.grasp, grasps, self.rp.match_radius_m)
+        if seen is not None:
+            seen = reapproach(seen, approach)
+            refined = planner.plan([(seen, chosen.target)], reference=chosen.rotation, seed=seed)
+            if refined is not None:
+                return refined, "refined", target
+        elif there:
+            return None, "kept", target
+        tries = [(reapproach(g, approach), t) for g, t in planner.candidates(grasps)[:REPLAN_GRASPS]]
+        refined = planner.plan(tries, reference=chosen.rotation, seed=seed)
+        return (refined, "replanned", target) if refined is not None else (None, "kept", target)

@@ -1,0 +1,100 @@
+"""Grasps to reachable plans: which proposals are worth trying, and IK for every pose of the pick.
+
+The planner remembers where grasps failed, so a proposal next to one that failed on an object that has
+not moved since is skipped, and it counts the attempts on each object.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.perception import Grasp
+from binpick.perception.refine import FLIP
+from binpick.sim.scene import SceneObject
+
+UNMOVED_M = 0.01  # an object that moved less than this since a grasp on it failed is where it was
+
+
+@dataclass
+class Plan:
+    grasp: Grasp
+    q_pre: np.ndarray
+    q_grasp: np.ndarray
+    q_lift: np.ndarray
+    q_release: np.ndarray
+    target: SceneObject | None
+    rotation: np.ndarray  # the TCP rotation IK solved for: the grasp's, or turned by half a turn
+
+
+def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]:
+    """Try the grasp as proposed first when its fingers point the way the reference's do, else turned."""
+    return (False, True) if rotation[:, 0] @ reference[:, 0] >= 0 else (True, False)
+
+
+class Planner:
+    def __init__(self, workcell):
+        self.wc = workcell
+        self.cfg = workcell.cfg
+        self.attempts_on: Counter = Counter()
+        self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
+
+    def remember_failure(self, body: int, point) -> None:
+        self.failed.append((body, np.asarray(point), self.wc.body_position(body)))
+
+    def near_failure(self, point) -> bool:
+        """A grasp close to one that failed on an object that has not moved since would fail again."""
+        r = self.cfg.episode.avoid_radius_m
+        for body, where, pose in self.failed:
+            if np.linalg.norm(where - point) < r and np.linalg.norm(self.wc.body_position(body) - pose) < UNMOVED_M:
+                return True
+        return False
+
+    def candidates(self, grasps: list[Grasp]) -> list[tuple[Grasp, SceneObject | None]]:
+        """Grasps worth planning: not where a grasp failed, not on an object out of attempts."""
+        cap = self.cfg.episode.max_attempts_per_object
+        tries = []
+        for g in grasps:
+            if self.near_failure(g.position):
+                continue
+            target = self.wc.object_at(g.position)
+            if target is None or self.attempts_on[target.body] < cap:
+                tries.append((g, target))
+        return tries
+
+    def plan(self, tries, reference: np.ndarray | None = None, seed: np.ndarray | None = None) -> Plan | None:
+        """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach.
+
+        The yaw nearer `reference` (the observation pose's unless given) is tried first; IK starts from `seed`.
+        """
+        m, wc = self.cfg.motion, self.wc
+        reference = wc.observe_rotation if reference is None else reference
+        seed = wc.q_observe if seed is None else seed
+        for g, target in tries:
+            for flip in flip_order(g.rotation, reference):
+                R = g.rotation @ FLIP if flip else g.rotation
+                T = np.eye(4)
+                T[:3, :3], T[:3, 3] = R, g.position
+                T_pre = T.copy()
+                T_pre[:3, 3] -= R[:, 2] * m.pregrasp_m
+                q_pre = wc.ik(T_pre, seed)
+                if q_pre is None:
+                    continue
+                q_grasp = wc.ik(T, q_pre)
+                T_lift = T.copy()
+                T_lift[2, 3] += m.lift_m
+                q_lift = None if q_grasp is None else wc.ik(T_lift, q_grasp)
+                if q_lift is None:
+                    continue
+                T_rel = T_lift.copy()
+                T_rel[:3, 3] = wc.destination.center + [0, 0, m.release_height_m]
+                q_rel = wc.ik(T_rel, q_lift)
+                if q_rel is not None:
+                    return Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R)
+        return None
+
+    def pickable(self) -> list[SceneObject]:
+        cap = self.cfg.episode.max_attempts_per_object
+        return [o for o in self.wc.in_source() if self.attempts_on[o.body] < cap]

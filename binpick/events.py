@@ -1,0 +1,75 @@
+"""What the cell tells its observers. Observers (the rerun recorder, the progress line) receive these and
+nothing else: no observer holds the cell or calls the simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass
+class EpisodeStarted:
+    time_s: float
+    scene: object  # sim.workcell.SceneInfo
+
+
+@dataclass
+class StateTick:
+    """Link and object poses, every LOG_EVERY_S of cell time, for observers whose `wants_ticks` is true."""
+
+    time_s: float
+    links: dict  # link index: Pose
+    objects: dict  # body: Pose
+
+
+@dataclass
+class Perceived:
+    """A look at the pile, what the proposer found in it, and the grasp the planner chose (or None)."""
+
+    time_s: float
+    frame: object  # geometry.Frame
+    grasps: list
+    chosen: object | None
+    maps: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class Looked:
+    """An extra look during the approach: what it saw, and the grasp before and after it."""
+
+    time_s: float
+    frame: object
+    grasps: list
+    before: object
+    after: object
+    maps: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class PickDone:
+    time_s: float
+    event: object  # metrics.PickEvent
+
+
+class Observer(Protocol):
+    def notify(self, event) -> None: ...
+
+
+class Observers:
+    """Fan-out, in subscription order. Ticks cost pose queries, so they go only to those that ask."""
+
+    def __init__(self, observers=()):
+        self.all = [o for o in observers if o is not None]
+
+    @property
+    def wants_ticks(self) -> bool:
+        return any(getattr(o, "wants_ticks", False) for o in self.all)
+
+    def notify(self, event) -> None:
+        for o in self.all:
+            if isinstance(event, StateTick) and not getattr(o, "wants_ticks", False):
+                continue
+            o.notify(event)

@@ -1,0 +1,144 @@
+"""The report's schema: one episode's report.json, each pick in it, and each extra look of a pick.
+
+runner builds the report through these models, and sweep and `binpick report` read episodes back
+through them. `docs/report.schema.json` is generated from `EpisodeReport` (`python -m binpick.schema`)
+and a test keeps it current.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from binpick.metrics import OUTCOMES, PHASES, REASONS
+
+SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "report.schema.json"
+STOP_REASONS = (
+    "source_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable",
+    "interrupted", "terminated", "error",
+)  # fmt: skip
+
+Outcome = Literal[OUTCOMES]
+Reason = Literal[REASONS]
+Phase = Literal[PHASES]
+
+
+class Record(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class GraspRecord(Record):
+    """A grasp in the world frame: TCP position, approach (z) and opening (y) directions."""
+
+    position_m: list[float] = Field(min_length=3, max_length=3)
+    approach: list[float] = Field(min_length=3, max_length=3)
+    opening: list[float] = Field(min_length=3, max_length=3)
+    width_m: float = Field(ge=0)
+    score: float
+    pixel: list[float] = Field(min_length=2, max_length=2, description="Where it was found in the image.")
+
+
+class Look(Record):
+    """One extra look during the approach (re-perception)."""
+
+    height_m: float = Field(description="Camera height above the chosen grasp at the look.")
+    status: Literal["refined", "replanned", "kept", "skipped"]
+    detail: str | None = Field(None, description="Why a look was skipped.")
+    camera_speed_mps: float | None = Field(None, description="Camera speed at the shutter.")
+    camera_tilt_deg: float | None = None
+    target: Literal["out of view", "in place", "moved or covered"] | None = Field(
+        None, description="What the depth image shows at the target grasp."
+    )
+    detections: int | None = Field(None, ge=0)
+    moved_mm: float | None = None
+    moved_deg: float | None = None
+    before: GraspRecord | None = None
+    after: GraspRecord | None = None
+
+
+class Pick(Record):
+    """One attempt, from the capture to the judgement of where the object came to rest."""
+
+    index: int = Field(ge=0)
+    outcome: Outcome
+    reason: Reason | None = Field(description="Why it failed; null on success.")
+    start_s: float
+    end_s: float
+    phases_s: dict[Phase, float] = Field(description="Cell time of this attempt by phase.")
+    object: str | None
+    grasp: GraspRecord | None = Field(description="The grasp executed (after any looks); null when none was.")
+    candidates: int = Field(ge=0, description="Grasps proposed at the capture.")
+    pile: int = Field(ge=0, description="Objects in the source tote at the capture.")
+    perception_measured_s: float = Field(ge=0)
+    planning_measured_s: float = Field(ge=0)
+    collision: bool
+    closed_width_m: float | None
+    detail: str | None
+    overrun_s: float = Field(ge=0, description="Measured compute beyond its budget: recorded, not charged.")
+    tracking_error_rad: float = Field(ge=0)
+    looks: list[Look]
+    refined: bool
+    moved_mm: float | None
+    moved_deg: float | None
+    cycle_s: float
+
+    @property
+    def executed(self) -> bool:
+        return self.grasp is not None
+
+
+class EpisodeReport(Record):
+    """report.json: one episode. Success rate, MPPH and clearance always come together."""
+
+    objects: int = Field(ge=0)
+    attempts: int = Field(ge=0)
+    successes: int = Field(ge=0)
+    success_rate: float = Field(ge=0, le=1)
+    clearance: float = Field(ge=0, le=1, description="Share of the spawned objects in the destination tote.")
+    mpph: float = Field(ge=0, description="Successful picks per hour of cell time.")
+    ideal_mpph: float | None = Field(description="3600 / the ideal cycle; null when no ideal grasp was reachable.")
+    sim_time_s: float = Field(ge=0, description="Cell time: the sum of the attempts' cycles.")
+    wall_time_s: float = Field(ge=0)
+    failures: dict[Reason, int]
+    cycle_breakdown_s: dict[Phase, float]
+    proposer: str
+    seed: int
+    recording: str | None
+    picks: list[Pick]
+    delivered: int = Field(ge=0)
+    dropped: int = Field(ge=0)
+    remaining: int = Field(ge=0)
+    mean_cycle_s: float = Field(ge=0)
+    ideal_cycle_s: float | None
+    sim_per_wall: float | None
+    object_set: str
+    stop_reason: Literal[STOP_REASONS]
+    error: str | None
+    compute_clock: Literal["budget", "measured"]
+    perception_measured_s: float = Field(ge=0)
+    planning_measured_s: float = Field(ge=0)
+    compute_overrun_s: float = Field(ge=0)
+    mpph_with_overrun: float = Field(ge=0)
+    config: dict = Field(description="The full config the episode ran with.")
+
+    def to_json(self) -> dict:
+        return self.model_dump(mode="json")
+
+
+def json_schema() -> dict:
+    schema = EpisodeReport.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    return schema
+
+
+def write_schema(path: Path = SCHEMA_PATH) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(json_schema(), indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    write_schema()
+    print(SCHEMA_PATH)

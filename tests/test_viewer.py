@@ -1,0 +1,82 @@
+"""The default recording as a user sees it: rendered by rerun's web viewer in headless Chromium.
+
+The 3D view must frame both totes (their colours fill part of it) and the MPPH and success-rate plots
+must have drawn their series. Skipped where Chromium or Playwright is missing.
+"""
+
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from binpick.blueprint import MPPH_RGB, SUCCESS_RGB
+from binpick.config import load_config
+from binpick.runner import run_episode
+from binpick.sim.workcell import TOTE_RGBA
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
+]  # fmt: skip
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine")
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pixels(img: np.ndarray, rgb, tol: int = 40) -> int:
+    return int((np.abs(img.astype(int) - np.array(rgb)).max(axis=-1) < tol).sum())
+
+
+def _looks_right(img: np.ndarray) -> dict:
+    w = img.shape[1]
+    cell, side = img[:, : int(0.58 * w)], img[:, int(0.62 * w) :]
+    rgb = {k: [round(255 * c) for c in v[:3]] for k, v in TOTE_RGBA.items()}
+    return {
+        "source tote in 3D": _pixels(cell, rgb["source"]) > 500,
+        "destination tote in 3D": _pixels(cell, rgb["destination"]) > 300,
+        "MPPH series": _pixels(side, MPPH_RGB) > 10,
+        "success-rate series": _pixels(side, SUCCESS_RGB) > 5,
+    }
+
+
+def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    import cv2
+
+    cfg = load_config(overrides=["scene.objects=4", "scene.object_set=procedural", "seed=1"])
+    report = run_episode(cfg, tmp_path / "run", record=True)
+    assert report["successes"] >= 2, "the plots need two picks to draw a line"
+    web, grpc = _port(), _port()
+    rerun = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    cmd = [rerun, "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc), report["recording"]]
+    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    shot = tmp_path / "viewer.png"
+    try:
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            time.sleep(1.0)
+            page.goto(url)
+            found = {}
+            for _ in range(30):  # the wasm viewer loads and renders in software: seconds to tens of seconds
+                time.sleep(3.0)
+                page.screenshot(path=str(shot))
+                found = _looks_right(cv2.imread(str(shot))[..., ::-1])
+                if all(found.values()):
+                    break
+            browser.close()
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+    assert all(found.values()), f"{found}; screenshot at {shot}"
