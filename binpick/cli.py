@@ -117,6 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--seeds", required=True, help="A:B (A to B-1), a comma list, or one seed")
     sw.add_argument("--objects", type=_positive_int, help="objects per pile (default: the config's 30)")
     sw.add_argument("--set", action="append", default=[], metavar="KEY=V[,V...]", help="a setting or a grid axis")
+    sw.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME=KEY=V[,KEY=V...]",
+        help="a named configuration (repeat for several; combined with any grid); NAME= alone is the defaults",
+    )
     sw.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
     sw.add_argument(
         "--protocol",
@@ -212,15 +219,17 @@ def _run(args) -> int:
 
 def _sweep(args) -> int:
     from binpick.display import TaskProgress
-    from binpick.sweep import SweepSpec, parse_seeds, parse_sets, run_sweep
+    from binpick.sweep import SweepSpec, parse_seeds, parse_sets, parse_variants, run_sweep
 
     base, grid = parse_sets(args.set)
+    variants = parse_variants(args.variant)
     spec = SweepSpec(
         objects=args.objects,
         config=str(args.config) if args.config else None,
         base=base,
         grid=grid,
         seeds=parse_seeds(args.seeds),
+        variants=variants,
         protocol=args.protocol,
         record=not args.no_record,
     )

@@ -52,17 +52,21 @@ class SweepSpec:
     base: list[str] = field(default_factory=list)  # --set KEY=VALUE with one value
     grid: dict[str, list[str]] = field(default_factory=dict)  # --set KEY=V1,V2,...
     seeds: list[int] = field(default_factory=list)
+    variants: dict[str, list[str]] = field(default_factory=dict)  # --variant NAME=KEY=V,KEY=V: named settings
     protocol: str | None = None
     record: bool = True
 
     def episodes(self) -> list[Episode]:
         keys = list(self.grid)
-        points = itertools.product(*(self.grid[k] for k in keys)) if keys else [()]
         out = []
-        for values in points:
-            overrides = tuple(f"{k}={v}" for k, v in zip(keys, values))
-            name = config_name(keys, values)
-            out.extend(Episode(name, overrides, s) for s in self.seeds)
+        for variant, settings in (self.variants or {"": []}).items():
+            points = itertools.product(*(self.grid[k] for k in keys)) if keys else [()]
+            for values in points:
+                overrides = (*settings, *(f"{k}={v}" for k, v in zip(keys, values)))
+                name = config_name(keys, values)
+                if variant:
+                    name = variant if not keys else f"{variant}_{name}"
+                out.extend(Episode(name, overrides, s) for s in self.seeds)
         return out
 
     def overrides_for(self, ep: Episode) -> list[str]:
@@ -77,6 +81,23 @@ def config_name(keys, values) -> str:
         return "default"
     parts = [f"{k.split('.')[-1]}={v}" for k, v in zip(keys, values)]
     return re.sub(r"[^A-Za-z0-9_.=+-]", "_", "_".join(parts))
+
+
+def parse_variants(items: list[str]) -> dict[str, list[str]]:
+    """--variant NAME=KEY=VALUE[,KEY=VALUE...]: a named set of settings; NAME= alone is the defaults."""
+    out: dict[str, list[str]] = {}
+    for item in items:
+        name, eq, rest = item.partition("=")
+        if not eq or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+            raise BinpickError(f"--variant '{item}': expected NAME=KEY=VALUE,... with a name of letters, digits, _.+-")
+        if name in out:
+            raise BinpickError(f"--variant {name} is given twice")
+        settings = [kv for kv in split_values(rest) if kv]
+        for kv in settings:
+            if "=" not in kv:
+                raise BinpickError(f"--variant {name}: '{kv}' is not KEY=VALUE")
+        out[name] = settings
+    return out
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -191,6 +212,7 @@ def _check_spec(out: Path, spec: SweepSpec) -> None:
         for k, vals in theirs.get("grid", {}).items():
             mine["grid"][k] = list(dict.fromkeys([*vals, *mine["grid"].get(k, [])]))
         mine["seeds"] = sorted(set(theirs.get("seeds", [])) | set(mine["seeds"]))
+        mine["variants"] = {**theirs.get("variants", {}), **mine["variants"]}
     files.write_json(path, mine)
 
 

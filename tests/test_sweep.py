@@ -28,6 +28,21 @@ def test_seeds_and_sets_parse_into_a_grid():
     assert spec.overrides_for(episodes[0])[-1] == "seed=0"
 
 
+def test_named_variants_cross_the_grid_and_keep_their_settings():
+    from binpick.sweep import parse_variants
+
+    variants = parse_variants(["vdn=", "analytic=perception.proposer=analytic,scene.friction=0.6"])
+    assert variants == {"vdn": [], "analytic": ["perception.proposer=analytic", "scene.friction=0.6"]}
+    spec = SweepSpec(variants=variants, grid={"motion.speed_frac": ["0.5", "1.0"]}, seeds=[3])
+    names = [e.config for e in spec.episodes()]
+    assert names == ["vdn_speed_frac=0.5", "vdn_speed_frac=1.0", "analytic_speed_frac=0.5", "analytic_speed_frac=1.0"]
+    last = spec.overrides_for(spec.episodes()[-1])
+    assert last == ["perception.proposer=analytic", "scene.friction=0.6", "motion.speed_frac=1.0", "seed=3"]
+    for bad in ("no_equals", "bad name=x=1", "v=notkeyvalue"):
+        with pytest.raises(BinpickError, match="--variant"):
+            parse_variants([bad])
+
+
 def test_pile5_protocol_sets_rounds_of_five_ending_after_two_failures():
     spec = SweepSpec(seeds=[0], protocol="pile5")
     overrides = spec.overrides_for(spec.episodes()[0])
