@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from binpick.perception import Grasp
-from binpick.perception.grasp import top_down_rotation
-from binpick.perception.refine import FLIP, aligned, change, match, opening_angle_deg
+from binpick.perception.grasp import HALF_TURN, top_down_rotation
+from binpick.perception.refine import aligned, change, match, opening_angle_deg
 
 
 def grasp(x, y, z=0.05, yaw_deg=0.0, score=0.5):
@@ -39,7 +39,7 @@ def test_a_half_turn_is_the_same_parallel_jaw_grasp_and_aligned_keeps_the_wrist_
     ref = grasp(0.5, 0.0, yaw_deg=-85)
     out = aligned(g, ref.rotation)
     assert out.rotation[:, 1] @ ref.rotation[:, 1] > 0
-    np.testing.assert_allclose(out.rotation, g.rotation @ FLIP)
+    np.testing.assert_allclose(out.rotation, g.rotation @ HALF_TURN)
     np.testing.assert_allclose(out.rotation[:, 2], g.rotation[:, 2])  # same approach
     assert np.linalg.det(out.rotation) == pytest.approx(1.0)
     assert aligned(g, g.rotation) is g

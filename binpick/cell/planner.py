@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.perception import Grasp
-from binpick.perception.refine import FLIP
+from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.sim.scene import SceneObject
 
 UNMOVED_M = 0.01  # an object that moved less than this since a grasp on it failed is where it was
@@ -30,8 +30,8 @@ class Plan:
 
 
 def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]:
-    """Try the grasp as proposed first when its fingers point the way the reference's do, else turned."""
-    return (False, True) if rotation[:, 0] @ reference[:, 0] >= 0 else (True, False)
+    """Try first whichever of the grasp and its half turn keeps the wrist nearer the reference."""
+    return (True, False) if turn_nearer(rotation, reference) else (False, True)
 
 
 class Planner:
@@ -74,7 +74,7 @@ class Planner:
         seed = wc.q_observe if seed is None else seed
         for g, target in tries:
             for flip in flip_order(g.rotation, reference):
-                R = g.rotation @ FLIP if flip else g.rotation
+                R = g.rotation @ HALF_TURN if flip else g.rotation
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = R, g.position
                 T_pre = T.copy()

@@ -94,6 +94,14 @@ def rank(grasps: list[Grasp]) -> list[Grasp]:
     return sorted((g.snapped() for g in grasps), key=Grasp.key)
 
 
+HALF_TURN = np.diag([-1.0, -1.0, 1.0])  # about the approach axis: the same parallel-jaw grasp, wrist turned
+
+
+def turn_nearer(rotation: np.ndarray, reference: np.ndarray) -> bool:
+    """Whether the grasp turned by half a turn keeps the wrist nearer the reference rotation's yaw."""
+    return bool(rotation[:, 0] @ reference[:, 0] < 0)
+
+
 def top_down_rotation(opening_xy) -> np.ndarray:
     """Approach straight down, fingers opening along a horizontal direction."""
     y = np.array([opening_xy[0], opening_xy[1], 0.0])

@@ -8,9 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.geometry import Frame, project, transform
-from binpick.perception.grasp import Grasp
-
-FLIP = np.diag([-1.0, -1.0, 1.0])  # half a turn about the approach axis: the same parallel-jaw grasp
+from binpick.perception.grasp import HALF_TURN, Grasp, turn_nearer
 
 
 def opening_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -21,9 +19,9 @@ def opening_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 def aligned(grasp: Grasp, reference: np.ndarray) -> Grasp:
     """The same grasp turned by half a turn where that keeps the wrist closer to `reference`'s rotation."""
-    if grasp.rotation[:, 1] @ reference[:, 1] >= 0:
+    if not turn_nearer(grasp.rotation, reference):
         return grasp
-    return Grasp(grasp.position, grasp.rotation @ FLIP, grasp.width_m, grasp.score, grasp.pixel, dict(grasp.info))
+    return Grasp(grasp.position, grasp.rotation @ HALF_TURN, grasp.width_m, grasp.score, grasp.pixel, dict(grasp.info))
 
 
 def match(target: Grasp, candidates: list[Grasp], radius_m: float) -> Grasp | None:

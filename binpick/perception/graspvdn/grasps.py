@@ -13,7 +13,6 @@ from binpick.hand import FRANKA_HAND, OPEN_MARGINS_M
 from binpick.perception.grasp import Grasp, PerceptionRequest
 
 GRASP_DEPTH_M = 0.015  # paper mode: TCP below the surface seen at m'
-GRASP_DEPTHS_M = (0.02, 0.012)  # depth mode: tried deep first
 HAND = FRANKA_HAND
 STEP_M = 0.002
 # Measured in 30-object runs: objects held wider than 5 cm slipped in 11 of 29 lifts, narrower ones in 2 of 131.
@@ -81,7 +80,7 @@ def depth_profile(depth, m_px, u_px, z_s: float, fx: float, max_w: float):
     pt, ps = np.meshgrid(np.linspace(-along / 2, along / 2, 21), np.linspace(-across / 2, across / 2, 3))
     palm_top = float(np.min(sample(pt, ps)))  # nearest surface under the palm
     fs = np.linspace(-HAND.finger_width_m / 2, HAND.finger_width_m / 2, 3)
-    for want in GRASP_DEPTHS_M:
+    for want in HAND.grasp_depths_m:  # deep first, as the labels were made
         z_grasp = min(z_s + want, palm_top + HAND.palm_above_tcp_m - 0.002)  # as deep as the palm allows
         if z_grasp - z_s < HAND.min_depth_m:
             return None
