@@ -18,6 +18,7 @@ import torch
 from binpick.cell import perception_request
 from binpick.config import load_config
 from binpick.perception.analytic import propose_analytic
+from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn.proposer import GraspVDNProposer, shipped_checkpoint
 from binpick.sim.workcell import Workcell
 
@@ -54,7 +55,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     requests = frames(args.scenes, args.objects)
     rows = [("analytic", time_calls(propose_analytic, requests, args.repeats))]
-    for modality in ("rgbd", "depth", "rgb"):
+    for modality in reversed(MODALITIES):
         if not shipped_checkpoint(modality).is_file():
             continue
         proposer = GraspVDNProposer(modality=modality)

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from binpick.errors import BinpickError, Terminated, on_sigterm
+from binpick.perception.configs import MODALITIES
 from binpick.sweep import PROTOCOLS
 
 
@@ -66,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--objects", type=_positive_int, help="objects in the pile (default 30)")
     run.add_argument("--seed", type=_seed, help="random seed for the scene and planning (default 0)")
     run.add_argument("--proposer", help="grasp proposer: graspvdn (default) or analytic")
-    run.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="GraspVDN input (default rgbd)")
+    run.add_argument("--modality", choices=MODALITIES, help="GraspVDN input (default rgbd)")
     run.add_argument("--checkpoint", type=Path, help="GraspVDN weights to use instead of the shipped ones")
     run.add_argument("--object-set", help="random, random_train, random_test, procedural, or a directory of meshes")
     run.add_argument(
@@ -154,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--val", type=Path, required=True, help="validation scenes (held-out objects)")
     tr.add_argument("--out", type=Path, required=True, help="checkpoint directory")
     tr.add_argument("--config", type=Path, help="training YAML (default configs/train_cpu.yaml)")
-    tr.add_argument("--modality", choices=("rgb", "depth", "rgbd"), help="input modality (overrides the config)")
+    tr.add_argument("--modality", choices=MODALITIES, help="input modality (overrides the config)")
     tr.add_argument("--epochs", type=_positive_int, help="epochs (overrides the config)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     tr.add_argument("--init", type=Path, help="warm-start from another checkpoint (e.g. rgbd weights for rgb)")
@@ -168,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--data", type=Path, required=True, help="test scenes (binpick dataset --out)")
     ev.add_argument("--checkpoint", type=Path, help="weights (default: the shipped ones for --modality)")
-    ev.add_argument("--modality", choices=("rgb", "depth", "rgbd"), default="rgbd", help="shipped weights to use")
+    ev.add_argument("--modality", choices=MODALITIES, default="rgbd", help="shipped weights to use")
     ev.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     return parser
 

@@ -33,7 +33,7 @@ class LiveProgress:
             self.task = self.progress.add_task("episode", total=len(event.scene.objects), stats="starting")
         elif isinstance(event, PickDone):
             m, ev = self.metrics, event.event
-            m.add(ev)
+            m.notify(event)
             what = "ok" if ev.outcome == "success" else ev.reason
             stats = (
                 f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "

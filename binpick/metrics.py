@@ -8,6 +8,8 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 
+from binpick.events import PickDone
+
 PHASES = ("perception", "planning", "motion", "gripper", "wait")
 REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destination", "collision")
 OUTCOMES = ("success", "failure")
@@ -82,6 +84,11 @@ class EpisodeMetrics:
 
     def add(self, event: PickEvent) -> None:
         self.events.append(event)
+
+    def notify(self, event) -> None:
+        """As an observer of the cell: every finished pick is tallied."""
+        if isinstance(event, PickDone):
+            self.add(event.event)
 
     @property
     def attempts(self) -> int:

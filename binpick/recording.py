@@ -22,6 +22,7 @@ from binpick.blueprint import MPPH_RGB, SUCCESS_RGB
 from binpick.events import EpisodeStarted, Looked, Perceived, PickDone, StateTick
 from binpick.hand import FRANKA_HAND, HandGeometry
 from binpick.metrics import EpisodeMetrics
+from binpick.planning.kinematics import urdf_origin
 
 
 class NullRecorder:
@@ -48,9 +49,7 @@ def _visuals(urdf: Path) -> dict[str, list[tuple[Path, list[float], list[float]]
             mesh = vis.find("geometry/mesh")
             if mesh is None:
                 continue
-            origin = vis.find("origin")
-            xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
-            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            xyz, rpy = urdf_origin(vis.find("origin"))
             path = urdf.parent / mesh.get("filename").replace("package://", "")
             out.setdefault(link.get("name"), []).append((path, xyz, rpy))
     return out

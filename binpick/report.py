@@ -10,7 +10,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 import math
 import shlex
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 from binpick.aggregate import by_config
 from binpick.errors import BinpickError
 from binpick.metrics import PHASES, REASONS
+from binpick.schema import EpisodeReport, executed
 from binpick.sweep import load_rows
 
 MAX_FAILED_LISTED = 200
@@ -50,8 +50,8 @@ def load(out: Path) -> tuple[list[dict], dict[str, dict], list[dict]]:
             continue
         path = out / r["dir"] / "report.json"
         try:
-            report = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
+            report = EpisodeReport.model_validate_json(path.read_text()).to_json()
+        except (OSError, ValueError):  # unreadable, or not a report of this schema
             continue  # the row holds the figures; only the per-pick views lose this episode
         for p in report["picks"]:
             picks.append(p | {"_row": r, "_recording": report.get("recording"), "_config": report.get("config")})
@@ -119,7 +119,7 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     for n in names:
         tally: dict[int, list[int]] = {}
         for p in picks:
-            if p["_row"]["config"] == n and p.get("grasp") is not None:
+            if p["_row"]["config"] == n and executed(p):
                 tally.setdefault(p.get("pile", 0), []).append(p["outcome"] == "success")
         if tally:
             sizes = sorted(tally)

@@ -90,6 +90,11 @@ class Pick(Record):
         return self.grasp is not None
 
 
+def executed(pick: dict) -> bool:
+    """A pick from a report.json that planned and carried out a grasp (not a look that found nothing)."""
+    return pick.get("grasp") is not None
+
+
 class EpisodeReport(Record):
     """report.json: one episode. Success rate, MPPH and clearance always come together."""
 

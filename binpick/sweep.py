@@ -160,10 +160,12 @@ def run_one(payload: dict) -> dict:
 
 
 def summary_row(report: dict) -> dict:
+    from binpick.schema import executed
+
     row = {k: report.get(k) for k in ROW_KEYS}
-    executed = [p for p in report["picks"] if p.get("grasp") is not None]
-    row["executed"] = len(executed)
-    row["executed_successes"] = sum(p["outcome"] == "success" for p in executed)
+    done = [p for p in report["picks"] if executed(p)]
+    row["executed"] = len(done)
+    row["executed_successes"] = sum(p["outcome"] == "success" for p in done)
     return row
 
 

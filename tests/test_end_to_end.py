@@ -11,6 +11,7 @@ import pytest
 
 from binpick.config import load_config
 from binpick.runner import REPORT_KEYS, run_episode
+from binpick.schema import executed as is_executed
 
 # Budgets far above this proposer's compute, so even a loaded CI machine never overruns them and the
 # cell clock, hence MPPH, is exactly reproducible.
@@ -117,7 +118,7 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
 
     overrides = [*SMALL, "perception.reperceive.enabled=true"]
     report = run_episode(load_config(overrides=overrides), tmp_path, record=True)
-    executed = [p for p in report["picks"] if p["grasp"] is not None]
+    executed = [p for p in report["picks"] if is_executed(p)]
     assert executed and report["successes"] >= 1
     for pick in executed:
         assert len(pick["looks"]) == 1

@@ -58,8 +58,9 @@ class Cell:
         self.cfg = cfg
         self.proposer = proposer
         self.perception_budget_s = perception_budget_s(cfg)
-        self.observers = Observers(observers)
         self.wc = Workcell(cfg, gui=gui)
+        self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
+        self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
         r = cfg.robot
         self.limits = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
@@ -70,8 +71,7 @@ class Cell:
         self.executor = Executor(self.wc, self.clock)
         self.planner = Planner(self.wc)
         self.looks = Looks(self)
-        self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
-        if self.observers.all:
+        if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
             self._tick()
 
@@ -133,7 +133,6 @@ class Cell:
         ev.end_s = self.clock.now_s
         if ev.outcome == "failure" and target is not None and ev.executed:
             self.planner.remember_failure(target.body, ev.grasp["position_m"])
-        self.metrics.add(ev)
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 

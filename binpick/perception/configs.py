@@ -12,6 +12,9 @@ from pydantic import Field, model_validator
 
 from binpick.strict import Strict
 
+MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
+Modality = Literal[MODALITIES]
+
 
 class ReperceiveConfig(Strict):
     """A second look from the wrist camera on the way down, to refine the chosen grasp."""
@@ -76,7 +79,7 @@ class GraspVDNConfig(ProposerConfig):
     module: ClassVar[str] = "binpick.perception.graspvdn.proposer"  # torch loads only when it is used
 
     proposer: Literal["graspvdn"] = "graspvdn"
-    modality: Literal["rgb", "depth", "rgbd"] = Field("rgbd", description="GraspVDN input; picks the shipped weights.")
+    modality: Modality = Field("rgbd", description="GraspVDN input; picks the shipped weights.")
     checkpoint: str | None = Field(None, description="GraspVDN weights of your own instead of the shipped ones.")
     width: Literal["paper", "depth"] = Field(
         "depth",

@@ -13,12 +13,20 @@ from binpick.errors import BinpickError
 from binpick.geometry import snap
 
 
+def urdf_origin(el) -> tuple[list[float], list[float]]:
+    """A URDF <origin> element's xyz and rpy; absent, the identity."""
+    if el is None:
+        return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    xyz = [float(x) for x in el.get("xyz", "0 0 0").split()]
+    rpy = [float(x) for x in el.get("rpy", "0 0 0").split()]
+    return xyz, rpy
+
+
 def _origin(el) -> np.ndarray:
     T = np.eye(4)
     if el is None:
         return T
-    xyz = [float(x) for x in el.get("xyz", "0 0 0").split()]
-    rpy = [float(x) for x in el.get("rpy", "0 0 0").split()]
+    xyz, rpy = urdf_origin(el)
     T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
     T[:3, 3] = xyz
     return T

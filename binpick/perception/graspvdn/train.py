@@ -15,6 +15,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.errors import BinpickError
+from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import VectorLabel, compose, random_affine, resize_matrix, targets
@@ -144,7 +145,7 @@ def init_from(model: GraspVDN, path: Path) -> None:
     fits is copied, and the first convolution keeps the input channels the two modalities share."""
     ck = checkpoint.read(path)
     src_mod = ck["model_config"].get("modality")
-    if src_mod not in ("rgb", "depth", "rgbd"):
+    if src_mod not in MODALITIES:
         raise BinpickError(f"checkpoint {path} has no valid model_config.modality")
     channels = {"rgb": [0, 1, 2], "depth": [3], "rgbd": [0, 1, 2, 3]}
     own = model.state_dict()
