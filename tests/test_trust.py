@@ -191,6 +191,7 @@ def test_a_report_that_cannot_be_written_falls_back(tmp_path, monkeypatch):
     blocked.mkdir()  # a directory where the file should go: the write fails
     where, problem = files.save_report(blocked, {"a": 1})
     assert problem and where.parent == tmp_path and json.loads(where.read_text()) == {"a": 1}
+    where.unlink()  # a stand-in payload, not a report: the suite's schema check would refuse it
 
 
 # ---- the output directory --------------------------------------------------------------------------
