@@ -346,7 +346,7 @@ def test_a_corrupt_cache_entry_is_recomputed(tmp_path, monkeypatch, corruption):
     entry.write_bytes(corruption)
     again = objects.convex_parts(mesh, "l-shape")
     assert len(again) == len(parts) and all(np.array_equal(x, y) for x, y in zip(parts, again))
-    assert objects._read_parts(entry) is not None  # rewritten
+    assert objects.read_cached_parts(entry) is not None  # rewritten
 
 
 def test_cache_writes_use_per_process_temporary_names(tmp_path, monkeypatch):

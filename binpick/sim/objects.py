@@ -123,7 +123,7 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}|snapped".encode()
     digest = hashlib.sha1(params + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
     cached = cache_dir() / "vhacd" / f"{digest}.npz"
-    parts = _read_parts(cached)
+    parts = read_cached_parts(cached)
     if parts is not None:
         return parts
     import vhacdx
@@ -142,7 +142,7 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     return parts
 
 
-def _read_parts(path: Path) -> list[np.ndarray] | None:
+def read_cached_parts(path: Path) -> list[np.ndarray] | None:
     """Cached convex parts, or None when the entry is missing or does not read back (then it is recomputed)."""
     if not path.is_file():
         return None

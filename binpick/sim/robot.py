@@ -54,9 +54,9 @@ class Panda:
             self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
         )
         c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
-        self._init_state(cfg.home_q, cfg.gripper.max_width_m)
+        self.reset_state(cfg.home_q, cfg.gripper.max_width_m)
 
-    def _init_state(self, q, width_m: float) -> None:
+    def reset_state(self, q, width_m: float) -> None:
         """Place the arm at its start configuration before the episode begins (the only reset)."""
         c = self.world.client
         for j, qj in zip(self.arm, q):

@@ -160,7 +160,7 @@ class Workcell:
 
     def reset_arm(self, q, width_m: float | None = None) -> None:
         """Put the arm at q with no motion: dataset generation and benchmarks only, never in a run."""
-        self.robot._init_state(q, self.cfg.robot.gripper.max_width_m if width_m is None else width_m)
+        self.robot.reset_state(q, self.cfg.robot.gripper.max_width_m if width_m is None else width_m)
 
     # ---- judging (ground truth: for outcomes and bookkeeping, never for the cell's decisions) ----------
     def in_source(self) -> list[SceneObject]:
