@@ -63,5 +63,5 @@ def blueprint(points: list, looks: bool = False, maps: bool = False):
     import rerun.blueprint as rrb
 
     # Opened from a file, the viewer shows the whole episode, the plots complete; play replays it.
-    time = rrb.TimePanel(timeline="sim_time", play_state="following")
+    time = rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed")
     return rrb.Blueprint(views(points, looks, maps), time, collapse_panels=True)

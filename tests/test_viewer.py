@@ -38,14 +38,16 @@ def _pixels(img: np.ndarray, rgb, tol: int = 40) -> int:
 
 
 def _looks_right(img: np.ndarray) -> dict:
-    w = img.shape[1]
-    cell, side = img[:, : int(0.58 * w)], img[:, int(0.62 * w) :]
+    """The default layout: the 3D cell on the left three fifths; on the right, camera views on top, the
+    two plots in the middle band, the pick log below."""
+    h, w = img.shape[:2]
+    cell, plots = img[:, : int(0.58 * w)], img[int(0.42 * h) : int(0.64 * h), int(0.62 * w) :]
     rgb = {k: [round(255 * c) for c in v[:3]] for k, v in TOTE_RGBA.items()}
     return {
         "source tote in 3D": _pixels(cell, rgb["source"]) > 500,
         "destination tote in 3D": _pixels(cell, rgb["destination"]) > 300,
-        "MPPH series": _pixels(side, MPPH_RGB) > 10,
-        "success-rate series": _pixels(side, SUCCESS_RGB) > 5,
+        "MPPH series": _pixels(plots, MPPH_RGB) > 40,
+        "success-rate series": _pixels(plots, SUCCESS_RGB) > 40,
     }
 
 
