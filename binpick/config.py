@@ -128,6 +128,29 @@ class SceneConfig(Strict):
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
 
 
+class RecoveryConfig(Strict):
+    """What the cell does when a look finds nothing it can pick, as real cells do, rung by rung."""
+
+    enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
+    rungs: list[Literal["fallback", "closer_look", "disturb"]] = Field(
+        ["fallback", "closer_look", "disturb"],
+        description="In order: fallback = the fallback proposers on the same image; closer_look = look again "
+        "from closer over each quarter of the tote; disturb = push the highest point of the pile with the "
+        "closed fingers, then look again.",
+    )
+    close_height_m: float = Field(
+        0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
+    )
+    push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
+    max_passes: int = Field(
+        4, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
+    )
+    moved_m: float = Field(0.005, gt=0, description="Height change of a 3 mm cell that counts as movement.")
+    moved_area_m2: float = Field(
+        4e-4, gt=0, description="Area that must change height for a push to count as having moved the pile."
+    )
+
+
 class ComputeConfig(Strict):
     """How measured compute (perception, planning) is charged to the cell clock."""
 
@@ -204,6 +227,7 @@ class Config(Strict):
     compute: ComputeConfig = ComputeConfig()
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()
+    recovery: RecoveryConfig = RecoveryConfig()
 
 
 def _format_error(err: ValidationError, source: str) -> str:

@@ -6,7 +6,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from binpick.events import EpisodeStarted, PickDone
+from binpick.events import EpisodeStarted, PickDone, RecoveryDone
 from binpick.metrics import PHASES, EpisodeMetrics
 
 
@@ -31,6 +31,8 @@ class LiveProgress:
         if isinstance(event, EpisodeStarted):
             self.progress.start()
             self.task = self.progress.add_task("episode", total=len(event.scene.objects), stats="starting")
+        elif isinstance(event, RecoveryDone) and self.task is not None:
+            self.progress.update(self.task, stats=f"recovering: {event.recovery.kind}")
         elif isinstance(event, PickDone):
             m, ev = self.metrics, event.event
             m.notify(event)
@@ -58,6 +60,7 @@ def summary_table(report: dict) -> Table:
         ("cell time", f"{report['sim_time_s']:.1f} s  (mean cycle {report['mean_cycle_s']:.2f} s)"),
         ("wall time", f"{report['wall_time_s']:.1f} s"),
         ("stopped because", report["stop_reason"]),
+        ("looks that found nothing", str(report.get("empty_looks", 0))),
     ]
     if report.get("compute_overrun_s"):
         rows.append(
@@ -74,6 +77,14 @@ def summary_table(report: dict) -> Table:
     for reason, n in report["failures"].items():
         if n:
             rows.append((f"  failed: {reason}", str(n)))
+    for kind, r in report.get("recoveries", {}).items():
+        if r["count"]:
+            rows.append(
+                (
+                    f"  recovery: {kind}",
+                    f"{r['count']} ({r['time_s']:.1f} s), {r['delivered']}/{r['picks']} picks from it",
+                )
+            )
     for k, v in rows:
         t.add_row(k, v)
     return t

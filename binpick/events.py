@@ -54,6 +54,12 @@ class PickDone:
     event: object  # metrics.PickEvent
 
 
+@dataclass
+class RecoveryDone:
+    time_s: float
+    recovery: object  # metrics.Recovery
+
+
 class Observer(Protocol):
     def notify(self, event) -> None: ...
 

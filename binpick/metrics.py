@@ -8,9 +8,10 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 
-from binpick.events import PickDone
+from binpick.events import PickDone, RecoveryDone
 
-PHASES = ("perception", "planning", "motion", "gripper", "wait")
+PHASES = ("perception", "planning", "motion", "gripper", "wait", "recovery")
+RECOVERIES = ("fallback", "closer_look", "disturb")
 REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destination", "collision")
 OUTCOMES = ("success", "failure")
 
@@ -40,6 +41,7 @@ class PickEvent:
     refined: bool = False  # an extra look changed the grasp
     moved_mm: float | None = None  # how far the looks moved the grasp point, first plan to final
     moved_deg: float | None = None  # and turned its opening direction
+    from_recovery: str | None = None  # the recovery rung that found this pick's grasp
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:
@@ -72,6 +74,46 @@ class PickEvent:
         return d
 
 
+@dataclass
+class Recovery:
+    """One rung of the recovery ladder, physically executed and on the cell clock: after a look that found
+    nothing to pick, another proposer on the same image, closer looks, or a push that disturbs the pile."""
+
+    index: int
+    kind: str  # one of RECOVERIES
+    reason: str  # why the ladder ran: the look's failure, "no_grasp" or "unreachable"
+    start_s: float
+    end_s: float
+    phases_s: dict[str, float] = field(default_factory=dict)
+    found: bool = False  # the rung found a grasp to pick
+    moved: bool | None = None  # disturb: the pile looked different afterwards
+    next_pick: str | None = None  # outcome of the pick that came from this rung, if one did
+    detail: str | None = None
+    perception_measured_s: float = 0.0
+    planning_measured_s: float = 0.0
+    overrun_s: float = 0.0
+    tracking_error_rad: float = 0.0
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["duration_s"] = round(self.duration_s, 4)
+        d["phases_s"] = {k: round(v, 4) for k, v in self.phases_s.items()}
+        for k in (
+            "start_s",
+            "end_s",
+            "perception_measured_s",
+            "planning_measured_s",
+            "overrun_s",
+            "tracking_error_rad",
+        ):
+            d[k] = round(d[k], 4)
+        return d
+
+
 def mpph(successes: int, cell_time_s: float) -> float:
     """Mean picks per hour: successful picks per hour of simulated cell time."""
     return 3600.0 * successes / cell_time_s if cell_time_s > 0 else 0.0
@@ -81,18 +123,26 @@ def mpph(successes: int, cell_time_s: float) -> float:
 class EpisodeMetrics:
     objects: int
     events: list[PickEvent] = field(default_factory=list)
+    recoveries: list[Recovery] = field(default_factory=list)
 
     def add(self, event: PickEvent) -> None:
         self.events.append(event)
 
     def notify(self, event) -> None:
-        """As an observer of the cell: every finished pick is tallied."""
+        """As an observer of the cell: every finished pick and recovery is tallied."""
         if isinstance(event, PickDone):
             self.add(event.event)
+        elif isinstance(event, RecoveryDone):
+            self.recoveries.append(event.recovery)
 
     @property
     def attempts(self) -> int:
-        return len(self.events)
+        """Executed grasps: the fingers closed in the bin. Looks that found nothing are not attempts."""
+        return sum(e.executed for e in self.events)
+
+    @property
+    def empty_looks(self) -> int:
+        return sum(not e.executed for e in self.events)
 
     @property
     def successes(self) -> int:
@@ -104,7 +154,8 @@ class EpisodeMetrics:
 
     @property
     def cell_time_s(self) -> float:
-        return sum(e.cycle_s for e in self.events)
+        """Every cycle and every recovery action: the time a real cell pays."""
+        return sum(e.cycle_s for e in self.events) + sum(r.duration_s for r in self.recoveries)
 
     @property
     def mpph(self) -> float:
@@ -114,7 +165,22 @@ class EpisodeMetrics:
         total = Counter()
         for e in self.events:
             total.update(e.phases_s)
+        total["recovery"] += sum(r.duration_s for r in self.recoveries)
         return {k: round(total.get(k, 0.0), 4) for k in PHASES}
+
+    def recovery_summary(self) -> dict:
+        """Counts by kind, the picks that came from each kind and how many succeeded, and the time they took."""
+        out = {}
+        for kind in RECOVERIES:
+            rs = [r for r in self.recoveries if r.kind == kind]
+            out[kind] = {
+                "count": len(rs),
+                "found": sum(r.found for r in rs),
+                "picks": sum(r.next_pick is not None for r in rs),
+                "delivered": sum(r.next_pick == "success" for r in rs),
+                "time_s": round(sum(r.duration_s for r in rs), 4),
+            }
+        return out
 
     def failures(self) -> dict[str, int]:
         counts = Counter(e.reason for e in self.events if e.outcome == "failure")
@@ -135,4 +201,6 @@ class EpisodeMetrics:
             "failures": self.failures(),
             "cycle_breakdown_s": self.breakdown(),
             "mean_cycle_s": round(self.cell_time_s / self.attempts, 4) if self.attempts else 0.0,
+            "empty_looks": self.empty_looks,
+            "recoveries": self.recovery_summary(),
         }

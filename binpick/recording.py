@@ -5,7 +5,7 @@ Recording layout (timeline `sim_time`, the cell clock):
   world/camera (+ /image, /depth, /grasps)                 each capture, with a Pinhole
   world/look (+ /image, /depth, /grasps)                   each extra look on the way down
   world/grasp, world/grasp_before                          the chosen grasp in 3D; before a look refined it
-  picks                                                    one TextLog per attempt
+  picks                                                    one TextLog per attempt and per recovery action
   metrics/mpph, metrics/success_rate                       series after each attempt
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from binpick import blueprint
 from binpick.blueprint import MPPH_RGB, SUCCESS_RGB
-from binpick.events import EpisodeStarted, Looked, Perceived, PickDone, StateTick
+from binpick.events import EpisodeStarted, Looked, Perceived, PickDone, RecoveryDone, StateTick
 from binpick.hand import FRANKA_HAND, HandGeometry
 from binpick.metrics import EpisodeMetrics
 from binpick.planning.kinematics import urdf_origin
@@ -134,6 +134,13 @@ class RerunRecorder:
                 self._log_grasp("world/grasp", event.after, [255, 220, 0])
             case PickDone():
                 self._log_pick(event.event)
+            case RecoveryDone():
+                r = event.recovery
+                what = "found a grasp" if r.found else "moved the pile" if r.moved else "found nothing"
+                text = f"recovery {r.index}: {r.kind} after {r.reason}, {what}, {r.duration_s:.2f} s"
+                if r.detail:
+                    text += f" ({r.detail})"
+                self.rec.log("picks", self.rr.TextLog(text, level="RECOVERY"))
             case EpisodeStarted():
                 self._setup(event.scene)
 

@@ -22,7 +22,7 @@ from binpick.sweep import load_rows
 
 MAX_FAILED_LISTED = 200
 TITLES = {
-    "mpph_success": "MPPH and success rate",
+    "mpph_success": "MPPH, success per attempt and clearance",
     "cycle_breakdown": "Cycle-time breakdown",
     "failures": "Failure reasons",
     "ideal": "MPPH against the ideal-cycle limit",
@@ -82,13 +82,16 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     def err(key):
         return [0 if math.isnan(aggs[n][key]["ci95"]) else aggs[n][key]["ci95"] for n in names]
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(14, 3.6))
     a.bar(x, [aggs[n]["mpph"]["mean"] for n in names], yerr=err("mpph"), capsize=4, color="#4c72b0")
     a.set_title("MPPH (mean, 95% CI)")
     b.bar(x, [aggs[n]["success_rate"]["mean"] for n in names], yerr=err("success_rate"), capsize=4, color="#55a868")
-    b.set_title("Success rate (mean, 95% CI)")
-    b.set_ylim(0, 1.05)
-    for ax in (a, b):
+    b.set_title("Success per attempt (mean, 95% CI)")
+    c.bar(x, [aggs[n]["clearance"]["mean"] for n in names], yerr=err("clearance"), capsize=4, color="#c44e52")
+    c.set_title("Clearance (mean, 95% CI)")
+    for ax in (b, c):
+        ax.set_ylim(0, 1.05)
+    for ax in (a, b, c):
         ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
     figs["mpph_success"] = fig
 

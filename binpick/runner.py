@@ -61,7 +61,7 @@ def build_report(
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
     ideal = cell.ideal_cycle_s()
-    overrun = sum(e.overrun_s for e in m.events)
+    overrun = sum(e.overrun_s for e in m.events) + sum(r.overrun_s for r in m.recoveries)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,
         ideal_cycle_s=None if math.isnan(ideal) else round(ideal, 4),
@@ -74,11 +74,12 @@ def build_report(
         error=error,
         recording=str(recording) if recording else None,
         compute_clock=cfg.compute.clock,
-        perception_measured_s=round(sum(e.perception_measured_s for e in m.events), 4),
-        planning_measured_s=round(sum(e.planning_measured_s for e in m.events), 4),
+        perception_measured_s=round(sum(e.perception_measured_s for e in [*m.events, *m.recoveries]), 4),
+        planning_measured_s=round(sum(e.planning_measured_s for e in [*m.events, *m.recoveries]), 4),
         compute_overrun_s=round(overrun, 4),
         mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
         picks=[e.to_dict() for e in m.events],
+        recovery_actions=[r.to_dict() for r in m.recoveries],
         config=cfg.model_dump(mode="json"),
     )
     return EpisodeReport(**report).to_json()

@@ -13,11 +13,11 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from binpick.metrics import OUTCOMES, PHASES, REASONS
+from binpick.metrics import OUTCOMES, PHASES, REASONS, RECOVERIES
 
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "report.schema.json"
 STOP_REASONS = (
-    "source_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable",
+    "source_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable", "stuck",
     "interrupted", "terminated", "error",
 )  # fmt: skip
 
@@ -83,6 +83,7 @@ class Pick(Record):
     refined: bool
     moved_mm: float | None
     moved_deg: float | None
+    from_recovery: Literal[RECOVERIES] | None = Field(None, description="The recovery rung that found this grasp.")
     cycle_s: float
 
     @property
@@ -95,13 +96,41 @@ def executed(pick: dict) -> bool:
     return pick.get("grasp") is not None
 
 
+class RecoveryAction(Record):
+    """One rung of the recovery ladder, executed after a look that found nothing to pick."""
+
+    index: int = Field(ge=0)
+    kind: Literal[RECOVERIES]
+    reason: Reason = Field(description="What the look that started the ladder found: no_grasp or unreachable.")
+    start_s: float
+    end_s: float
+    duration_s: float = Field(ge=0)
+    phases_s: dict[str, float]
+    found: bool = Field(description="The rung found a grasp to pick.")
+    moved: bool | None = Field(description="disturb: the pile looked different afterwards.")
+    next_pick: Outcome | None = Field(description="Outcome of the pick whose grasp this rung found.")
+    detail: str | None
+    perception_measured_s: float = Field(ge=0)
+    planning_measured_s: float = Field(ge=0)
+    overrun_s: float = Field(ge=0)
+    tracking_error_rad: float = Field(ge=0)
+
+
+class RecoveryTally(Record):
+    count: int = Field(ge=0)
+    found: int = Field(ge=0, description="Actions that found a grasp.")
+    picks: int = Field(ge=0, description="Picks whose grasp came from this kind.")
+    delivered: int = Field(ge=0, description="Of those, the ones that delivered their object.")
+    time_s: float = Field(ge=0)
+
+
 class EpisodeReport(Record):
     """report.json: one episode. Success rate, MPPH and clearance always come together."""
 
     objects: int = Field(ge=0)
-    attempts: int = Field(ge=0)
+    attempts: int = Field(ge=0, description="Executed grasps: the fingers closed in the bin.")
     successes: int = Field(ge=0)
-    success_rate: float = Field(ge=0, le=1)
+    success_rate: float = Field(ge=0, le=1, description="Successes per attempt (executed grasp).")
     clearance: float = Field(ge=0, le=1, description="Share of the spawned objects in the destination tote.")
     mpph: float = Field(ge=0, description="Successful picks per hour of cell time.")
     ideal_mpph: float | None = Field(description="3600 / the ideal cycle; null when no ideal grasp was reachable.")
@@ -117,6 +146,9 @@ class EpisodeReport(Record):
     dropped: int = Field(ge=0)
     remaining: int = Field(ge=0)
     mean_cycle_s: float = Field(ge=0)
+    empty_looks: int = Field(ge=0, description="Looks that found nothing to pick: not attempts; their time counts.")
+    recoveries: dict[Literal[RECOVERIES], RecoveryTally]
+    recovery_actions: list[RecoveryAction]
     ideal_cycle_s: float | None
     sim_per_wall: float | None
     object_set: str

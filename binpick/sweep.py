@@ -25,8 +25,9 @@ from binpick.errors import BinpickError
 EPISODES = "episodes.jsonl"
 SPEC = "sweep.json"
 PROTOCOLS = {
-    # The VGN / GIGA clutter-removal protocol: rounds of 5 objects, a round ends after 2 failures in a row.
-    "pile5": ["scene.objects=5", "episode.max_consecutive_failures=2"],
+    # The VGN / GIGA clutter-removal protocol: rounds of 5 objects, a round ends after 2 failures in a row or
+    # at the first look that finds no grasp (no recovery), as those papers count it.
+    "pile5": ["scene.objects=5", "episode.max_consecutive_failures=2", "recovery.enabled=false"],
 }
 ROW_KEYS = (
     "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph",

@@ -39,8 +39,9 @@ def test_small_episode_picks_and_reports(small_run):
     on_disk = json.loads((out / "report.json").read_text())
     assert on_disk["successes"] == report["successes"]
     assert set(report["cycle_breakdown_s"]) >= {"perception", "planning", "motion", "gripper"}
-    assert len(report["picks"]) == report["attempts"]
-    assert report["sim_time_s"] == pytest.approx(sum(p["cycle_s"] for p in report["picks"]), abs=1e-3)
+    assert len(report["picks"]) == report["attempts"] + report["empty_looks"]
+    paid = sum(p["cycle_s"] for p in report["picks"]) + sum(r["duration_s"] for r in report["recovery_actions"])
+    assert report["sim_time_s"] == pytest.approx(paid, abs=1e-3)
     assert report["ideal_mpph"] > report["mpph"] > 0
     for pick in report["picks"]:
         assert pick["outcome"] in ("success", "failure")

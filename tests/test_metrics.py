@@ -2,9 +2,11 @@ import pytest
 
 from binpick.metrics import EpisodeMetrics, PickEvent, mpph
 
+GRASP = {"position_m": [0.5, 0.0, 0.05]}
 
-def _event(i, outcome, reason, start, end, **phases):
-    return PickEvent(i, outcome, reason, start, end, phases_s=phases)
+
+def _event(i, outcome, reason, start, end, grasp=GRASP, **phases):
+    return PickEvent(i, outcome, reason, start, end, phases_s=phases, grasp=grasp)
 
 
 def test_mpph_is_successes_per_hour_of_cell_time():
@@ -27,6 +29,23 @@ def test_summary_arithmetic():
     assert s["cycle_breakdown_s"]["motion"] == pytest.approx(10.0)
     assert s["cycle_breakdown_s"]["wait"] == pytest.approx(0.5)
     assert s["failures"]["slipped"] == 1 and sum(s["failures"].values()) == 1
+
+
+def test_empty_looks_are_not_attempts_and_recoveries_cost_cell_time():
+    from binpick.metrics import Recovery
+
+    m = EpisodeMetrics(objects=3)
+    m.add(_event(0, "success", None, 0.0, 5.0, motion=5.0))
+    m.add(_event(1, "failure", "no_grasp", 5.0, 5.5, grasp=None, perception=0.5))  # a look that found nothing
+    m.recoveries.append(Recovery(0, "closer_look", "no_grasp", 5.5, 7.5, found=True, next_pick="success"))
+    m.add(_event(2, "success", None, 7.5, 12.0, motion=4.5))
+    s = m.summary(delivered=2, dropped=0, remaining=1)
+    assert s["attempts"] == 2 and s["empty_looks"] == 1 and s["success_rate"] == 1.0
+    assert s["sim_time_s"] == pytest.approx(12.0)  # the look and the recovery are paid for
+    assert s["mpph"] == pytest.approx(3600 * 2 / 12.0, abs=0.01)
+    assert s["cycle_breakdown_s"]["recovery"] == pytest.approx(2.0)
+    assert s["recoveries"]["closer_look"] == {"count": 1, "found": 1, "picks": 1, "delivered": 1, "time_s": 2.0}
+    assert s["recoveries"]["disturb"]["count"] == 0
 
 
 def test_unknown_reason_is_rejected():

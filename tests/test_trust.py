@@ -115,7 +115,7 @@ def test_sigterm_mid_run_saves_the_report_and_a_valid_recording(tmp_path):
     assert proc.returncode == 143, err
     report = json.loads((out / "report.json").read_text())
     assert report["stop_reason"] == "terminated"
-    assert report["attempts"] == len(report["picks"])
+    assert report["attempts"] + report["empty_looks"] == len(report["picks"])
     assert not (out / files.LOCK).exists()
     if RERUN.is_file():
         verify = subprocess.run([str(RERUN), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)

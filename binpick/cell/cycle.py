@@ -5,7 +5,6 @@ destination tote.
 
 from __future__ import annotations
 
-from binpick.events import Perceived
 from binpick.metrics import PickEvent
 from binpick.perception.refine import change
 
@@ -38,21 +37,30 @@ def attempt(cell) -> PickEvent:
     """One attempt of the pick cycle, recorded in the returned event."""
     wc, ex, clock = cell.wc, cell.executor, cell.clock
     t0 = clock.now_s
-    ev = PickEvent(cell.metrics.attempts, "failure", "no_grasp", t0, t0)
+    ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0)
     with clock.attempt(ev):
         ev.pile = len(wc.in_source())
         with clock.phase("perception"):
             frame = ex.capture()
             proposal = cell.perceive(frame)
+        cell.last_frame = frame
         ev.candidates = len(proposal.grasps)
         with clock.phase("planning"):
             chosen, reason = cell.plan_pick(proposal.grasps)
-        cell.observers.notify(
-            Perceived(clock.now_s, frame, proposal.grasps, chosen.grasp if chosen else None, proposal.maps)
-        )
+        cell.notify_perceived(frame, proposal, chosen)
         if chosen is None:
             ev.reason = reason
             return cell.finish(ev)
+        return _execute(cell, ev, chosen)
+
+
+def attempt_from(cell, chosen, recovery) -> PickEvent:
+    """A pick whose grasp a recovery rung found: perceiving and planning were that rung's time."""
+    clock = cell.clock
+    t0 = clock.now_s
+    ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
+    ev.pile = len(cell.wc.in_source())
+    with clock.attempt(ev):
         return _execute(cell, ev, chosen)
 
 

@@ -18,9 +18,10 @@ from binpick.cell.executor import Executor
 from binpick.cell.ideal import ideal_cycle_s
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
+from binpick.cell.recovery import STUCK, Ladder
 from binpick.config import Config, perception_budget_s
 from binpick.errors import BinpickError
-from binpick.events import EpisodeStarted, Observers, PickDone, StateTick
+from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
 from binpick.perception.grasp import Proposal, as_proposal, rank
@@ -71,6 +72,8 @@ class Cell:
         self.executor = Executor(self.wc, self.clock)
         self.planner = Planner(self.wc)
         self.looks = Looks(self)
+        self.ladder = Ladder(self)
+        self.last_frame = None
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
             self._tick()
@@ -93,21 +96,25 @@ class Cell:
     def request(self, frame, max_grasps: int) -> PerceptionRequest:
         return perception_request(self.wc, frame, max_grasps)
 
-    def propose(self, frame) -> tuple[Proposal, float]:
+    def propose(self, frame, proposer=None) -> tuple[Proposal, float]:
         """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
         req = self.request(frame, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
-        result = as_proposal(self.proposer(req))
+        result = as_proposal((proposer or self.proposer)(req))
         proposal = Proposal(rank(result.grasps), result.maps)
         measured = time.perf_counter() - t0
         self.clock.ledger.perception_measured_s += measured
         return proposal, measured
 
-    def perceive(self, frame) -> Proposal:
+    def perceive(self, frame, proposer=None, budget_s: float | None = None) -> Proposal:
         """Propose with the arm at rest, charging the compute to the clock."""
-        proposal, measured = self.propose(frame)
-        self.executor.charge(measured, self.perception_budget_s)
+        proposal, measured = self.propose(frame, proposer)
+        self.executor.charge(measured, self.perception_budget_s if budget_s is None else budget_s)
         return proposal
+
+    def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
+        grasp = plan.grasp if plan is not None else None
+        self.observers.notify(Perceived(self.clock.now_s, frame, proposal.grasps, grasp, proposal.maps))
 
     def plan_pick(self, grasps):
         t0 = time.perf_counter()
@@ -156,7 +163,9 @@ class Cell:
     def _warm_up(self) -> None:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
-        self.proposer(self.request(self.wc.render(), 1))
+        request = self.request(self.wc.render(), 1)
+        self.proposer(request)
+        self.ladder.warm_up(request)
 
     def run(self, should_stop=None) -> str:
         """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
@@ -170,9 +179,18 @@ class Cell:
             if rule is not None:
                 return rule
             ev = self.attempt()
+            if not ev.executed:
+                found = self.ladder.recover(self.last_frame, ev.reason)
+                if found == STUCK:
+                    return ev.reason if not self.ladder.rungs else "stuck"
+                if found is None:
+                    continue  # the pile was disturbed: look again
+                plan, rung = found
+                ev = cycle.attempt_from(self, plan, rung)
+                rung.next_pick = ev.outcome
             streak = 0 if ev.outcome == "success" else streak + 1
-            if ev.reason in ("no_grasp", "unreachable"):
-                return ev.reason
+            if ev.outcome == "success":
+                self.ladder.delivered()
 
     def close(self) -> None:
         self.wc.close()

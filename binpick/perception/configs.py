@@ -59,6 +59,22 @@ class ProposerConfig(Strict):
 
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
     reperceive: ReperceiveConfig = ReperceiveConfig()
+    fallback: list[str] = Field(
+        default_factory=list,
+        description="Proposers asked in turn, on the same image, when this one finds nothing to pick "
+        "(the recovery ladder's first rung); each with its default options and budget.",
+    )
+
+    @model_validator(mode="after")
+    def _known_fallbacks(self) -> ProposerConfig:
+        for name in self.fallback:
+            if name not in PROPOSER_CONFIGS or name == self.proposer:
+                others = [n for n in PROPOSER_CONFIGS if n != self.proposer]
+                raise ValueError(f"fallback '{name}' is not another proposer; choose from: {', '.join(others)}")
+        return self
+
+    def fallbacks(self) -> list[ProposerConfig]:
+        return [PROPOSER_CONFIGS[name]() for name in self.fallback]
 
     def options(self) -> dict:
         """Keyword arguments for the proposer's factory: its own fields."""
@@ -79,6 +95,10 @@ class GraspVDNConfig(ProposerConfig):
     module: ClassVar[str] = "binpick.perception.graspvdn.proposer"  # torch loads only when it is used
 
     proposer: Literal["graspvdn"] = "graspvdn"
+    fallback: list[str] = Field(
+        default_factory=lambda: ["analytic"],
+        description="Proposers asked in turn, on the same image, when GraspVDN finds nothing to pick.",
+    )
     modality: Modality = Field("rgbd", description="GraspVDN input; picks the shipped weights.")
     checkpoint: str | None = Field(None, description="GraspVDN weights of your own instead of the shipped ones.")
     width: Literal["paper", "depth"] = Field(
@@ -103,5 +123,6 @@ PROPOSER_CONFIGS = {c.model_fields["proposer"].default: c for c in (GraspVDNConf
 
 
 def common_keys() -> set[str]:
-    """The perception keys every proposer takes, with the key that picks the proposer."""
-    return set(ProposerConfig.model_fields) | {"proposer"}
+    """The perception keys every proposer takes with the same default, and the key that picks the proposer."""
+    dumps = [c().model_dump() for c in PROPOSER_CONFIGS.values()]
+    return {k for k in ProposerConfig.model_fields if all(d[k] == dumps[0][k] for d in dumps)} | {"proposer"}

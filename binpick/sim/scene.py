@@ -40,8 +40,31 @@ def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfi
     return o
 
 
-def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator) -> list[SceneObject]:
-    """Spawn `scene.objects` objects above the tote, in batches, and settle them. Seeded by `rng`."""
+def build_pile(
+    world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator, clear_of: tuple[int, ...] = ()
+) -> list[SceneObject]:
+    """Spawn `scene.objects` objects above the tote, in batches, and settle them. Seeded by `rng`.
+
+    The pile is dumped before the arm works the cell: objects pass through the bodies in `clear_of` (the
+    arm at its start pose hangs over the tote's near end) while they fall and settle, and collide with them
+    once the pile is built. Else a tall pile's last objects bounce off the hand and out of the tote.
+    """
+    c = world.client
+    links = [(b, link) for b in clear_of for link in range(-1, c.getNumJoints(b))]
+
+    def pass_through(body: int, enable: int) -> None:
+        for b, link in links:
+            c.setCollisionFilterPair(body, b, -1, link, enable)
+
+    placed: list[SceneObject] = []
+    try:
+        return _drop(world, tote, scene, rng, placed, lambda o: pass_through(o.body, 0))
+    finally:
+        for o in placed:
+            pass_through(o.body, 1)
+
+
+def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_spawn) -> list[SceneObject]:
     catalogue = obj.list_object_set(scene.object_set)
     picks = rng.choice(len(catalogue), size=scene.objects, replace=len(catalogue) < scene.objects)
     specs = [catalogue[i] for i in picks]
@@ -57,7 +80,6 @@ def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Gene
         )
     shapes = {s: obj.prepare_shape(s, scene) for s in unique}  # convex decomposition: after the cheap checks
     pending = list(specs)
-    placed: list[SceneObject] = []
     for _ in range(REDROP_ROUNDS):
         for start in range(0, len(pending), BATCH):
             top = _pile_top(world, tote, placed)
@@ -72,6 +94,7 @@ def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Gene
                 orn = snap(Rotation.random(random_state=rng).as_quat())
                 rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
+                on_spawn(placed[-1])
             world.step(int(0.6 / world.dt))
         world.step(int(scene.settle_s / world.dt))
         outside = [o for o in placed if not tote.contains(world.body_position(o.body), margin_m=SOURCE_SLACK_M)]

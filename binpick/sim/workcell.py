@@ -85,7 +85,9 @@ class Workcell:
                 "lower motion.observe_height_m or move the tote"
             )
         self.check_layout()
-        self.objects: list[SceneObject] = build_pile(self.world, self.source, cfg.scene, scene_rng)
+        self.objects: list[SceneObject] = build_pile(
+            self.world, self.source, cfg.scene, scene_rng, clear_of=(self.robot.body,)
+        )
 
     # ---- poses ---------------------------------------------------------------------------------
     def camera_in_tcp(self) -> np.ndarray:

@@ -1,0 +1,188 @@
+"""The recovery ladder: what the cell does when a look finds nothing it can pick, rung by rung.
+
+1. fallback: the fallback proposers on the same image (no motion; their compute on the clock);
+2. closer_look: look again from `close_height_m` above each quarter of the tote, where the objects are
+   larger in the image, and plan from that view;
+3. disturb: push the top of the pile (from the depth image) with the closed fingers toward the tote's
+   centre, then look again; each pass without a delivered pick pushes somewhere else.
+
+Every rung is executed physically and charged to the cell clock, and decides only from images, joint
+states and the gripper. The cell is stuck when `max_passes` passes in a row deliver nothing, or when no
+rung is left to try (nothing found, and nowhere left to push).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from binpick.events import RecoveryDone
+from binpick.geometry import top_down_camera
+from binpick.metrics import Recovery
+from binpick.perception import pile
+from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
+
+STUCK = "stuck"
+LOOK_AGAIN = "look again"  # a rung changed the pile: the next look sees something new
+PUSH_ABOVE_M = 0.12  # approach and leave the push this far above it
+PUSH_BEHIND_M = 0.05  # start the push this far behind the top of the pile
+PUSH_DEPTH_M = 0.025  # TCP this far below the top of the pile
+FINGERTIP_CLEARANCE_M = 0.015  # TCP above the floor at its lowest
+
+
+class Ladder:
+    def __init__(self, cell):
+        self.cell = cell
+        self.cfg = cell.cfg.recovery
+        rungs = self.cfg.rungs if self.cfg.enabled else []
+        self.rungs = rungs
+        wants_fallback = "fallback" in rungs
+        fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
+        self.fallbacks = [(c.proposer, c.build(), c.budget_s) for c in fallbacks]
+        self.passes = 0  # passes since the last delivered pick
+        self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
+
+    def delivered(self) -> None:
+        self.passes, self.pushed = 0, []
+
+    def warm_up(self, request) -> None:
+        for _, proposer, _ in self.fallbacks:
+            proposer(request)
+
+    def recover(self, frame, reason: str):
+        """One pass: (plan, record) when a rung found a grasp, None when the pile was disturbed (look
+        again), or STUCK."""
+        if not self.rungs:
+            return STUCK
+        self.passes += 1
+        if self.passes > self.cfg.max_passes:
+            return STUCK
+        for kind in self.rungs:
+            found = getattr(self, f"_{kind}")(frame, reason)
+            if found == LOOK_AGAIN:
+                return None
+            if found is not None:
+                return found
+        # A push that moved nothing visible may still have loosened the pile: the next pass pushes elsewhere.
+        return None if self.pushed and self.passes < self.cfg.max_passes else STUCK
+
+    # ---- rungs ----------------------------------------------------------------------------------
+    def _fallback(self, frame, reason):
+        c = self.cell
+        for name, proposer, budget in self.fallbacks:
+            with self._record("fallback", reason, f"proposer {name}") as rec:
+                proposal = c.perceive(frame, proposer, budget)
+                plan, _ = c.plan_pick(proposal.grasps)
+                c.notify_perceived(frame, proposal, plan)
+                rec.found = plan is not None
+            if plan is not None:
+                return plan, rec
+        return None
+
+    def _closer_look(self, frame, reason):
+        c = self.cell
+        wc, ex = c.wc, c.executor
+        hx, hy = wc.source.half_inner / 2
+        for dx, dy in ((-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)):
+            centre = wc.source.center + [dx, dy, 0.0]
+            with self._record("closer_look", reason, f"above {np.round(centre[:2], 3).tolist()}") as rec:
+                q = wc.ik(wc.tcp_for_camera(top_down_camera(centre, self.cfg.close_height_m)), wc.q_observe)
+                if q is None:
+                    rec.detail += ": out of reach"
+                    continue
+                ex.move(q, c.fast)
+                look = ex.capture()
+                proposal = c.perceive(look)
+                plan, _ = c.plan_pick(proposal.grasps)
+                for _, proposer, budget in self.fallbacks if plan is None else []:
+                    proposal = c.perceive(look, proposer, budget)
+                    plan, _ = c.plan_pick(proposal.grasps)
+                    if plan is not None:
+                        break
+                c.notify_perceived(look, proposal, plan)
+                rec.found = plan is not None
+                if plan is None:
+                    ex.move(wc.q_observe, c.fast)
+            if plan is not None:
+                return plan, rec
+        return None
+
+    def _disturb(self, frame, reason):
+        c = self.cell
+        wc, ex = c.wc, c.executor
+        with self._record("disturb", reason, "") as rec:
+            top = pile.highest_point(c.request(frame, 1), avoid=self.pushed)
+            if top is None:
+                rec.detail = "the tote looks empty" if not self.pushed else "nowhere left to push"
+                rec.moved = False
+                return None
+            path = self._push_path(top)
+            if path is None:
+                rec.detail = "push out of reach"
+                rec.moved = False
+            else:
+                rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
+                self.pushed.append(top[:2])
+                ex.grip(0.0)
+                for q, limits in path:
+                    ex.move(q, limits)
+                ex.grip(c.cfg.robot.gripper.max_width_m)
+                ex.move(wc.q_observe, c.fast)
+                after = ex.capture()
+                area = pile.changed_area_m2(c.request(frame, 1), c.request(after, 1), self.cfg.moved_m)
+                rec.moved = area >= self.cfg.moved_area_m2
+                rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
+        return LOOK_AGAIN if rec.moved else None
+
+    def _push_path(self, top: np.ndarray):
+        """Joint targets: above the start, down to it, along the push, and up again; None if unreachable."""
+        c = self.cell
+        wc = c.wc
+        floor = wc.source.center[2]
+        toward = wc.source.center[:2] - top[:2]
+        u = toward / np.linalg.norm(toward) if np.linalg.norm(toward) > 0.03 else np.array([1.0, 0.0])
+        R = top_down_rotation((-u[1], u[0]))  # fingers side by side across the push: a broader pusher
+        if turn_nearer(R, wc.observe_rotation):
+            R = R @ HALF_TURN
+        z = max(top[2] - PUSH_DEPTH_M, floor + FINGERTIP_CLEARANCE_M)
+        start = np.array([*(top[:2] - u * PUSH_BEHIND_M), z])
+        end = np.array([*(start[:2] + u * self.cfg.push_m), z])
+        above = [0.0, 0.0, PUSH_ABOVE_M]
+        poses = [(start + above, c.fast), (start, c.slow), (end, c.slow), (end + above, c.slow)]
+        path, seed = [], wc.q_observe
+        for p, limits in poses:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, p
+            q = wc.ik(T, seed)
+            if q is None:
+                return None
+            path.append((q, limits))
+            seed = q
+        return path
+
+    # ---- bookkeeping -----------------------------------------------------------------------------
+    def _record(self, kind: str, reason: str, detail: str):
+        return _Recording(self.cell, kind, reason, detail)
+
+
+class _Recording:
+    """A recovery action on the clock, billed to the recovery phase and told to the observers."""
+
+    def __init__(self, cell, kind, reason, detail):
+        self.cell = cell
+        t = cell.clock.now_s
+        self.rec = Recovery(len(cell.metrics.recoveries), kind, reason, t, t, detail=detail)
+
+    def __enter__(self) -> Recovery:
+        clock = self.cell.clock
+        self._attempt = clock.attempt(self.rec)
+        self._phase = clock.phase("recovery")
+        self._attempt.__enter__()
+        self._phase.__enter__()
+        return self.rec
+
+    def __exit__(self, *exc):
+        self._phase.__exit__(*exc)
+        self._attempt.__exit__(*exc)
+        self.rec.end_s = self.cell.clock.now_s
+        self.cell.observers.notify(RecoveryDone(self.rec.end_s, self.rec))
+        return False

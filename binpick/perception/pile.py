@@ -1,0 +1,45 @@
+"""What the depth image says about the pile as a whole: its height map, its highest point, and whether it
+changed between two looks. Sensing only: the recovery ladder decides with these, never with the
+simulator's state.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from binpick.perception.analytic import GRID_M, MIN_OBJECT_M, _inner, height_map
+from binpick.perception.grasp import PerceptionRequest
+
+TOP_BAND_M = 0.01  # cells this close below the highest one belong to the top surface
+
+
+def heights(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray]:
+    """Heights over the tote's interior (walls and unseen cells at floor height), and the ROI corner."""
+    hmap, seen, lo = height_map(req)
+    return _inner(hmap, seen, float(req.roi_min[2])), lo
+
+
+def highest_point(req: PerceptionRequest, avoid=(), radius_m: float = 0.05) -> np.ndarray | None:
+    """The top of the pile in the world frame, away from the points in `avoid` (xy), or None where the
+    tote looks empty there."""
+    h, lo = heights(req)
+    x = lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M
+    y = lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
+    for p in avoid:
+        near = (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 < radius_m**2
+        h = np.where(near, req.roi_min[2], h)
+    i, j = np.unravel_index(int(np.argmax(h)), h.shape)
+    if h[i, j] < req.roi_min[2] + MIN_OBJECT_M:
+        return None
+    # The middle of the top surface the highest cell lies on, not one of its corners.
+    _, parts = cv2.connectedComponents((h >= h[i, j] - TOP_BAND_M).astype(np.uint8))
+    ii, jj = np.nonzero(parts == parts[i, j])
+    return np.array([float(np.mean(x[ii])), float(np.mean(y[jj])), float(h[i, j])])
+
+
+def changed_area_m2(before: PerceptionRequest, after: PerceptionRequest, by_m: float) -> float:
+    """Area of the tote whose height changed by more than `by_m` between two looks from the same pose."""
+    a, _ = heights(before)
+    b, _ = heights(after)
+    return float(np.count_nonzero(np.abs(a - b) > by_m)) * GRID_M**2

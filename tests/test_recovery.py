@@ -1,0 +1,63 @@
+"""The recovery ladder's senses (the pile's top and whether it moved, from depth alone) and its place in
+the episode."""
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from binpick.config import CameraConfig, PhysicsConfig, ToteConfig, load_config
+from binpick.perception import pile
+from binpick.perception.grasp import PerceptionRequest
+from binpick.sim import camera
+from binpick.sim.world import World
+
+
+def _view(boxes):
+    """A top-down look into a tote holding boxes given as (x, y, half extents)."""
+    world = World(PhysicsConfig())
+    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
+    c = world.client
+    for x, y, half in boxes:
+        col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half)
+        c.createMultiBody(0, col, vis, basePosition=[x, y, half[2]])
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.5, 0.0, 0.6]
+    frame = camera.render(c, CameraConfig(), T)
+    lo = tote.center - np.append(tote.half_inner, 0)
+    hi = tote.center + np.append(tote.half_inner, 0.15)
+    world.close()
+    return PerceptionRequest(frame, lo, hi, max_width_m=0.08)
+
+
+def test_the_top_of_the_pile_is_found_in_depth_and_others_after_a_push_there():
+    req = _view([(0.45, 0.05, [0.03, 0.03, 0.04]), (0.6, -0.08, [0.02, 0.02, 0.02])])
+    top = pile.highest_point(req)
+    assert top == pytest.approx([0.45, 0.05, 0.08], abs=0.01)
+    second = pile.highest_point(req, avoid=[top[:2]])
+    assert second == pytest.approx([0.6, -0.08, 0.04], abs=0.01)
+    assert pile.highest_point(req, avoid=[top[:2], second[:2]]) is None  # nothing else above the floor
+
+
+def test_a_moved_box_changes_the_pile_and_the_same_view_does_not():
+    before = _view([(0.45, 0.05, [0.03, 0.03, 0.04])])
+    again = _view([(0.45, 0.05, [0.03, 0.03, 0.04])])
+    moved = _view([(0.52, 0.05, [0.03, 0.03, 0.04])])
+    assert pile.changed_area_m2(before, again, 0.005) == 0.0
+    # The box's old and new footprints, 6 x 6 cm each where they do not overlap: about 2 x 42 cm2.
+    assert 50e-4 < pile.changed_area_m2(before, moved, 0.005) < 120e-4
+
+
+def test_without_recovery_an_episode_ends_at_the_first_empty_look_and_with_it_never_there(tmp_path):
+    from binpick.runner import run_episode
+
+    base = ["scene.objects=6", "scene.object_set=procedural", "seed=2", "perception.proposer=analytic"]
+    plain = run_episode(load_config(overrides=[*base, "recovery.enabled=false"]), tmp_path / "plain", record=False)
+    if plain["stop_reason"] != "no_grasp":
+        pytest.skip("this seed's pile does not end at an empty look without recovery")
+    ladder = run_episode(load_config(overrides=base), tmp_path / "ladder", record=True)
+    assert ladder["stop_reason"] in ("source_empty", "stuck", "consecutive_failures")
+    assert sum(r["count"] for r in ladder["recoveries"].values()) >= 1
+    assert ladder["delivered"] >= plain["delivered"]
+    assert ladder["empty_looks"] >= 1 and ladder["stop_reason"] != "no_grasp"
