@@ -80,6 +80,7 @@ def build_report(
         mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
+        objects_left=sorted(o.name for o in cell.in_source()),
         config=cfg.model_dump(mode="json"),
     )
     return EpisodeReport(**report).to_json()

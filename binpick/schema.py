@@ -149,6 +149,7 @@ class EpisodeReport(Record):
     empty_looks: int = Field(ge=0, description="Looks that found nothing to pick: not attempts; their time counts.")
     recoveries: dict[Literal[RECOVERIES], RecoveryTally]
     recovery_actions: list[RecoveryAction]
+    objects_left: list[str] = Field(description="The objects still in the source tote at the end (as judged).")
     ideal_cycle_s: float | None
     sim_per_wall: float | None
     object_set: str

@@ -13,8 +13,8 @@ from binpick.config import load_config
 from binpick.runner import REPORT_KEYS, run_episode
 from binpick.schema import executed as is_executed
 
-# Budgets far above this proposer's compute, so even a loaded CI machine never overruns them and the
-# cell clock, hence MPPH, is exactly reproducible.
+# Budgets far above the proposers' compute, so a loaded CI machine seldom overruns them; overruns are
+# recorded, not charged, so the picks and the cell clock, hence MPPH, repeat exactly either way.
 SMALL = [
     "scene.objects=4",
     "scene.object_set=procedural",
@@ -81,19 +81,18 @@ def test_recording_holds_the_pick_log(small_run):
 
 
 def _comparable(report):
-    skip = {"wall_time_s", "sim_per_wall", "recording", "report_path", "perception_measured_s", "planning_measured_s"}
-    out = {k: v for k, v in report.items() if k not in skip}
-    out["picks"] = [
-        {k: v for k, v in p.items() if k not in ("perception_measured_s", "planning_measured_s")}
-        for p in report["picks"]
-    ]
+    # What the machine's speed may change: wall time and measured compute, hence overruns of the budget.
+    measured = {"perception_measured_s", "planning_measured_s", "overrun_s"}
+    skip = {"wall_time_s", "sim_per_wall", "recording", "report_path", "compute_overrun_s", "mpph_with_overrun"}
+    out = {k: v for k, v in report.items() if k not in skip | measured}
+    for key in ("picks", "recovery_actions"):
+        out[key] = [{k: v for k, v in p.items() if k not in measured} for p in report[key]]
     return out
 
 
 def test_same_seed_same_report(tmp_path, small_run):
     _, first = small_run
     again = run_episode(load_config(overrides=SMALL), tmp_path, record=False)
-    assert first["compute_overrun_s"] == 0 and again["compute_overrun_s"] == 0
     assert _comparable(again) == _comparable(first)
 
 
@@ -132,8 +131,10 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
         assert look["moved_mm"] >= 0 and 0 <= look["moved_deg"] <= 90
         assert pick["refined"] == (look["status"] != "kept")
         assert pick["moved_mm"] == pytest.approx(look["moved_mm"], abs=0.11)
-        # Inference slot + refinement slot on the move, plus the first look's frame latency and slot.
-        assert pick["phases_s"]["perception"] >= 1.0 + 0.05 + 1.0
+        # Inference slot + refinement slot on the move, plus the first look's frame latency and slot (that
+        # look is the recovery action's time when a recovery rung found the grasp).
+        first_look = 0.0 if pick["from_recovery"] else 0.03 + 1.0
+        assert pick["phases_s"]["perception"] >= 1.0 + 0.05 + first_look
     entities = {chunk.entity_path for chunk in RrdReader(report["recording"]).stream()}
     for needed in ("/world/look/image/rgb", "/world/look/image/grasps", "/world/grasp_before", "/world/grasp"):
         assert needed in entities, needed

@@ -109,7 +109,8 @@ def test_sigterm_mid_run_saves_the_report_and_a_valid_recording(tmp_path):
         text=True,
     )
     rrd = out / "run.rrd"
-    _wait_for(lambda: rrd.is_file() and rrd.stat().st_size > 400_000, 150)  # geometry, then some picks
+    _wait_for(lambda: rrd.is_file() and rrd.stat().st_size > 400_000, 150)  # the geometry is written
+    time.sleep(3.0)  # into the episode: the geometry is flushed while the cell is still being built
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err

@@ -37,7 +37,8 @@ class Ladder:
         self.rungs = rungs
         wants_fallback = "fallback" in rungs
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
-        self.fallbacks = [(c.proposer, c.build(), c.budget_s) for c in fallbacks]
+        slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
+        self.fallbacks = [(c.proposer, c.build(), c.budget_s if slot is None else slot) for c in fallbacks]
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
 
