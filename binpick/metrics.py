@@ -16,6 +16,16 @@ REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destinat
 OUTCOMES = ("success", "failure")
 
 
+TIMES = ("start_s", "end_s", "perception_measured_s", "planning_measured_s", "overrun_s", "tracking_error_rad")
+
+
+def _rounded(record) -> dict:
+    """A record as a dict, its times to 0.1 ms."""
+    d = asdict(record)
+    d["phases_s"] = {k: round(v, 4) for k, v in record.phases_s.items()}
+    return d | {k: round(d[k], 4) for k in TIMES}
+
+
 @dataclass
 class PickEvent:
     """One attempt of the pick cycle, from capture to the judgement of where the object came to rest."""
@@ -59,19 +69,7 @@ class PickEvent:
         return self.end_s - self.start_s
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["cycle_s"] = round(self.cycle_s, 4)
-        d["phases_s"] = {k: round(v, 4) for k, v in self.phases_s.items()}
-        for k in (
-            "start_s",
-            "end_s",
-            "perception_measured_s",
-            "planning_measured_s",
-            "overrun_s",
-            "tracking_error_rad",
-        ):
-            d[k] = round(d[k], 4)
-        return d
+        return _rounded(self) | {"cycle_s": round(self.cycle_s, 4)}
 
 
 @dataclass
@@ -99,19 +97,7 @@ class Recovery:
         return self.end_s - self.start_s
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["duration_s"] = round(self.duration_s, 4)
-        d["phases_s"] = {k: round(v, 4) for k, v in self.phases_s.items()}
-        for k in (
-            "start_s",
-            "end_s",
-            "perception_measured_s",
-            "planning_measured_s",
-            "overrun_s",
-            "tracking_error_rad",
-        ):
-            d[k] = round(d[k], 4)
-        return d
+        return _rounded(self) | {"duration_s": round(self.duration_s, 4)}
 
 
 def mpph(successes: int, cell_time_s: float) -> float:

@@ -1,29 +1,11 @@
 import numpy as np
-import pybullet as p
+from _scenes import tote_view
 
-from binpick.config import CameraConfig, PhysicsConfig, ToteConfig
 from binpick.perception.analytic import propose_analytic
-from binpick.perception.grasp import PerceptionRequest
-from binpick.sim import camera
-from binpick.sim.world import World
 
 
 def _scene_with_a_box(half_extents, yaw):
-    world = World(PhysicsConfig())
-    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
-    c = world.client
-    col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half_extents)
-    vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half_extents)
-    orn = p.getQuaternionFromEuler([0, 0, yaw])
-    c.createMultiBody(0, col, vis, basePosition=[0.52, 0.03, half_extents[2]], baseOrientation=orn)
-    T = np.eye(4)
-    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    T[:3, 3] = [0.5, 0.0, 0.6]
-    frame = camera.render(c, CameraConfig(), T)
-    lo = tote.center - np.append(tote.half_inner, 0)
-    hi = tote.center + np.append(tote.half_inner, 0.15)
-    world.close()
-    return PerceptionRequest(frame, lo, hi, max_width_m=0.08)
+    return tote_view([(0.52, 0.03, half_extents, yaw)])
 
 
 def test_grasps_a_lone_box_across_its_short_side():

@@ -1,34 +1,15 @@
 """The recovery ladder's senses (the pile's top and whether it moved, from depth alone) and its place in
 the episode."""
 
-import numpy as np
-import pybullet as p
 import pytest
+from _scenes import tote_view
 
-from binpick.config import CameraConfig, PhysicsConfig, ToteConfig, load_config
+from binpick.config import load_config
 from binpick.perception import pile
-from binpick.perception.grasp import PerceptionRequest
-from binpick.sim import camera
-from binpick.sim.world import World
 
 
 def _view(boxes):
-    """A top-down look into a tote holding boxes given as (x, y, half extents)."""
-    world = World(PhysicsConfig())
-    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
-    c = world.client
-    for x, y, half in boxes:
-        col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
-        vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half)
-        c.createMultiBody(0, col, vis, basePosition=[x, y, half[2]])
-    T = np.eye(4)
-    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    T[:3, 3] = [0.5, 0.0, 0.6]
-    frame = camera.render(c, CameraConfig(), T)
-    lo = tote.center - np.append(tote.half_inner, 0)
-    hi = tote.center + np.append(tote.half_inner, 0.15)
-    world.close()
-    return PerceptionRequest(frame, lo, hi, max_width_m=0.08)
+    return tote_view([(x, y, half, 0.0) for x, y, half in boxes])
 
 
 def test_the_top_of_the_pile_is_found_in_depth_and_others_after_a_push_there():

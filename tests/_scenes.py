@@ -1,0 +1,29 @@
+"""Synthetic looks into a tote for the perception tests: boxes on its floor, seen from the observation pose."""
+
+import numpy as np
+import pybullet as p
+
+from binpick.config import CameraConfig, PhysicsConfig, ToteConfig
+from binpick.perception.grasp import PerceptionRequest
+from binpick.sim import camera
+from binpick.sim.world import World
+
+
+def tote_view(boxes) -> PerceptionRequest:
+    """A top-down look from 0.6 m into a tote holding boxes given as (x, y, half extents, yaw)."""
+    world = World(PhysicsConfig())
+    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
+    c = world.client
+    for x, y, half, yaw in boxes:
+        col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half)
+        orn = p.getQuaternionFromEuler([0, 0, yaw])
+        c.createMultiBody(0, col, vis, basePosition=[x, y, half[2]], baseOrientation=orn)
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.5, 0.0, 0.6]
+    frame = camera.render(c, CameraConfig(), T)
+    lo = tote.center - np.append(tote.half_inner, 0)
+    hi = tote.center + np.append(tote.half_inner, 0.15)
+    world.close()
+    return PerceptionRequest(frame, lo, hi, max_width_m=0.08)
