@@ -16,8 +16,14 @@ def _fits(seed: int) -> None:
         wc.close()
 
 
-@pytest.mark.parametrize("seed", [103, 208, 209, 210, 211, 212, 213, 214])
+@pytest.mark.parametrize("seed", [103, 209])
 def test_thirty_objects_start_for_seeds_that_once_did_not_fit(seed):
+    _fits(seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [208, 210, 211, 212, 213, 214])
+def test_thirty_objects_start_for_more_seeds(seed):
     _fits(seed)
 
 
