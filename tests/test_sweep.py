@@ -111,6 +111,7 @@ def test_a_bad_grid_value_fails_before_any_episode_runs(tmp_path):
     assert not (tmp_path / "s" / "episodes.jsonl").exists()
 
 
+@pytest.mark.slow  # about 2 min: Ray's start-up dominates
 def test_the_ray_backend_runs_the_same_sweep(tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "ray"
