@@ -13,6 +13,8 @@ rung is left to try (nothing found, and nowhere left to push).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 
 from binpick.events import RecoveryDone
@@ -68,16 +70,25 @@ class Ladder:
 
     # ---- rungs ----------------------------------------------------------------------------------
     def _fallback(self, frame, reason):
-        c = self.cell
         for name, proposer, budget in self.fallbacks:
             with self._record("fallback", reason, f"proposer {name}") as rec:
-                proposal = c.perceive(frame, proposer, budget)
-                plan, _ = c.plan_pick(proposal.grasps)
-                c.notify_perceived(frame, proposal, plan)
+                plan = self._plan_from(frame, [(proposer, budget)])
                 rec.found = plan is not None
             if plan is not None:
                 return plan, rec
         return None
+
+    def _plan_from(self, frame, proposers):
+        """Each (proposer, budget) in turn on the frame, until one gives a plan; the plan or None. The last
+        proposal is shown to the observers. A proposer of None is the cell's own, at its own budget."""
+        c = self.cell
+        for proposer, budget in proposers:
+            proposal = c.perceive(frame, proposer, budget)
+            plan, _ = c.plan_pick(proposal.grasps)
+            if plan is not None:
+                break
+        c.notify_perceived(frame, proposal, plan)
+        return plan
 
     def _closer_look(self, frame, reason):
         c = self.cell
@@ -91,15 +102,7 @@ class Ladder:
                     rec.detail += ": out of reach"
                     continue
                 ex.move(q, c.fast)
-                look = ex.capture()
-                proposal = c.perceive(look)
-                plan, _ = c.plan_pick(proposal.grasps)
-                for _, proposer, budget in self.fallbacks if plan is None else []:
-                    proposal = c.perceive(look, proposer, budget)
-                    plan, _ = c.plan_pick(proposal.grasps)
-                    if plan is not None:
-                        break
-                c.notify_perceived(look, proposal, plan)
+                plan = self._plan_from(ex.capture(), [(None, None), *((p, b) for _, p, b in self.fallbacks)])
                 rec.found = plan is not None
                 if plan is None:
                     ex.move(wc.q_observe, c.fast)
@@ -111,7 +114,8 @@ class Ladder:
         c = self.cell
         wc, ex = c.wc, c.executor
         with self._record("disturb", reason, "") as rec:
-            top = pile.highest_point(c.request(frame, 1), avoid=self.pushed)
+            before = c.request(frame, 1)
+            top = pile.highest_point(before, avoid=self.pushed)
             if top is None:
                 rec.detail = "the tote looks empty" if not self.pushed else "nowhere left to push"
                 rec.moved = False
@@ -129,7 +133,7 @@ class Ladder:
                 ex.grip(c.cfg.robot.gripper.max_width_m)
                 ex.move(wc.q_observe, c.fast)
                 after = ex.capture()
-                area = pile.changed_area_m2(c.request(frame, 1), c.request(after, 1), self.cfg.moved_m)
+                area = pile.changed_area_m2(before, c.request(after, 1), self.cfg.moved_m)
                 rec.moved = area >= self.cfg.moved_area_m2
                 rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
         return LOOK_AGAIN if rec.moved else None
@@ -161,29 +165,14 @@ class Ladder:
         return path
 
     # ---- bookkeeping -----------------------------------------------------------------------------
+    @contextmanager
     def _record(self, kind: str, reason: str, detail: str):
-        return _Recording(self.cell, kind, reason, detail)
-
-
-class _Recording:
-    """A recovery action on the clock, billed to the recovery phase and told to the observers."""
-
-    def __init__(self, cell, kind, reason, detail):
-        self.cell = cell
-        t = cell.clock.now_s
-        self.rec = Recovery(len(cell.metrics.recoveries), kind, reason, t, t, detail=detail)
-
-    def __enter__(self) -> Recovery:
+        """A recovery action on the clock, billed to the recovery phase and told to the observers."""
         clock = self.cell.clock
-        self._attempt = clock.attempt(self.rec)
-        self._phase = clock.phase("recovery")
-        self._attempt.__enter__()
-        self._phase.__enter__()
-        return self.rec
-
-    def __exit__(self, *exc):
-        self._phase.__exit__(*exc)
-        self._attempt.__exit__(*exc)
-        self.rec.end_s = self.cell.clock.now_s
-        self.cell.observers.notify(RecoveryDone(self.rec.end_s, self.rec))
-        return False
+        rec = Recovery(len(self.cell.metrics.recoveries), kind, reason, clock.now_s, clock.now_s, detail=detail)
+        try:
+            with clock.attempt(rec), clock.phase("recovery"):
+                yield rec
+        finally:
+            rec.end_s = clock.now_s
+            self.cell.observers.notify(RecoveryDone(rec.end_s, rec))
