@@ -309,7 +309,8 @@ def _evaluate(args) -> int:
     result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data))
     print(
         f"{result['images']} images from {result['scenes']} scenes: accuracy A = {result['accuracy']:.3f} "
-        f"(E < {result['threshold']}), mean E = {result['mean_error']:.3f}, "
+        f"(E < {result['threshold']}), mean E = {result['mean_error']:.3f}, detection recall = {result['recall']:.3f} "
+        f"of {result['labelled_objects']} labelled objects, "
         f"{result['ms_per_image']:.0f} ms per image"
     )
     if args.json:

@@ -16,9 +16,11 @@ from __future__ import annotations
 from contextlib import contextmanager
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from binpick.events import RecoveryDone
 from binpick.geometry import top_down_camera
+from binpick.hand import HandGeometry
 from binpick.metrics import Recovery
 from binpick.perception import pile
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
@@ -29,6 +31,9 @@ PUSH_ABOVE_M = 0.12  # approach and leave the push this far above it
 PUSH_BEHIND_M = 0.05  # start the push this far behind the top of the pile
 PUSH_DEPTH_M = 0.025  # TCP this far below the top of the pile
 FINGERTIP_CLEARANCE_M = 0.015  # TCP above the floor at its lowest
+WALL_CLEARANCE_M = 0.01  # the palm's ends this far inside the walls during a push
+FINGER_WALL_M = 0.02  # the tilted fingertips' centre this far from the wall behind them
+PUSH_TILT_RAD = np.deg2rad(35.0)
 
 
 class Ladder:
@@ -120,7 +125,7 @@ class Ladder:
                 rec.detail = "the tote looks empty" if not self.pushed else "nowhere left to push"
                 rec.moved = False
                 return None
-            path = self._push_path(top)
+            path = self._push_path(top, before)
             if path is None:
                 rec.detail = "push out of reach"
                 rec.moved = False
@@ -138,19 +143,33 @@ class Ladder:
                 rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
         return LOOK_AGAIN if rec.moved else None
 
-    def _push_path(self, top: np.ndarray):
-        """Joint targets: above the start, down to it, along the push, and up again; None if unreachable."""
+    def _push_path(self, top: np.ndarray, request):
+        """Joint targets: above the start, down to it, along the push, and up again; None if unreachable.
+
+        The push runs toward the tote's centre. Where the top lies near a wall there is no room behind it
+        for the hand, so the start moves inward until the palm clears the wall below the rim: the fingers
+        then come down on the object's flank, which knocks an object leaning on the wall flat, before the
+        drag."""
         c = self.cell
         wc = c.wc
         floor = wc.source.center[2]
         toward = wc.source.center[:2] - top[:2]
         u = toward / np.linalg.norm(toward) if np.linalg.norm(toward) > 0.03 else np.array([1.0, 0.0])
-        R = top_down_rotation((-u[1], u[0]))  # fingers side by side across the push: a broader pusher
+        across = np.array([-u[1], u[0]])
+        R = top_down_rotation(across)  # fingers side by side across the push: a broader pusher
         if turn_nearer(R, wc.observe_rotation):
             R = R @ HALF_TURN
-        z = max(top[2] - PUSH_DEPTH_M, floor + FINGERTIP_CLEARANCE_M)
-        start = np.array([*(top[:2] - u * PUSH_BEHIND_M), z])
-        end = np.array([*(start[:2] + u * self.cfg.push_m), z])
+        # Fingertips tilted toward the wall behind the top, the palm leaning back over the pile: the fingers
+        # reach down beside a wall that the level palm would hit below the rim.
+        R = Rotation.from_rotvec(PUSH_TILT_RAD * np.append(across, 0.0)).as_matrix() @ R
+        hand = HandGeometry.of(c.cfg.robot.gripper)
+        reach = np.abs(across) * (hand.palm_size_m[1] / 2 + WALL_CLEARANCE_M) + np.abs(u) * FINGER_WALL_M
+        inner = np.maximum(wc.source.half_inner - reach, 0.0)
+        centre = wc.source.center[:2]
+        start_xy = centre + np.clip(top[:2] - u * PUSH_BEHIND_M - centre, -inner, inner)
+        z = max(pile.height_at(request, start_xy) - PUSH_DEPTH_M, floor + FINGERTIP_CLEARANCE_M)
+        start = np.array([*start_xy, z])
+        end = np.array([*(centre + np.clip(start_xy + u * self.cfg.push_m - centre, -inner, inner)), z])
         above = [0.0, 0.0, PUSH_ABOVE_M]
         poses = [(start + above, c.fast), (start, c.slow), (end, c.slow), (end + above, c.slow)]
         path, seed = [], wc.q_observe

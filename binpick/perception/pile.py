@@ -38,6 +38,15 @@ def highest_point(req: PerceptionRequest, avoid=(), radius_m: float = 0.05) -> n
     return np.array([float(np.mean(x[ii])), float(np.mean(y[jj])), float(h[i, j])])
 
 
+def height_at(req: PerceptionRequest, xy: np.ndarray, radius_m: float = 0.015) -> float:
+    """The highest point of the pile within `radius_m` of a point (world xy)."""
+    h, lo = heights(req)
+    x = lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M
+    y = lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
+    near = (x[:, None] - xy[0]) ** 2 + (y[None, :] - xy[1]) ** 2 <= radius_m**2
+    return float(h[near].max()) if near.any() else float(req.roi_min[2])
+
+
 def changed_area_m2(before: PerceptionRequest, after: PerceptionRequest, by_m: float) -> float:
     """Area of the tote whose height changed by more than `by_m` between two looks from the same pose."""
     a, _ = heights(before)

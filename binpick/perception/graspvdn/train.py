@@ -18,10 +18,19 @@ from binpick.errors import BinpickError
 from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
-from binpick.perception.graspvdn.labels import VectorLabel, compose, random_affine, resize_matrix, targets
+from binpick.perception.graspvdn.labels import (
+    VectorLabel,
+    apply_points,
+    compose,
+    input_to_map,
+    random_affine,
+    resize_matrix,
+    targets,
+)
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
 
 FORMAT = "binpick-graspvdn-1"
+DETECT_RADIUS_PX = 3.0  # on the output map: a peak this close to an object's labelled grasp detects it
 
 
 class TrainConfig(BaseModel):
@@ -91,23 +100,43 @@ def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig, threshold: fl
     """Validation loss at the final epoch's weighting, and accuracy A and mean E (Eq. 17-18)."""
     threshold = threshold or getattr(model, "meta", {}).get("peak_threshold", decode.PEAK_THRESHOLD)
     model.eval()
-    errors, losses = [], []
+    errors, losses, hits = [], [], []
     with torch.no_grad():
         for start in range(0, len(data), cfg.batch_size):
             idx = range(start, min(start + cfg.batch_size, len(data)))
             x, h, s, centres = _batch(data, idx, cfg, None)
             hh, ss = model(x)
             losses.append(float(loss_fn(hh, ss, h, s, cfg.epochs, cfg)) * len(idx))
-            for b in range(len(idx)):
+            for b, i in enumerate(idx):
                 found = decode.peaks(hh[b, 0].numpy(), ss[b].numpy(), threshold)
                 pred = np.array([(p.x, p.y) for p in found]).reshape(-1, 2)
                 errors.append(decode.total_error(centres[b], pred, cfg.model.output_hw))
+                hits += detected(data.labels[i], pred, data.image_hw, cfg)
     model.train()
+    detected_objects, labelled_objects = (sum(v) for v in zip(*hits)) if hits else (0, 0)
     return dict(
         loss=sum(losses) / max(len(data), 1),
         accuracy=decode.accuracy(errors),
         mean_error=float(np.mean(errors)) if errors else float("nan"),
+        recall=detected_objects / labelled_objects if labelled_objects else float("nan"),
+        labelled_objects=labelled_objects,
     )
+
+
+def detected(labels: list[VectorLabel], pred: np.ndarray, image_hw, cfg: TrainConfig) -> list[tuple[int, int]]:
+    """(detected, 1) for each object with a ground-truth grasp in the image: detected when a predicted peak
+    lies within DETECT_RADIUS_PX of one of its labelled grasp centres, on the output map."""
+    if not labels:
+        return []
+    to_map = compose(input_to_map(cfg.model.shrink), resize_matrix(image_hw, cfg.model.input_hw))
+    centres = apply_points(to_map, [(g.u, g.v) for g in labels])
+    bodies = np.array([g.body for g in labels])
+    out = []
+    for body in np.unique(bodies):
+        mine = centres[bodies == body]
+        near = len(pred) and np.linalg.norm(mine[:, None, :] - pred[None, :, :], axis=-1).min() <= DETECT_RADIUS_PX
+        out.append((int(bool(near)), 1))
+    return out
 
 
 def save(path: Path, model, cfg: TrainConfig, **extra) -> None:
@@ -276,6 +305,8 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
         images=len(data),
         accuracy=result["accuracy"],
         mean_error=result["mean_error"],
+        recall=result["recall"],
+        labelled_objects=result["labelled_objects"],
         threshold=decode.ACCURACY_THRESHOLD,
         ms_per_image=1e3 * seconds / max(len(data), 1),
     )
