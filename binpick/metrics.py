@@ -85,7 +85,7 @@ class Recovery:
     phases_s: dict[str, float] = field(default_factory=dict)
     found: bool = False  # the rung found a grasp to pick
     moved: bool | None = None  # disturb: the pile looked different afterwards
-    next_pick: str | None = None  # outcome of the pick that came from this rung, if one did
+    next_pick: str | None = None  # outcome of the pick this rung found, or (a push) the next executed one
     detail: str | None = None
     perception_measured_s: float = 0.0
     planning_measured_s: float = 0.0

@@ -108,7 +108,10 @@ class RecoveryAction(Record):
     phases_s: dict[str, float]
     found: bool = Field(description="The rung found a grasp to pick.")
     moved: bool | None = Field(description="disturb: the pile looked different afterwards.")
-    next_pick: Outcome | None = Field(description="Outcome of the pick whose grasp this rung found.")
+    next_pick: Outcome | None = Field(
+        description="Outcome of the pick whose grasp this rung found; for a push that moved the pile, of the next "
+        "executed pick."
+    )
     detail: str | None
     perception_measured_s: float = Field(ge=0)
     planning_measured_s: float = Field(ge=0)

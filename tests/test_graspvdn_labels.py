@@ -123,3 +123,21 @@ def test_total_error_and_accuracy():
     assert decode.total_error(truth, np.zeros((0, 2)), MAP) == 1.0
     assert decode.total_error(np.zeros((0, 2)), np.zeros((0, 2)), MAP) == 0.0
     assert decode.accuracy([0.0, 0.05, 0.2, 1.0]) == 0.5
+
+
+def test_detection_recall_counts_each_labelled_object_once():
+    from binpick.perception.graspvdn.labels import input_to_map
+    from binpick.perception.graspvdn.train import TrainConfig, detected
+
+    cfg = TrainConfig()
+    hw = (480, 640)
+    to_map = compose(input_to_map(cfg.model.shrink), resize_matrix(hw, cfg.model.input_hw))
+    labels = [
+        VectorLabel(100, 100, 1, 0, 0.9, 7),
+        VectorLabel(110, 100, 1, 0, 0.8, 7),
+        VectorLabel(400, 300, 0, 1, 0.9, 8),
+    ]
+    near_7 = apply_points(to_map, [(112, 101)])
+    assert sorted(detected(labels, near_7, hw, cfg)) == [(0, 1), (1, 1)]
+    assert detected(labels, np.zeros((0, 2)), hw, cfg) == [(0, 1), (0, 1)]
+    assert detected([], near_7, hw, cfg) == []

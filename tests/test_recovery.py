@@ -21,6 +21,12 @@ def test_the_top_of_the_pile_is_found_in_depth_and_others_after_a_push_there():
     assert pile.highest_point(req, avoid=[top[:2], second[:2]]) is None  # nothing else above the floor
 
 
+def test_the_height_at_a_point_is_the_pile_under_it_and_the_floor_beside_it():
+    req = _view([(0.45, 0.05, [0.03, 0.03, 0.04])])
+    assert pile.height_at(req, [0.45, 0.05]) == pytest.approx(0.08, abs=0.01)
+    assert pile.height_at(req, [0.6, -0.1]) == pytest.approx(float(req.roi_min[2]), abs=1e-6)
+
+
 def test_a_moved_box_changes_the_pile_and_the_same_view_does_not():
     before = _view([(0.45, 0.05, [0.03, 0.03, 0.04])])
     again = _view([(0.45, 0.05, [0.03, 0.03, 0.04])])
@@ -42,3 +48,15 @@ def test_without_recovery_an_episode_ends_at_the_first_empty_look_and_with_it_ne
     assert sum(r["count"] for r in ladder["recoveries"].values()) >= 1
     assert ladder["delivered"] >= plain["delivered"]
     assert ladder["empty_looks"] >= 1 and ladder["stop_reason"] != "no_grasp"
+
+
+def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
+    from binpick.cell.recovery import Ladder
+    from binpick.metrics import Recovery
+
+    ladder = Ladder.__new__(Ladder)  # the bookkeeping alone, without a cell
+    push = Recovery(0, "disturb", "no_grasp", 0.0, 1.0, moved=True)
+    ladder.awaiting = push
+    ladder.picked_after_push("success")
+    ladder.picked_after_push("failure")
+    assert push.next_pick == "success" and ladder.awaiting is None

@@ -179,7 +179,9 @@ class Cell:
             if rule is not None:
                 return rule
             ev = self.attempt()
-            if not ev.executed:
+            if ev.executed:
+                self.ladder.picked_after_push(ev.outcome)
+            else:
                 found = self.ladder.recover(self.last_frame, ev.reason)
                 if found == STUCK:
                     return ev.reason if not self.ladder.rungs else "stuck"

@@ -48,6 +48,12 @@ class Ladder:
         self.fallbacks = [(c.proposer, c.build(), c.budget_s if slot is None else slot) for c in fallbacks]
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
+        self.awaiting = None  # a push that moved the pile, until the next executed pick
+
+    def picked_after_push(self, outcome: str) -> None:
+        """The first executed pick after a push that moved the pile is the push's pick."""
+        if self.awaiting is not None:
+            self.awaiting.next_pick, self.awaiting = outcome, None
 
     def delivered(self) -> None:
         self.passes, self.pushed = 0, []
@@ -141,6 +147,8 @@ class Ladder:
                 area = pile.changed_area_m2(before, c.request(after, 1), self.cfg.moved_m)
                 rec.moved = area >= self.cfg.moved_area_m2
                 rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
+        if rec.moved:
+            self.awaiting = rec
         return LOOK_AGAIN if rec.moved else None
 
     def _push_path(self, top: np.ndarray, request):
