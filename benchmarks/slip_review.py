@@ -5,11 +5,10 @@ the grasp from the simulator's state at the moment the fingers closed (ground tr
 
 Causes, first that holds:
 - under a neighbour: another object rested on the grasped one when the fingers closed;
-- shallow: the pads met the object within SHALLOW_M of its top;
-- off the centre of mass: the pads' midpoint was more than OFF_COM_M from the centre of mass, across
-  the fingers;
 - on a thin edge: the fingers closed to under THIN_M;
-- other.
+- off the centre of mass: the pads' midpoint was more than OFF_COM_M from the centre of mass, in plan
+  (the object turns about the closing line: the pads' torsional friction is small);
+- centred: none of these.
 """
 
 from __future__ import annotations
@@ -25,8 +24,7 @@ from binpick.cell.executor import Executor
 from binpick.config import load_config
 from binpick.runner import make_proposer_from
 
-SHALLOW_M = 0.008
-OFF_COM_M = 0.03
+OFF_COM_M = 0.015
 THIN_M = 0.006
 
 
@@ -56,13 +54,11 @@ def snapshot(wc) -> dict | None:
 def cause(s: dict) -> str:
     if s["on_top"]:
         return "under a neighbour"
-    if s["depth_m"] < SHALLOW_M:
-        return "shallow"
-    if s["off_com_m"] > OFF_COM_M:
-        return "off the centre of mass"
     if s["width_m"] < THIN_M:
         return "on a thin edge"
-    return "other"
+    if s["off_com_m"] > OFF_COM_M:
+        return "off the centre of mass"
+    return "centred"
 
 
 def review_seed(seed: int, proposer: str) -> list[dict]:
