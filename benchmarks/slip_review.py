@@ -1,5 +1,6 @@
 """Why picks slip: run default episodes and, for every pick lost during the lift or the transfer, judge
-the grasp from the simulator's state at the moment the fingers closed (ground truth, for judging only).
+the grasp from the simulator's state at the moment the fingers closed (ground truth, for judging only),
+beside the same measures for the picks that were delivered.
 
     python benchmarks/slip_review.py --seeds 300:305 --proposer graspvdn
 
@@ -61,9 +62,10 @@ def cause(s: dict) -> str:
     return "centred"
 
 
-def review_seed(seed: int, proposer: str) -> list[dict]:
-    """The slipped picks of one default episode, each with its judged cause."""
-    cfg = load_config(None, [f"seed={seed}", f"perception.proposer={proposer}"])
+def review_seed(seed: int, proposer: str, overrides=()) -> list[dict]:
+    """Every executed pick of one default episode that held its object when the fingers closed, with the
+    grasp's judged cause (the cause matters for the slipped ones; the rest are the comparison)."""
+    cfg = load_config(None, [f"seed={seed}", f"perception.proposer={proposer}", *overrides])
     cell = Cell(cfg, make_proposer_from(cfg))
     snaps: dict[int, dict | None] = {}  # by the index of the pick being made; the last close wins
     grip = Executor.grip
@@ -83,8 +85,18 @@ def review_seed(seed: int, proposer: str) -> list[dict]:
     rows = []
     for i, ev in enumerate(cell.metrics.events):
         s = snaps.get(i)
-        if ev.reason == "slipped" and s is not None:
-            rows.append(dict(seed=seed, pick=ev.index, detail=ev.detail, cause=cause(s), **s))
+        if ev.executed and s is not None:
+            rows.append(
+                dict(
+                    seed=seed,
+                    pick=ev.index,
+                    outcome=ev.outcome,
+                    reason=ev.reason,
+                    detail=ev.detail,
+                    cause=cause(s),
+                    **s,
+                )
+            )
     return rows
 
 
@@ -92,16 +104,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="300:305", help="A:B, seeds A to B-1")
     ap.add_argument("--proposer", default="graspvdn")
-    ap.add_argument("--json", default=None, help="write every slipped pick here")
+    ap.add_argument("--set", action="append", default=[], help="a config override KEY=V, as in binpick run")
+    ap.add_argument("--json", default=None, help="write every judged pick here")
     args = ap.parse_args()
     a, b = (int(x) for x in args.seeds.split(":"))
     found = []
     for seed in range(a, b):
-        for row in review_seed(seed, args.proposer):
+        for row in review_seed(seed, args.proposer, args.set):
             found.append(row)
-            print(json.dumps(row), flush=True)
-    tally = collections.Counter(f["cause"] for f in found)
-    print(f"{len(found)} slipped picks:", dict(tally.most_common()))
+            if row["reason"] == "slipped":
+                print(json.dumps(row), flush=True)
+    slipped = [f for f in found if f["reason"] == "slipped"]
+    held = [f for f in found if f["outcome"] == "success"]
+    tally = collections.Counter(f["cause"] for f in slipped)
+    print(f"{len(slipped)} slipped picks:", dict(tally.most_common()))
+    for name, rows in (("slipped", slipped), ("delivered", held)):
+        off = np.array([r["off_com_m"] for r in rows])
+        if len(off):
+            print(
+                f"{name}: {len(rows)} picks, off the centre of mass median {np.median(off) * 100:.1f} cm, "
+                f"over {OFF_COM_M * 100:.1f} cm {np.mean(off > OFF_COM_M):.0%}"
+            )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(found, f, indent=1)

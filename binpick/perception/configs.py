@@ -58,6 +58,14 @@ class ProposerConfig(Strict):
     module: ClassVar[str] = ""  # imported to register the factory
 
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
+    centre_weight: float = Field(
+        0.0,
+        ge=0,
+        le=2.0,
+        description="Score taken off a grasp whose closing line passes 3 cm or more from the middle of the "
+        "object as the depth image shows it (in proportion below 3 cm): held off centre, parts turn in the "
+        "fingers and slip. Applies to every proposal the cell ranks, fallbacks included.",
+    )
     reperceive: ReperceiveConfig = ReperceiveConfig()
     fallback: list[str] = Field(
         default_factory=list,
