@@ -16,7 +16,7 @@ def _fits(seed: int) -> None:
         wc.close()
 
 
-@pytest.mark.parametrize("seed", [103, 209])
+@pytest.mark.parametrize("seed", [103, 209, 400])
 def test_thirty_objects_start_for_seeds_that_once_did_not_fit(seed):
     _fits(seed)
 

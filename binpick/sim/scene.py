@@ -15,6 +15,7 @@ from binpick.sim.world import SOURCE_SLACK_M, Tote, World
 
 BATCH = 5
 REDROP_ROUNDS = 3
+LOW_SPOT_TRIES = 16
 
 
 @dataclass
@@ -80,17 +81,23 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
         )
     shapes = {s: obj.prepare_shape(s, scene) for s in unique}  # convex decomposition: after the cheap checks
     pending = list(specs)
-    for _ in range(REDROP_ROUNDS):
+    for round_ in range(REDROP_ROUNDS):
         for start in range(0, len(pending), BATCH):
             top = _pile_top(world, tote, placed)
             for spec in pending[start : start + BATCH]:
                 ext = shapes[spec].extents if spec.urdf_path is None else np.full(3, 0.1)
                 r = 0.5 * float(np.max(ext))
                 margin = np.maximum(tote.half_inner - r, 0.0)
-                xy = tote.center[:2] + rng.uniform(-margin, margin)
-                top += r + 0.005
-                pos = snap((xy[0], xy[1], top + scene.drop_height_m))
-                top += r
+                if round_ == 0:
+                    xy = tote.center[:2] + rng.uniform(-margin, margin)
+                    top += r + 0.005
+                    pos = snap((xy[0], xy[1], top + scene.drop_height_m))
+                    top += r
+                else:
+                    # An object that rolled off a heaped pile goes back into its lowest hollow, from just
+                    # above it: dropped from above the whole pile it would roll off again.
+                    xy, under = _lowest_spot(world, tote, rng, margin, r)
+                    pos = snap((xy[0], xy[1], under + r + 0.005 + scene.drop_height_m))
                 orn = snap(Rotation.random(random_state=rng).as_quat())
                 rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
@@ -107,6 +114,19 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
     raise BinpickError(
         f"could not fit {scene.objects} objects inside the source tote; use fewer objects or a larger tote"
     )
+
+
+def _lowest_spot(world: World, tote: Tote, rng, margin: np.ndarray, r: float, tries: int = LOW_SPOT_TRIES):
+    """Of `tries` random spots in the tote, the one whose highest point under an object of radius r is
+    lowest: (xy, that height)."""
+    xy = tote.center[:2] + rng.uniform(-margin, margin, size=(tries, 2))
+    offsets = np.stack(np.meshgrid(np.linspace(-r, r, 5), np.linspace(-r, r, 5)), axis=-1).reshape(-1, 2)
+    pts = snap((xy[:, None, :] + offsets[None]).reshape(-1, 2))
+    top = tote.center[2] + tote.cfg.inner_size_m[2] + 1.0
+    hits = world.client.rayTestBatch([[x, y, top] for x, y in pts], [[x, y, tote.center[2] - 0.01] for x, y in pts])
+    z = np.array([h[3][2] if h[0] >= 0 else tote.center[2] for h in hits]).reshape(tries, -1).max(axis=1)
+    best = int(np.argmin(snap(z)))
+    return xy[best], float(snap(z[best]))
 
 
 def _pile_top(world: World, tote: Tote, placed: list[SceneObject]) -> float:
