@@ -200,6 +200,13 @@ class MotionConfig(Strict):
     release_height_m: float = Field(
         0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
     )
+    release_spread: float = Field(
+        0.0,
+        ge=0,
+        le=1.0,
+        description="0: release over the destination's centre; above 0, cycle through nine spots spread over "
+        "this share of its floor (8 cm inside the walls).",
+    )
     max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
     ik_position_tol_m: float = 0.002
     ik_orientation_tol_rad: float = 0.02

@@ -101,6 +101,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     still_held = wc.held_object() is held
     with clock.phase("gripper"):
         ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
+    cell.planner.releases += 1
     with clock.phase("motion"):
         ex.move(wc.q_observe, cell.fast)
     with clock.phase("wait"):

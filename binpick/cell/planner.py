@@ -34,12 +34,25 @@ def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]
     return (True, False) if turn_nearer(rotation, reference) else (False, True)
 
 
+RELEASE_WALL_M = 0.08  # release spots stay this far inside the destination's walls
+RELEASE_PATTERN = ((0, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (1, 0), (-1, 0), (0, 1), (0, -1))
+
+
 class Planner:
     def __init__(self, workcell):
         self.wc = workcell
         self.cfg = workcell.cfg
         self.attempts_on: Counter = Counter()
         self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
+        self.releases = 0  # objects let go so far: the next one goes to the next release spot
+
+    def release_point(self) -> np.ndarray:
+        """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
+        nine spots over its floor, so that parts land beside the last ones, not on a heap that sheds them."""
+        m, dest = self.cfg.motion, self.wc.destination
+        reach = np.maximum(dest.half_inner - RELEASE_WALL_M, 0.0) * m.release_spread
+        k = RELEASE_PATTERN[self.releases % len(RELEASE_PATTERN)]
+        return dest.center + [k[0] * reach[0], k[1] * reach[1], m.release_height_m]
 
     def remember_failure(self, body: int, point) -> None:
         self.failed.append((body, np.asarray(point), self.wc.body_position(body)))
@@ -89,8 +102,11 @@ class Planner:
                 if q_lift is None:
                     continue
                 T_rel = T_lift.copy()
-                T_rel[:3, 3] = wc.destination.center + [0, 0, m.release_height_m]
+                T_rel[:3, 3] = self.release_point()
                 q_rel = wc.ik(T_rel, q_lift)
+                if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
+                    T_rel[:3, 3] = wc.destination.center + [0, 0, m.release_height_m]
+                    q_rel = wc.ik(T_rel, q_lift)
                 if q_rel is not None:
                     return Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R)
         return None
