@@ -104,3 +104,27 @@ def test_retimed_motion_from_a_moving_state_is_continuous_and_within_limits():
     _, qs, dqs, ddqs = second.sample(1e-3)
     assert np.abs(dqs).max() <= 2.0 + 1e-6 and np.abs(ddqs).max() <= 10.0 + 1e-6
     assert np.allclose(qs[-1], target, atol=1e-6) and np.allclose(dqs[-1], 0, atol=1e-6)
+
+
+def test_release_spots_cycle_over_the_destination_floor_inside_its_walls():
+    from types import SimpleNamespace
+
+    from binpick.cell.planner import RELEASE_WALL_M, Planner
+    from binpick.config import load_config
+    from binpick.sim.world import Tote
+
+    cfg = load_config(overrides=["motion.release_spread=1.0"])
+    dest = Tote(-1, cfg.destination)
+    planner = Planner(SimpleNamespace(cfg=cfg, destination=dest))
+    spots = []
+    for _ in range(10):
+        spots.append(planner.release_point())
+        planner.releases += 1
+    spots = np.array(spots)
+    assert spots[0] == pytest.approx(dest.center + [0, 0, cfg.motion.release_height_m])
+    assert spots[9] == pytest.approx(spots[0])  # nine spots, then round again
+    assert len({tuple(np.round(s, 4)) for s in spots[:9]}) == 9
+    assert np.all(np.abs(spots[:, :2] - dest.center[:2]) <= dest.half_inner - RELEASE_WALL_M + 1e-9)
+    assert np.all(spots[:, 2] == pytest.approx(dest.center[2] + cfg.motion.release_height_m))
+    planner.cfg = load_config()
+    assert planner.release_point() == pytest.approx(spots[0])  # spread 0: always the centre
