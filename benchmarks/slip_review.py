@@ -78,7 +78,11 @@ def review_seed(seed: int, proposer: str, overrides=()) -> list[dict]:
 
     Executor.grip = watched_grip
     try:
-        cell.run()
+        stop = cell.run()
+        m = cell.metrics
+        summary = dict(seed=seed, stop=stop, successes=m.successes, attempts=m.attempts, objects=m.objects)
+        summary.update(delivered=cell.accounting()["destination"], mpph=round(m.mpph, 1))
+        print("episode", json.dumps(summary), flush=True)
     finally:
         Executor.grip = grip
         cell.close()
