@@ -24,8 +24,8 @@ from binpick.errors import BinpickError
 from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
-from binpick.perception.centring import centred
 from binpick.perception.grasp import Proposal, as_proposal, rank
+from binpick.perception.preference import preferred
 from binpick.planning.motion import Limits
 from binpick.sim.workcell import Workcell
 
@@ -102,7 +102,8 @@ class Cell:
         req = self.request(frame, self.cfg.perception.max_grasps)
         t0 = time.perf_counter()
         result = as_proposal((proposer or self.proposer)(req))
-        grasps = centred(req, result.grasps, self.cfg.perception.centre_weight)
+        pc = self.cfg.perception
+        grasps = preferred(req, result.grasps, pc.centre_weight, pc.width_weight)
         proposal = Proposal(rank(grasps), result.maps)
         measured = time.perf_counter() - t0
         self.clock.ledger.perception_measured_s += measured

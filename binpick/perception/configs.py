@@ -66,6 +66,13 @@ class ProposerConfig(Strict):
         "object as the depth image shows it (in proportion below 3 cm): held off centre, parts turn in the "
         "fingers and slip. Applies to every proposal the cell ranks, fallbacks included.",
     )
+    width_weight: float = Field(
+        0.0,
+        ge=0,
+        le=2.0,
+        description="Score taken off a grasp opening 6.5 cm or wider (in proportion from 4.5 cm): wide holds "
+        "slip more often. Applies to every proposal the cell ranks, fallbacks included.",
+    )
     reperceive: ReperceiveConfig = ReperceiveConfig()
     fallback: list[str] = Field(
         default_factory=list,

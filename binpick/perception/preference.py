@@ -1,9 +1,11 @@
-"""Prefer grasps across the middle of the object as the depth image shows it.
+"""The cell's preferences among the grasps a proposer offers, before it plans them: grasps across the
+middle of the object as the depth image shows it, and narrow holds.
 
-A part held far from its centre of mass turns about the closing line, where the pads' torsional friction
-is small, and falls out during the lift: the slip review found most slipped grasps more than 1.5 cm off
-the centre of mass. The object seen is the region of the height map around the grasp bounded by height
-steps; its centroid stands in for the centre of mass. Sensing only: depth, never the simulator's state.
+Off-centre: a part held far from its centre of mass can turn about the closing line, where the pads'
+torsional friction is small. The object seen is the region of the height map around the grasp bounded
+by height steps; its centroid stands in for the centre of mass.
+Wide: on the tuning seeds (400-404), holds wider than 4.5 cm slipped 4 times as often as narrower ones.
+Sensing only: the depth image and the proposer's own widths, never the simulator's state.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from binpick.perception.grasp import Grasp, PerceptionRequest
 
 EDGE_M = 0.006  # a height step this large between neighbouring cells parts two objects
 LEVER_FULL_M = 0.03  # a lever arm this long takes the whole weight off the score
+WIDE_M = 0.045  # openings wider than this lose score ...
+WIDE_FULL_M = 0.02  # ... the whole weight this much wider
 SEARCH_CELLS = 3  # a grasp centre on an edge cell takes the nearest region this close
 
 
@@ -66,9 +70,15 @@ def levers(req: PerceptionRequest, grasps: list[Grasp]) -> np.ndarray:
     return snap(out)
 
 
-def centred(req: PerceptionRequest, grasps: list[Grasp], weight: float) -> list[Grasp]:
-    """The grasps with `weight` x (lever arm / LEVER_FULL_M, at most 1) taken off their scores."""
-    if weight <= 0 or not grasps:
+def preferred(req: PerceptionRequest, grasps: list[Grasp], centre_weight: float, width_weight: float) -> list[Grasp]:
+    """The grasps with centre_weight x (lever arm / LEVER_FULL_M) and width_weight x (width past WIDE_M /
+    WIDE_FULL_M), each at most 1, taken off their scores."""
+    if (centre_weight <= 0 and width_weight <= 0) or not grasps:
         return grasps
-    cut = weight * np.clip(levers(req, grasps) / LEVER_FULL_M, 0.0, 1.0)
+    cut = np.zeros(len(grasps))
+    if centre_weight > 0:
+        cut += centre_weight * np.clip(levers(req, grasps) / LEVER_FULL_M, 0.0, 1.0)
+    if width_weight > 0:
+        widths = np.array([g.width_m for g in grasps])
+        cut += width_weight * np.clip((widths - WIDE_M) / WIDE_FULL_M, 0.0, 1.0)
     return [Grasp(g.position, g.rotation, g.width_m, float(g.score - c), g.pixel, g.info) for g, c in zip(grasps, cut)]
