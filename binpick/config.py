@@ -133,17 +133,17 @@ class RecoveryConfig(Strict):
 
     enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
     rungs: list[Literal["fallback", "closer_look", "disturb"]] = Field(
-        ["fallback", "closer_look", "disturb"],
+        ["fallback", "disturb"],
         description="In order: fallback = the fallback proposers on the same image; closer_look = look again "
-        "from closer over each quarter of the tote; disturb = push the highest point of the pile with the "
-        "closed fingers, then look again.",
+        "from closer over each quarter of the tote (not in the default: about a minute of cell time per pick it "
+        "gave); disturb = push the highest point of the pile with the closed fingers, then look again.",
     )
     close_height_m: float = Field(
         0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
     )
     push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
     max_passes: int = Field(
-        4, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
+        8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
     )
     moved_m: float = Field(0.005, gt=0, description="Height change of a 3 mm cell that counts as movement.")
     moved_area_m2: float = Field(
@@ -201,7 +201,7 @@ class MotionConfig(Strict):
         0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
     )
     release_spread: float = Field(
-        0.0,
+        1.0,
         ge=0,
         le=1.0,
         description="0: release over the destination's centre; above 0, cycle through nine spots spread over "

@@ -126,5 +126,5 @@ def test_release_spots_cycle_over_the_destination_floor_inside_its_walls():
     assert len({tuple(np.round(s, 4)) for s in spots[:9]}) == 9
     assert np.all(np.abs(spots[:, :2] - dest.center[:2]) <= dest.half_inner - RELEASE_WALL_M + 1e-9)
     assert np.all(spots[:, 2] == pytest.approx(dest.center[2] + cfg.motion.release_height_m))
-    planner.cfg = load_config()
+    planner.cfg = load_config(overrides=["motion.release_spread=0"])
     assert planner.release_point() == pytest.approx(spots[0])  # spread 0: always the centre

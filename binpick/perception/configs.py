@@ -59,7 +59,7 @@ class ProposerConfig(Strict):
 
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
     centre_weight: float = Field(
-        0.0,
+        0.3,
         ge=0,
         le=2.0,
         description="Score taken off a grasp whose closing line passes 3 cm or more from the middle of the "
