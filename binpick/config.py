@@ -200,6 +200,10 @@ class MotionConfig(Strict):
     release_height_m: float = Field(
         0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
     )
+    straight_moves: bool = Field(
+        False, description="Descend to the grasp and lift from it on straight lines (IK waypoints), not joint moves."
+    )
+    straight_speed_mps: float = Field(0.15, gt=0, le=1.0, description="TCP speed on a straight descent or lift.")
     release_spread: float = Field(
         1.0,
         ge=0,

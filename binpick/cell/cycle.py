@@ -87,7 +87,10 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         cell.planner.attempts_on[touched.body] += 1
         ev.object = touched.name
     with clock.phase("motion"):
-        ex.move(chosen.q_lift, cell.slow)
+        if chosen.lift:
+            ex.track(chosen.lift, cell.slow)
+        else:
+            ex.move(chosen.q_lift, cell.slow)
     reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
     if reason is not None:
         ev.reason, ev.detail = reason, DETAILS[reason]

@@ -64,6 +64,14 @@ class Executor:
         self.follow(seg, k)
         return self.settle(seg.at(seg.duration_s)[0])
 
+    def track(self, waypoints, limits: Limits) -> bool:
+        """Through joint waypoints (position, velocity) in turn, from the arm's state; True when it arrived."""
+        q, dq, ddq = self.robot.q(), self.robot.dq(), np.zeros(self.robot.n)
+        for q_next, dq_next in waypoints:
+            self.follow(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
+            q, dq, ddq = q_next, dq_next, np.zeros(self.robot.n)
+        return self.settle(waypoints[-1][0])
+
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
 

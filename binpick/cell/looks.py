@@ -43,7 +43,7 @@ class Looks:
             chosen, seg, k = self._look(chosen, onward, 0, c.fast, height, looks)
         with clock.phase("motion"):
             ok = ex.execute(seg, k)
-            ok &= ex.move(chosen.q_grasp, c.slow)
+            ok &= ex.track(chosen.descent, c.slow) if chosen.descent else ex.move(chosen.q_grasp, c.slow)
         return ok, chosen
 
     def _waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:

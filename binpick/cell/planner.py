@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from binpick.geometry import snap
 from binpick.perception import Grasp
 from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.sim.scene import SceneObject
@@ -27,6 +28,10 @@ class Plan:
     q_release: np.ndarray
     target: SceneObject | None
     rotation: np.ndarray  # the TCP rotation IK solved for: the grasp's, or turned by half a turn
+    # Joint waypoints (position, velocity) on the straight lines down to the grasp and up from it; None:
+    # a joint move, whose TCP path bows out.
+    descent: list[tuple[np.ndarray, np.ndarray]] | None = None
+    lift: list[tuple[np.ndarray, np.ndarray]] | None = None
 
 
 def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]:
@@ -34,6 +39,8 @@ def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]
     return (True, False) if turn_nearer(rotation, reference) else (False, True)
 
 
+STRAIGHT_STEP_M = 0.02  # waypoint spacing on a straight descent or lift
+STRAIGHT_JUMP_RAD = 0.3  # a joint moving this much between waypoints: IK changed branch
 RELEASE_WALL_M = 0.08  # release spots stay this far inside the destination's walls
 RELEASE_PATTERN = ((0, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (1, 0), (-1, 0), (0, 1), (0, -1))
 
@@ -108,8 +115,42 @@ class Planner:
                     T_rel[:3, 3] = wc.destination.center + [0, 0, m.release_height_m]
                     q_rel = wc.ik(T_rel, q_lift)
                 if q_rel is not None:
-                    return Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R)
+                    descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
+                    return Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
         return None
+
+    def straight(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray):
+        """Waypoints that keep the TCP on the line from T0 to T1 at `motion.straight_speed_mps`, ending at
+        rest, or None where IK leaves the line or jumps between solutions. A joint-space move between the
+        same ends bows out by 1-2 cm, and by several cm where the wrist is near a limit: it drags a held
+        part sideways through the pile."""
+        m, wc = self.cfg.motion, self.wc
+        if not m.straight_moves:
+            return None
+        d = T1[:3, 3] - T0[:3, 3]
+        length = float(np.linalg.norm(d))
+        if length < 1e-6:
+            return None
+        n = max(int(np.ceil(length / STRAIGHT_STEP_M)), 1)
+        qs = [np.asarray(q0)]
+        for k in range(1, n + 1):
+            T = T0.copy()
+            T[:3, 3] = T0[:3, 3] + d * k / n
+            q = wc.ik(T, qs[-1])
+            if q is None or np.max(np.abs(q - qs[-1])) > STRAIGHT_JUMP_RAD:
+                return None
+            qs.append(q)
+        twist = np.zeros(6)
+        twist[:3] = wc.base_from_world[:3, :3] @ (d / length * m.straight_speed_mps)
+        slow = np.asarray(self.cfg.robot.max_velocity) * m.speed_frac * m.approach_speed_frac
+        out = []
+        for k, q in enumerate(qs[1:], 1):
+            dq = np.zeros_like(q)
+            if k < n:
+                dq = np.linalg.pinv(wc.chain.jacobian(q)[1]) @ twist
+                dq *= min(1.0, float(np.min(0.5 * slow / np.maximum(np.abs(dq), 1e-9))))
+            out.append((q, snap(dq)))
+        return out
 
     def pickable(self) -> list[SceneObject]:
         cap = self.cfg.episode.max_attempts_per_object
