@@ -128,3 +128,27 @@ def test_release_spots_cycle_over_the_destination_floor_inside_its_walls():
     assert np.all(spots[:, 2] == pytest.approx(dest.center[2] + cfg.motion.release_height_m))
     planner.cfg = load_config(overrides=["motion.release_spread=0"])
     assert planner.release_point() == pytest.approx(spots[0])  # spread 0: always the centre
+
+
+def test_a_straight_lift_keeps_the_tcp_on_its_line_and_ends_at_rest():
+    from binpick.cell.planner import Planner
+    from binpick.config import load_config
+    from binpick.perception.grasp import top_down_rotation
+    from binpick.sim.workcell import Workcell
+
+    wc = Workcell(load_config(overrides=["scene.objects=1", "motion.straight_moves=true"]))
+    try:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = top_down_rotation((1.0, 0.0)), [0.45, 0.0, 0.03]
+        q0 = wc.ik(T, wc.q_observe)
+        T1 = T.copy()
+        T1[2, 3] += 0.25
+        path = Planner(wc).straight(q0, T, T1)
+        world_from_base = np.linalg.inv(wc.base_from_world)
+        tcp = np.array([(world_from_base @ wc.chain.fk(q))[:3, 3] for q, _ in path])
+        assert np.max(np.linalg.norm(tcp[:, :2] - T[:2, 3], axis=1)) < 0.003
+        assert tcp[-1] == pytest.approx(T1[:3, 3], abs=0.003)
+        assert np.all(np.diff(tcp[:, 2]) > 0)  # upward all the way
+        assert np.all(path[-1][1] == 0) and np.any(path[0][1] != 0)  # through the waypoints at speed, then rest
+    finally:
+        wc.close()
