@@ -39,6 +39,7 @@ class Executor:
         for _ in range(end - k if steps is None else steps):
             k += 1
             q, dq, _ = seg.at(k * dt)
+            self._reference = q
             self.robot.command(q, dq)
             self.clock.step()
             ledger = self.clock.ledger
@@ -71,6 +72,17 @@ class Executor:
             self.follow(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
             q, dq, ddq = q_next, dq_next, np.zeros(self.robot.n)
         return self.settle(waypoints[-1][0])
+
+    def guarded(self, q_goal, limits: Limits, guard_rad: float) -> bool:
+        """Move toward q_goal, stopping where the arm falls `guard_rad` behind its reference (it met
+        something: a guarded move, sensed from the joint positions); True when it stopped early."""
+        seg = plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq())
+        _, blocked = self.follow(seg, until=lambda: self._behind() > guard_rad)
+        self.settle(self.robot.q() if blocked else q_goal)
+        return blocked
+
+    def _behind(self) -> float:
+        return float(np.max(np.abs(self.robot.q() - self._reference)))
 
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))

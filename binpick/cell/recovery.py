@@ -34,6 +34,7 @@ FINGERTIP_CLEARANCE_M = 0.015  # TCP above the floor at its lowest
 WALL_CLEARANCE_M = 0.01  # the palm's ends this far inside the walls during a push
 FINGER_WALL_M = 0.02  # the tilted fingertips' centre this far from the wall behind them
 PUSH_TILT_RAD = np.deg2rad(35.0)
+GUARD_RAD = 0.008  # a joint this far behind its reference on the way down: the fingers met the pile
 
 
 class Ladder:
@@ -139,8 +140,20 @@ class Ladder:
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.pushed.append(top[:2])
                 ex.grip(0.0)
-                for q, limits in path:
-                    ex.move(q, limits)
+                (q_above, fast), (q_start, slow), (q_end, _), _ = path
+                ex.move(q_above, fast)
+                # Down onto the pile as a guarded move: pressing on past contact would drive parts into the
+                # floor. Blocked, the drag runs at the height where the fingers met the pile.
+                if ex.guarded(q_start, slow, GUARD_RAD):
+                    rec.detail += " (met the pile on the way down)"
+                    q_end = self._at_tcp_height(q_end)
+                # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
+                # down with the arm's full torque, which no real hand survives (and Bullet answers by pushing
+                # the part through the floor). Then straight up from wherever the drag ended.
+                if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD):
+                    rec.detail += " (blocked on the drag)"
+                q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
+                ex.move(q_up if q_up is not None else q_above, slow)
                 ex.grip(c.cfg.robot.gripper.max_width_m)
                 ex.move(wc.q_observe, c.fast)
                 after = ex.capture()
@@ -190,6 +203,14 @@ class Ladder:
             path.append((q, limits))
             seed = q
         return path
+
+    def _at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
+        """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
+        wc = self.cell.wc
+        world_from_base = np.linalg.inv(wc.base_from_world)
+        T = world_from_base @ wc.chain.fk(q)
+        T[2, 3] = (world_from_base @ wc.chain.fk(wc.robot.q()))[2, 3] + above_m
+        return wc.ik(T, wc.robot.q())
 
     # ---- bookkeeping -----------------------------------------------------------------------------
     @contextmanager
