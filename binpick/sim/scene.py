@@ -14,7 +14,7 @@ from binpick.sim import objects as obj
 from binpick.sim.world import SOURCE_SLACK_M, Tote, World
 
 BATCH = 5
-REDROP_ROUNDS = 3
+REDROP_ROUNDS = 6
 LOW_SPOT_TRIES = 16
 
 
@@ -90,14 +90,13 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
                 margin = np.maximum(tote.half_inner - r, 0.0)
                 if round_ == 0:
                     xy = tote.center[:2] + rng.uniform(-margin, margin)
-                    top += r + 0.005
-                    pos = snap((xy[0], xy[1], top + scene.drop_height_m))
-                    top += r
                 else:
-                    # An object that rolled off a heaped pile goes back into its lowest hollow, from just
-                    # above it: dropped from above the whole pile it would roll off again.
-                    xy, under = _lowest_spot(world, tote, rng, margin, r)
-                    pos = snap((xy[0], xy[1], under + r + 0.005 + scene.drop_height_m))
+                    # An object that rolled off a heaped pile is dropped again over the pile's lowest hollow:
+                    # at a random spot it would land on the heap and roll off again.
+                    xy, _ = _lowest_spot(world, tote, rng, margin, r)
+                top += r + 0.005
+                pos = snap((xy[0], xy[1], top + scene.drop_height_m))
+                top += r
                 orn = snap(Rotation.random(random_state=rng).as_quat())
                 rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
