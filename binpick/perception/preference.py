@@ -14,7 +14,8 @@ import cv2
 import numpy as np
 
 from binpick.geometry import snap
-from binpick.perception.analytic import GRID_M, MIN_OBJECT_M, _inner, height_map
+from binpick.perception import pile
+from binpick.perception.analytic import GRID_M, MIN_OBJECT_M
 from binpick.perception.grasp import Grasp, PerceptionRequest
 
 EDGE_M = 0.006  # a height step this large between neighbouring cells parts two objects
@@ -26,9 +27,8 @@ SEARCH_CELLS = 3  # a grasp centre on an edge cell takes the nearest region this
 
 def regions(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray]:
     """Labels of the height map's regions (0: floor or an edge), and the map's corner."""
-    hmap, seen, lo = height_map(req)
+    h, lo = pile.heights(req)
     floor = float(req.roi_min[2])
-    h = _inner(hmap, seen, floor)
     edge = np.zeros(h.shape, bool)
     step_x = np.abs(np.diff(h, axis=0)) > EDGE_M
     step_y = np.abs(np.diff(h, axis=1)) > EDGE_M

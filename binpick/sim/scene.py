@@ -93,7 +93,7 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
                 else:
                     # An object that rolled off a heaped pile is dropped again over the pile's lowest hollow:
                     # at a random spot it would land on the heap and roll off again.
-                    xy, _ = _lowest_spot(world, tote, rng, margin, r)
+                    xy = _lowest_spot(world, tote, rng, margin, r)
                 top += r + 0.005
                 pos = snap((xy[0], xy[1], top + scene.drop_height_m))
                 top += r
@@ -117,15 +117,14 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
 
 def _lowest_spot(world: World, tote: Tote, rng, margin: np.ndarray, r: float, tries: int = LOW_SPOT_TRIES):
     """Of `tries` random spots in the tote, the one whose highest point under an object of radius r is
-    lowest: (xy, that height)."""
+    lowest."""
     xy = tote.center[:2] + rng.uniform(-margin, margin, size=(tries, 2))
     offsets = np.stack(np.meshgrid(np.linspace(-r, r, 5), np.linspace(-r, r, 5)), axis=-1).reshape(-1, 2)
     pts = snap((xy[:, None, :] + offsets[None]).reshape(-1, 2))
     top = tote.center[2] + tote.cfg.inner_size_m[2] + 1.0
     hits = world.client.rayTestBatch([[x, y, top] for x, y in pts], [[x, y, tote.center[2] - 0.01] for x, y in pts])
     z = np.array([h[3][2] if h[0] >= 0 else tote.center[2] for h in hits]).reshape(tries, -1).max(axis=1)
-    best = int(np.argmin(snap(z)))
-    return xy[best], float(snap(z[best]))
+    return xy[int(np.argmin(snap(z)))]
 
 
 def _pile_top(world: World, tote: Tote, placed: list[SceneObject]) -> float:
