@@ -132,15 +132,20 @@ class RecoveryConfig(Strict):
     """What the cell does when a look finds nothing it can pick, as real cells do, rung by rung."""
 
     enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
-    rungs: list[Literal["fallback", "closer_look", "disturb"]] = Field(
+    rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
         ["fallback", "disturb"],
-        description="In order: fallback = the fallback proposers on the same image; closer_look = look again "
-        "from closer over each quarter of the tote (not in the default: about a minute of cell time per pick it "
-        "gave); disturb = push the highest point of the pile with the closed fingers, then look again.",
+        description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
+        "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
+        "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
+        "closer_look = look again from closer over each quarter of the tote (not in the default: about a minute "
+        "of cell time per pick it gave); disturb = push the highest point of the pile with the closed fingers, "
+        "then look again.",
     )
     close_height_m: float = Field(
         0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
     )
+    tilted_budget_s: float = Field(0.5, ge=0, le=10.0, description="Compute slot of the tilted proposer.")
+    drag_m: float = Field(0.08, gt=0, le=0.3, description="How far a drag slides a part off its wall.")
     push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
     max_passes: int = Field(
         8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
@@ -217,12 +222,14 @@ class MotionConfig(Strict):
 
 
 class EpisodeConfig(Strict):
-    max_attempts_per_object: int = Field(3, ge=1)
+    max_attempts_per_spot: int = Field(
+        3, ge=1, description="Failed grasps within avoid_radius_m of a spot before the spot is left alone."
+    )
     max_consecutive_failures: int = Field(5, ge=1)
     time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
     rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
     avoid_radius_m: float = Field(
-        0.025, ge=0, description="Skip proposals this close to a grasp that failed on an object still in place."
+        0.025, ge=0, description="Skip proposals this close to a failed grasp while the depth image there is unchanged."
     )
 
 

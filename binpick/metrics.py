@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field
 from binpick.events import PickDone, RecoveryDone
 
 PHASES = ("perception", "planning", "motion", "gripper", "wait", "recovery")
-RECOVERIES = ("fallback", "closer_look", "disturb")
+RECOVERIES = ("fallback", "tilted", "drag", "closer_look", "disturb")
 REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destination", "collision")
 OUTCOMES = ("success", "failure")
 

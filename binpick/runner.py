@@ -81,6 +81,7 @@ def build_report(
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
         objects_left=sorted(o.name for o in cell.in_source()),
+        left_where=cell.wc.where_left(),
         config=cfg.model_dump(mode="json"),
     )
     return EpisodeReport(**report).to_json()

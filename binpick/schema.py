@@ -127,6 +127,14 @@ class RecoveryTally(Record):
     time_s: float = Field(ge=0)
 
 
+class LeftObject(Record):
+    name: str
+    position_m: list[float] = Field(description="Its base position relative to the source tote's floor centre.")
+    wall_gaps_m: list[float] = Field(description="Its bounding box's gap to the nearest wall along x, along y.")
+    top_m: float = Field(description="The top of its bounding box above the tote floor.")
+    place: Literal["open", "wall", "corner"] = Field(description="Within 3 cm of no wall, of one, or of two.")
+
+
 class EpisodeReport(Record):
     """report.json: one episode. Success rate, MPPH and clearance always come together."""
 
@@ -153,6 +161,9 @@ class EpisodeReport(Record):
     recoveries: dict[Literal[RECOVERIES], RecoveryTally]
     recovery_actions: list[RecoveryAction]
     objects_left: list[str] = Field(description="The objects still in the source tote at the end (as judged).")
+    left_where: list[LeftObject] = Field(
+        [], description="Where each object left lies (as judged): against a wall, in a corner, or in the open."
+    )
     ideal_cycle_s: float | None
     sim_per_wall: float | None
     object_set: str

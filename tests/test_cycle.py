@@ -136,8 +136,8 @@ def test_compute_on_the_move_steps_the_measured_time_with_the_measured_clock():
 
 def test_stop_rules_in_order():
     cfg = load_config(overrides=["episode.max_consecutive_failures=3", "episode.time_budget_s=100"])
-    assert stop_rule(0, 5, 500.0, cfg, True) == "source_empty"
-    assert stop_rule(4, 3, 500.0, cfg, True) == "consecutive_failures"
-    assert stop_rule(4, 2, 100.0, cfg, True) == "time_budget"
-    assert stop_rule(4, 2, 99.0, cfg, True) == "interrupted"
-    assert stop_rule(4, 2, 99.0, cfg, False) is None
+    assert stop_rule(True, 5, 500.0, cfg, True) == "source_empty"
+    assert stop_rule(False, 3, 500.0, cfg, True) == "consecutive_failures"
+    assert stop_rule(False, 2, 100.0, cfg, True) == "time_budget"
+    assert stop_rule(False, 2, 99.0, cfg, True) == "interrupted"
+    assert stop_rule(False, 2, 99.0, cfg, False) is None

@@ -60,3 +60,19 @@ def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
     ladder.picked_after_push("success")
     ladder.picked_after_push("failure")
     assert push.next_pick == "success" and ladder.awaiting is None
+
+
+def test_a_drag_leans_its_fingertips_toward_the_wall_behind_the_part():
+    import numpy as np
+
+    from binpick.cell.recovery import _drag_rotations
+
+    u = np.array([1.0, 1.0]) / np.sqrt(2)  # off a corner, along the diagonal
+    rotations = list(_drag_rotations(u))
+    assert len(rotations) == 4
+    for R in rotations:
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-5)
+        approach = R[:, 2]
+        assert approach[2] < -0.45 and approach[:2] @ u < -0.5  # down, and back toward the wall
+    palm_along = rotations[2][:, 1]  # the palm along the drag: its wall end is raised
+    assert abs(palm_along[:2] @ u) > 0.6 and palm_along[2] * np.sign(palm_along[:2] @ u) < -0.5

@@ -6,13 +6,20 @@ destination tote.
 from __future__ import annotations
 
 from binpick.metrics import PickEvent
+from binpick.perception import pile
 from binpick.perception.refine import change
+from binpick.sim.workcell import HELD_MIN_WIDTH_M
 
 DETAILS = {
     "collision": "approach blocked, nothing between the fingers",
     "slipped": "lost during lift",
     "empty_grasp": "nothing between the fingers after closing",
 }
+
+
+def holding(width_m: float) -> bool:
+    """What the hand senses: fingers that closed to a stop short of touching each other hold something."""
+    return width_m >= HELD_MIN_WIDTH_M
 
 
 def lift_failure(held_at_close: bool, held_after_lift: bool, collision: bool) -> str | None:
@@ -42,6 +49,9 @@ def attempt(cell) -> PickEvent:
         ev.pile = len(wc.in_source())
         with clock.phase("perception"):
             frame = ex.capture()
+            top = cell.request(frame, 1)
+            cell.looks_empty = pile.highest_point(top) is None
+            cell.planner.look(top)
             proposal = cell.perceive(frame)
         cell.last_frame = frame
         ev.candidates = len(proposal.grasps)
@@ -81,32 +91,35 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     with clock.phase("gripper"):
         ex.grip(0.0)
     ev.closed_width_m = round(wc.robot.gripper_width(), 4)
-    held = wc.held_object()
-    touched = held or chosen.target
-    if touched is not None:
-        cell.planner.attempts_on[touched.body] += 1
-        ev.object = touched.name
+    held = wc.held_object()  # the judge's view: which object, if any, the fingers hold
+    if held is not None:
+        ev.object = held.name
     with clock.phase("motion"):
         if chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
             ex.move(chosen.q_lift, cell.slow)
     reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
-    if reason is not None:
-        ev.reason, ev.detail = reason, DETAILS[reason]
+    # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
+    if not holding(wc.robot.gripper_width()):
+        ev.reason = reason or "empty_grasp"
+        ev.detail = DETAILS[ev.reason] if reason else "the fingers closed on nothing the cell could feel"
         with clock.phase("gripper"):
             ex.grip(gripper.max_width_m)
         with clock.phase("motion"):
             ex.move(wc.q_observe, cell.fast)
-        return cell.finish(ev, touched)
+        return cell.finish(ev)
     with clock.phase("motion"):
         ex.move(chosen.q_release, cell.fast)
-    still_held = wc.held_object() is held
+    still_held = held is not None and wc.held_object() is held
     with clock.phase("gripper"):
         ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
     cell.planner.releases += 1
     with clock.phase("motion"):
         ex.move(wc.q_observe, cell.fast)
+    if reason is not None:  # the fingers felt something, but the object had stayed in the pile
+        ev.reason, ev.detail = reason, DETAILS[reason]
+        return cell.finish(ev)
     with clock.phase("wait"):
         cell.wait_at_rest(held.body)
     failure = transfer_failure(still_held, wc.delivered(held.body))

@@ -1,9 +1,9 @@
 """The episode: build the work cell, loop pick attempts until a stop rule fires, and count the objects.
 
-Stop rules: the episode ends when the source tote holds no object that may still be attempted (each
-object gets at most `max_attempts_per_object`), after `max_consecutive_failures` failures in a row, when
-the cell clock passes `time_budget_s`, or when a look finds nothing to pick: nothing moved since the
-capture, so looking again would see the same scene.
+Stop rules: the episode ends when the source tote looks empty (nothing above its floor in the depth
+image), after `max_consecutive_failures` failures in a row, when the cell clock passes `time_budget_s`,
+or when the recovery ladder has nothing left to try. Like every decision of the cell, these use only
+what it senses; the simulator's state judges the outcome (delivered, objects left).
 """
 
 from __future__ import annotations
@@ -33,10 +33,10 @@ REST_POLL_STEPS = 10
 RESTING_MPS = 0.01
 
 
-def stop_rule(pickable: int, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:
+def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:
     """The rule that ends the episode before the next attempt, or None to go on."""
     ep = cfg.episode
-    if not pickable:
+    if looks_empty:
         return "source_empty"
     if streak >= ep.max_consecutive_failures:
         return "consecutive_failures"
@@ -75,6 +75,7 @@ class Cell:
         self.looks = Looks(self)
         self.ladder = Ladder(self)
         self.last_frame = None
+        self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
             self._tick()
@@ -139,10 +140,10 @@ class Cell:
     def attempt(self) -> PickEvent:
         return cycle.attempt(self)
 
-    def finish(self, ev: PickEvent, target=None) -> PickEvent:
+    def finish(self, ev: PickEvent) -> PickEvent:
         ev.end_s = self.clock.now_s
-        if ev.outcome == "failure" and target is not None and ev.executed:
-            self.planner.remember_failure(target.body, ev.grasp["position_m"])
+        if ev.outcome == "failure" and ev.executed:
+            self.planner.remember_failure(ev.grasp["position_m"])
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 
@@ -156,9 +157,6 @@ class Cell:
 
     def in_source(self):
         return self.wc.in_source()
-
-    def pickable(self):
-        return self.planner.pickable()
 
     def accounting(self) -> dict[str, int]:
         return self.wc.accounting()
@@ -178,10 +176,12 @@ class Cell:
         streak = 0
         while True:
             interrupted = should_stop is not None and should_stop()
-            rule = stop_rule(len(self.pickable()), streak, self.metrics.cell_time_s, self.cfg, interrupted)
+            rule = stop_rule(self.looks_empty, streak, self.metrics.cell_time_s, self.cfg, interrupted)
             if rule is not None:
                 return rule
             ev = self.attempt()
+            if self.looks_empty:
+                continue
             if ev.executed:
                 self.ladder.picked_after_push(ev.outcome)
             else:

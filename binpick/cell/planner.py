@@ -1,22 +1,31 @@
 """Grasps to reachable plans: which proposals are worth trying, and IK for every pose of the pick.
 
-The planner remembers where grasps failed, so a proposal next to one that failed on an object that has
-not moved since is skipped, and it counts the attempts on each object.
+The planner remembers where grasps failed, from what the camera saw: a proposal next to a failed grasp is
+skipped while the depth image around that spot has not changed since, and a spot where
+`max_attempts_per_spot` grasps have failed is left alone.
 """
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
 from binpick.geometry import snap
-from binpick.perception import Grasp
+from binpick.perception import Grasp, pile
+from binpick.perception.analytic import GRID_M
 from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.sim.scene import SceneObject
 
-UNMOVED_M = 0.01  # an object that moved less than this since a grasp on it failed is where it was
+UNMOVED_M = 0.01  # a cell of the depth image that changed less than this since a grasp there failed is as it was
+MOVED_AREA_M2 = 4e-4  # the spot around a failed grasp changed when this much of it changed height
+
+
+@dataclass
+class Failure:
+    point: np.ndarray  # the grasp's position
+    then: np.ndarray | None = None  # heights around it in the first top view after the failure
+    live: bool = True  # the spot looks as it did then: grasps near it are skipped
 
 
 @dataclass
@@ -49,8 +58,7 @@ class Planner:
     def __init__(self, workcell):
         self.wc = workcell
         self.cfg = workcell.cfg
-        self.attempts_on: Counter = Counter()
-        self.failed: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, grasp point, body position then)
+        self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
 
     def release_point(self) -> np.ndarray:
@@ -61,28 +69,38 @@ class Planner:
         k = RELEASE_PATTERN[self.releases % len(RELEASE_PATTERN)]
         return dest.center + [k[0] * reach[0], k[1] * reach[1], m.release_height_m]
 
-    def remember_failure(self, body: int, point) -> None:
-        self.failed.append((body, np.asarray(point), self.wc.body_position(body)))
+    def remember_failure(self, point) -> None:
+        self.failed.append(Failure(np.asarray(point, dtype=float)))
+
+    def look(self, request) -> None:
+        """A new top view: the first one after a failure is the spot's reference; a spot that has changed
+        since is open again."""
+        heights, lo = pile.heights(request)
+        for f in self.failed:
+            patch = self._patch(heights, lo, f.point)
+            if f.then is None:
+                f.then = patch
+            elif f.live and np.count_nonzero(np.abs(patch - f.then) > UNMOVED_M) * GRID_M**2 >= MOVED_AREA_M2:
+                f.live = False
+
+    def _patch(self, heights: np.ndarray, lo: np.ndarray, point: np.ndarray) -> np.ndarray:
+        """Heights within twice the avoid radius of a point, zero-padded where the spot leaves the tote."""
+        n = int(np.ceil(2 * self.cfg.episode.avoid_radius_m / GRID_M))
+        i, j = np.floor((point[:2] - lo[:2]) / GRID_M).astype(int)
+        padded = np.pad(heights, n, constant_values=float(lo[2]))
+        return padded[i : i + 2 * n + 1, j : j + 2 * n + 1].copy()
 
     def near_failure(self, point) -> bool:
-        """A grasp close to one that failed on an object that has not moved since would fail again."""
-        r = self.cfg.episode.avoid_radius_m
-        for body, where, pose in self.failed:
-            if np.linalg.norm(where - point) < r and np.linalg.norm(self.wc.body_position(body) - pose) < UNMOVED_M:
-                return True
-        return False
+        """A grasp close to one that failed where the image has not changed since would fail again, and a
+        spot that used up its attempts is left alone."""
+        ep = self.cfg.episode
+        near = [f for f in self.failed if np.linalg.norm(f.point[:2] - point[:2]) < ep.avoid_radius_m]
+        return any(f.live for f in near) or len(near) >= ep.max_attempts_per_spot
 
     def candidates(self, grasps: list[Grasp]) -> list[tuple[Grasp, SceneObject | None]]:
-        """Grasps worth planning: not where a grasp failed, not on an object out of attempts."""
-        cap = self.cfg.episode.max_attempts_per_object
-        tries = []
-        for g in grasps:
-            if self.near_failure(g.position):
-                continue
-            target = self.wc.object_at(g.position)
-            if target is None or self.attempts_on[target.body] < cap:
-                tries.append((g, target))
-        return tries
+        """Grasps worth planning: not where grasps failed. The object each aims at is looked up for the
+        record only (the simulator's judgement); nothing here decides by it."""
+        return [(g, self.wc.object_at(g.position)) for g in grasps if not self.near_failure(g.position)]
 
     def plan(self, tries, reference: np.ndarray | None = None, seed: np.ndarray | None = None) -> Plan | None:
         """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach.
@@ -151,7 +169,3 @@ class Planner:
                 dq *= min(1.0, float(np.min(0.5 * slow / np.maximum(np.abs(dq), 1e-9))))
             out.append((q, snap(dq)))
         return out
-
-    def pickable(self) -> list[SceneObject]:
-        cap = self.cfg.episode.max_attempts_per_object
-        return [o for o in self.wc.in_source() if self.attempts_on[o.body] < cap]

@@ -1,9 +1,11 @@
 """The recovery ladder: what the cell does when a look finds nothing it can pick, rung by rung.
 
 1. fallback: the fallback proposers on the same image (no motion; their compute on the clock);
-2. closer_look: look again from `close_height_m` above each quarter of the tote, where the objects are
+2. tilted: grasps whose approach leans away from the vertical, on the same image, for parts against walls
+   and in corners where a level palm meets the wall below the rim;
+3. closer_look: look again from `close_height_m` above each quarter of the tote, where the objects are
    larger in the image, and plan from that view;
-3. disturb: push the top of the pile (from the depth image) with the closed fingers toward the tote's
+4. disturb: push the top of the pile (from the depth image) with the closed fingers toward the tote's
    centre, then look again; each pass without a delivered pick pushes somewhere else.
 
 Every rung is executed physically and charged to the cell clock, and decides only from images, joint
@@ -19,11 +21,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.events import RecoveryDone
-from binpick.geometry import top_down_camera
+from binpick.geometry import snap, top_down_camera
 from binpick.hand import HandGeometry
 from binpick.metrics import Recovery
-from binpick.perception import pile
+from binpick.perception import pile, tilted
+from binpick.perception.analytic import GRID_M, MIN_OBJECT_M, height_map
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
+from binpick.perception.tilted import propose_tilted
 
 STUCK = "stuck"
 LOOK_AGAIN = "look again"  # a rung changed the pile: the next look sees something new
@@ -37,6 +41,25 @@ PUSH_TILT_RAD = np.deg2rad(35.0)
 GUARD_RAD = 0.008  # a joint this far behind its reference on the way down: the fingers met the pile
 
 
+DRAG_NEAR_WALL_M = 0.07  # parts with material this close to a wall are dragged off it
+DRAG_AVOID_M = 0.04  # each pass drags somewhere else
+DRAG_TRIES = 40  # highest points tried for a reachable drag
+DRAG_HOVER_M = 0.02  # the TCP this far above the part's top before the guarded descent
+DRAG_BELOW_M = 0.02  # the guarded descent aims this far below the top: it stops where the fingertips meet it
+DRAG_PRESS_M = 0.003  # the drag runs this far below where the fingertips met the part: they press on it
+DRAG_GUARD_RAD = 0.02  # a pressing drag lags its reference: only a part that does not give stops it
+DRAG_LEANS = ((False, np.deg2rad(35.0)), (False, np.deg2rad(50.0)), (True, np.deg2rad(45.0)), (True, np.deg2rad(60.0)))
+
+
+def _drag_rotations(u: np.ndarray):
+    """Hand rotations for a drag along u (horizontal): the approach leans toward -u (the wall), about the
+    axis across the drag; the palm lies across the drag, or along it with its wall end raised."""
+    across = np.array([-u[1], u[0], 0.0])
+    for along, lean in DRAG_LEANS:
+        level = top_down_rotation(u if along else across[:2])
+        yield snap(Rotation.from_rotvec(lean * across).as_matrix() @ level)
+
+
 class Ladder:
     def __init__(self, cell):
         self.cell = cell
@@ -47,8 +70,10 @@ class Ladder:
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
         slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
         self.fallbacks = [(c.proposer, c.build(), c.budget_s if slot is None else slot) for c in fallbacks]
+        self.tilted = propose_tilted
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
+        self.dragged: list[np.ndarray] = []  # and where they dragged
         self.awaiting = None  # a push that moved the pile, until the next executed pick
 
     def picked_after_push(self, outcome: str) -> None:
@@ -57,7 +82,7 @@ class Ladder:
             self.awaiting.next_pick, self.awaiting = outcome, None
 
     def delivered(self) -> None:
-        self.passes, self.pushed = 0, []
+        self.passes, self.pushed, self.dragged = 0, [], []
 
     def warm_up(self, request) -> None:
         for _, proposer, _ in self.fallbacks:
@@ -78,7 +103,8 @@ class Ladder:
             if found is not None:
                 return found
         # A push that moved nothing visible may still have loosened the pile: the next pass pushes elsewhere.
-        return None if self.pushed and self.passes < self.cfg.max_passes else STUCK
+        moved_something = self.pushed or self.dragged
+        return None if moved_something and self.passes < self.cfg.max_passes else STUCK
 
     # ---- rungs ----------------------------------------------------------------------------------
     def _fallback(self, frame, reason):
@@ -101,6 +127,94 @@ class Ladder:
                 break
         c.notify_perceived(frame, proposal, plan)
         return plan
+
+    def _tilted(self, frame, reason):
+        with self._record("tilted", reason, "proposer tilted") as rec:
+            plan = self._plan_from(frame, [(self.tilted, self.cfg.tilted_budget_s)])
+            rec.found = plan is not None
+        return (plan, rec) if plan is not None else None
+
+    def _drag(self, frame, reason):
+        c = self.cell
+        wc, ex = c.wc, c.executor
+        with self._record("drag", reason, "") as rec:
+            before = c.request(frame, 1)
+            found = self._drag_path(before)
+            if found is None:
+                rec.detail, rec.moved = "no part at a wall the fingertips can reach", False
+                return None
+            top, u, path = found
+            self.dragged.append(top[:2])
+            rec.detail = f"dragged the part at {np.round(top, 3).tolist()} off the wall"
+            (q_above, q_down), R = path
+            ex.grip(0.0)
+            ex.move(q_above, c.fast)
+            # Down onto the part's top until the fingertips meet it, then press a little and slide it
+            # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
+            if not ex.guarded(q_down, c.slow, GUARD_RAD):
+                rec.detail += " (met nothing on the way down)"
+            q_end = self._tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
+            if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD):
+                rec.detail += " (blocked on the drag)"
+            q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
+            ex.move(q_up if q_up is not None else q_above, c.slow)
+            ex.grip(c.cfg.robot.gripper.max_width_m)
+            ex.move(wc.q_observe, c.fast)
+            area = pile.changed_area_m2(before, c.request(ex.capture(), 1), self.cfg.moved_m)
+            rec.moved = area >= self.cfg.moved_area_m2
+            rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
+        if rec.moved:
+            self.awaiting = rec
+        return LOOK_AGAIN if rec.moved else None
+
+    def _drag_path(self, request):
+        """The highest point on a part at a wall or in a corner whose top the closed fingertips can reach,
+        the direction away from its walls, and ((joint target above it, target below its top), rotation);
+        None where there is none. The hand leans its fingertips toward the wall, with the palm back over
+        the pile, either with the palm across the drag or (into corners) along it, its wall end raised."""
+        c = self.cell
+        wc = c.wc
+        hmap, _, lo = height_map(request)
+        inner, _ = pile.heights(request)
+        floor, rim = float(request.roi_min[2]), float(request.roi_max[2])
+        x = lo[0] + (np.arange(inner.shape[0]) + 0.5) * GRID_M
+        y = lo[1] + (np.arange(inner.shape[1]) + 0.5) * GRID_M
+        hi = request.roi_max[:2]
+        gx = np.minimum(x - lo[0], hi[0] - x)[:, None] + 0 * y[None, :]
+        gy = np.minimum(y - lo[1], hi[1] - y)[None, :] + 0 * x[:, None]
+        near = (inner > floor + MIN_OBJECT_M) & (np.minimum(gx, gy) < DRAG_NEAR_WALL_M)
+        for p in self.dragged:
+            near &= (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 > DRAG_AVOID_M**2
+        centre = wc.source.center[:2]
+        for k in np.argsort(-inner[near], kind="stable")[:DRAG_TRIES]:
+            i, j = np.argwhere(near)[k]
+            top = np.array([x[i], y[j], inner[i, j]])
+            # Away from each wall it is near: from a corner, along the diagonal.
+            u = np.array([np.sign(centre[0] - x[i]) * (gx[i, j] < DRAG_NEAR_WALL_M),
+                          np.sign(centre[1] - y[j]) * (gy[i, j] < DRAG_NEAR_WALL_M)])  # fmt: skip
+            u /= np.linalg.norm(u)
+            for R in _drag_rotations(u):
+                hover = top + [0.0, 0.0, DRAG_HOVER_M]
+                ups = [(0.0, 0.0, PUSH_ABOVE_M / 2), (0.0, 0.0, PUSH_ABOVE_M)]
+                if tilted.hand_gap(hmap, rim, lo, hover, R, 0.0, ups) < tilted.CLEAR_M:
+                    continue
+                q_above = self._ik(R, hover + [0.0, 0.0, PUSH_ABOVE_M], wc.q_observe)
+                q_down = None if q_above is None else self._ik(R, top - [0.0, 0.0, DRAG_BELOW_M], q_above)
+                if q_down is not None:
+                    return top, u, ((q_above, q_down), R)
+        return None
+
+    def _ik(self, R, p, seed):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        return self.cell.wc.ik(T, seed)
+
+    def _tcp_moved(self, R, by) -> np.ndarray | None:
+        """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
+        wc = self.cell.wc
+        world_from_base = np.linalg.inv(wc.base_from_world)
+        now = (world_from_base @ wc.chain.fk(wc.robot.q()))[:3, 3]
+        return self._ik(R, now + by, wc.robot.q())
 
     def _closer_look(self, frame, reason):
         c = self.cell

@@ -23,6 +23,7 @@ from binpick.sim.world import SOURCE_SLACK_M, World
 
 PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
 HELD_MIN_WIDTH_M = 0.002
+WALL_NEAR_M = 0.03  # a part whose bounding box comes this close to a wall lies at the wall
 LAYOUT_CORNER_FRAC = 0.85  # tote corners the arm must reach top-down, as a share of the half sizes
 LAYOUT_SOURCE_HEIGHT_M = 0.03
 TOTE_RGBA = {"source": (0.2, 0.35, 0.6, 1.0), "destination": (0.25, 0.55, 0.3, 1.0)}
@@ -170,6 +171,24 @@ class Workcell:
 
     def delivered(self, body: int) -> bool:
         return self.destination.contains(self.world.body_position(body), above_rim_m=PILE_ABOVE_RIM_M)
+
+    def where_left(self) -> list[dict]:
+        """Each object still in the source: where it lies, and how close it comes to the walls (its bounding
+        box's gap to the nearest wall along x and along y), for the review of why it was left."""
+        out = []
+        for o in sorted(self.in_source(), key=lambda o: o.name):
+            lo, hi = (np.asarray(v) for v in self.world.client.getAABB(o.body))
+            rel_lo, rel_hi = lo - self.source.center, hi - self.source.center
+            gaps = np.minimum(self.source.half_inner - rel_hi[:2], rel_lo[:2] + self.source.half_inner)
+            near = int(np.count_nonzero(gaps < WALL_NEAR_M))
+            out.append({
+                "name": o.name,
+                "position_m": [round(float(x), 3) for x in self.world.body_position(o.body) - self.source.center],
+                "wall_gaps_m": [round(float(max(g, 0.0)), 3) for g in gaps],
+                "top_m": round(float(rel_hi[2]), 3),
+                "place": ("open", "wall", "corner")[near],
+            })  # fmt: skip
+        return out
 
     def accounting(self) -> dict[str, int]:
         """Where every spawned object is: source tote, destination tote, or dropped outside both."""
