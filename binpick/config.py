@@ -133,7 +133,7 @@ class RecoveryConfig(Strict):
 
     enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
     rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
-        ["fallback", "disturb"],
+        ["fallback", "tilted", "drag", "disturb"],
         description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
         "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
         "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
