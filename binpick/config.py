@@ -225,7 +225,12 @@ class EpisodeConfig(Strict):
     max_attempts_per_spot: int = Field(
         3, ge=1, description="Failed grasps within avoid_radius_m of a spot before the spot is left alone."
     )
-    max_consecutive_failures: int = Field(5, ge=1)
+    max_consecutive_failures: int = Field(
+        5,
+        ge=1,
+        description="Failed picks in a row that end the episode when recovery is off (with recovery on, "
+        "failed spots are remembered and the ladder decides when the cell is stuck).",
+    )
     time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
     rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
     avoid_radius_m: float = Field(

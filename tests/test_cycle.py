@@ -135,9 +135,13 @@ def test_compute_on_the_move_steps_the_measured_time_with_the_measured_clock():
 
 
 def test_stop_rules_in_order():
-    cfg = load_config(overrides=["episode.max_consecutive_failures=3", "episode.time_budget_s=100"])
+    cfg = load_config(
+        overrides=["episode.max_consecutive_failures=3", "episode.time_budget_s=100", "recovery.enabled=false"]
+    )
     assert stop_rule(True, 5, 500.0, cfg, True) == "source_empty"
     assert stop_rule(False, 3, 500.0, cfg, True) == "consecutive_failures"
     assert stop_rule(False, 2, 100.0, cfg, True) == "time_budget"
     assert stop_rule(False, 2, 99.0, cfg, True) == "interrupted"
     assert stop_rule(False, 2, 99.0, cfg, False) is None
+    ladder = cfg.model_copy(update={"recovery": cfg.recovery.model_copy(update={"enabled": True})})
+    assert stop_rule(False, 9, 99.0, ladder, False) is None  # the ladder, not a failure streak, says stuck
