@@ -4,7 +4,9 @@ The 3D view must frame both totes (their colours fill part of it) and the MPPH a
 must have drawn their series. Skipped where Chromium or Playwright is missing.
 """
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -61,7 +63,8 @@ def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
     web, grpc = _port(), _port()
     rerun = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
     cmd = [rerun, "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc), report["recording"]]
-    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # The `rerun` script starts the native viewer as its child: stop the whole group, or the child lives on.
+    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     shot = tmp_path / "viewer.png"
     try:
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
@@ -79,6 +82,6 @@ def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
                     break
             browser.close()
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=10)
     assert all(found.values()), f"{found}; screenshot at {shot}"
