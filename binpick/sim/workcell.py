@@ -177,7 +177,7 @@ class Workcell:
         box's gap to the nearest wall along x and along y), for the review of why it was left."""
         out = []
         for o in sorted(self.in_source(), key=lambda o: o.name):
-            lo, hi = (np.asarray(v) for v in self.world.client.getAABB(o.body))
+            lo, hi = self._bounds(o)
             rel_lo, rel_hi = lo - self.source.center, hi - self.source.center
             gaps = np.minimum(self.source.half_inner - rel_hi[:2], rel_lo[:2] + self.source.half_inner)
             near = int(np.count_nonzero(gaps < WALL_NEAR_M))
@@ -189,6 +189,17 @@ class Workcell:
                 "place": ("open", "wall", "corner")[near],
             })  # fmt: skip
         return out
+
+    def _bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
+        """The world box around an object's mesh where it lies now. Bullet's own box for a body of several
+        convex parts can stand 4 cm proud of the part."""
+        if o.mesh is None:
+            lo, hi = self.world.client.getAABB(o.body)
+            return np.asarray(lo), np.asarray(hi)
+        pos, orn = self.world.client.getBasePositionAndOrientation(o.body)
+        R = np.reshape(self.world.client.getMatrixFromQuaternion(orn), (3, 3))
+        v = np.asarray(o.mesh.vertices) @ R.T + pos
+        return v.min(axis=0), v.max(axis=0)
 
     def accounting(self) -> dict[str, int]:
         """Where every spawned object is: source tote, destination tote, or dropped outside both."""
