@@ -150,7 +150,7 @@ def _clearance(hmap, wall, origin, tcp, kk, opening) -> np.ndarray:
         approach = R[..., 2][:, :, None, :]  # (N, L, 1, 3)
         world = np.concatenate([world] + [world - approach * d for d in DESCENT_M], axis=2)
         ground = _lookup(hmap, (world[..., :2] - origin[:2]) / GRID_M, wall)
-        out[sl] = np.min(world[..., 2] - ground, axis=2)
+        out[sl] = snap(np.min(world[..., 2] - ground, axis=2))  # a SIMD path's last bit must not flip a test
     return out
 
 
@@ -161,7 +161,7 @@ def hand_gap(hmap, wall, origin, tcp, R, opening: float, offsets=()) -> float:
     pts[:, 1] += HAND_SIDES * opening / 2
     world = pts @ np.asarray(R).T + tcp
     world = np.concatenate([world, *(world + np.asarray(o) for o in offsets)])
-    return float(np.min(world[:, 2] - _lookup(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall)))
+    return float(snap(np.min(world[:, 2] - _lookup(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall))))
 
 
 def _select(req: PerceptionRequest, best: dict) -> list[Grasp]:
