@@ -69,10 +69,10 @@ def test_a_drag_leans_its_fingertips_toward_the_wall_behind_the_part():
 
     u = np.array([1.0, 1.0]) / np.sqrt(2)  # off a corner, along the diagonal
     rotations = list(_drag_rotations(u))
-    assert len(rotations) == 4
+    assert len(rotations) == 6
     for R in rotations:
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-5)
         approach = R[:, 2]
-        assert approach[2] < -0.45 and approach[:2] @ u < -0.5  # down, and back toward the wall
+        assert approach[2] < -0.4 and approach[:2] @ u < -0.5  # down, and back toward the wall
     palm_along = rotations[2][:, 1]  # the palm along the drag: its wall end is raised
     assert abs(palm_along[:2] @ u) > 0.6 and palm_along[2] * np.sign(palm_along[:2] @ u) < -0.5

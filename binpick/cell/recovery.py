@@ -43,12 +43,15 @@ GUARD_RAD = 0.008  # a joint this far behind its reference on the way down: the 
 
 DRAG_NEAR_WALL_M = 0.07  # parts with material this close to a wall are dragged off it
 DRAG_AVOID_M = 0.04  # each pass drags somewhere else
-DRAG_TRIES = 40  # highest points tried for a reachable drag
+DRAG_TRIES = 60  # highest points tried for a reachable drag
+DRAG_BAND_M = 0.01  # heights within this of each other count as one top surface
 DRAG_HOVER_M = 0.02  # the TCP this far above the part's top before the guarded descent
 DRAG_BELOW_M = 0.02  # the guarded descent aims this far below the top: it stops where the fingertips meet it
 DRAG_PRESS_M = 0.003  # the drag runs this far below where the fingertips met the part: they press on it
 DRAG_GUARD_RAD = 0.02  # a pressing drag lags its reference: only a part that does not give stops it
-DRAG_LEANS = ((False, np.deg2rad(35.0)), (False, np.deg2rad(50.0)), (True, np.deg2rad(45.0)), (True, np.deg2rad(60.0)))
+DRAG_LEANS = tuple(
+    (along, np.deg2rad(d)) for along, d in ((False, 35), (False, 50), *((True, d) for d in (35, 45, 55, 65)))
+)
 
 
 def _drag_rotations(u: np.ndarray):
@@ -186,8 +189,12 @@ class Ladder:
         for p in self.dragged:
             near &= (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 > DRAG_AVOID_M**2
         centre = wc.source.center[:2]
-        for k in np.argsort(-inner[near], kind="stable")[:DRAG_TRIES]:
-            i, j = np.argwhere(near)[k]
+        # Highest first, by 1 cm bands; within a band, farthest from the walls first, where the hand fits.
+        cells = np.argwhere(near)
+        band = -np.floor(inner[near] / DRAG_BAND_M)
+        room = -np.minimum(gx, gy)[near]
+        for k in np.lexsort((room, band))[:DRAG_TRIES]:
+            i, j = cells[k]
             top = np.array([x[i], y[j], inner[i, j]])
             # Away from each wall it is near: from a corner, along the diagonal.
             u = np.array([np.sign(centre[0] - x[i]) * (gx[i, j] < DRAG_NEAR_WALL_M),
@@ -197,6 +204,10 @@ class Ladder:
                 hover = top + [0.0, 0.0, DRAG_HOVER_M]
                 ups = [(0.0, 0.0, PUSH_ABOVE_M / 2), (0.0, 0.0, PUSH_ABOVE_M)]
                 if tilted.hand_gap(hmap, rim, lo, hover, R, 0.0, ups) < tilted.CLEAR_M:
+                    continue
+                # Down to the top and along the drag, the hand's body must clear the walls too.
+                moved = [(0.0, 0.0, 0.0), (*(u * self.cfg.drag_m), 0.0)]
+                if tilted.hand_gap(hmap, rim, lo, top, R, 0.0, moved, fingers=False) < tilted.CLEAR_M:
                     continue
                 q_above = self._ik(R, hover + [0.0, 0.0, PUSH_ABOVE_M], wc.q_observe)
                 q_down = None if q_above is None else self._ik(R, top - [0.0, 0.0, DRAG_BELOW_M], q_above)

@@ -37,7 +37,7 @@ from binpick.perception.analytic import (
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
 
 LEANS_RAD = tuple(np.deg2rad(d) for d in (30.0, 50.0))
-HAND_TALL_M = 0.064  # palm underside to the flange
+HAND_TALL_M = 0.092  # palm underside to the top of the hand's body, 2.6 cm past the flange (robots/: hand.obj)
 WRIST_HALF_M = 0.045  # the wrist link's half width, just above the flange
 CAMERA_X_M = (-0.0725, -0.0475, 0.0475, 0.0725)  # the camera box beside the hand (robots/: camera_body)
 CLEAR_M = 0.004  # every sampled point of the hand this far above the height map
@@ -59,7 +59,7 @@ def _hand_points() -> tuple[np.ndarray, np.ndarray]:
     py = np.linspace(-HAND_SIZE_M[1] / 2, HAND_SIZE_M[1] / 2, 5)
     for z in (-HAND_ABOVE_TCP_M, -HAND_ABOVE_TCP_M - HAND_TALL_M):
         pts += [(x, y, z) for x in px for y in py]
-    w, z = WRIST_HALF_M, -HAND_ABOVE_TCP_M - HAND_TALL_M - 0.03
+    w, z = WRIST_HALF_M, -HAND_ABOVE_TCP_M - HAND_TALL_M - 0.02
     pts += [(x, y, z) for x in (-w, 0.0, w) for y in (-w, 0.0, w)]
     # The wrist camera's box, on either side: the planner may turn the hand by half a turn.
     pts += [(x, y, z) for x in CAMERA_X_M for y in (-0.05, 0.0, 0.05) for z in (-0.085, -0.105)]
@@ -154,11 +154,14 @@ def _clearance(hmap, wall, origin, tcp, kk, opening) -> np.ndarray:
     return out
 
 
-def hand_gap(hmap, wall, origin, tcp, R, opening: float, offsets=()) -> float:
+def hand_gap(hmap, wall, origin, tcp, R, opening: float, offsets=(), fingers: bool = True) -> float:
     """The lowest gap between one hand pose (fingers `opening` apart) and the height map, over the hand
-    at tcp and shifted by each of `offsets` (world vectors); negative where it would meet something."""
+    at tcp and shifted by each of `offsets` (world vectors); negative where it would meet something.
+    Without `fingers`, the hand's body alone: for a pose where the fingertips are meant to touch."""
     pts = HAND_POINTS.copy()
     pts[:, 1] += HAND_SIDES * opening / 2
+    if not fingers:
+        pts = pts[HAND_SIDES == 0]
     world = pts @ np.asarray(R).T + tcp
     world = np.concatenate([world, *(world + np.asarray(o) for o in offsets)])
     return float(snap(np.min(world[:, 2] - _lookup(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall))))
