@@ -52,6 +52,26 @@ def test_every_object_is_accounted_for(small_run):
     _, report = small_run
     assert report["delivered"] + report["dropped"] + report["remaining"] == report["objects"]
     assert report["delivered"] >= report["successes"]
+    assert sorted(o["name"] for o in report["left_where"]) == report["objects_left"]
+    assert len(report["left_where"]) == report["remaining"]
+
+
+def test_parts_are_measured_by_their_meshes_where_they_lie():
+    from binpick.sim.workcell import Workcell
+
+    wc = Workcell(load_config(overrides=["scene.objects=6", "scene.object_set=random", "seed=3"]))
+    try:
+        floor = wc.source.center[2]
+        lows = []
+        for o in wc.objects:
+            lo, hi = wc._bounds(o)
+            box_lo, box_hi = (np.asarray(v) for v in wc.world.client.getAABB(o.body))
+            assert np.all(box_lo <= lo + 1e-3) and np.all(hi <= box_hi + 1e-3)  # Bullet's box holds the mesh
+            lows.append(lo[2] - floor)
+        assert min(lows) == pytest.approx(0.0, abs=0.003)  # a part rests on the floor, not in it
+        assert min(lows) > -0.003
+    finally:
+        wc.close()
 
 
 def test_recording_verifies(small_run):
