@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import Counter
+
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -62,6 +64,10 @@ def summary_table(report: dict) -> Table:
         ("stopped because", report["stop_reason"]),
         ("looks that found nothing", str(report.get("empty_looks", 0))),
     ]
+    left = Counter(o["place"] for o in report.get("left_where", []))
+    if left:
+        where = ", ".join(f"{left[p]} {LEFT_PLACES[p]}" for p in LEFT_PLACES if left[p])
+        rows.append(("objects left", f"{sum(left.values())}: {where}"))
     if report.get("compute_overrun_s"):
         rows.append(
             (
@@ -88,6 +94,9 @@ def summary_table(report: dict) -> Table:
     for k, v in rows:
         t.add_row(k, v)
     return t
+
+
+LEFT_PLACES = {"corner": "in corners", "wall": "against a wall", "open": "in the open"}
 
 
 class TaskProgress:

@@ -165,3 +165,18 @@ def test_reperception_stop_capture_brakes_and_looks_at_rest(tmp_path):
     report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
     looks = [look for p in report["picks"] for look in p["looks"]]
     assert looks and all(look["status"] in ("refined", "replanned", "kept") for look in looks)
+
+
+def test_the_summary_says_where_the_objects_left_lie(small_run):
+    from rich.console import Console
+
+    from binpick.display import summary_table
+
+    _, report = small_run
+    console = Console(record=True, width=120)
+    console.print(summary_table(report))
+    text = console.export_text()
+    assert ("objects left" in text) == (report["remaining"] > 0)
+    left = dict(report, left_where=[{"place": "corner"}, {"place": "corner"}, {"place": "wall"}])
+    console.print(summary_table(left))
+    assert "3: 2 in corners, 1 against a wall" in console.export_text()
