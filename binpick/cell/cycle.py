@@ -49,9 +49,9 @@ def attempt(cell) -> PickEvent:
         ev.pile = len(wc.in_source())
         with clock.phase("perception"):
             frame = ex.capture()
-            top = cell.request(frame, 1)
-            cell.looks_empty = pile.highest_point(top) is None
-            cell.planner.look(top)
+            heights, lo = pile.heights(cell.request(frame, 1))
+            cell.looks_empty = pile.empty(heights, float(lo[2]))
+            cell.planner.look(heights, lo)
             proposal = cell.perceive(frame)
         cell.last_frame = frame
         ev.candidates = len(proposal.grasps)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.geometry import snap
-from binpick.perception import Grasp, pile
+from binpick.perception import Grasp
 from binpick.perception.analytic import GRID_M
 from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.sim.scene import SceneObject
@@ -72,10 +72,9 @@ class Planner:
     def remember_failure(self, point) -> None:
         self.failed.append(Failure(np.asarray(point, dtype=float)))
 
-    def look(self, request) -> None:
-        """A new top view: the first one after a failure is the spot's reference; a spot that has changed
-        since is open again."""
-        heights, lo = pile.heights(request)
+    def look(self, heights: np.ndarray, lo: np.ndarray) -> None:
+        """A new top view's heights (`pile.heights`): the first one after a failure is the spot's reference;
+        a spot that has changed since is open again."""
         for f in self.failed:
             patch = self._patch(heights, lo, f.point)
             if f.then is None:

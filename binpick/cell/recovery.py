@@ -3,9 +3,10 @@
 1. fallback: the fallback proposers on the same image (no motion; their compute on the clock);
 2. tilted: grasps whose approach leans away from the vertical, on the same image, for parts against walls
    and in corners where a level palm meets the wall below the rim;
-3. closer_look: look again from `close_height_m` above each quarter of the tote, where the objects are
+3. drag: press the closed fingertips on a part at a wall or in a corner and slide it off, then look again;
+4. closer_look: look again from `close_height_m` above each quarter of the tote, where the objects are
    larger in the image, and plan from that view;
-4. disturb: push the top of the pile (from the depth image) with the closed fingers toward the tote's
+5. disturb: push the top of the pile (from the depth image) with the closed fingers toward the tote's
    centre, then look again; each pass without a delivered pick pushes somewhere else.
 
 Every rung is executed physically and charged to the cell clock, and decides only from images, joint
@@ -25,7 +26,7 @@ from binpick.geometry import snap, top_down_camera
 from binpick.hand import HandGeometry
 from binpick.metrics import Recovery
 from binpick.perception import pile, tilted
-from binpick.perception.analytic import GRID_M, MIN_OBJECT_M, height_map
+from binpick.perception.analytic import MIN_OBJECT_M, _inner, height_map
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 from binpick.perception.tilted import propose_tilted
 
@@ -73,7 +74,6 @@ class Ladder:
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
         slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
         self.fallbacks = [(c.proposer, c.build(), c.budget_s if slot is None else slot) for c in fallbacks]
-        self.tilted = propose_tilted
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
         self.dragged: list[np.ndarray] = []  # and where they dragged
@@ -133,7 +133,7 @@ class Ladder:
 
     def _tilted(self, frame, reason):
         with self._record("tilted", reason, "proposer tilted") as rec:
-            plan = self._plan_from(frame, [(self.tilted, self.cfg.tilted_budget_s)])
+            plan = self._plan_from(frame, [(propose_tilted, self.cfg.tilted_budget_s)])
             rec.found = plan is not None
         return (plan, rec) if plan is not None else None
 
@@ -177,14 +177,13 @@ class Ladder:
         the pile, either with the palm across the drag or (into corners) along it, its wall end raised."""
         c = self.cell
         wc = c.wc
-        hmap, _, lo = height_map(request)
-        inner, _ = pile.heights(request)
+        hmap, seen, lo = height_map(request)
         floor, rim = float(request.roi_min[2]), float(request.roi_max[2])
-        x = lo[0] + (np.arange(inner.shape[0]) + 0.5) * GRID_M
-        y = lo[1] + (np.arange(inner.shape[1]) + 0.5) * GRID_M
+        inner = _inner(hmap, seen, floor)  # as pile.heights, from the one height map
+        x, y = pile.centres(inner, lo)
         hi = request.roi_max[:2]
-        gx = np.minimum(x - lo[0], hi[0] - x)[:, None] + 0 * y[None, :]
-        gy = np.minimum(y - lo[1], hi[1] - y)[None, :] + 0 * x[:, None]
+        gx = np.broadcast_to(np.minimum(x - lo[0], hi[0] - x)[:, None], inner.shape)  # gaps to the walls
+        gy = np.broadcast_to(np.minimum(y - lo[1], hi[1] - y)[None, :], inner.shape)
         near = (inner > floor + MIN_OBJECT_M) & (np.minimum(gx, gy) < DRAG_NEAR_WALL_M)
         for p in self.dragged:
             near &= (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 > DRAG_AVOID_M**2
@@ -220,12 +219,15 @@ class Ladder:
         T[:3, :3], T[:3, 3] = R, p
         return self.cell.wc.ik(T, seed)
 
+    def _tcp(self, q: np.ndarray) -> np.ndarray:
+        """The TCP pose (world) at joint positions q."""
+        wc = self.cell.wc
+        return np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q)
+
     def _tcp_moved(self, R, by) -> np.ndarray | None:
         """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
-        wc = self.cell.wc
-        world_from_base = np.linalg.inv(wc.base_from_world)
-        now = (world_from_base @ wc.chain.fk(wc.robot.q()))[:3, 3]
-        return self._ik(R, now + by, wc.robot.q())
+        q = self.cell.wc.robot.q()
+        return self._ik(R, self._tcp(q)[:3, 3] + by, q)
 
     def _closer_look(self, frame, reason):
         c = self.cell
@@ -332,9 +334,8 @@ class Ladder:
     def _at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
         """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
         wc = self.cell.wc
-        world_from_base = np.linalg.inv(wc.base_from_world)
-        T = world_from_base @ wc.chain.fk(q)
-        T[2, 3] = (world_from_base @ wc.chain.fk(wc.robot.q()))[2, 3] + above_m
+        T = self._tcp(q)
+        T[2, 3] = self._tcp(wc.robot.q())[2, 3] + above_m
         return wc.ik(T, wc.robot.q())
 
     # ---- bookkeeping -----------------------------------------------------------------------------

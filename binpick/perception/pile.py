@@ -20,18 +20,27 @@ def heights(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray]:
     return _inner(hmap, seen, float(req.roi_min[2])), lo
 
 
+def centres(h: np.ndarray, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World x of the height map's rows and y of its columns, at the cells' centres."""
+    return lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M, lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
+
+
+def empty(h: np.ndarray, floor: float) -> bool:
+    """Nothing in the heights stands above the floor by a part's least height."""
+    return float(h.max()) < floor + MIN_OBJECT_M
+
+
 def highest_point(req: PerceptionRequest, avoid=(), radius_m: float = 0.05) -> np.ndarray | None:
     """The top of the pile in the world frame, away from the points in `avoid` (xy), or None where the
     tote looks empty there."""
     h, lo = heights(req)
-    x = lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M
-    y = lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
+    x, y = centres(h, lo)
     for p in avoid:
         near = (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 < radius_m**2
         h = np.where(near, req.roi_min[2], h)
-    i, j = np.unravel_index(int(np.argmax(h)), h.shape)
-    if h[i, j] < req.roi_min[2] + MIN_OBJECT_M:
+    if empty(h, float(req.roi_min[2])):
         return None
+    i, j = np.unravel_index(int(np.argmax(h)), h.shape)
     # The middle of the top surface the highest cell lies on, not one of its corners.
     _, parts = cv2.connectedComponents((h >= h[i, j] - TOP_BAND_M).astype(np.uint8))
     ii, jj = np.nonzero(parts == parts[i, j])
@@ -41,8 +50,7 @@ def highest_point(req: PerceptionRequest, avoid=(), radius_m: float = 0.05) -> n
 def height_at(req: PerceptionRequest, xy: np.ndarray, radius_m: float = 0.015) -> float:
     """The highest point of the pile within `radius_m` of a point (world xy)."""
     h, lo = heights(req)
-    x = lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M
-    y = lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
+    x, y = centres(h, lo)
     near = (x[:, None] - xy[0]) ** 2 + (y[None, :] - xy[1]) ** 2 <= radius_m**2
     return float(h[near].max()) if near.any() else float(req.roi_min[2])
 
