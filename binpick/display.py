@@ -66,7 +66,7 @@ def summary_table(report: dict) -> Table:
     ]
     left = Counter(o["place"] for o in report.get("left_where", []))
     if left:
-        where = ", ".join(f"{left[p]} {LEFT_PLACES[p]}" for p in LEFT_PLACES if left[p])
+        where = ", ".join(f"{left[p]} {LEFT_PLACES[p][left[p] > 1]}" for p in LEFT_PLACES if left[p])
         rows.append(("objects left", f"{sum(left.values())}: {where}"))
     if report.get("compute_overrun_s"):
         rows.append(
@@ -96,7 +96,8 @@ def summary_table(report: dict) -> Table:
     return t
 
 
-LEFT_PLACES = {"corner": "in corners", "wall": "against a wall", "open": "in the open"}
+LEFT_PLACES = {"corner": ("in a corner", "in corners"), "wall": ("against a wall", "against walls"),
+               "open": ("in the open", "in the open")}  # fmt: skip
 
 
 class TaskProgress:

@@ -180,3 +180,5 @@ def test_the_summary_says_where_the_objects_left_lie(small_run):
     left = dict(report, left_where=[{"place": "corner"}, {"place": "corner"}, {"place": "wall"}])
     console.print(summary_table(left))
     assert "3: 2 in corners, 1 against a wall" in console.export_text()
+    console.print(summary_table(dict(report, left_where=[{"place": "corner"}])))
+    assert "1: 1 in a corner" in console.export_text()
