@@ -66,7 +66,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--objects", type=_positive_int, help="objects in the pile (default 30)")
     run.add_argument("--seed", type=_seed, help="random seed for the scene and planning (default 0)")
-    run.add_argument("--proposer", help="grasp proposer: graspvdn (default) or analytic")
+    run.add_argument(
+        "--proposer",
+        metavar="NAME|MODULE:FACTORY",
+        help="grasp policy: graspvdn (default), analytic, an installed plugin's name, or MODULE:FACTORY for your "
+        "own (imported from the working directory; options with --set perception.options.KEY=VALUE)",
+    )
+    run.add_argument(
+        "--policy-url",
+        metavar="tcp://HOST:PORT",
+        help="ask a policy server (binpick serve, or binpick.remote.serve) for grasps each cycle",
+    )
     run.add_argument("--modality", choices=MODALITIES, help="GraspVDN input (default rgbd)")
     run.add_argument("--checkpoint", type=Path, help="GraspVDN weights to use instead of the shipped ones")
     run.add_argument("--object-set", help="random, random_train, random_test, procedural, or a directory of meshes")
@@ -135,6 +145,19 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
     sw.add_argument("--out", type=Path, required=True, help="sweep directory")
     sw.add_argument("--no-record", action="store_true", help="do not write rerun recordings")
+    sv = sub.add_parser(
+        "serve",
+        help="serve a grasp policy to binpick run --policy-url, from this process",
+        description="Answer grasp requests from binpick run --policy-url tcp://HOST:PORT with a built-in or plugin "
+        "proposer, over ZeroMQ. To serve a model of your own without the simulator installed, call "
+        "binpick.remote.serve(callable, port) instead. Ctrl-C stops it.",
+    )
+    sv.add_argument("--proposer", required=True, metavar="NAME|MODULE:FACTORY", help="the policy to serve")
+    sv.add_argument("--port", type=_positive_int, required=True, help="TCP port to listen on")
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; 0.0.0.0 for all)")
+    sv.add_argument(
+        "--option", action="append", default=[], metavar="KEY=VALUE", help="a keyword option for the factory"
+    )
     rp = sub.add_parser(
         "report",
         help="write Markdown and HTML reports with plots for a sweep directory",
@@ -214,6 +237,7 @@ def _run(args) -> int:
         "evaluate": _evaluate,
         "sweep": _sweep,
         "report": _report,
+        "serve": _serve,
     }
     return commands[args.command](args)
 
@@ -254,6 +278,25 @@ def _sweep(args) -> int:
 
 def _note(counts: dict) -> str:
     return f"{counts['error']} errored" if counts["error"] else ""
+
+
+def _serve(args) -> int:
+    from binpick.config import parse_options
+    from binpick.remote import RemoteError
+    from binpick.serving import serve_proposer
+
+    options = parse_options(args.option)
+    try:
+        serve_proposer(
+            args.proposer, args.port, args.host, options,
+            ready=lambda url: print(f"serving {args.proposer} on {url}; Ctrl-C to stop", flush=True),
+        )  # fmt: skip
+    except RemoteError as exc:
+        raise BinpickError(str(exc)) from None
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+        return 130
+    return 0
 
 
 def _report(args) -> int:
@@ -354,6 +397,10 @@ def _episode(args) -> int:
         "perception.reperceive.height_m": args.look_height,
         "perception.reperceive.looks": args.looks,
     }
+    if args.policy_url:
+        if args.proposer:
+            raise BinpickError("give --proposer or --policy-url, not both: the server names its own proposer")
+        fields.update({"perception.proposer": "remote", "perception.url": args.policy_url})
     cfg = load_config(args.config, args.set, fields)
     show = None
     if not args.quiet:

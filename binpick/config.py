@@ -10,7 +10,7 @@ import yaml
 from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from binpick.errors import BinpickError
-from binpick.perception.configs import PROPOSER_CONFIGS, GraspVDNConfig, PerceptionConfig, common_keys
+from binpick.perception.configs import PROPOSER_CONFIGS, TAGS, GraspVDNConfig, PerceptionConfig, common_keys
 from binpick.strict import Strict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -187,11 +187,11 @@ class ComputeConfig(Strict):
     )
 
 
-def perception_budget_s(cfg: Config) -> float:
+def perception_budget_s(cfg: Config, proposer=None) -> float:
     """The slot charged per perception call: the compute section's, else the proposer's own."""
     if cfg.compute.perception_budget_s is not None:
         return cfg.compute.perception_budget_s
-    return cfg.perception.budget_s
+    return cfg.perception.slot_s(proposer)
 
 
 class MotionConfig(Strict):
@@ -257,9 +257,11 @@ def _format_error(err: ValidationError, source: str) -> str:
     first = err.errors()[0]
     loc = [str(p) for p in first["loc"]]
     proposer = None
-    if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in PROPOSER_CONFIGS:
+    if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in TAGS:
         proposer = loc.pop(1)  # the union's tag, not a key the user wrote
     where = ".".join(loc) or "(top level)"
+    if first["type"] == "value_error" and first["msg"].startswith("Value error, unknown proposer"):
+        return f"{source}: {first['msg'].removeprefix('Value error, ')}"
     if first["type"] == "extra_forbidden":
         if proposer is not None:
             return f"{source}: the {proposer} proposer has no option '{where}'"
@@ -283,6 +285,17 @@ def apply_override(data: dict, dotted: str) -> None:
         raise BinpickError(f"--set expects key=value, got '{dotted}'")
     key, value = dotted.split("=", 1)
     set_path(data, key.strip(), _parse_value(value))
+
+
+def parse_options(items) -> dict:
+    """KEY=VALUE pairs (values parsed as YAML) as keyword options."""
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or not key.isidentifier():
+            raise BinpickError(f"--option '{item}': expected KEY=VALUE with KEY a Python name")
+        out[key] = _parse_value(value)
+    return out
 
 
 def set_path(data: dict, key: str, value) -> None:

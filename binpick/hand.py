@@ -7,8 +7,10 @@ Sizes are the hand's, relative to the TCP (the point between the fingertip pads)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from binpick.config import GripperConfig
+if TYPE_CHECKING:
+    from binpick.config import GripperConfig
 
 
 @dataclass(frozen=True)

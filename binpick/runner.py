@@ -54,6 +54,13 @@ class _StopFlag:
         return self.requested
 
 
+def proposer_label(cfg: Config, proposer) -> str:
+    """The proposer as the user gave it; a served one with the server's own name for it."""
+    if cfg.perception.proposer == "remote":
+        return f"{getattr(proposer, 'name', 'remote')}@{cfg.perception.url}"
+    return cfg.perception.proposer
+
+
 def build_report(
     cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error: str | None = None
 ) -> dict:
@@ -67,7 +74,7 @@ def build_report(
         ideal_cycle_s=None if math.isnan(ideal) else round(ideal, 4),
         wall_time_s=round(wall_s, 2),
         sim_per_wall=round(m.cell_time_s / wall_s, 3) if wall_s > 0 else None,
-        proposer=cfg.perception.proposer,
+        proposer=proposer_label(cfg, cell.proposer),
         seed=cfg.seed,
         object_set=cfg.scene.object_set,
         stop_reason=stop_reason,
@@ -141,6 +148,8 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
     report["report_path"] = str(where) if where else None
     if problem:
         problems.append(problem + (f"; the report went to {where}" if where else "; the report went to stdout"))
+    if isinstance(crash, BinpickError):  # e.g. a policy server that stopped answering: say where the picks are
+        raise BinpickError(f"{crash}; the picks so far are in {where or 'the report printed above'}", report=report)
     if crash is not None:
         raise crash
     if problems:

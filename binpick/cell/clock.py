@@ -77,13 +77,14 @@ class Clock:
         stepped = budget_s if self.mode == "budget" else measured_s
         return stepped, measured_s - stepped
 
-    def charge_unstepped(self, extra_s: float) -> None:
+    def charge_unstepped(self, extra_s: float, always: bool = False) -> None:
         """Compute beyond what physics stepped through. With clock=measured: clock time with the world
         frozen. With clock=budget: an overrun, recorded but not charged, since the same seed must give the
-        same cell time on every machine; the report gives MPPH with the overruns charged beside it."""
+        same cell time on every machine; the report gives MPPH with the overruns charged beside it. `always`
+        charges it with clock=budget too (a policy of unknown cost): physics, and so the picks, stay the same."""
         if extra_s <= 0:
             return
-        if self.mode == "budget":
+        if self.mode == "budget" and not always:
             self.ledger.overrun_s += extra_s
             return
         self.unstepped_s += extra_s

@@ -22,6 +22,7 @@ from binpick.cell.recovery import STUCK, Ladder
 from binpick.config import Config, perception_budget_s
 from binpick.errors import BinpickError
 from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
+from binpick.hand import HandGeometry
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
 from binpick.perception.grasp import Proposal, as_proposal, rank
@@ -48,9 +49,10 @@ def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, i
 
 
 def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionRequest:
-    """What a proposer may know: the image, the tote's interior box and the gripper's stroke."""
+    """What a proposer may know: the image, the tote's interior box and the hand."""
     lo, hi = wc.roi()
-    return PerceptionRequest(frame, lo, hi, wc.cfg.robot.gripper.max_width_m, max_grasps)
+    gripper = wc.cfg.robot.gripper
+    return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, HandGeometry.of(gripper))
 
 
 class Cell:
@@ -59,7 +61,7 @@ class Cell:
     def __init__(self, cfg: Config, proposer, observers=(), gui: bool = False):
         self.cfg = cfg
         self.proposer = proposer
-        self.perception_budget_s = perception_budget_s(cfg)
+        self.perception_budget_s = perception_budget_s(cfg, proposer)
         self.wc = Workcell(cfg, gui=gui)
         self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
@@ -113,16 +115,18 @@ class Cell:
     def perceive(self, frame, proposer=None, budget_s: float | None = None) -> Proposal:
         """Propose with the arm at rest, charging the compute to the clock."""
         proposal, measured = self.propose(frame, proposer)
-        self.executor.charge(measured, self.perception_budget_s if budget_s is None else budget_s)
+        own = proposer is None or proposer is self.proposer
+        overrun = own and self.cfg.perception.charges_overrun  # a policy of unknown cost: what it took counts
+        self.executor.charge(measured, self.perception_budget_s if budget_s is None else budget_s, overrun)
         return proposal
 
     def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
         grasp = plan.grasp if plan is not None else None
         self.observers.notify(Perceived(self.clock.now_s, frame, proposal.grasps, grasp, proposal.maps))
 
-    def plan_pick(self, grasps):
+    def plan_pick(self, grasps, avoid_failures: bool = True):
         t0 = time.perf_counter()
-        tries = self.planner.candidates(grasps)
+        tries = self.planner.candidates(grasps, avoid_failures)
         reason = "no_grasp" if not tries else "unreachable"
         result = self.planner.plan(tries[: self.cfg.motion.max_plan_grasps])
         measured = time.perf_counter() - t0

@@ -111,11 +111,12 @@ class Executor:
         """Set the fingers moving toward a width while the arm goes on."""
         self.robot.grip(min(width_m, self.cfg.robot.gripper.max_width_m))
 
-    def charge(self, measured_s: float, budget_s: float) -> None:
-        """Compute with the arm at rest: hold through the slot physics steps, charge the rest."""
+    def charge(self, measured_s: float, budget_s: float, overrun: bool = False) -> None:
+        """Compute with the arm at rest: hold through the slot physics steps, charge the rest (with
+        `overrun`, also what ran past the slot in clock=budget mode)."""
         stepped, extra = self.clock.split(measured_s, budget_s)
         self.hold(stepped)
-        self.clock.charge_unstepped(extra)
+        self.clock.charge_unstepped(extra, always=overrun)
 
     def charge_moving(self, seg: Segment, k: int, measured_s: float, budget_s: float) -> int:
         """Compute on the move: the arm keeps tracking seg through the slot."""

@@ -96,10 +96,11 @@ class Planner:
         near = [f for f in self.failed if np.linalg.norm(f.point[:2] - point[:2]) < ep.avoid_radius_m]
         return any(f.live for f in near) or len(near) >= ep.max_attempts_per_spot
 
-    def candidates(self, grasps: list[Grasp]) -> list[tuple[Grasp, SceneObject | None]]:
+    def candidates(self, grasps: list[Grasp], avoid_failures: bool = True) -> list[tuple[Grasp, SceneObject | None]]:
         """Grasps worth planning: not where grasps failed. The object each aims at is looked up for the
         record only (the simulator's judgement); nothing here decides by it."""
-        return [(g, self.wc.object_at(g.position)) for g in grasps if not self.near_failure(g.position)]
+        keep = [g for g in grasps if not (avoid_failures and self.near_failure(g.position))]
+        return [(g, self.wc.object_at(g.position)) for g in keep]
 
     def plan(self, tries, reference: np.ndarray | None = None, seed: np.ndarray | None = None) -> Plan | None:
         """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach.

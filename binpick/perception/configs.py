@@ -6,9 +6,9 @@ module that registers its factory and one class here, added to `PerceptionConfig
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from binpick.strict import Strict
 
@@ -55,6 +55,7 @@ class ProposerConfig(Strict):
     """What every proposer shares: how many grasps it returns, and the looks during the approach."""
 
     budget_s: ClassVar[float] = 0.3  # compute slot per call in clock=budget mode, unless compute sets one
+    charges_overrun: ClassVar[bool] = False  # binpick's own proposers have a known cost: their slot
     module: ClassVar[str] = ""  # imported to register the factory
 
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
@@ -88,10 +89,14 @@ class ProposerConfig(Strict):
                 raise ValueError(f"fallback '{name}' is not another proposer; choose from: {', '.join(others)}")
         return self
 
+    def slot_s(self, proposer=None) -> float:
+        """Compute slot charged per call in clock=budget mode (unless compute.perception_budget_s is set)."""
+        return self.budget_s
+
     def fallbacks(self) -> list[ProposerConfig]:
         return [PROPOSER_CONFIGS[name]() for name in self.fallback]
 
-    def options(self) -> dict:
+    def factory_options(self) -> dict:
         """Keyword arguments for the proposer's factory: its own fields."""
         common = set(ProposerConfig.model_fields) | {"proposer"}
         return {k: getattr(self, k) for k in type(self).model_fields if k not in common}
@@ -101,8 +106,9 @@ class ProposerConfig(Strict):
 
         from binpick.perception.grasp import make_proposer
 
-        importlib.import_module(self.module)
-        return make_proposer(self.proposer, **self.options())
+        if self.module:
+            importlib.import_module(self.module)
+        return make_proposer(self.proposer, **self.factory_options())
 
 
 class GraspVDNConfig(ProposerConfig):
@@ -133,11 +139,86 @@ class AnalyticConfig(ProposerConfig):
     proposer: Literal["analytic"] = "analytic"
 
 
-PerceptionConfig = Annotated[GraspVDNConfig | AnalyticConfig, Field(discriminator="proposer")]
-PROPOSER_CONFIGS = {c.model_fields["proposer"].default: c for c in (GraspVDNConfig, AnalyticConfig)}
+UNKNOWN_COST_S = 0.5  # the compute slot of a policy binpick knows nothing about
+
+
+class PluginConfig(ProposerConfig):
+    """Your own policy: `MODULE:FACTORY`, or a name an installed package registers in the entry-point group
+    `binpick.proposers`. `FACTORY(**options)` must return a callable from PerceptionRequest to a list of Grasp.
+    Its cost is unknown to binpick: physics steps through `compute_s` per call, and measured time beyond that
+    is charged too, as cell time with the world frozen, so it counts in MPPH and the picks stay the same."""
+
+    proposer: str = Field(min_length=1, description="MODULE:FACTORY or an entry-point name.")
+    options: dict[str, Any] = Field(default_factory=dict, description="Keyword arguments for the factory.")
+    compute_s: float = Field(UNKNOWN_COST_S, ge=0, le=60.0, description="Compute slot per call (budget clock).")
+    charges_overrun: ClassVar[bool] = True
+
+    @model_validator(mode="after")
+    def _known(self) -> PluginConfig:
+        from binpick.perception.grasp import known_plugin
+
+        if not known_plugin(self.proposer):
+            raise ValueError(
+                f"unknown proposer '{self.proposer}'; choose one of: {', '.join(PROPOSER_CONFIGS)}, an installed "
+                "plugin, or MODULE:FACTORY for your own"
+            )
+        return self
+
+    def slot_s(self, proposer=None) -> float:
+        return self.compute_s
+
+    def factory_options(self) -> dict:
+        return dict(self.options)
+
+
+class RemoteConfig(ProposerConfig):
+    """A policy served by another process or machine (`binpick serve`, or `binpick.remote.serve`). The round
+    trip is measured and charged to perception; the slot is the server's own unless `compute_s` is set."""
+
+    module: ClassVar[str] = "binpick.remote"
+    charges_overrun: ClassVar[bool] = True
+
+    proposer: Literal["remote"] = "remote"
+    url: str = Field(pattern=r"^tcp://[^:/]+:\d+$", description="Where the policy server listens: tcp://HOST:PORT.")
+    timeout_s: float = Field(30.0, gt=0, le=3600, description="How long to wait for one answer before giving up.")
+    compute_s: float | None = Field(None, ge=0, le=60.0, description="Compute slot per call; unset: the server's.")
+
+    def slot_s(self, proposer=None) -> float:
+        if self.compute_s is not None:
+            return self.compute_s
+        return float(getattr(proposer, "slot_s", UNKNOWN_COST_S))  # the server's, from its hello
+
+    def build(self):
+        from binpick.remote import RemoteProposer
+
+        return RemoteProposer(self.url, self.timeout_s)
+
+
+BUILT_IN_CONFIGS = (GraspVDNConfig, AnalyticConfig, RemoteConfig)
+PROPOSER_CONFIGS = {c.model_fields["proposer"].default: c for c in BUILT_IN_CONFIGS}
+TAGS = (*PROPOSER_CONFIGS, "plugin")
+
+
+def _which(value) -> str:
+    name = value.get("proposer", "graspvdn") if isinstance(value, dict) else getattr(value, "proposer", "graspvdn")
+    return name if name in PROPOSER_CONFIGS else "plugin"
+
+
+PerceptionConfig = Annotated[
+    Annotated[GraspVDNConfig, Tag("graspvdn")]
+    | Annotated[AnalyticConfig, Tag("analytic")]
+    | Annotated[RemoteConfig, Tag("remote")]
+    | Annotated[PluginConfig, Tag("plugin")],
+    Discriminator(_which),
+]
 
 
 def common_keys() -> set[str]:
     """The perception keys every proposer takes with the same default, and the key that picks the proposer."""
-    dumps = [c().model_dump() for c in PROPOSER_CONFIGS.values()]
-    return {k for k in ProposerConfig.model_fields if all(d[k] == dumps[0][k] for d in dumps)} | {"proposer"}
+
+    def default(cls, key):
+        return cls.model_fields[key].get_default(call_default_factory=True)
+
+    classes = list(PROPOSER_CONFIGS.values())
+    same = {k for k in ProposerConfig.model_fields if all(default(c, k) == default(classes[0], k) for c in classes)}
+    return same | {"proposer"}

@@ -9,14 +9,18 @@ import numpy as np
 
 from binpick.errors import BinpickError
 from binpick.geometry import Frame, snap
+from binpick.hand import FRANKA_HAND, HandGeometry
 
 
 @dataclass
 class Grasp:
-    """A parallel-jaw grasp in the world frame.
+    """A parallel-jaw grasp in the world frame (metres, z up).
 
-    `rotation` columns: x across the fingers, y the opening direction, z the approach direction.
-    `position` is the TCP (between the fingertip pads) at the grasp.
+    `position` is the TCP, the point between the fingertip pads, where it is when the fingers close.
+    `rotation` (3x3) columns: x across the fingers, y the opening direction, z the approach direction (the
+    hand moves along +z onto the object; straight down is (0, 0, -1)). `width_m` is how far the fingers
+    open for it, within the stroke; `score` ranks grasps, higher first. `pixel` (u, v) is optional, for
+    display.
     """
 
     position: np.ndarray
@@ -49,13 +53,34 @@ class Grasp:
 
 @dataclass
 class PerceptionRequest:
-    """What a proposer may know: the image, the camera, the workspace box and the gripper's size."""
+    """Everything a proposer may use, all of it what a real cell senses or knows by design.
+
+    - `frame.rgb` (H, W, 3) uint8 and `frame.depth_m` (H, W) float32, z-depth along the optical axis in
+      metres, from the wrist camera; `frame.intrinsics` (width, height, fx, fy, cx, cy in pixels) and
+      `frame.cam_to_world` (4x4; the optical frame: x right, y down, z forward) say how to read them.
+    - `roi_min`, `roi_max`: the source tote's interior box in the world frame (z up, metres); grasps
+      outside it are dropped by the cell.
+    - `max_width_m`: the gripper's stroke; `hand`: the hand's geometry (fingers, palm), relative to the TCP.
+    - `max_grasps`: return at most this many.
+
+    A proposer returns a list of `Grasp`s, best first, in the world frame (see `Grasp`), or a `Proposal`.
+    It never sees the simulator's ground truth.
+    """
 
     frame: Frame
     roi_min: np.ndarray  # world-frame box of the bin's interior
     roi_max: np.ndarray
     max_width_m: float
     max_grasps: int = 20
+    hand: HandGeometry = FRANKA_HAND
+
+    @property
+    def rgb(self) -> np.ndarray:
+        return self.frame.rgb
+
+    @property
+    def depth_m(self) -> np.ndarray:
+        return self.frame.depth_m
 
 
 @dataclass
@@ -83,10 +108,90 @@ def register(name: str):
     return wrap
 
 
-def make_proposer(name: str, **kwargs) -> Proposer:
-    if name not in PROPOSERS:
-        raise BinpickError(f"unknown proposer '{name}'; choose one of: {', '.join(sorted(PROPOSERS))}")
-    return PROPOSERS[name](**kwargs)
+BUILTIN = {  # name -> module that registers it; imported only when asked for (torch loads with GraspVDN)
+    "graspvdn": "binpick.perception.graspvdn.proposer",
+    "analytic": "binpick.perception.analytic",
+    "tilted": "binpick.perception.tilted",
+}
+ENTRY_POINTS = "binpick.proposers"  # an installed package registers a factory under a name here
+
+
+def make_proposer(name: str, **options) -> Proposer:
+    """A proposer by name: built in (graspvdn, analytic), `MODULE:FACTORY` (MODULE imported with the working
+    directory on the path), or a name in the `binpick.proposers` entry-point group. Calls the factory with
+    the options; what it returns must be a callable from PerceptionRequest to a list of Grasp."""
+    factory = resolve_factory(name)
+    try:
+        proposer = factory(**options)
+    except TypeError as exc:
+        raise BinpickError(f"proposer '{name}' does not take these options {sorted(options)}: {exc}") from None
+    if not callable(proposer):
+        raise BinpickError(f"proposer '{name}': its factory returned {type(proposer).__name__}, not a callable")
+    return proposer
+
+
+def resolve_factory(name: str) -> Callable[..., Proposer]:
+    import importlib
+
+    if name in BUILTIN:
+        importlib.import_module(BUILTIN[name])
+        return PROPOSERS[name]
+    if name in PROPOSERS:
+        return PROPOSERS[name]
+    if ":" in name:
+        return _import_factory(name)
+    points = {ep.name: ep for ep in _entry_points()}
+    if name in points:
+        try:
+            return points[name].load()
+        except Exception as exc:  # noqa: BLE001  (someone else's package: say which, in one line)
+            raise BinpickError(f"proposer '{name}' ({points[name].value}) failed to load: {_one_line(exc)}") from None
+    known = sorted({*BUILTIN, *points})
+    raise BinpickError(
+        f"unknown proposer '{name}'; choose one of: {', '.join(known)}, or give MODULE:FACTORY for your own"
+    )
+
+
+def known_plugin(name: str) -> bool:
+    """Whether a name could be a plugin, without importing it: MODULE:FACTORY or an entry-point name."""
+    return ":" in name or name in BUILTIN or name in {ep.name for ep in _entry_points()}
+
+
+def _import_factory(spec: str):
+    import importlib
+    import os
+    import sys
+
+    module_name, _, attr = spec.partition(":")
+    if not module_name or not attr.isidentifier():
+        raise BinpickError(f"proposer '{spec}': expected MODULE:FACTORY, e.g. myprop:make")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())  # a module beside the user, as `python -m` would find it
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and module_name.startswith(exc.name):
+            raise BinpickError(
+                f"proposer '{spec}': no module '{module_name}' in {os.getcwd()} or on the Python path"
+            ) from None
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {_one_line(exc)}") from None
+    except Exception as exc:  # noqa: BLE001  (the user's module: one line, not our traceback)
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {_one_line(exc)}") from None
+    factory = getattr(module, attr, None)
+    if not callable(factory):
+        raise BinpickError(f"proposer '{spec}': {module_name} has no callable '{attr}'")
+    return factory
+
+
+def _entry_points():
+    from importlib.metadata import entry_points
+
+    return entry_points(group=ENTRY_POINTS)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 
 
 def rank(grasps: list[Grasp]) -> list[Grasp]:

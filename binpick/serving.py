@@ -1,0 +1,42 @@
+"""`binpick serve`: any built-in or plugin proposer behind a policy server (see binpick.remote)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from binpick import remote
+from binpick.geometry import Frame, Intrinsics
+from binpick.hand import HandGeometry
+from binpick.perception.configs import PROPOSER_CONFIGS, UNKNOWN_COST_S
+from binpick.perception.grasp import PerceptionRequest, make_proposer
+
+
+def decode(fields: dict) -> PerceptionRequest:
+    """The wire's fields as the PerceptionRequest the proposer would get in-process, byte for byte."""
+    frame = Frame(
+        np.array(fields["rgb"]),
+        np.array(fields["depth_m"]),
+        Intrinsics(**fields["intrinsics"]),
+        np.array(fields["cam_to_world"]),
+        fields["time_s"],
+    )
+    hand = HandGeometry(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields["hand"].items()})
+    return PerceptionRequest(
+        frame,
+        np.array(fields["roi_min"]),
+        np.array(fields["roi_max"]),
+        fields["max_width_m"],
+        fields["max_grasps"],
+        hand,
+    )
+
+
+def slot_of(name: str) -> float:
+    """The compute slot the cell charges for this proposer in-process, so that remote picks match."""
+    cls = PROPOSER_CONFIGS.get(name)
+    return cls.budget_s if cls is not None and name != "remote" else UNKNOWN_COST_S
+
+
+def serve_proposer(name: str, port: int, host: str = "127.0.0.1", options: dict | None = None, ready=None) -> None:
+    proposer = make_proposer(name, **(options or {}))
+    remote.serve(proposer, port, host=host, name=name, slot_s=slot_of(name), decode=decode, ready=ready)
