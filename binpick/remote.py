@@ -98,7 +98,7 @@ def decode_request(fields: dict) -> SimpleNamespace:
 def _field(g, name: str, default=None):
     value = g.get(name, default) if isinstance(g, dict) else getattr(g, name, default)
     if value is None:
-        raise RemoteError(f"a grasp has no '{name}'")
+        raise RemoteError(f"a grasp ({type(g).__name__}) has no '{name}'")
     return value
 
 
@@ -106,16 +106,19 @@ def encode_grasps(grasps) -> list[dict]:
     """Grasps (binpick.Grasp, or maps with position, rotation, width_m, score and optional pixel) to the wire."""
     grasps = getattr(grasps, "grasps", grasps)  # a Proposal's grasps; its display maps stay home
     out = []
-    for g in grasps:
-        out.append(
-            {
-                "position": np.asarray(_field(g, "position"), dtype=float).reshape(3).tolist(),
-                "rotation": np.asarray(_field(g, "rotation"), dtype=float).reshape(3, 3).tolist(),
-                "width_m": float(_field(g, "width_m")),
-                "score": float(_field(g, "score")),
-                "pixel": [float(x) for x in _field(g, "pixel", (0.0, 0.0))],
-            }
-        )
+    for k, g in enumerate(grasps):
+        try:
+            out.append(
+                {
+                    "position": np.asarray(_field(g, "position"), dtype=float).reshape(3).tolist(),
+                    "rotation": np.asarray(_field(g, "rotation"), dtype=float).reshape(3, 3).tolist(),
+                    "width_m": float(_field(g, "width_m")),
+                    "score": float(_field(g, "score")),
+                    "pixel": [float(x) for x in _field(g, "pixel", (0.0, 0.0))][:2],
+                }
+            )
+        except (TypeError, ValueError) as exc:
+            raise RemoteError(f"grasp {k} is malformed ({exc})") from None
     return out
 
 

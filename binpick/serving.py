@@ -37,6 +37,8 @@ def slot_of(name: str) -> float:
     return cls.budget_s if cls is not None and name != "remote" else UNKNOWN_COST_S
 
 
-def serve_proposer(name: str, port: int, host: str = "127.0.0.1", options: dict | None = None, ready=None) -> None:
+def serve_proposer(
+    name: str, port: int, host: str = "127.0.0.1", options: dict | None = None, ready=None, max_requests=None
+) -> None:
     proposer = make_proposer(name, **(options or {}))
-    remote.serve(proposer, port, host=host, name=name, slot_s=slot_of(name), decode=decode, ready=ready)
+    remote.serve(proposer, port, host, name, slot_of(name), decode, ready, max_requests)

@@ -92,8 +92,22 @@ class Proposal:
 
 
 def as_proposal(result) -> Proposal:
-    """A proposer may return a Proposal or a plain list of grasps."""
-    return result if isinstance(result, Proposal) else Proposal(list(result))
+    """A proposer may return a Proposal, or a list of Grasps or of maps with a Grasp's fields (position,
+    rotation, width_m, score, optional pixel); anything malformed is a one-line error."""
+    if isinstance(result, Proposal):
+        return result
+    if result is None:
+        raise BinpickError("the proposer returned None; return a list of grasps (empty when it sees none)")
+    items = list(result)
+    if all(isinstance(g, Grasp) for g in items):
+        return Proposal(items)
+    from binpick.remote import RemoteError, decode_grasps, encode_grasps
+
+    try:
+        fields = decode_grasps(encode_grasps(items))
+    except RemoteError as exc:
+        raise BinpickError(f"the proposer returned a malformed grasp: {exc}") from None
+    return Proposal([Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in fields])
 
 
 Proposer = Callable[[PerceptionRequest], "list[Grasp] | Proposal"]

@@ -1,0 +1,125 @@
+"""Your own policy: MODULE:FACTORY and entry-point proposers, and the example policy, end to end."""
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import binpick
+from binpick.errors import BinpickError
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _cli(*args, cwd, env=None, timeout=300):
+    return subprocess.run(
+        [sys.executable, "-m", "binpick.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env
+    )
+
+
+def test_public_api_is_importable_from_the_top_level():
+    assert binpick.Grasp.__name__ == "Grasp"
+    assert "hand" in binpick.PerceptionRequest.__dataclass_fields__
+    propose = binpick.make_proposer("analytic")
+    assert callable(propose)
+
+
+def test_a_module_beside_the_user_runs_as_a_proposer_and_the_report_names_it(tmp_path):
+    (tmp_path / "myprop.py").write_text(
+        textwrap.dedent(
+            """
+            import binpick
+
+            def make(**options):
+                inner = binpick.make_proposer("analytic")
+                return lambda request: inner(request)
+            """
+        )
+    )
+    out = tmp_path / "out"
+    r = _cli("run", "--proposer", "myprop:make", "--objects", "2", "--seed", "3", "--no-record", "--quiet",
+             "--out", str(out), cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["proposer"] == "myprop:make"
+    assert report["attempts"] >= 1 and report["successes"] >= 1
+
+
+def test_the_example_policy_clears_a_small_pile(tmp_path):
+    out = tmp_path / "out"
+    r = _cli("run", "--proposer", "highest_first:make", "--objects", "5", "--seed", "1", "--no-record", "--quiet",
+             "--out", str(out), cwd=ROOT / "examples")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["proposer"] == "highest_first:make"
+    assert report["clearance"] >= 0.6
+
+
+@pytest.mark.parametrize(
+    "source, spec, message",
+    [
+        ("", "nosuch:make", "no module 'nosuch'"),
+        ("make = 3\n", "badprop:make", "has no callable 'make'"),
+        ("def make():\n    return 5\n", "badprop:make", "returned int, not a callable"),
+        ("def make():\n    return lambda r: r\n", "badprop:make:x", "expected MODULE:FACTORY"),
+        ("raise RuntimeError('boom')\n", "badprop:make", "importing badprop failed: RuntimeError: boom"),
+    ],
+)
+def test_a_broken_plugin_is_one_clear_line(tmp_path, monkeypatch, source, spec, message):
+    (tmp_path / "badprop.py").write_text(source)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "badprop", raising=False)
+    with pytest.raises(BinpickError, match=message):
+        binpick.make_proposer(spec)
+
+
+def test_malformed_grasps_from_a_plugin_are_a_clear_error():
+    from binpick.perception.grasp import as_proposal
+
+    good = dict(position=[0.5, 0, 0.05], rotation=np.eye(3)[:, [1, 0, 2]] * [1, 1, -1], width_m=0.05, score=1.0)
+    assert len(as_proposal([good]).grasps) == 1
+    with pytest.raises(BinpickError, match="no 'rotation'"):
+        as_proposal([dict(position=[0, 0, 0], width_m=0.05, score=1.0)])
+    with pytest.raises(BinpickError, match="not a rotation matrix"):
+        as_proposal([{**good, "rotation": np.ones((3, 3))}])
+    with pytest.raises(BinpickError, match="returned None"):
+        as_proposal(None)
+
+
+def test_an_installed_package_registers_a_name_through_the_entry_point_group(tmp_path):
+    dist = tmp_path / "fakeprop-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fakeprop\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[binpick.proposers]\nfancy = fakeprop_mod:make\n")
+    (tmp_path / "fakeprop_mod.py").write_text("def make(**o):\n    return lambda request: []\n")
+    code = (
+        "import binpick; from binpick.config import load_config; "
+        "p = binpick.make_proposer('fancy'); "
+        "c = load_config(overrides=['perception.proposer=fancy']); "
+        "print(callable(p), p(None), type(c.perception).__name__)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
+                       env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)}, timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "[]", "PluginConfig"]
+
+
+def test_an_unknown_name_is_refused_at_config_time():
+    from binpick.config import load_config
+
+    with pytest.raises(BinpickError, match="unknown proposer 'graspvd'.*MODULE:FACTORY"):
+        load_config(overrides=["perception.proposer=graspvd"])
+
+
+def test_a_plugin_slot_and_options_come_from_the_config():
+    from binpick.config import load_config, perception_budget_s
+
+    cfg = load_config(overrides=["perception.proposer=m:f", "perception.options.k=3", "perception.compute_s=0.2"])
+    assert cfg.perception.factory_options() == {"k": 3}
+    assert perception_budget_s(cfg) == 0.2
+    assert cfg.perception.charges_overrun
+    assert not load_config(overrides=["perception.proposer=analytic"]).perception.charges_overrun
