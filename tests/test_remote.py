@@ -60,7 +60,8 @@ def test_a_served_proposer_gives_the_same_picks_as_in_process(tmp_path):
     base = ["scene.objects=3", "seed=2"]
     served = run_episode(load_config(overrides=[*base, "perception.proposer=remote", f"perception.url={url}"]),
                          tmp_path / "remote", record=False)  # fmt: skip
-    local = run_episode(load_config(overrides=[*base, "perception.proposer=analytic"]), tmp_path / "local", record=False)
+    local_cfg = load_config(overrides=[*base, "perception.proposer=analytic"])
+    local = run_episode(local_cfg, tmp_path / "local", record=False)
     assert served["proposer"] == f"analytic@{url}"
     assert served["attempts"] >= 1
     assert _picks(served) == _picks(local)
