@@ -166,7 +166,30 @@ def build_parser() -> argparse.ArgumentParser:
         "self-contained <dir>/report.html with plots, listing every failed pick with the command that opens "
         "its recording there.",
     )
-    rp.add_argument("dir", type=Path, help="a directory written by binpick sweep")
+    rp.add_argument("dir", type=Path, nargs="?", help="a directory written by binpick sweep or binpick bench")
+    rp.add_argument(
+        "--compare",
+        nargs=2,
+        type=Path,
+        metavar=("A", "B"),
+        help="table and plot two bench.json files (or bench directories) side by side",
+    )
+    rp.add_argument("--out", type=Path, help="with --compare: where compare.md/.html go (default: beside A)")
+    bn = sub.add_parser(
+        "bench",
+        help="run the standard suite of scenarios for a proposer and write bench.json",
+        description="Run the fixed, versioned binpick suite (clutter, the held-out test split, small objects at the "
+        "far view, packed upright primitives, a pile of primitives) over fixed seeds, and write <out>/bench.json "
+        "(success, clearance and MPPH with 95%% intervals per scenario, the suite and binpick versions, this "
+        "machine's CPU) and the HTML report. Resumable: rerun the same command to finish.",
+        epilog="Compare two runs with: binpick report --compare A/bench.json B/bench.json",
+    )
+    bn.add_argument("--proposer", metavar="NAME|MODULE:FACTORY", help="the policy to measure (default graspvdn)")
+    bn.add_argument("--policy-url", metavar="tcp://HOST:PORT", help="measure a served policy instead")
+    bn.add_argument("--quick", action="store_true", help="2 seeds per scenario instead of 5, for CI and first tries")
+    bn.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
+    bn.add_argument("--out", type=Path, required=True, help="bench directory")
+    bn.add_argument("--record", action="store_true", help="also write rerun recordings (off: they are large)")
     tr = sub.add_parser(
         "train",
         help="train GraspVDN on scenes from binpick dataset",
@@ -238,6 +261,7 @@ def _run(args) -> int:
         "sweep": _sweep,
         "report": _report,
         "serve": _serve,
+        "bench": _bench,
     }
     return commands[args.command](args)
 
@@ -300,11 +324,67 @@ def _serve(args) -> int:
 
 
 def _report(args) -> int:
+    if args.compare:
+        from binpick.bench import compare_table, load_bench, write_compare
+
+        a, b = (load_bench(p) for p in args.compare)
+        out = args.out or Path(a["path"]).parent / "compare"
+        paths = write_compare(a, b, out)
+        head, rows = compare_table(a, b)
+        _print_table(head, rows)
+        print(f"wrote {paths['markdown']} and {paths['html']}")
+        return 0
+    if args.dir is None:
+        raise BinpickError("give a sweep or bench directory, or --compare A B")
     from binpick.report import write
 
     paths = write(args.dir)
     print(f"wrote {paths['markdown']} and {paths['html']}")
     return 0
+
+
+def _print_table(head, rows) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(*head)
+    for r in rows:
+        table.add_row(*r)
+    Console().print(table)
+
+
+def _bench(args) -> int:
+    from binpick.bench import SCENARIOS, run_bench
+    from binpick.display import TaskProgress
+    from binpick.report import write
+
+    bar = TaskProgress("episodes")
+    signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        bench = run_bench(args.out, args.proposer, args.policy_url, args.quick, args.workers, args.record,
+                          progress=lambda d, t, c: bar(d, t, _note(c)))  # fmt: skip
+    except (KeyboardInterrupt, Terminated) as exc:
+        bar.close()
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"{what}; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        bar.close()
+    paths = write(args.out)
+    head = ["scenario", "episodes", "success per attempt", "clearance", "MPPH"]
+    rows = []
+    for s in SCENARIOS:
+        r = bench["scenarios"][s.name]
+        rows.append([s.name, str(r["episodes"]), _ci(r["success"], 3), _ci(r["clearance"], 3), _ci(r["mpph"], 0)])
+    _print_table(head, rows)
+    print(f"wrote {args.out / 'bench.json'} and {paths['html']}")
+    return 1 if bench["counts"]["error"] else 0
+
+
+def _ci(stat: dict, digits: int) -> str:
+    from binpick.bench import format_interval
+
+    return format_interval(stat, digits)
 
 
 def _train(args) -> int:

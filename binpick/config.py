@@ -126,6 +126,11 @@ class SceneConfig(Strict):
     )
     settle_s: float = Field(1.0, gt=0, le=60.0)
     fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
+    layout: Literal["pile", "packed"] = Field(
+        "pile",
+        description="pile: dropped at random poses into a heap; packed: stood upright, longest side vertical, side by "
+        "side on the tote floor at random yaws, as in GIGA's packed scenes.",
+    )
 
 
 class RecoveryConfig(Strict):

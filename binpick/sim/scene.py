@@ -16,6 +16,8 @@ from binpick.sim.world import SOURCE_SLACK_M, Tote, World
 BATCH = 5
 REDROP_ROUNDS = 6
 LOW_SPOT_TRIES = 16
+PACKED_GAP_M = 0.004  # between standing objects' footprint circles
+PACKED_TRIES = 400
 
 
 @dataclass
@@ -80,6 +82,8 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
             f"holds {capacity * 1e3:.1f} L at fill_limit={scene.fill_limit}; use fewer objects or a larger tote"
         )
     shapes = {s: obj.prepare_shape(s, scene) for s in unique}  # convex decomposition: after the cheap checks
+    if scene.layout == "packed":
+        return _stand(world, tote, scene, rng, specs, shapes, placed, on_spawn)
     pending = list(specs)
     for round_ in range(REDROP_ROUNDS):
         for start in range(0, len(pending), BATCH):
@@ -113,6 +117,38 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
     raise BinpickError(
         f"could not fit {scene.objects} objects inside the source tote; use fewer objects or a larger tote"
     )
+
+
+def _stand(world: World, tote: Tote, scene: SceneConfig, rng, specs, shapes, placed: list, on_spawn):
+    """Packed: each object upright (its longest side vertical) on the floor, footprints apart, random yaw."""
+    circles: list[tuple[np.ndarray, float]] = []
+    for spec in specs:
+        ext = shapes[spec].extents if spec.urdf_path is None else np.full(3, 0.1)
+        tall = int(np.argmax(ext))
+        upright = {0: Rotation.from_euler("y", 90, degrees=True), 1: Rotation.from_euler("x", 90, degrees=True)}
+        lie = upright.get(tall, Rotation.identity())
+        yaw = Rotation.from_euler("z", float(rng.uniform(0, 2 * np.pi)))
+        r = 0.5 * float(np.hypot(*np.delete(ext, tall))) + PACKED_GAP_M
+        margin = tote.half_inner - r
+        if np.any(margin <= 0):
+            raise BinpickError(f"{spec.name} is too wide to stand in the source tote; use layout pile")
+        for _ in range(PACKED_TRIES):
+            xy = tote.center[:2] + rng.uniform(-margin, margin)
+            if all(np.linalg.norm(xy - c) >= r + rc for c, rc in circles):
+                break
+        else:
+            raise BinpickError(
+                f"could not stand {scene.objects} objects of set '{scene.object_set}' upright side by side in the "
+                f"source tote (placed {len(circles)}); use fewer objects or layout pile"
+            )
+        circles.append((xy, r))
+        pos = snap((xy[0], xy[1], tote.center[2] + 0.5 * ext[tall] + 0.003))
+        orn = snap((yaw * lie).as_quat())
+        rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
+        placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
+        on_spawn(placed[-1])
+    world.step(int(scene.settle_s / world.dt))
+    return placed
 
 
 def _lowest_spot(world: World, tote: Tote, rng, margin: np.ndarray, r: float, tries: int = LOW_SPOT_TRIES):

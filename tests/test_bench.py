@@ -1,0 +1,63 @@
+"""binpick bench: the suite's scenarios run for real (small piles here), bench.json, and --compare."""
+
+import json
+import math
+
+import pytest
+
+from binpick.bench import SCENARIOS, SUITE_VERSION, Scenario, load_bench, run_bench
+from binpick.cli import main
+from binpick.errors import BinpickError
+
+
+def _small(n: int = 2) -> tuple[Scenario, ...]:
+    """The suite's scenarios with n objects each, so that the test runs them in seconds."""
+    return tuple(Scenario(s.name, s.description, (*s.settings, f"scene.objects={n}")) for s in SCENARIOS)
+
+
+def test_the_suite_has_the_named_scenarios():
+    names = {s.name for s in SCENARIOS}
+    assert {"clutter", "test_split", "small_far", "packed", "primitives"} <= names
+
+
+def test_a_quick_bench_writes_bench_json_with_every_scenario_and_intervals(tmp_path):
+    out = tmp_path / "bench"
+    bench = run_bench(out, proposer="analytic", quick=True, workers=2, scenarios=_small())
+    on_disk = json.loads((out / "bench.json").read_text())
+    assert on_disk["suite_version"] == SUITE_VERSION and on_disk["proposer"] == "analytic"
+    assert on_disk["machine"]["cpu"] and len(on_disk["seeds"]) == 2
+    assert len(on_disk["scenarios"]) >= 4
+    for name, s in on_disk["scenarios"].items():
+        assert s["episodes"] == 2, name
+        for key in ("success", "clearance", "mpph"):
+            stat = s[key]
+            assert stat["lo"] <= stat["mean"] <= stat["hi"], (name, key, stat)
+            assert not math.isnan(stat["mean"])
+    assert bench["counts"]["error"] == 0
+    # The same directory refuses another proposer rather than mixing its episodes in.
+    with pytest.raises(BinpickError, match="other base settings"):
+        run_bench(out, proposer="graspvdn", quick=True, workers=1, scenarios=_small())
+
+
+def test_compare_tables_two_bench_files(tmp_path, capsys):
+    for name, mpph in (("a", 500.0), ("b", 700.0)):
+        stat = {"mean": 0.8, "lo": 0.7, "hi": 0.9}
+        scen = {"clutter": {"success": stat, "clearance": stat, "mpph": {"mean": mpph, "lo": mpph - 50, "hi": mpph + 50}}}
+        bench = {"suite": "binpick-bench", "suite_version": "1", "proposer": name, "seeds": [1, 2], "scenarios": scen}
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "bench.json").write_text(json.dumps(bench))
+    code = main(["report", "--compare", str(tmp_path / "a"), str(tmp_path / "b" / "bench.json"),
+                 "--out", str(tmp_path / "cmp")])  # fmt: skip
+    assert code == 0
+    text = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "500 [450, 550]" in text and "700 [650, 750]" in text
+    assert (tmp_path / "cmp" / "compare.png").stat().st_size > 1000
+    assert "clutter" in capsys.readouterr().out
+
+
+def test_a_file_that_is_not_a_bench_is_one_clear_error(tmp_path):
+    (tmp_path / "bench.json").write_text("{}")
+    with pytest.raises(BinpickError, match="is not a bench.json"):
+        load_bench(tmp_path)
+    with pytest.raises(BinpickError, match="no bench.json"):
+        load_bench(tmp_path / "nowhere")
