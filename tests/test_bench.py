@@ -42,7 +42,8 @@ def test_a_quick_bench_writes_bench_json_with_every_scenario_and_intervals(tmp_p
 def test_compare_tables_two_bench_files(tmp_path, capsys):
     for name, mpph in (("a", 500.0), ("b", 700.0)):
         stat = {"mean": 0.8, "lo": 0.7, "hi": 0.9}
-        scen = {"clutter": {"success": stat, "clearance": stat, "mpph": {"mean": mpph, "lo": mpph - 50, "hi": mpph + 50}}}
+        rate = {"mean": mpph, "lo": mpph - 50, "hi": mpph + 50}
+        scen = {"clutter": {"success": stat, "clearance": stat, "mpph": rate}}
         bench = {"suite": "binpick-bench", "suite_version": "1", "proposer": name, "seeds": [1, 2], "scenarios": scen}
         (tmp_path / name).mkdir()
         (tmp_path / name / "bench.json").write_text(json.dumps(bench))
