@@ -8,6 +8,7 @@ SUITE_VERSION, so that two bench.json files of one version always measured the s
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 from dataclasses import dataclass
@@ -107,8 +108,8 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
             "attempts": attempts,
             "successes": successes,
             "success": {"mean": p, "lo": lo, "hi": hi, "interval": "Wilson, over attempts"},
-            "clearance": _t_interval([r["clearance"] for r in mine]),
-            "mpph": _t_interval([r["mpph"] for r in mine]),
+            "clearance": _t_interval([r["clearance"] for r in mine], 0.0, 1.0),
+            "mpph": _t_interval([r["mpph"] for r in mine], 0.0),
             "ideal_mpph": agg.get("ideal_mpph"),
             "stop_reasons": sorted({r["stop_reason"] for r in mine}),
         }
@@ -125,9 +126,11 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
     }
 
 
-def _t_interval(values: list[float]) -> dict:
+def _t_interval(values: list[float], floor: float, ceiling: float = math.inf) -> dict:
+    """Mean and t interval over episodes, clipped to the values the figure can take (a share: 0 to 1)."""
     mean, half = mean_ci(values)
-    return {"mean": mean, "lo": mean - half, "hi": mean + half, "interval": "Student t, over episodes"}
+    lo, hi = max(floor, mean - half), min(ceiling, mean + half)
+    return {"mean": mean, "lo": lo, "hi": hi, "interval": "Student t over episodes, clipped to the possible range"}
 
 
 def machine() -> dict:
