@@ -178,10 +178,11 @@ class ComputeConfig(Strict):
         "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
     )
     planning_budget_s: float = Field(
-        0.2,
+        0.1,
         ge=0,
         le=10.0,
-        description="Slot charged per planned pick in budget mode; IK over failing grasps can take 0.15 s.",
+        description="Slot charged per planned pick in budget mode; measured here over 1073 picks: median 3 ms, "
+        "99th percentile 61 ms, most 106 ms (IK over failing grasps). Longer plans are reported as overruns.",
     )
     refine_budget_s: float = Field(
         0.1,
@@ -222,6 +223,30 @@ class MotionConfig(Strict):
         "this share of its floor (8 cm inside the walls).",
     )
     max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
+    blend: bool = Field(
+        True,
+        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, descend fast until "
+        "contact_m above the grasp, leave the pile slowly for contact_m then at full speed, and start opening the "
+        "fingers just before the arm stops over the destination. False: stop at every pose (the old cycle).",
+    )
+    release_turn: bool = Field(
+        True,
+        description="Turn the hand with the base joint on the way to the release (a part lets go the same at any "
+        "yaw), so the transfer is mostly one joint. False: keep the grasp's yaw (the old cycle).",
+    )
+    descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
+    contact_m: float = Field(
+        0.03, gt=0, le=0.1, description="Distance above the grasp below which the hand moves slowly, both ways (blend)."
+    )
+    contact_speed_mps: float = Field(
+        0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
+    )
+    release_lead_s: float = Field(
+        0.08,
+        ge=0,
+        le=0.5,
+        description="The fingers start opening this long before the arm stops at the release (blend).",
+    )
     ik_position_tol_m: float = 0.002
     ik_orientation_tol_rad: float = 0.02
 

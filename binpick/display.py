@@ -59,6 +59,7 @@ def summary_table(report: dict) -> Table:
         ("clearance", f"{report['clearance']:.3f}  (dropped {report['dropped']}, left {report['remaining']})"),
         ("MPPH", f"{report['mpph']:.1f}"),
         ("ideal-cycle MPPH", f"{report['ideal_mpph']:.1f}" if report["ideal_mpph"] else "n/a"),
+        ("physical bound", f"{report['bound_mpph']:.1f} MPPH" if report.get("bound_mpph") else "n/a"),
         ("cell time", f"{report['sim_time_s']:.1f} s  (mean cycle {report['mean_cycle_s']:.2f} s)"),
         ("wall time", f"{report['wall_time_s']:.1f} s"),
         ("stopped because", report["stop_reason"]),

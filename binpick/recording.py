@@ -83,6 +83,7 @@ def _vector_colour(scalar: np.ndarray) -> np.ndarray:
 
 
 FLUSH_TIMEOUT_S = 5.0
+BATCH_TICKS = 50  # 5 s of cell time per batch of poses
 ABANDONED: list = []  # recordings whose writer is stuck (a full disk): rerun's exit flush would hang
 
 
@@ -103,6 +104,8 @@ class RerunRecorder:
         self.metrics = EpisodeMetrics(objects=0)  # this observer's own tally of the picks it was told of
         self._flush_next_tick = False
         self.problem: str | None = None  # set when the file could not be written; the episode goes on
+        self._poses: dict[str, tuple[list, list, list]] = {}
+        self._ticks = 0
 
     def _show(self, **what) -> None:
         """Send the layout again when something new is logged, so that no panel stays empty."""
@@ -191,17 +194,38 @@ class RerunRecorder:
         self._flush_next_tick = True
 
     def _log_state(self, tick) -> None:
-        rr, rec = self.rr, self.rec
+        # Poses are buffered and sent as columns every BATCH_TICKS ticks: one rerun call per entity per batch
+        # instead of one per entity per tick, which cost more than rendering the camera.
         for link, index in self.links.items():
-            pose = tick.links[index]
-            rec.log(f"world/robot/{link}", rr.Transform3D(translation=pose.position, quaternion=pose.quaternion))
+            self._buffer(f"world/robot/{link}", tick.time_s, tick.links[index])
         for body, pose in tick.objects.items():
-            rec.log(f"world/objects/{body}", rr.Transform3D(translation=pose.position, quaternion=pose.quaternion))
+            self._buffer(f"world/objects/{body}", tick.time_s, pose)
+        self._ticks += 1
+        if self._ticks >= BATCH_TICKS:
+            self._send_poses()
         if self._flush_next_tick:
             # Encode and write the static geometry now, so that work does not compete with the first timed
             # perception call for the CPU.
             self._flush_next_tick = False
             self._flush()
+
+    def _buffer(self, entity: str, time_s: float, pose) -> None:
+        times, positions, quaternions = self._poses.setdefault(entity, ([], [], []))
+        times.append(time_s)
+        positions.append(pose.position)
+        quaternions.append(pose.quaternion)
+
+    def _send_poses(self) -> None:
+        rr = self.rr
+        for entity, (times, positions, quaternions) in self._poses.items():
+            if times:
+                self.rec.send_columns(
+                    entity,
+                    indexes=[rr.TimeColumn("sim_time", duration=times)],
+                    columns=rr.Transform3D.columns(translation=positions, quaternion=quaternions),
+                )
+        self._poses.clear()
+        self._ticks = 0
 
     def _log_grasp(self, entity: str, grasp, colour) -> None:
         rr = self.rr
@@ -281,6 +305,8 @@ class RerunRecorder:
 
     def close(self) -> str | None:
         """Finish the file, footer included; None, or what went wrong."""
+        if self.problem is None:
+            self._send_poses()
         if self._flush():
             self.rec.disconnect()
             if not self.path.is_file() or self.path.stat().st_size == 0:

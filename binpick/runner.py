@@ -67,11 +67,13 @@ def build_report(
     where = cell.accounting()
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
-    ideal = cell.ideal_cycle_s()
+    ideal, bound = cell.ideal_cycle_s(), cell.bound_cycle_s()
     overrun = sum(e.overrun_s for e in m.events) + sum(r.overrun_s for r in m.recoveries)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,
         ideal_cycle_s=None if math.isnan(ideal) else round(ideal, 4),
+        bound_mpph=round(3600.0 / bound, 2) if bound and not math.isnan(bound) else None,
+        bound_cycle_s=None if math.isnan(bound) else round(bound, 4),
         wall_time_s=round(wall_s, 2),
         sim_per_wall=round(m.cell_time_s / wall_s, 3) if wall_s > 0 else None,
         proposer=proposer_label(cfg, cell.proposer),

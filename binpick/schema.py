@@ -165,6 +165,12 @@ class EpisodeReport(Record):
         [], description="Where each object left lies (as judged): against a wall, in a corner, or in the open."
     )
     ideal_cycle_s: float | None
+    bound_mpph: float | None = Field(
+        None,
+        description="3600 / the physical lower bound of a cycle for this layout: time-optimal motion at full limits, "
+        "stopping only to close and to let go, plus the gripper strokes and one frame's latency.",
+    )
+    bound_cycle_s: float | None = None
     sim_per_wall: float | None
     object_set: str
     stop_reason: Literal[STOP_REASONS]

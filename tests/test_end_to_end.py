@@ -98,6 +98,15 @@ def test_recording_holds_the_pick_log(small_run):
         "/perception/scalarmap",
     ):
         assert needed in entities, needed
+    # Poses go out in batches of columns: every object and link still has one per tick (0.1 s of cell time).
+    rows: dict[str, int] = {}
+    for chunk in RrdReader(report["recording"]).stream():
+        if chunk.entity_path.startswith(("/world/objects/", "/world/robot/")):
+            rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    ticks = report["sim_time_s"] / 0.1
+    objects = [e for e in rows if e.startswith("/world/objects/") and e.count("/") == 3]
+    assert len(objects) == report["objects"]
+    assert all(rows[e] >= 0.9 * ticks for e in objects)
 
 
 def _comparable(report):

@@ -5,9 +5,11 @@ destination tote.
 
 from __future__ import annotations
 
+from binpick.cell.looks import lift_legs
 from binpick.metrics import PickEvent
 from binpick.perception import pile
 from binpick.perception.refine import change
+from binpick.planning.motion import plan
 from binpick.sim.workcell import HELD_MIN_WIDTH_M
 
 DETAILS = {
@@ -94,8 +96,11 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     held = wc.held_object()  # the judge's view: which object, if any, the fingers hold
     if held is not None:
         ev.object = held.name
+    state = None
     with clock.phase("motion"):
-        if chosen.lift:
+        if chosen.blends:
+            state = ex.through(lift_legs(cell, chosen))
+        elif chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
             ex.move(chosen.q_lift, cell.slow)
@@ -109,11 +114,23 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         with clock.phase("motion"):
             ex.move(wc.q_observe, cell.fast)
         return cell.finish(ev)
-    with clock.phase("motion"):
-        ex.move(chosen.q_release, cell.fast)
-    still_held = held is not None and wc.held_object() is held
-    with clock.phase("gripper"):
-        ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
+    if state is None:
+        with clock.phase("motion"):
+            ex.move(chosen.q_release, cell.fast)
+        still_held = held is not None and wc.held_object() is held
+        with clock.phase("gripper"):
+            ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
+    else:  # on from the lift without a stop; the fingers start opening just before the arm stops
+        q, dq, ddq = state
+        seg = plan(q, chosen.q_release, cell.fast, dq0=dq, ddq0=ddq)
+        k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
+        with clock.phase("motion"):
+            k, _ = ex.follow(seg, 0, steps=k_open)
+            still_held = held is not None and wc.held_object() is held
+            opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := wc.robot.gripper_width())
+        if not opened:
+            with clock.phase("gripper"):
+                ex.grip(gripper.max_width_m, release_from_m=held_m)
     cell.planner.releases += 1
     with clock.phase("motion"):
         ex.move(wc.q_observe, cell.fast)

@@ -15,7 +15,7 @@ import numpy as np
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
-from binpick.cell.ideal import ideal_cycle_s
+from binpick.cell.ideal import bound_cycle_s, ideal_cycle_s
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
@@ -153,6 +153,9 @@ class Cell:
 
     def ideal_cycle_s(self) -> float:
         return ideal_cycle_s(self)
+
+    def bound_cycle_s(self) -> float:
+        return bound_cycle_s(self)
 
     # ---- the episode -----------------------------------------------------------------------------
     @property

@@ -73,6 +73,25 @@ class Executor:
             q, dq, ddq = q_next, dq_next, np.zeros(self.robot.n)
         return self.settle(waypoints[-1][0])
 
+    def through(self, legs, start=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Through (position, velocity, limits) targets in turn without stopping at any: each leg is planned
+        from the last one's target state (from `start` or the arm's state for the first). Returns the state
+        reached; the caller settles where the last target is at rest."""
+        n = self.robot.n
+        q, dq, ddq = start if start is not None else (self.robot.q(), self.robot.dq(), np.zeros(n))
+        for q_next, dq_next, limits in legs:
+            self.follow(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
+            q, dq, ddq = np.asarray(q_next), np.asarray(dq_next), np.zeros(n)
+        return q, dq, ddq
+
+    def open_moving(self, seg: Segment, k: int, width_m: float, held_m: float) -> bool:
+        """Start opening the fingers while the arm tracks the rest of seg; True once they opened 2 cm past
+        the held width before its end (then the arm may go on from where it is)."""
+        self.robot.grip(width_m)
+        _, opened = self.follow(seg, k, until=lambda: self.robot.gripper_width() > held_m + RELEASE_PAST_M)
+        self.q_target = seg.at(seg.duration_s)[0]
+        return opened
+
     def guarded(self, q_goal, limits: Limits, guard_rad: float) -> bool:
         """Move toward q_goal, stopping where the arm falls `guard_rad` behind its reference (it met
         something: a guarded move, sensed from the joint positions); True when it stopped early."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from binpick.cell.looks import descent_legs, lift_legs
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
 from binpick.planning.motion import plan
@@ -13,8 +14,19 @@ CLOSE_STROKE_M = 0.02  # close the last 2 cm onto the object, open 2 cm to let g
 
 
 def ideal_cycle_s(cell) -> float:
-    """Over grasps spread across the source tote, the quickest cycle with nothing failing. 3600 / this is
-    the ideal-cycle MPPH."""
+    """Over grasps spread across the source tote, the quickest cycle with nothing failing, as this cell runs
+    it with every phase at its nominal cost. 3600 / this is the ideal-cycle MPPH."""
+    return _best(cell, nominal_cycle_s)
+
+
+def bound_cycle_s(cell) -> float:
+    """The physical lower bound for this layout: time-optimal motion at the full limits everywhere, stopping
+    only to close on the object and to let go, plus the gripper's strokes and one frame's latency; no
+    compute, no slow approach, no pre-grasp."""
+    return _best(cell, _bound_s)
+
+
+def _best(cell, cycle) -> float:
     source = cell.wc.source
     hx, hy = source.half_inner * 0.5
     best = float("nan")
@@ -23,13 +35,37 @@ def ideal_cycle_s(cell) -> float:
             grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0)
             chosen = cell.planner.plan([(grasp, None)])
             if chosen is not None:
-                best = np.nanmin([best, nominal_cycle_s(cell, chosen)])
+                best = np.nanmin([best, cycle(cell, chosen)])
     return float(best)
+
+
+def _bound_s(cell, chosen) -> float:
+    g, fast = cell.cfg.robot.gripper, cell.limits
+    strokes = 2 * CLOSE_STROKE_M / g.speed_mps
+    toward = chosen.q_release - chosen.q_lift
+    dq_lift = toward * min(1.0, float(np.min(fast.velocity / np.maximum(np.abs(toward), 1e-9))))
+    motion = (
+        plan(cell.wc.q_observe, chosen.q_grasp, fast).duration_s
+        + chain_s(chosen.q_grasp, [(chosen.q_lift, dq_lift, fast), (chosen.q_release, np.zeros(len(toward)), fast)])
+        + plan(chosen.q_release, cell.wc.q_observe, fast).duration_s
+    )
+    return motion + strokes + cell.cfg.camera.frame_latency_s
 
 
 def nominal_cycle_s(cell, chosen) -> float:
     cfg, q_observe = cell.cfg, cell.wc.q_observe
     g = cfg.robot.gripper
+    close = CLOSE_STROKE_M / g.speed_mps + g.settle_s
+    open_ = CLOSE_STROKE_M / g.speed_mps
+    compute = cfg.camera.frame_latency_s + cell.perception_budget_s + cfg.compute.planning_budget_s
+    if chosen.blends:
+        approach = chain_s(q_observe, descent_legs(cell, chosen))
+        lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
+        to_release = plan(*state[:1], chosen.q_release, cell.fast, dq0=state[1]).duration_s
+        # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.
+        open_ = max(0.0, open_ - cfg.motion.release_lead_s)
+        back = plan(chosen.q_release, q_observe, cell.fast).duration_s
+        return approach + close + lift + to_release + open_ + back + compute
     legs = [
         (q_observe, chosen.q_pre, cell.fast),
         (chosen.q_pre, chosen.q_grasp, cell.slow),
@@ -38,6 +74,19 @@ def nominal_cycle_s(cell, chosen) -> float:
         (chosen.q_release, q_observe, cell.fast),
     ]
     motion = sum(plan(a, b, lim).duration_s for a, b, lim in legs)
-    gripper = 2 * (CLOSE_STROKE_M / g.speed_mps) + g.settle_s
-    compute = cfg.camera.frame_latency_s + cell.perception_budget_s + cfg.compute.planning_budget_s
-    return motion + gripper + compute
+    return motion + close + open_ + compute
+
+
+def chain(q0, legs) -> tuple[float, tuple]:
+    """Duration of legs planned one from the other's target state, as Executor.through runs them, and the
+    state reached."""
+    q, dq = np.asarray(q0), np.zeros(len(q0))
+    total = 0.0
+    for q_next, dq_next, limits in legs:
+        total += plan(q, q_next, limits, dq0=dq, dq1=dq_next).duration_s
+        q, dq = np.asarray(q_next), np.asarray(dq_next)
+    return total, (q, dq)
+
+
+def chain_s(q0, legs) -> float:
+    return chain(q0, legs)[0]

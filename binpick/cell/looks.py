@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from binpick.events import Looked
+from binpick.geometry import snap
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.motion import Limits, Segment, brake, plan
 
@@ -42,9 +43,18 @@ class Looks:
             onward = plan(q_look, chosen.q_pre, c.fast, dq0=dq_look)
             chosen, seg, k = self._look(chosen, onward, 0, c.fast, height, looks)
         with clock.phase("motion"):
-            ok = ex.execute(seg, k)
-            ok &= ex.track(chosen.descent, c.slow) if chosen.descent else ex.move(chosen.q_grasp, c.slow)
+            if chosen.blends:
+                ok = self._descend(chosen, seg.at(k * dt))
+            else:
+                ok = ex.execute(seg, k)
+                ok &= ex.track(chosen.descent, c.slow) if chosen.descent else ex.move(chosen.q_grasp, c.slow)
         return ok, chosen
+
+    def _descend(self, chosen, state) -> bool:
+        """Through the pre-grasp at speed, fast down to contact_m above the grasp, slowly the rest."""
+        ex = self.cell.executor
+        ex.through(descent_legs(self.cell, chosen), start=state)
+        return ex.settle(chosen.q_grasp)
 
     def _waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Joint position and velocity that put the camera `height` above the target, looking straight
@@ -135,3 +145,26 @@ class Looks:
         tries = [(reapproach(g, approach), t) for g, t in planner.candidates(grasps)[:REPLAN_GRASPS]]
         refined = planner.plan(tries, reference=chosen.rotation, seed=seed)
         return (refined, "replanned", target) if refined is not None else (None, "kept", target)
+
+
+def descent_legs(cell, chosen) -> list:
+    """(position, velocity, limits) targets from the observation pose down to the grasp, blended."""
+    m, approach = cell.cfg.motion, chosen.rotation[:, 2]
+    cap = cell.fast.velocity
+    dq_pre = cell.planner.joint_velocity(chosen.q_pre, approach * m.descent_speed_mps, cap)
+    dq_near = cell.planner.joint_velocity(chosen.q_near, approach * m.contact_speed_mps, cap)
+    zero = np.zeros_like(chosen.q_grasp)
+    return [(chosen.q_pre, dq_pre, cell.fast), (chosen.q_near, dq_near, cell.fast), (chosen.q_grasp, zero, cell.slow)]
+
+
+def lift_legs(cell, chosen) -> list:
+    """Targets from the grasp to the lift's end: slowly out of the pile for contact_m, then at full speed,
+    passing the lift's end already heading for the release."""
+    m = cell.cfg.motion
+    cap = cell.fast.velocity
+    dq_clear = cell.planner.joint_velocity(chosen.q_clear, [0.0, 0.0, m.contact_speed_mps], cap)
+    toward = chosen.q_release - chosen.q_lift
+    # Half speed toward the release at the lift's end: ruckig carries the arm on without a stop.
+    scale = 0.5 * float(np.min(cap / np.maximum(np.abs(toward), 1e-9)))
+    dq_lift = snap(toward * min(scale, 1.0))
+    return [(chosen.q_clear, dq_clear, cell.slow), (chosen.q_lift, dq_lift, cell.fast)]

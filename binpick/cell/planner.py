@@ -15,6 +15,7 @@ from binpick.geometry import snap
 from binpick.perception import Grasp
 from binpick.perception.analytic import GRID_M
 from binpick.perception.grasp import HALF_TURN, turn_nearer
+from binpick.planning.motion import Limits, plan
 from binpick.sim.scene import SceneObject
 
 UNMOVED_M = 0.01  # a cell of the depth image that changed less than this since a grasp there failed is as it was
@@ -41,6 +42,13 @@ class Plan:
     # a joint move, whose TCP path bows out.
     descent: list[tuple[np.ndarray, np.ndarray]] | None = None
     lift: list[tuple[np.ndarray, np.ndarray]] | None = None
+    # Blending (motion.blend): contact_m above the grasp on the way down, and straight up on the way out.
+    q_near: np.ndarray | None = None
+    q_clear: np.ndarray | None = None
+
+    @property
+    def blends(self) -> bool:
+        return self.q_near is not None and self.q_clear is not None and self.descent is None
 
 
 def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]:
@@ -60,6 +68,9 @@ class Planner:
         self.cfg = workcell.cfg
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
+        r = self.cfg.robot
+        fast = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
+        self.limits_fast = fast.scaled(self.cfg.motion.speed_frac)
 
     def release_point(self) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
@@ -126,16 +137,58 @@ class Planner:
                 q_lift = None if q_grasp is None else wc.ik(T_lift, q_grasp)
                 if q_lift is None:
                     continue
-                T_rel = T_lift.copy()
-                T_rel[:3, 3] = self.release_point()
-                q_rel = wc.ik(T_rel, q_lift)
+                q_rel = self._release_q(T_lift, q_lift, self.release_point())
                 if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
-                    T_rel[:3, 3] = wc.destination.center + [0, 0, m.release_height_m]
-                    q_rel = wc.ik(T_rel, q_lift)
+                    q_rel = self._release_q(T_lift, q_lift, wc.destination.center + [0, 0, m.release_height_m])
                 if q_rel is not None:
                     descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
-                    return Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
+                    plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
+                    if m.blend:
+                        plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp)
+                    return plan
         return None
+
+    def _release_q(self, T_lift: np.ndarray, q_lift: np.ndarray, point: np.ndarray) -> np.ndarray | None:
+        """IK at the release point. With motion.release_turn the hand may also turn with the base joint on the
+        way (a part lets go the same at any yaw): of that and the lift's own yaw, the one with the quicker
+        transfer and return. Else it keeps the lift's yaw, which other joints must undo."""
+        T_rel = T_lift.copy()
+        T_rel[:3, 3] = point
+        keep = self.wc.ik(T_rel, q_lift)
+        if not self.cfg.motion.release_turn:
+            return keep
+        base = np.asarray(self.cfg.robot.base_m, dtype=float)
+        a, b = T_lift[:2, 3] - base[:2], point[:2] - base[:2]
+        turn = float(np.arctan2(b[1], b[0]) - np.arctan2(a[1], a[0]))
+        c, s_ = np.cos(turn), np.sin(turn)
+        T_rel[:3, :3] = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ T_lift[:3, :3]
+        seed = q_lift.copy()
+        seed[0] += turn
+        turned = self.wc.ik(T_rel, seed)
+        options = [q for q in (keep, turned) if q is not None]
+        if not options:
+            return None
+        return min(options, key=lambda q: self._transfer_s(q_lift, q))
+
+    def _transfer_s(self, q_lift: np.ndarray, q_rel: np.ndarray) -> float:
+        fast = self.limits_fast
+        return plan(q_lift, q_rel, fast).duration_s + plan(q_rel, self.wc.q_observe, fast).duration_s
+
+    def _contact_poses(self, T: np.ndarray, q_grasp: np.ndarray):
+        """The poses contact_m above the grasp: back along the approach (the descent slows there) and
+        straight up (the lift speeds up there); None where IK fails."""
+        d = self.cfg.motion.contact_m
+        T_near, T_clear = T.copy(), T.copy()
+        T_near[:3, 3] -= T[:3, 2] * d
+        T_clear[2, 3] += d
+        return self.wc.ik(T_near, q_grasp), self.wc.ik(T_clear, q_grasp)
+
+    def joint_velocity(self, q: np.ndarray, v_world, cap: np.ndarray) -> np.ndarray:
+        """Joint velocities that move the TCP at v_world without turning it, at most half of `cap` per joint."""
+        twist = np.zeros(6)
+        twist[:3] = self.wc.base_from_world[:3, :3] @ np.asarray(v_world, dtype=float)
+        dq = np.linalg.pinv(self.wc.chain.jacobian(q)[1]) @ twist
+        return snap(dq * min(1.0, float(np.min(0.5 * cap / np.maximum(np.abs(dq), 1e-9)))))
 
     def straight(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray):
         """Waypoints that keep the TCP on the line from T0 to T1 at `motion.straight_speed_mps`, ending at
