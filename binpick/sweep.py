@@ -30,7 +30,7 @@ PROTOCOLS = {
     "pile5": ["scene.objects=5", "episode.max_consecutive_failures=2", "recovery.enabled=false"],
 }
 ROW_KEYS = (
-    "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph",
+    "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph", "bound_mpph",
     "sim_time_s", "wall_time_s", "failures", "cycle_breakdown_s", "stop_reason",
 )  # fmt: skip
 

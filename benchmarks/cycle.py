@@ -1,0 +1,72 @@
+"""The cycle: the old stop-and-go cycle beside the blended one, on the same seeds, in one run.
+
+"old" is the cycle before motion.blend: it stops at the pre-grasp, the grasp, the lift's end and the release,
+keeps the grasp's yaw to the release, and charges a 0.2 s planning slot. "new" is the default config. Both
+run the default cell (GraspVDN, recovery on) through the sweep machinery, so the episodes are the ones
+`binpick run --objects 30 --seed S` gives.
+
+    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--record] [--out logs/bench_cycle]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from binpick.aggregate import by_config
+from binpick.metrics import PHASES
+from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+
+OLD = ["motion.blend=false", "motion.release_turn=false", "compute.planning_budget_s=0.2"]
+
+
+def pooled(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["status"] == "ok"]
+    attempts = sum(r["attempts"] for r in ok)
+    successes = sum(r["successes"] for r in ok)
+    cell_s = sum(r["sim_time_s"] for r in ok)
+    wall_s = sum(r["wall_time_s"] for r in ok)
+    objects = sum(r["objects"] for r in ok)
+    return {
+        "episodes": len(ok),
+        "success": successes / attempts if attempts else math.nan,
+        "clearance": sum(r["delivered"] for r in ok) / objects if objects else math.nan,
+        "mpph": 3600.0 * successes / cell_s if cell_s else math.nan,
+        "ideal_mpph": sum(r["ideal_mpph"] for r in ok) / len(ok) if ok else math.nan,
+        "bound_mpph": sum(r.get("bound_mpph") or math.nan for r in ok) / len(ok) if ok else math.nan,
+        "sim_per_wall": cell_s / wall_s if wall_s else math.nan,
+        "wall_s": wall_s / len(ok) if ok else math.nan,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="300:305")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--record", action="store_true", help="write rerun recordings, as binpick run does")
+    ap.add_argument("--out", type=Path, default=Path("logs/bench_cycle"))
+    args = ap.parse_args()
+    spec = SweepSpec(seeds=parse_seeds(args.seeds), variants={"old": OLD, "new": []}, record=args.record)
+    run_sweep(spec, args.out, args.workers)
+    rows = list(load_rows(args.out).values())
+    rows = [r for r in rows if r["seed"] in spec.seeds]
+    stats = {name: pooled([r for r in rows if r["config"] == name]) for name in ("old", "new")}
+    aggs = by_config(rows)
+    print(f"seeds {args.seeds}, pooled over episodes (success per attempt, clearance, MPPH = picks per cell hour)")
+    keys = ("episodes", "success", "clearance", "mpph", "ideal_mpph", "bound_mpph", "sim_per_wall", "wall_s")
+    print(f"{'cycle':<6}" + "".join(f"{k:>13}" for k in keys))
+    for name, s in stats.items():
+        print(f"{name:<6}" + "".join(f"{s[k]:13.3f}" if k != "episodes" else f"{s[k]:13d}" for k in keys))
+    old, new = stats["old"], stats["new"]
+    print(f"ratio new/old: MPPH {new['mpph'] / old['mpph']:.2f}x, ideal {new['ideal_mpph'] / old['ideal_mpph']:.2f}x, "
+          f"sim/wall {new['sim_per_wall'] / old['sim_per_wall']:.2f}x")  # fmt: skip
+    print("seconds per attempt, by phase:")
+    print(f"{'cycle':<6}" + "".join(f"{p:>12}" for p in PHASES))
+    for name in ("old", "new"):
+        per = aggs[name]["cycle_s_per_attempt"]
+        print(f"{name:<6}" + "".join(f"{per[p]:12.3f}" for p in PHASES))
+
+
+if __name__ == "__main__":
+    main()
