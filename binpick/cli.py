@@ -267,7 +267,6 @@ def _run(args) -> int:
 
 
 def _sweep(args) -> int:
-    from binpick.display import TaskProgress
     from binpick.sweep import SweepSpec, parse_seeds, parse_sets, parse_variants, run_sweep
 
     base, grid = parse_sets(args.set)
@@ -282,22 +281,32 @@ def _sweep(args) -> int:
         protocol=args.protocol,
         record=not args.no_record,
     )
-    bar = TaskProgress("episodes")
-    signal.signal(signal.SIGTERM, on_sigterm)  # stop the workers and keep every finished row, as for Ctrl-C
-    try:
-        counts = run_sweep(spec, args.out, args.workers, ray=args.ray, progress=lambda d, t, c: bar(d, t, _note(c)))
-    except (KeyboardInterrupt, Terminated) as exc:
-        bar.close()
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        print(f"{what}; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
-    finally:
-        bar.close()
+    counts, stopped = _episodes(args.out, lambda progress: run_sweep(spec, args.out, args.workers, args.ray, progress))
+    if stopped:
+        return stopped
     print(
         f"{counts['ok']} episodes ran, {counts['skipped']} were already done, {counts['error']} errored; "
         f"table: {args.out / 'episodes.jsonl'}; next: binpick report {args.out}"
     )
     return 1 if counts["error"] else 0
+
+
+def _episodes(out: Path, run) -> tuple[object, int | None]:
+    """run(progress) under a progress bar. Ctrl-C or SIGTERM stop the workers and keep every finished row:
+    then (None, exit status)."""
+    from binpick.display import TaskProgress
+
+    bar = TaskProgress("episodes")
+    signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        return run(lambda d, t, c: bar(d, t, _note(c))), None
+    except (KeyboardInterrupt, Terminated) as exc:
+        bar.close()
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"{what}; finished episodes are in {out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
+        return None, 143 if isinstance(exc, Terminated) else 130
+    finally:
+        bar.close()
 
 
 def _note(counts: dict) -> str:
@@ -355,21 +364,14 @@ def _print_table(head, rows) -> None:
 
 def _bench(args) -> int:
     from binpick.bench import SCENARIOS, run_bench
-    from binpick.display import TaskProgress
     from binpick.report import write
 
-    bar = TaskProgress("episodes")
-    signal.signal(signal.SIGTERM, on_sigterm)
-    try:
-        bench = run_bench(args.out, args.proposer, args.policy_url, args.quick, args.workers, args.record,
-                          progress=lambda d, t, c: bar(d, t, _note(c)))  # fmt: skip
-    except (KeyboardInterrupt, Terminated) as exc:
-        bar.close()
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        print(f"{what}; finished episodes are in {args.out / 'episodes.jsonl'}; rerun to resume", file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
-    finally:
-        bar.close()
+    def run(progress):
+        return run_bench(args.out, args.proposer, args.policy_url, args.quick, args.workers, args.record, progress)
+
+    bench, stopped = _episodes(args.out, run)
+    if stopped:
+        return stopped
     paths = write(args.out)
     head = ["scenario", "episodes", "success per attempt", "clearance", "MPPH"]
     rows = []
