@@ -109,8 +109,11 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     if not holding(wc.robot.gripper_width()):
         ev.reason = reason or "empty_grasp"
         ev.detail = DETAILS[ev.reason] if reason else "the fingers closed on nothing the cell could feel"
-        with clock.phase("gripper"):
-            ex.grip(gripper.max_width_m)
+        if state is None:
+            with clock.phase("gripper"):
+                ex.grip(gripper.max_width_m)
+        else:  # the arm is moving on from the lift: the fingers open on the way back
+            ex.preopen(gripper.max_width_m)
         with clock.phase("motion"):
             ex.move(wc.q_observe, cell.fast)
         return cell.finish(ev)
