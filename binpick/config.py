@@ -299,7 +299,7 @@ def _format_error(err: ValidationError, source: str) -> str:
     if first["type"] == "union_tag_invalid":
         tag = first.get("ctx", {}).get("tag")
         return f"{source}: unknown proposer '{tag}'; choose one of: {', '.join(PROPOSER_CONFIGS)}"
-    return f"{source}: {where}: {first['msg']}"
+    return f"{source}: {where}: {first['msg'].removeprefix('Value error, ')}"
 
 
 def _parse_value(text: str):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import Discriminator, Field, Tag, model_validator
+from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from binpick.strict import Strict
 
@@ -179,9 +179,18 @@ class RemoteConfig(ProposerConfig):
     charges_overrun: ClassVar[bool] = True
 
     proposer: Literal["remote"] = "remote"
-    url: str = Field(pattern=r"^tcp://[^:/]+:\d+$", description="Where the policy server listens: tcp://HOST:PORT.")
+    url: str = Field(description="Where the policy server listens: tcp://HOST:PORT.")
     timeout_s: float = Field(30.0, gt=0, le=3600, description="How long to wait for one answer before giving up.")
     compute_s: float | None = Field(None, ge=0, le=60.0, description="Compute slot per call; unset: the server's.")
+
+    @field_validator("url")
+    @classmethod
+    def _tcp(cls, url: str) -> str:
+        import re
+
+        if not re.fullmatch(r"tcp://[^:/\s]+:\d{1,5}", url):
+            raise ValueError(f"expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:5555, got '{url}'")
+        return url
 
     def slot_s(self, proposer=None) -> float:
         if self.compute_s is not None:
