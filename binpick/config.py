@@ -242,10 +242,11 @@ class MotionConfig(Strict):
         0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
     )
     release_lead_s: float = Field(
-        0.08,
+        0.0,
         ge=0,
         le=0.5,
-        description="The fingers start opening this long before the arm stops at the release (blend).",
+        description="Start opening the fingers this long before the arm stops over the destination (blend). 0.08 s "
+        "let 13 of 160 parts on seeds 300-304 land outside the destination, against none at 0.",
     )
     ik_position_tol_m: float = 0.002
     ik_orientation_tol_rad: float = 0.02
