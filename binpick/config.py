@@ -236,7 +236,11 @@ class MotionConfig(Strict):
     )
     descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
     contact_m: float = Field(
-        0.03, gt=0, le=0.1, description="Distance above the grasp below which the hand moves slowly, both ways (blend)."
+        0.08,
+        gt=0,
+        le=0.15,
+        description="Distance above the grasp below which the hand moves at the gentle limits, both ways (blend). "
+        "On the tuning seeds 400-404, 3 cm cleared 0.887 of the parts and 8 cm 0.900 (no blend: 0.907).",
     )
     contact_speed_mps: float = Field(
         0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
