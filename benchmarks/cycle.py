@@ -1,9 +1,10 @@
 """The cycle: the old stop-and-go cycle beside the blended one, on the same seeds, in one run.
 
-"old" is the cycle before motion.blend: it stops at the pre-grasp, the grasp, the lift's end and the release,
-keeps the grasp's yaw to the release, and charges a 0.2 s planning slot. "new" is the default config. Both
-run the default cell (GraspVDN, recovery on) through the sweep machinery, so the episodes are the ones
-`binpick run --objects 30 --seed S` gives.
+"old" is the cycle of this session's start: it stops at the pre-grasp, the grasp, the lift's end and the
+release, keeps the grasp's yaw to the release, and charges a 0.2 s planning slot. "new" is the default config
+(the hand turns with the base on the way to the release, a 0.1 s planning slot). "blend" is the default with
+motion.blend on: no stops at the pre-grasp and the lift's end. All run the default cell (GraspVDN, recovery
+on) through the sweep machinery, so "new" episodes are the ones `binpick run --objects 30 --seed S` gives.
 
     .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--record] [--out logs/bench_cycle]
 """
@@ -47,23 +48,27 @@ def main() -> None:
     ap.add_argument("--record", action="store_true", help="write rerun recordings, as binpick run does")
     ap.add_argument("--out", type=Path, default=Path("logs/bench_cycle"))
     args = ap.parse_args()
-    spec = SweepSpec(seeds=parse_seeds(args.seeds), variants={"old": OLD, "new": []}, record=args.record)
+    variants = {"old": OLD, "new": [], "blend": ["motion.blend=true"]}
+    spec = SweepSpec(seeds=parse_seeds(args.seeds), variants=variants, record=args.record)
     run_sweep(spec, args.out, args.workers)
     rows = list(load_rows(args.out).values())
     rows = [r for r in rows if r["seed"] in spec.seeds]
-    stats = {name: pooled([r for r in rows if r["config"] == name]) for name in ("old", "new")}
+    stats = {name: pooled([r for r in rows if r["config"] == name]) for name in variants}
     aggs = by_config(rows)
     print(f"seeds {args.seeds}, pooled over episodes (success per attempt, clearance, MPPH = picks per cell hour)")
     keys = ("episodes", "success", "clearance", "mpph", "ideal_mpph", "bound_mpph", "sim_per_wall", "wall_s")
     print(f"{'cycle':<6}" + "".join(f"{k:>13}" for k in keys))
     for name, s in stats.items():
         print(f"{name:<6}" + "".join(f"{s[k]:13.3f}" if k != "episodes" else f"{s[k]:13d}" for k in keys))
-    old, new = stats["old"], stats["new"]
-    print(f"ratio new/old: MPPH {new['mpph'] / old['mpph']:.2f}x, ideal {new['ideal_mpph'] / old['ideal_mpph']:.2f}x, "
-          f"sim/wall {new['sim_per_wall'] / old['sim_per_wall']:.2f}x")  # fmt: skip
+    old = stats["old"]
+    for name in ("new", "blend"):
+        s = stats[name]
+        ratios = {k: s[k] / old[k] for k in ("mpph", "ideal_mpph", "sim_per_wall")}
+        print(f"ratio {name}/old: MPPH {ratios['mpph']:.2f}x, ideal {ratios['ideal_mpph']:.2f}x, "
+              f"sim/wall {ratios['sim_per_wall']:.2f}x")  # fmt: skip
     print("seconds per attempt, by phase:")
     print(f"{'cycle':<6}" + "".join(f"{p:>12}" for p in PHASES))
-    for name in ("old", "new"):
+    for name in variants:
         per = aggs[name]["cycle_s_per_attempt"]
         print(f"{name:<6}" + "".join(f"{per[p]:12.3f}" for p in PHASES))
 

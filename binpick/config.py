@@ -224,10 +224,10 @@ class MotionConfig(Strict):
     )
     max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
     blend: bool = Field(
-        True,
-        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, descend fast until "
-        "contact_m above the grasp, leave the pile slowly for contact_m then at full speed, and start opening the "
-        "fingers just before the arm stops over the destination. False: stop at every pose (the old cycle).",
+        False,
+        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
+        "only within contact_m of the grasp. Off by default: on seeds 300-304 it raised MPPH to 449 and success to "
+        "0.862 but cleared 0.880 of the parts, against 0.920 without it (benchmarks/cycle.py).",
     )
     release_turn: bool = Field(
         True,
