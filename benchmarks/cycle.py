@@ -1,10 +1,10 @@
 """The cycle: the old stop-and-go cycle beside the blended one, on the same seeds, in one run.
 
-"old" is the cycle of this session's start: it stops at the pre-grasp, the grasp, the lift's end and the
-release, keeps the grasp's yaw to the release, and charges a 0.2 s planning slot. "new" is the default config
-(the hand turns with the base on the way to the release, a 0.1 s planning slot). "blend" is the default with
-motion.blend on: no stops at the pre-grasp and the lift's end. All run the default cell (GraspVDN, recovery
-on) through the sweep machinery, so "new" episodes are the ones `binpick run --objects 30 --seed S` gives.
+"old" is the default cycle: it stops at the pre-grasp, the grasp, the lift's end and the release, keeps the
+grasp's yaw to the release, and charges a 0.2 s planning slot, so its episodes are the ones
+`binpick run --objects 30 --seed S` gives. "new" lets the hand turn with the base on the way to the release and
+charges the measured 0.1 s planning slot. "blend" is "new" with motion.blend on: no stops at the pre-grasp and
+the lift's end. All run the default cell (GraspVDN, recovery on) through the sweep machinery.
 
     .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--record] [--out logs/bench_cycle]
 """
@@ -19,7 +19,7 @@ from binpick.aggregate import by_config
 from binpick.metrics import PHASES
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
-OLD = ["motion.blend=false", "motion.release_turn=false", "compute.planning_budget_s=0.2"]
+NEW = ["motion.release_turn=true", "compute.planning_budget_s=0.1"]
 
 
 def pooled(rows: list[dict]) -> dict:
@@ -48,7 +48,7 @@ def main() -> None:
     ap.add_argument("--record", action="store_true", help="write rerun recordings, as binpick run does")
     ap.add_argument("--out", type=Path, default=Path("logs/bench_cycle"))
     args = ap.parse_args()
-    variants = {"old": OLD, "new": [], "blend": ["motion.blend=true"]}
+    variants = {"old": [], "new": NEW, "blend": [*NEW, "motion.blend=true"]}
     spec = SweepSpec(seeds=parse_seeds(args.seeds), variants=variants, record=args.record)
     run_sweep(spec, args.out, args.workers)
     rows = list(load_rows(args.out).values())

@@ -178,11 +178,12 @@ class ComputeConfig(Strict):
         "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
     )
     planning_budget_s: float = Field(
-        0.1,
+        0.2,
         ge=0,
         le=10.0,
         description="Slot charged per planned pick in budget mode; measured here over 1073 picks: median 3 ms, "
-        "99th percentile 61 ms, most 106 ms (IK over failing grasps). Longer plans are reported as overruns.",
+        "99th percentile 61 ms, most 106 ms (IK over failing grasps). 0.1 s would do; the default stays 0.2 s so "
+        "that the published seeds' picks stay as they were (a pile turns any change of timing into another episode).",
     )
     refine_budget_s: float = Field(
         0.1,
@@ -226,13 +227,15 @@ class MotionConfig(Strict):
     blend: bool = Field(
         False,
         description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
-        "only within contact_m of the grasp. Off by default: on seeds 300-304 it raised MPPH to 449 and success to "
-        "0.862 but cleared 0.880 of the parts, against 0.920 without it (benchmarks/cycle.py).",
+        "only within contact_m of the grasp. Off by default: on seeds 300-304 (with release_turn and a 0.1 s planning "
+        "slot) it raised MPPH from 383 to 449 and success from 0.790 to 0.862 but cleared 0.880 of the parts, against "
+        "0.927 for the default cycle (benchmarks/cycle.py).",
     )
     release_turn: bool = Field(
-        True,
-        description="Turn the hand with the base joint on the way to the release (a part lets go the same at any "
-        "yaw), so the transfer is mostly one joint. False: keep the grasp's yaw (the old cycle).",
+        False,
+        description="Let the hand turn with the base joint on the way to the release when that makes the transfer and "
+        "return quicker (a part lets go the same at any yaw). Off by default: on seeds 300-304, with a 0.1 s planning "
+        "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
     )
     descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
     contact_m: float = Field(

@@ -16,7 +16,7 @@ from binpick.runner import make_proposer_from
 @pytest.fixture(scope="module")
 def cells():
     out = {}
-    variants = (("new", ["motion.blend=true"]), ("old", ["motion.blend=false", "motion.release_turn=false"]))
+    variants = (("new", ["motion.blend=true", "motion.release_turn=true"]), ("old", []))
     for name, overrides in variants:
         cfg = load_config(overrides=["scene.objects=1", "scene.object_set=procedural", *overrides])
         out[name] = Cell(cfg, make_proposer_from(cfg))
