@@ -30,12 +30,17 @@ def _best(cell, cycle) -> float:
     source = cell.wc.source
     hx, hy = source.half_inner * 0.5
     best = float("nan")
-    for dx, dy in ((0, 0), (-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy)):
-        for yaw in ((1.0, 0.0), (0.0, 1.0)):
-            grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0)
-            chosen = cell.planner.plan([(grasp, None)])
-            if chosen is not None:
-                best = np.nanmin([best, cycle(cell, chosen)])
+    # Always the first release spot: the layout's figure, not one that depends on how many parts went before.
+    releases, cell.planner.releases = cell.planner.releases, 0
+    try:
+        for dx, dy in ((0, 0), (-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy)):
+            for yaw in ((1.0, 0.0), (0.0, 1.0)):
+                grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0)
+                chosen = cell.planner.plan([(grasp, None)])
+                if chosen is not None:
+                    best = np.nanmin([best, cycle(cell, chosen)])
+    finally:
+        cell.planner.releases = releases
     return float(best)
 
 
