@@ -298,8 +298,6 @@ def _format_error(err: ValidationError, source: str) -> str:
     if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in TAGS:
         proposer = loc.pop(1)  # the union's tag, not a key the user wrote
     where = ".".join(loc) or "(top level)"
-    if first["type"] == "value_error" and first["msg"].startswith("Value error, unknown proposer"):
-        return f"{source}: {first['msg'].removeprefix('Value error, ')}"
     if first["type"] == "extra_forbidden":
         if proposer is not None:
             return f"{source}: the {proposer} proposer has no option '{where}'"

@@ -67,7 +67,7 @@ def build_report(
     where = cell.accounting()
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
-    ideal, bound = cell.ideal_cycle_s(), cell.bound_cycle_s()
+    ideal, bound = cell.ideal_and_bound_s()
     overrun = sum(e.overrun_s for e in m.events) + sum(r.overrun_s for r in m.recoveries)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,

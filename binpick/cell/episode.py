@@ -10,12 +10,10 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
-from binpick.cell.ideal import bound_cycle_s, ideal_cycle_s
+from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
@@ -67,7 +65,7 @@ class Cell:
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
         r = cfg.robot
-        self.limits = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
+        self.limits = Limits.of(r)
         self.fast = self.limits.scaled(cfg.motion.speed_frac)
         self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
         self._links = sorted(set(self.wc.robot.links.values()))
@@ -156,6 +154,9 @@ class Cell:
 
     def bound_cycle_s(self) -> float:
         return bound_cycle_s(self)
+
+    def ideal_and_bound_s(self) -> tuple[float, float]:
+        return ideal_and_bound_s(self)
 
     # ---- the episode -----------------------------------------------------------------------------
     @property

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.planning.motion import Limits, Segment, plan
+from binpick.planning.motion import Limits, Segment, plan, plan_legs
 from binpick.sim import camera
 
 SETTLE_MAX_S = 0.3
@@ -67,22 +67,17 @@ class Executor:
 
     def track(self, waypoints, limits: Limits) -> bool:
         """Through joint waypoints (position, velocity) in turn, from the arm's state; True when it arrived."""
-        q, dq, ddq = self.robot.q(), self.robot.dq(), np.zeros(self.robot.n)
-        for q_next, dq_next in waypoints:
-            self.follow(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
-            q, dq, ddq = q_next, dq_next, np.zeros(self.robot.n)
+        self.through([(q, dq, limits) for q, dq in waypoints])
         return self.settle(waypoints[-1][0])
 
     def through(self, legs, start=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Through (position, velocity, limits) targets in turn without stopping at any: each leg is planned
-        from the last one's target state (from `start` or the arm's state for the first). Returns the state
-        reached; the caller settles where the last target is at rest."""
-        n = self.robot.n
-        q, dq, ddq = start if start is not None else (self.robot.q(), self.robot.dq(), np.zeros(n))
-        for q_next, dq_next, limits in legs:
-            self.follow(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
-            q, dq, ddq = np.asarray(q_next), np.asarray(dq_next), np.zeros(n)
-        return q, dq, ddq
+        """Through (position, velocity, limits) targets in turn without stopping at any (`plan_legs`), from
+        `start` or the arm's state. Returns the state reached; the caller settles where the last is at rest."""
+        q, dq, ddq = start if start is not None else (self.robot.q(), self.robot.dq(), None)
+        segments, state = plan_legs(q, legs, dq, ddq)
+        for seg in segments:
+            self.follow(seg)
+        return state
 
     def open_moving(self, seg: Segment, k: int, width_m: float, held_m: float) -> bool:
         """Start opening the fingers while the arm tracks the rest of seg; True once they opened 2 cm past

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.cell.looks import descent_legs, lift_legs
+from binpick.cell.looks import descent_legs, heading, lift_legs
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
-from binpick.planning.motion import plan
+from binpick.planning.motion import plan, plan_legs
 
 GRASP_HEIGHT_M = 0.06
 CLOSE_STROKE_M = 0.02  # close the last 2 cm onto the object, open 2 cm to let go
@@ -16,20 +16,27 @@ CLOSE_STROKE_M = 0.02  # close the last 2 cm onto the object, open 2 cm to let g
 def ideal_cycle_s(cell) -> float:
     """Over grasps spread across the source tote, the quickest cycle with nothing failing, as this cell runs
     it with every phase at its nominal cost. 3600 / this is the ideal-cycle MPPH."""
-    return _best(cell, nominal_cycle_s)
+    return _best(cell, nominal_cycle_s)[0]
 
 
 def bound_cycle_s(cell) -> float:
     """The physical lower bound for this layout: time-optimal motion at the full limits everywhere, stopping
     only to close on the object and to let go, plus the gripper's strokes and one frame's latency; no
     compute, no slow approach, no pre-grasp."""
-    return _best(cell, _bound_s)
+    return _best(cell, _bound_s)[0]
 
 
-def _best(cell, cycle) -> float:
+def ideal_and_bound_s(cell) -> tuple[float, float]:
+    """Both, over one set of planned grasps."""
+    ideal, bound = _best(cell, nominal_cycle_s, _bound_s)
+    return ideal, bound
+
+
+def _best(cell, *cycles) -> list[float]:
+    """For each cycle function, its quickest over grasps spread across the source tote."""
     source = cell.wc.source
     hx, hy = source.half_inner * 0.5
-    best = float("nan")
+    best = [float("nan")] * len(cycles)
     # Always the first release spot: the layout's figure, not one that depends on how many parts went before.
     releases, cell.planner.releases = cell.planner.releases, 0
     try:
@@ -38,20 +45,19 @@ def _best(cell, cycle) -> float:
                 grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0)
                 chosen = cell.planner.plan([(grasp, None)])
                 if chosen is not None:
-                    best = np.nanmin([best, cycle(cell, chosen)])
+                    best = [float(np.nanmin([b, cycle(cell, chosen)])) for b, cycle in zip(best, cycles)]
     finally:
         cell.planner.releases = releases
-    return float(best)
+    return best
 
 
 def _bound_s(cell, chosen) -> float:
     g, fast = cell.cfg.robot.gripper, cell.limits
     strokes = 2 * CLOSE_STROKE_M / g.speed_mps
-    toward = chosen.q_release - chosen.q_lift
-    dq_lift = toward * min(1.0, float(np.min(fast.velocity / np.maximum(np.abs(toward), 1e-9))))
+    dq_lift = heading(chosen.q_lift, chosen.q_release, fast.velocity, 1.0)
     motion = (
         plan(cell.wc.q_observe, chosen.q_grasp, fast).duration_s
-        + chain_s(chosen.q_grasp, [(chosen.q_lift, dq_lift, fast), (chosen.q_release, np.zeros(len(toward)), fast)])
+        + chain_s(chosen.q_grasp, [(chosen.q_lift, dq_lift, fast), (chosen.q_release, np.zeros(len(dq_lift)), fast)])
         + plan(chosen.q_release, cell.wc.q_observe, fast).duration_s
     )
     return motion + strokes + cell.cfg.camera.frame_latency_s
@@ -83,14 +89,9 @@ def nominal_cycle_s(cell, chosen) -> float:
 
 
 def chain(q0, legs) -> tuple[float, tuple]:
-    """Duration of legs planned one from the other's target state, as Executor.through runs them, and the
-    state reached."""
-    q, dq = np.asarray(q0), np.zeros(len(q0))
-    total = 0.0
-    for q_next, dq_next, limits in legs:
-        total += plan(q, q_next, limits, dq0=dq, dq1=dq_next).duration_s
-        q, dq = np.asarray(q_next), np.asarray(dq_next)
-    return total, (q, dq)
+    """Duration of legs as Executor.through runs them (`plan_legs`), and the state reached."""
+    segments, (q, dq, _) = plan_legs(q0, legs)
+    return sum(seg.duration_s for seg in segments), (q, dq)
 
 
 def chain_s(q0, legs) -> float:

@@ -12,7 +12,6 @@ import time
 import numpy as np
 
 from binpick.events import Looked
-from binpick.geometry import snap
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.motion import Limits, Segment, brake, plan
 
@@ -69,13 +68,8 @@ class Looks:
             return None
         if self.rp.capture == "stop":
             return q, np.zeros_like(q)
-        _, J = wc.chain.jacobian(q)
-        twist = np.zeros(6)
-        twist[:3] = wc.base_from_world[:3, :3] @ [0.0, 0.0, -self.rp.look_speed_mps]
-        dq = np.linalg.pinv(J) @ twist  # no rotation, so the camera moves as the TCP does
-        fast = self.cell.fast
-        dq *= min(1.0, float(np.min(0.5 * fast.velocity / np.maximum(np.abs(dq), 1e-9))))
-        return q, dq
+        # No rotation, so the camera moves as the TCP does.
+        return q, self.cell.planner.joint_velocity(q, [0.0, 0.0, -self.rp.look_speed_mps], self.cell.fast.velocity)
 
     def _look(self, chosen, seg: Segment, k: int, limits: Limits, height: float, looks: list[dict]):
         """One extra look: capture, propose, match the target, re-plan; returns the plan and the motion to
@@ -163,8 +157,13 @@ def lift_legs(cell, chosen) -> list:
     m = cell.cfg.motion
     cap = cell.fast.velocity
     dq_clear = cell.planner.joint_velocity(chosen.q_clear, [0.0, 0.0, m.contact_speed_mps], cap)
-    toward = chosen.q_release - chosen.q_lift
     # Half speed toward the release at the lift's end: ruckig carries the arm on without a stop.
-    scale = 0.5 * float(np.min(cap / np.maximum(np.abs(toward), 1e-9)))
-    dq_lift = snap(toward * min(scale, 1.0))
+    dq_lift = heading(chosen.q_lift, chosen.q_release, cap, 0.5)
     return [(chosen.q_clear, dq_clear, cell.slow), (chosen.q_lift, dq_lift, cell.fast)]
+
+
+def heading(q_from: np.ndarray, q_to: np.ndarray, cap: np.ndarray, frac: float) -> np.ndarray:
+    """A joint velocity from q_from straight toward q_to, its fastest joint at `frac` of its cap (or one
+    second to get there, if slower)."""
+    toward = q_to - q_from
+    return toward * min(frac * float(np.min(cap / np.maximum(np.abs(toward), 1e-9))), 1.0)

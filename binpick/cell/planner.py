@@ -68,9 +68,7 @@ class Planner:
         self.cfg = workcell.cfg
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
-        r = self.cfg.robot
-        fast = Limits(np.array(r.max_velocity), np.array(r.max_acceleration), np.array(r.max_jerk))
-        self.limits_fast = fast.scaled(self.cfg.motion.speed_frac)
+        self.limits_fast = Limits.of(self.cfg.robot).scaled(self.cfg.motion.speed_frac)
 
     def release_point(self) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
@@ -188,7 +186,7 @@ class Planner:
         twist = np.zeros(6)
         twist[:3] = self.wc.base_from_world[:3, :3] @ np.asarray(v_world, dtype=float)
         dq = np.linalg.pinv(self.wc.chain.jacobian(q)[1]) @ twist
-        return snap(dq * min(1.0, float(np.min(0.5 * cap / np.maximum(np.abs(dq), 1e-9)))))
+        return dq * min(1.0, float(np.min(0.5 * cap / np.maximum(np.abs(dq), 1e-9))))
 
     def straight(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray):
         """Waypoints that keep the TCP on the line from T0 to T1 at `motion.straight_speed_mps`, ending at
@@ -211,14 +209,10 @@ class Planner:
             if q is None or np.max(np.abs(q - qs[-1])) > STRAIGHT_JUMP_RAD:
                 return None
             qs.append(q)
-        twist = np.zeros(6)
-        twist[:3] = wc.base_from_world[:3, :3] @ (d / length * m.straight_speed_mps)
+        v = d / length * m.straight_speed_mps
         slow = np.asarray(self.cfg.robot.max_velocity) * m.speed_frac * m.approach_speed_frac
         out = []
         for k, q in enumerate(qs[1:], 1):
-            dq = np.zeros_like(q)
-            if k < n:
-                dq = np.linalg.pinv(wc.chain.jacobian(q)[1]) @ twist
-                dq *= min(1.0, float(np.min(0.5 * slow / np.maximum(np.abs(dq), 1e-9))))
+            dq = self.joint_velocity(q, v, slow) if k < n else np.zeros_like(q)
             out.append((q, snap(dq)))
         return out

@@ -17,6 +17,11 @@ class Limits:
     acceleration: np.ndarray
     jerk: np.ndarray
 
+    @classmethod
+    def of(cls, robot) -> Limits:
+        """A robot config's joint velocity, acceleration and jerk limits."""
+        return cls(np.array(robot.max_velocity), np.array(robot.max_acceleration), np.array(robot.max_jerk))
+
     def scaled(self, frac: float) -> Limits:
         # Scaling all three keeps the profile shape; time stretches by between frac ** (-1/3) and 1/frac.
         return Limits(self.velocity * frac, self.acceleration * frac, self.jerk * frac)
@@ -55,6 +60,20 @@ def plan(
 ) -> Segment:
     """Time-optimal motion from a (possibly moving) state to a target, within velocity/accel/jerk limits."""
     return _solve(q0, q1, limits, dq0, ddq0, dq1)
+
+
+def plan_legs(q0, legs, dq0=None, ddq0=None) -> tuple[list[Segment], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Segments through (position, velocity, limits) targets in turn, each planned from the last target's
+    state, so a target with a velocity is passed without a stop; and the state the last one reaches."""
+    n = len(q0)
+    q = np.asarray(q0)
+    dq = np.zeros(n) if dq0 is None else np.asarray(dq0)
+    ddq = np.zeros(n) if ddq0 is None else np.asarray(ddq0)
+    segments = []
+    for q_next, dq_next, limits in legs:
+        segments.append(plan(q, q_next, limits, dq0=dq, ddq0=ddq, dq1=dq_next))
+        q, dq, ddq = np.asarray(q_next), np.asarray(dq_next), np.zeros(n)
+    return segments, (q, dq, ddq)
 
 
 def brake(q0, dq0, ddq0, limits: Limits) -> Segment:
