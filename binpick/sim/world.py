@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,19 +40,31 @@ class Tote:
         return inside_xy and -0.02 <= rel[2] <= self.cfg.inner_size_m[2] + above
 
 
+class _Client(BulletClient):
+    """BulletClient builds a new partial on every attribute lookup; a cell makes hundreds of thousands of
+    calls, so keep each one after the first."""
+
+    def __getattr__(self, name):
+        attribute = super().__getattr__(name)
+        if name != "disconnect":
+            self.__dict__[name] = attribute
+        return attribute
+
+
 class World:
     """One pybullet client. Several can live side by side in one process."""
 
     def __init__(self, physics: PhysicsConfig, gui: bool = False):
         self.physics = physics
         with quiet_stdout():
-            self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+            self.client = _Client(connection_mode=p.GUI if gui else p.DIRECT)
         c = self.client
         c.setGravity(0, 0, physics.gravity_mps2)
         c.setPhysicsEngineParameter(
             fixedTimeStep=physics.timestep_s,
             numSolverIterations=physics.solver_iterations,
             deterministicOverlappingPairs=1,
+            contactBreakingThreshold=physics.contact_breaking_m,
         )
         if gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
@@ -73,8 +86,9 @@ class World:
         return self.steps * self.physics.timestep_s
 
     def step(self, n: int = 1) -> None:
+        step = self.client.stepSimulation
         for _ in range(n):
-            self.client.stepSimulation()
+            step()
             self.steps += 1
             if self._rest and self.steps % REST_CHECK_STEPS == 0:
                 self._sleep_resting()
@@ -89,9 +103,10 @@ class World:
         beside piles at rest, so binpick applies the same test after 0.1-0.2 s. Bullet wakes a whole island
         while any of its bodies moves, and any body the moment something touches it, so nothing that moves
         moves differently; resting piles just stop costing contact and solver time."""
+        velocity = self.client.getBaseVelocity
         for body, checks in self._rest.items():
-            lin, ang = self.client.getBaseVelocity(body)
-            if np.linalg.norm(lin) > REST_SPEED_MPS or np.linalg.norm(ang) > REST_SPIN_RADPS:
+            lin, ang = velocity(body)
+            if math.hypot(*lin) > REST_SPEED_MPS or math.hypot(*ang) > REST_SPIN_RADPS:
                 self._rest[body] = 0
                 continue
             self._rest[body] = checks + 1
