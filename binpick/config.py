@@ -28,13 +28,6 @@ class PhysicsConfig(Strict):
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
     gravity_mps2: float = Field(-9.81, ge=-30.0, le=0.0, description="Along z; downwards, within a few g.")
-    contact_breaking_m: float = Field(
-        0.01,
-        gt=0,
-        le=0.1,
-        description="Bullet keeps contact points, and tests pairs, this far apart. Its default (0.02 m) is sized "
-        "for metre-scale bodies; 1 cm still covers a part falling at 2.4 m/s for one 1/240 s step.",
-    )
 
 
 class ToteConfig(Strict):

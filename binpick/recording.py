@@ -83,7 +83,7 @@ def _vector_colour(scalar: np.ndarray) -> np.ndarray:
 
 
 FLUSH_TIMEOUT_S = 5.0
-BATCH_TICKS = 50  # 5 s of cell time per batch of poses
+BATCH_TICKS = 300  # 30 s of cell time per batch of poses: rerun's cost is mostly per call
 ABANDONED: list = []  # recordings whose writer is stuck (a full disk): rerun's exit flush would hang
 
 
@@ -221,8 +221,10 @@ class RerunRecorder:
             if times:
                 self.rec.send_columns(
                     entity,
-                    indexes=[rr.TimeColumn("sim_time", duration=times)],
-                    columns=rr.Transform3D.columns(translation=positions, quaternion=quaternions),
+                    indexes=[rr.TimeColumn("sim_time", duration=np.asarray(times))],
+                    columns=rr.Transform3D.columns(
+                        translation=np.asarray(positions), quaternion=np.asarray(quaternions)
+                    ),
                 )
         self._poses.clear()
         self._ticks = 0

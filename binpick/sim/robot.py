@@ -43,6 +43,9 @@ class Panda:
         except KeyError as exc:
             raise BinpickError(f"robot description {urdf} has no joint or link {exc}") from None
         self.links = links
+        self._forces = list(cfg.max_effort_nm)
+        self._position_gains = [POSITION_GAIN] * len(self.arm)
+        self._velocity_gains = [VELOCITY_GAIN] * len(self.arm)
         for j in range(c.getNumJoints(self.body)):
             c.changeDynamics(self.body, j, linearDamping=0, angularDamping=0)
         for f in self.fingers:
@@ -84,9 +87,9 @@ class Panda:
             p.POSITION_CONTROL,
             targetPositions=list(q),
             targetVelocities=list(dq),
-            forces=self.cfg.max_effort_nm,
-            positionGains=[POSITION_GAIN] * self.n,
-            velocityGains=[VELOCITY_GAIN] * self.n,
+            forces=self._forces,
+            positionGains=self._position_gains,
+            velocityGains=self._velocity_gains,
         )
 
     def grip(self, width_m: float) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,7 +63,6 @@ class World:
             fixedTimeStep=physics.timestep_s,
             numSolverIterations=physics.solver_iterations,
             deterministicOverlappingPairs=1,
-            contactBreakingThreshold=physics.contact_breaking_m,
         )
         if gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
@@ -105,8 +103,9 @@ class World:
         moves differently; resting piles just stop costing contact and solver time."""
         velocity = self.client.getBaseVelocity
         for body, checks in self._rest.items():
-            lin, ang = velocity(body)
-            if math.hypot(*lin) > REST_SPEED_MPS or math.hypot(*ang) > REST_SPIN_RADPS:
+            (vx, vy, vz), (wx, wy, wz) = velocity(body)
+            # Plain float arithmetic: the same on every CPU, where a BLAS dot may round by its SIMD kernel.
+            if vx * vx + vy * vy + vz * vz > REST_SPEED_MPS**2 or wx * wx + wy * wy + wz * wz > REST_SPIN_RADPS**2:
                 self._rest[body] = 0
                 continue
             self._rest[body] = checks + 1
