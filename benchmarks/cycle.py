@@ -4,9 +4,11 @@
 grasp's yaw to the release, and charges a 0.2 s planning slot, so its episodes are the ones
 `binpick run --objects 30 --seed S` gives. "new" lets the hand turn with the base on the way to the release and
 charges the measured 0.1 s planning slot. "blend" is "new" with motion.blend on: no stops at the pre-grasp and
-the lift's end. All run the default cell (GraspVDN, recovery on) through the sweep machinery.
+the lift's end. "view2" and "view3" plan two or three picks from each top view (motion.picks_per_view). All run
+the default cell (GraspVDN, recovery on) through the sweep machinery.
 
-    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--record] [--out logs/bench_cycle]
+    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--cycles new blend view2 view3] [--record]
+        [--out logs/bench_cycle]
 """
 
 from __future__ import annotations
@@ -20,6 +22,13 @@ from binpick.metrics import PHASES
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 NEW = ["motion.release_turn=true", "compute.planning_budget_s=0.1"]
+VARIANTS = {
+    "old": [],
+    "new": NEW,
+    "blend": [*NEW, "motion.blend=true"],
+    "view2": ["motion.picks_per_view=2"],
+    "view3": ["motion.picks_per_view=3"],
+}
 
 
 def pooled(rows: list[dict]) -> dict:
@@ -47,8 +56,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--record", action="store_true", help="write rerun recordings, as binpick run does")
     ap.add_argument("--out", type=Path, default=Path("logs/bench_cycle"))
+    ap.add_argument("--cycles", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), help="old always runs")
     args = ap.parse_args()
-    variants = {"old": [], "new": NEW, "blend": [*NEW, "motion.blend=true"]}
+    variants = {name: VARIANTS[name] for name in VARIANTS if name == "old" or name in args.cycles}
     spec = SweepSpec(seeds=parse_seeds(args.seeds), variants=variants, record=args.record)
     run_sweep(spec, args.out, args.workers)
     rows = list(load_rows(args.out).values())
@@ -61,7 +71,7 @@ def main() -> None:
     for name, s in stats.items():
         print(f"{name:<6}" + "".join(f"{s[k]:13.3f}" if k != "episodes" else f"{s[k]:13d}" for k in keys))
     old = stats["old"]
-    for name in ("new", "blend"):
+    for name in [n for n in variants if n != "old"]:
         s = stats[name]
         ratios = {k: s[k] / old[k] for k in ("mpph", "ideal_mpph", "sim_per_wall")}
         print(f"ratio {name}/old: MPPH {ratios['mpph']:.2f}x, ideal {ratios['ideal_mpph']:.2f}x, "

@@ -237,6 +237,22 @@ class MotionConfig(Strict):
         "return quicker (a part lets go the same at any yaw). Off by default: on seeds 300-304, with a 0.1 s planning "
         "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
     )
+    picks_per_view: int = Field(
+        1,
+        ge=1,
+        le=10,
+        description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
+        "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
+        "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
+        "(else it looks from the observation pose as usual).",
+    )
+    reuse_clearance_m: float = Field(
+        0.12,
+        ge=0.0,
+        le=1.0,
+        description="How far (in the tote's plane) a grasp reused from an earlier view stays from every grasp "
+        "tried since that view: the parts those picks disturbed lie within a part's length of them.",
+    )
     descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
     contact_m: float = Field(
         0.08,

@@ -52,6 +52,7 @@ class PickEvent:
     moved_mm: float | None = None  # how far the looks moved the grasp point, first plan to final
     moved_deg: float | None = None  # and turned its opening direction
     from_recovery: str | None = None  # the recovery rung that found this pick's grasp
+    reused_view: bool = False  # planned from an earlier pick's top view (motion.picks_per_view)
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:

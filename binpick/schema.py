@@ -84,6 +84,7 @@ class Pick(Record):
     moved_mm: float | None
     moved_deg: float | None
     from_recovery: Literal[RECOVERIES] | None = Field(None, description="The recovery rung that found this grasp.")
+    reused_view: bool = Field(False, description="Planned from an earlier pick's top view (motion.picks_per_view).")
     cycle_s: float
 
     @property

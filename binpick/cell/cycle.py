@@ -8,6 +8,7 @@ from __future__ import annotations
 from binpick.cell.looks import lift_legs
 from binpick.metrics import PickEvent
 from binpick.perception import pile
+from binpick.perception.grasp import Proposal
 from binpick.perception.refine import change
 from binpick.planning.motion import plan
 from binpick.sim.workcell import HELD_MIN_WIDTH_M
@@ -49,6 +50,15 @@ def attempt(cell) -> PickEvent:
     ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0)
     with clock.attempt(ev):
         ev.pile = len(wc.in_source())
+        reused = cell.views.take()
+        if reused is not None:
+            there, frame = cell.views.check(reused)
+            cell.notify_perceived(frame, Proposal([reused.grasp]), reused if there else None)
+            if there:
+                ev.reused_view = True
+                return _execute(cell, ev, reused)
+            with clock.phase("motion"):  # the target moved: look from the observation pose after all
+                ex.move(wc.q_observe, cell.fast)
         with clock.phase("perception"):
             frame = ex.capture()
             heights, lo = pile.heights(cell.request(frame, 1))
@@ -56,6 +66,7 @@ def attempt(cell) -> PickEvent:
             cell.planner.look(heights, lo)
             proposal = cell.perceive(frame)
         cell.last_frame = frame
+        cell.views.seen(proposal.grasps)
         ev.candidates = len(proposal.grasps)
         with clock.phase("planning"):
             chosen, reason = cell.plan_pick(proposal.grasps)
@@ -72,6 +83,7 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
     t0 = clock.now_s
     ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
     ev.pile = len(cell.wc.in_source())
+    cell.views.forget()  # the rung moved the pile or looked from elsewhere
     with clock.attempt(ev):
         return _execute(cell, ev, chosen)
 
@@ -81,6 +93,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     gripper = cell.cfg.robot.gripper
     ev.grasp = chosen.grasp.to_dict()
     ev.object = chosen.target.name if chosen.target else None
+    cell.views.tried_at(chosen.grasp.position)
     ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
     first = chosen.grasp
     ok, chosen = cell.looks.approach(chosen, ev.looks)
@@ -117,26 +130,34 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         with clock.phase("motion"):
             ex.move(wc.q_observe, cell.fast)
         return cell.finish(ev)
+    robot = wc.robot
     if state is None:
+        seg = plan(robot.q(), chosen.q_release, cell.fast, dq0=robot.dq())
+        k = cell.views.plan_during(seg)
         with clock.phase("motion"):
-            ex.move(chosen.q_release, cell.fast)
+            ex.execute(seg, k)
         still_held = held is not None and wc.held_object() is held
+        held_m = robot.gripper_width()
         with clock.phase("gripper"):
-            ex.grip(gripper.max_width_m, release_from_m=wc.robot.gripper_width())
+            ex.grip(gripper.max_width_m, release_from_m=held_m)
     else:  # on from the lift without a stop; the fingers start opening just before the arm stops
         q, dq, ddq = state
         seg = plan(q, chosen.q_release, cell.fast, dq0=dq, ddq0=ddq)
         k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
+        k = cell.views.plan_during(seg)
         with clock.phase("motion"):
-            k, _ = ex.follow(seg, 0, steps=k_open)
+            k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
             still_held = held is not None and wc.held_object() is held
-            opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := wc.robot.gripper_width())
+            opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := robot.gripper_width())
         if not opened:
             with clock.phase("gripper"):
                 ex.grip(gripper.max_width_m, release_from_m=held_m)
+    if not holding(held_m):  # lost on the way: it may have fallen back onto the pile the view shows
+        cell.views.forget()
     cell.planner.releases += 1
+    following = cell.views.next
     with clock.phase("motion"):
-        ex.move(wc.q_observe, cell.fast)
+        ex.move(following.q_pre if following is not None else wc.q_observe, cell.fast)
     if reason is not None:  # the fingers felt something, but the object had stayed in the pile
         ev.reason, ev.detail = reason, DETAILS[reason]
         return cell.finish(ev)

@@ -17,6 +17,7 @@ from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
+from binpick.cell.views import Views
 from binpick.config import Config, perception_budget_s
 from binpick.errors import BinpickError
 from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
@@ -74,6 +75,7 @@ class Cell:
         self.planner = Planner(self.wc)
         self.looks = Looks(self)
         self.ladder = Ladder(self)
+        self.views = Views(self)
         self.last_frame = None
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
@@ -193,6 +195,7 @@ class Cell:
             if ev.executed:
                 self.ladder.picked_after_push(ev.outcome)
             else:
+                self.views.forget()
                 found = self.ladder.recover(self.last_frame, ev.reason)
                 if found == STUCK:
                     return ev.reason if not self.ladder.rungs else "stuck"

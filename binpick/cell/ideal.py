@@ -64,25 +64,38 @@ def _bound_s(cell, chosen) -> float:
 
 
 def nominal_cycle_s(cell, chosen) -> float:
+    """With motion.picks_per_view = n, the mean of one cycle from a top view and n - 1 from the same view:
+    those return straight to the next pre-grasp, check it with one frame, and plan during the transfer."""
+    n = cell.cfg.motion.picks_per_view
+    full = _cycle_s(cell, chosen, reused=False)
+    return full if n == 1 else (full + (n - 1) * _cycle_s(cell, chosen, reused=True)) / n
+
+
+def _cycle_s(cell, chosen, reused: bool) -> float:
     cfg, q_observe = cell.cfg, cell.wc.q_observe
     g = cfg.robot.gripper
     close = CLOSE_STROKE_M / g.speed_mps + g.settle_s
     open_ = CLOSE_STROKE_M / g.speed_mps
     compute = cfg.camera.frame_latency_s + cell.perception_budget_s + cfg.compute.planning_budget_s
+    # A reused view: the arm comes back to the pre-grasp, not the observation pose, and waits one frame there.
+    back_to = chosen.q_pre if reused else q_observe
+    if reused:
+        compute = cfg.camera.frame_latency_s
     if chosen.blends:
-        approach = chain_s(q_observe, descent_legs(cell, chosen))
+        legs = descent_legs(cell, chosen)
+        approach = chain_s(chosen.q_pre, legs[1:]) if reused else chain_s(q_observe, legs)
         lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
         to_release = plan(*state[:1], chosen.q_release, cell.fast, dq0=state[1]).duration_s
         # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.
         open_ = max(0.0, open_ - cfg.motion.release_lead_s)
-        back = plan(chosen.q_release, q_observe, cell.fast).duration_s
+        back = plan(chosen.q_release, back_to, cell.fast).duration_s
         return approach + close + lift + to_release + open_ + back + compute
     legs = [
-        (q_observe, chosen.q_pre, cell.fast),
+        *([] if reused else [(q_observe, chosen.q_pre, cell.fast)]),
         (chosen.q_pre, chosen.q_grasp, cell.slow),
         (chosen.q_grasp, chosen.q_lift, cell.slow),
         (chosen.q_lift, chosen.q_release, cell.fast),
-        (chosen.q_release, q_observe, cell.fast),
+        (chosen.q_release, back_to, cell.fast),
     ]
     motion = sum(plan(a, b, lim).duration_s for a, b, lim in legs)
     return motion + close + open_ + compute

@@ -1,0 +1,79 @@
+"""More than one pick from a top view (motion.picks_per_view).
+
+While the arm carries a part to the destination, the next pick is planned from the same top view, among the
+grasps away from every grasp tried since that view, so the planning slot overlaps the transfer. The arm then
+returns straight to that pre-grasp instead of the observation pose, and a frame taken there checks that the
+target is still where the view saw it. Everything here is what the cell senses: the view's grasps, where
+its own grasps were, and the depth at the target.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from binpick.perception.refine import still_there, surface_offset
+
+
+class Views:
+    def __init__(self, cell):
+        self.cell = cell
+        self.m = cell.cfg.motion
+        self.grasps: list = []
+        self.tried: list[np.ndarray] = []
+        self.left = 0  # picks still to plan from this view
+        self.next = None  # the plan made during the last transfer
+
+    @property
+    def enabled(self) -> bool:
+        return self.m.picks_per_view > 1
+
+    def seen(self, grasps) -> None:
+        """A new top view: its grasps, nothing tried from it yet."""
+        self.grasps, self.tried, self.left, self.next = list(grasps), [], self.m.picks_per_view - 1, None
+
+    def forget(self) -> None:
+        """The pile changed in ways the view does not show (a recovery action, a part dropped)."""
+        self.grasps, self.left, self.next = [], 0, None
+
+    def tried_at(self, position) -> None:
+        self.tried.append(np.asarray(position, dtype=float))
+
+    def take(self):
+        plan, self.next = self.next, None
+        return plan
+
+    def plan_during(self, seg) -> int:
+        """Plan the next pick from this view while the arm tracks seg (the transfer); returns the step of
+        seg reached. Nothing to plan: 0, and the arm has not moved."""
+        c = self.cell
+        if not self.enabled or self.left <= 0 or not self.grasps:
+            return 0
+        t0 = time.perf_counter()
+        far = [g for g in self.grasps if all(_apart(g.position, p) >= self.m.reuse_clearance_m for p in self.tried)]
+        tries = c.planner.candidates(far)[: self.m.max_plan_grasps]
+        self.next = c.planner.plan(tries) if tries else None
+        measured = time.perf_counter() - t0
+        if self.next is not None:
+            self.left -= 1
+        c.clock.ledger.planning_measured_s += measured
+        with c.clock.phase("planning"):
+            return c.executor.charge_moving(seg, 0, measured, c.cfg.compute.planning_budget_s)
+
+    def check(self, plan):
+        """At the pre-grasp, at rest: a frame, and whether the depth at the target says it is still there."""
+        c = self.cell
+        with c.clock.phase("perception"):
+            frame = c.executor.capture()
+            t0 = time.perf_counter()
+            there = still_there(surface_offset(plan.grasp, frame))
+            measured = time.perf_counter() - t0
+            c.clock.ledger.perception_measured_s += measured
+            c.executor.charge(measured, 0.0)  # a median over a few pixels: its measured time, no slot
+        return there, frame
+
+
+def _apart(a, b) -> float:
+    """Distance in the tote's plane."""
+    return float(np.hypot(a[0] - b[0], a[1] - b[1]))
