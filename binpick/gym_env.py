@@ -105,7 +105,7 @@ class BinPickEnv(gym.Env):
         rotation = Rotation.from_rotvec(a[3:6]).as_matrix()
         grasp = Grasp(a[:3].copy(), rotation, float(np.clip(a[6], 0.0, self.base.robot.gripper.max_width_m)), 1.0)
         t0 = cell.clock.now_s
-        ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0)
+        ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
         with cell.clock.attempt(ev):
             ev.pile = len(cell.wc.in_source())
             with cell.clock.phase("planning"):
@@ -118,6 +118,7 @@ class BinPickEnv(gym.Env):
             with cell.clock.phase("perception"):
                 self._frame = cell.executor.capture()  # the next look, from the observation pose
             ev.end_s = cell.clock.now_s
+        cell.judge.settle()  # the reward is the judgement: let the released part come to rest first
         self._steps += 1
         terminated = not cell.wc.in_source()
         truncated = not terminated and (

@@ -53,6 +53,7 @@ class PickEvent:
     moved_deg: float | None = None  # and turned its opening direction
     from_recovery: str | None = None  # the recovery rung that found this pick's grasp
     reused_view: bool = False  # planned from an earlier pick's top view (motion.picks_per_view)
+    felt_at_release: bool = False  # the fingers still held something when they opened: the cell's own view
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:

@@ -64,6 +64,7 @@ def proposer_label(cfg: Config, proposer) -> str:
 def build_report(
     cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error: str | None = None
 ) -> dict:
+    cell.wrap_up()
     where = cell.accounting()
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])

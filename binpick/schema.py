@@ -85,6 +85,11 @@ class Pick(Record):
     moved_deg: float | None
     from_recovery: Literal[RECOVERIES] | None = Field(None, description="The recovery rung that found this grasp.")
     reused_view: bool = Field(False, description="Planned from an earlier pick's top view (motion.picks_per_view).")
+    felt_at_release: bool = Field(
+        False,
+        description="The fingers still held something when they opened over the destination: what the cell itself "
+        "knows of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
+    )
     cycle_s: float
 
     @property

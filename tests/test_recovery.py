@@ -1,6 +1,8 @@
 """The recovery ladder's senses (the pile's top and whether it moved, from depth alone) and its place in
 the episode."""
 
+from types import SimpleNamespace
+
 import pytest
 from _scenes import tote_view
 
@@ -54,11 +56,16 @@ def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
     from binpick.cell.recovery import Ladder
     from binpick.metrics import Recovery
 
+    class Cell:  # judges every pick at once
+        def when_judged(self, ev, record):
+            record.next_pick = ev.outcome
+
     ladder = Ladder.__new__(Ladder)  # the bookkeeping alone, without a cell
+    ladder.cell = Cell()
     push = Recovery(0, "disturb", "no_grasp", 0.0, 1.0, moved=True)
     ladder.awaiting = push
-    ladder.picked_after_push("success")
-    ladder.picked_after_push("failure")
+    ladder.picked_after_push(SimpleNamespace(outcome="success"))
+    ladder.picked_after_push(SimpleNamespace(outcome="failure"))
     assert push.next_pick == "success" and ladder.awaiting is None
 
 

@@ -5,6 +5,7 @@ destination tote.
 
 from __future__ import annotations
 
+from binpick.cell.judge import transfer_failure  # noqa: F401  (re-exported: the cycle's failure reasons)
 from binpick.cell.looks import lift_legs
 from binpick.metrics import PickEvent
 from binpick.perception import pile
@@ -34,20 +35,11 @@ def lift_failure(held_at_close: bool, held_after_lift: bool, collision: bool) ->
     return "collision" if collision else "empty_grasp"
 
 
-def transfer_failure(held_at_release: bool, delivered: bool) -> tuple[str, str] | None:
-    """Why a lifted object is not in the destination, or None when it is."""
-    if delivered:
-        return None
-    if held_at_release:
-        return "missed_destination", "came to rest outside the destination"
-    return "slipped", "lost during transfer"
-
-
 def attempt(cell) -> PickEvent:
     """One attempt of the pick cycle, recorded in the returned event."""
     wc, ex, clock = cell.wc, cell.executor, cell.clock
     t0 = clock.now_s
-    ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0)
+    ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
     with clock.attempt(ev):
         ev.pile = len(wc.in_source())
         reused = cell.views.take()
@@ -81,7 +73,7 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
     """A pick whose grasp a recovery rung found: perceiving and planning were that rung's time."""
     clock = cell.clock
     t0 = clock.now_s
-    ev = PickEvent(len(cell.metrics.events), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
+    ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
     ev.pile = len(cell.wc.in_source())
     cell.views.forget()  # the rung moved the pile or looked from elsewhere
     with clock.attempt(ev):
@@ -152,7 +144,8 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         if not opened:
             with clock.phase("gripper"):
                 ex.grip(gripper.max_width_m, release_from_m=held_m)
-    if not holding(held_m):  # lost on the way: it may have fallen back onto the pile the view shows
+    ev.felt_at_release = holding(held_m)
+    if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
         cell.views.forget()
     cell.planner.releases += 1
     following = cell.views.next
@@ -161,11 +154,6 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     if reason is not None:  # the fingers felt something, but the object had stayed in the pile
         ev.reason, ev.detail = reason, DETAILS[reason]
         return cell.finish(ev)
-    with clock.phase("wait"):
-        cell.wait_at_rest(held.body)
-    failure = transfer_failure(still_held, wc.delivered(held.body))
-    if failure is None:
-        ev.outcome, ev.reason = "success", None
-    else:
-        ev.reason, ev.detail = failure
-    return cell.finish(ev)
+    cell.judge.later(ev, held.body, still_held)  # judged once the part rests; the cell goes on meanwhile
+    ev.end_s = clock.now_s
+    return ev

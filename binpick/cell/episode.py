@@ -14,6 +14,7 @@ from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
+from binpick.cell.judge import Judge
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
@@ -28,9 +29,6 @@ from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
 from binpick.planning.motion import Limits
 from binpick.sim.workcell import Workcell
-
-REST_POLL_STEPS = 10
-RESTING_MPS = 0.01
 
 
 def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:
@@ -76,6 +74,8 @@ class Cell:
         self.looks = Looks(self)
         self.ladder = Ladder(self)
         self.views = Views(self)
+        self.judge = Judge(self)
+        self._awaiting: dict[int, list] = {}  # recovery records waiting for a pending pick's outcome
         self.last_frame = None
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
@@ -135,17 +135,22 @@ class Cell:
         return result, reason
 
     # ---- the cycle ---------------------------------------------------------------------------------
-    def wait_at_rest(self, body: int) -> None:
-        for _ in range(int(self.cfg.episode.rest_timeout_s / self.clock.dt / REST_POLL_STEPS)):
-            if self.wc.world.body_speed(body) < RESTING_MPS:
-                return
-            self.clock.step(REST_POLL_STEPS)
-
     def attempt(self) -> PickEvent:
         return cycle.attempt(self)
 
     def finish(self, ev: PickEvent) -> PickEvent:
+        """End an attempt whose outcome is known now; it is tallied after any earlier pick still settling."""
         ev.end_s = self.clock.now_s
+        self.judge.done(ev)
+        return ev
+
+    def next_index(self) -> int:
+        return len(self.metrics.events) + self.judge.waiting()
+
+    def tally(self, ev: PickEvent) -> PickEvent:
+        """A judged pick: remembered, recorded, counted (a released part's once it rests: see judge.py)."""
+        for record in self._awaiting.pop(id(ev), []):
+            record.next_pick = ev.outcome
         if ev.outcome == "failure" and ev.executed:
             self.planner.remember_failure(ev.grasp["position_m"])
         self.observers.notify(PickDone(self.clock.now_s, ev))
@@ -185,15 +190,17 @@ class Cell:
         self._warm_up()
         streak = 0
         while True:
+            self.judge.ready()
             interrupted = should_stop is not None and should_stop()
-            rule = stop_rule(self.looks_empty, streak, self.metrics.cell_time_s, self.cfg, interrupted)
+            spent_s = self.metrics.cell_time_s + self.judge.pending_s
+            rule = stop_rule(self.looks_empty, streak, spent_s, self.cfg, interrupted)
             if rule is not None:
                 return rule
             ev = self.attempt()
             if self.looks_empty:
                 continue
             if ev.executed:
-                self.ladder.picked_after_push(ev.outcome)
+                self.ladder.picked_after_push(ev)
             else:
                 self.views.forget()
                 found = self.ladder.recover(self.last_frame, ev.reason)
@@ -203,10 +210,26 @@ class Cell:
                     continue  # the pile was disturbed: look again
                 plan, rung = found
                 ev = cycle.attempt_from(self, plan, rung)
-                rung.next_pick = ev.outcome
-            streak = 0 if ev.outcome == "success" else streak + 1
-            if ev.outcome == "success":
+                self.when_judged(ev, rung)
+            # What the cell knows of the pick: the fingers held the part until they opened over the destination.
+            streak = 0 if ev.felt_at_release else streak + 1
+            if ev.felt_at_release:
                 self.ladder.delivered()
+
+    def when_judged(self, ev: PickEvent, record) -> None:
+        """Give a recovery record the outcome of the pick it led to, now or once that pick is judged."""
+        if self.judge.is_pending(ev):
+            self._awaiting.setdefault(id(ev), []).append(record)
+        else:
+            record.next_pick = ev.outcome
+
+    def wrap_up(self) -> None:
+        """The episode is over: judge the picks whose parts were still settling. When the simulator itself
+        failed, they are judged where they lie."""
+        try:
+            self.judge.settle()
+        except Exception:  # noqa: BLE001  (the crash is reported by the caller)
+            self.judge.ready(force=True)
 
     def close(self) -> None:
         self.wc.close()

@@ -20,9 +20,9 @@ def ideal_cycle_s(cell) -> float:
 
 
 def bound_cycle_s(cell) -> float:
-    """The physical lower bound for this layout: time-optimal motion at the full limits everywhere, stopping
-    only to close on the object and to let go, plus the gripper's strokes and one frame's latency; no
-    compute, no slow approach, no pre-grasp."""
+    """The physical lower bound for this layout: time-optimal motion at the full limits everywhere, from the
+    grasp to the release and straight back, stopping only to close on the object and to let go, plus the
+    gripper's strokes and one frame's latency; no compute, no slow approach, no pre-grasp, no top view."""
     return _best(cell, _bound_s)[0]
 
 
@@ -55,10 +55,11 @@ def _bound_s(cell, chosen) -> float:
     g, fast = cell.cfg.robot.gripper, cell.limits
     strokes = 2 * CLOSE_STROKE_M / g.speed_mps
     dq_lift = heading(chosen.q_lift, chosen.q_release, fast.velocity, 1.0)
+    # Straight back from the release to the next grasp: no stop is needed at the observation pose either
+    # (motion.picks_per_view cycles skip it), so a bound that went through it would not bound them.
     motion = (
-        plan(cell.wc.q_observe, chosen.q_grasp, fast).duration_s
-        + chain_s(chosen.q_grasp, [(chosen.q_lift, dq_lift, fast), (chosen.q_release, np.zeros(len(dq_lift)), fast)])
-        + plan(chosen.q_release, cell.wc.q_observe, fast).duration_s
+        chain_s(chosen.q_grasp, [(chosen.q_lift, dq_lift, fast), (chosen.q_release, np.zeros(len(dq_lift)), fast)])
+        + plan(chosen.q_release, chosen.q_grasp, fast).duration_s
     )
     return motion + strokes + cell.cfg.camera.frame_latency_s
 

@@ -79,10 +79,11 @@ class Ladder:
         self.dragged: list[np.ndarray] = []  # and where they dragged
         self.awaiting = None  # a push that moved the pile, until the next executed pick
 
-    def picked_after_push(self, outcome: str) -> None:
+    def picked_after_push(self, ev) -> None:
         """The first executed pick after a push that moved the pile is the push's pick."""
         if self.awaiting is not None:
-            self.awaiting.next_pick, self.awaiting = outcome, None
+            self.cell.when_judged(ev, self.awaiting)
+            self.awaiting = None
 
     def delivered(self) -> None:
         self.passes, self.pushed, self.dragged = 0, [], []

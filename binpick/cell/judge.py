@@ -1,0 +1,89 @@
+"""The simulator's judgement of a released part: made once the part has come to rest, without holding the cell.
+
+A real cell lets go over the destination and moves on; it does not know when the part stops bouncing, so its
+clock must not wait for that either. The judgement waits instead: a pick stays pending until its part rests
+(or `episode.rest_timeout_s` after the release), and is judged at the next look, or when the episode ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from binpick.metrics import PickEvent
+
+RESTING_MPS = 0.01
+SETTLE_POLL_STEPS = 10
+
+
+def transfer_failure(held_at_release: bool, delivered: bool) -> tuple[str, str] | None:
+    """Why a lifted object is not in the destination, or None when it is."""
+    if delivered:
+        return None
+    if held_at_release:
+        return "missed_destination", "came to rest outside the destination"
+    return "slipped", "lost during transfer"
+
+
+@dataclass
+class Pending:
+    event: PickEvent
+    body: int | None  # the released part, still to be judged; None: judged already
+    held_at_release: bool = False  # the judge's view: the part was still in the fingers when they opened
+    released_s: float = 0.0
+
+
+class Judge:
+    """Picks in the order they ended: each is tallied once it and every earlier one are judged."""
+
+    def __init__(self, cell):
+        self.cell = cell
+        self.queue: list[Pending] = []
+
+    def later(self, ev: PickEvent, body: int, held_at_release: bool) -> None:
+        self.queue.append(Pending(ev, body, held_at_release, self.cell.clock.now_s))
+
+    def done(self, ev: PickEvent) -> None:
+        """A pick whose outcome the attempt itself settled."""
+        self.queue.append(Pending(ev, None))
+        self.ready()
+
+    @property
+    def pending_s(self) -> float:
+        """Cell time of the picks not tallied yet (already spent)."""
+        return sum(p.event.cycle_s for p in self.queue)
+
+    def waiting(self) -> int:
+        return len(self.queue)
+
+    def is_pending(self, ev: PickEvent) -> bool:
+        return any(p.event is ev for p in self.queue)
+
+    def ready(self, force: bool = False) -> None:
+        """Judge and tally, in order, every pick whose part rests or has had its time; with `force`, all."""
+        world, timeout = self.cell.wc.world, self.cell.cfg.episode.rest_timeout_s
+        while self.queue:
+            p = self.queue[0]
+            if p.body is not None:
+                waited = self.cell.clock.now_s - p.released_s
+                if not (force or waited >= timeout or world.body_speed(p.body) < RESTING_MPS):
+                    return
+                self._judge(p)
+            self.queue.pop(0)
+            self.cell.tally(p.event)
+
+    def settle(self) -> None:
+        """No more picks: let the released parts come to rest (physics steps, billed to no pick), then judge."""
+        clock, world = self.cell.clock, self.cell.wc.world
+        for _ in range(int(self.cell.cfg.episode.rest_timeout_s / clock.dt / SETTLE_POLL_STEPS)):
+            if all(p.body is None or world.body_speed(p.body) < RESTING_MPS for p in self.queue):
+                break
+            clock.step(SETTLE_POLL_STEPS)
+        self.ready(force=True)
+
+    def _judge(self, p: Pending) -> None:
+        ev = p.event
+        failure = transfer_failure(p.held_at_release, self.cell.wc.delivered(p.body))
+        if failure is None:
+            ev.outcome, ev.reason = "success", None
+        else:
+            ev.reason, ev.detail = failure
