@@ -1,13 +1,13 @@
-"""The cycle: the old stop-and-go cycle beside the blended one, on the same seeds, in one run.
+"""The cycle: the old stop-and-go cycle beside the default and the other options, on the same seeds, in one run.
 
-"old" is the default cycle: it stops at the pre-grasp, the grasp, the lift's end and the release, keeps the
-grasp's yaw to the release, and charges a 0.2 s planning slot, so its episodes are the ones
-`binpick run --objects 30 --seed S` gives. "new" lets the hand turn with the base on the way to the release and
-charges the measured 0.1 s planning slot. "blend" is "new" with motion.blend on: no stops at the pre-grasp and
-the lift's end. "view2" and "view3" plan two or three picks from each top view (motion.picks_per_view). All run
-the default cell (GraspVDN, recovery on) through the sweep machinery.
+"old" is the cycle before motion.picks_per_view: one top view per pick, stops at the pre-grasp, the grasp, the
+lift's end and the release, a 0.2 s planning slot. "default" is the default cell: two picks per top view, the
+second planned during the first one's transfer. "view3" plans three picks per view. "new" is "old" with the hand
+turning with the base on the way to the release and the measured 0.1 s planning slot; "blend" is "new" with
+motion.blend (no stops at the pre-grasp and the lift's end). All run GraspVDN with recovery on, through the sweep
+machinery.
 
-    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--cycles new blend view2 view3] [--record]
+    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--cycles default view3 new blend] [--record]
         [--out logs/bench_cycle]
 """
 
@@ -22,12 +22,13 @@ from binpick.metrics import PHASES
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 NEW = ["motion.release_turn=true", "compute.planning_budget_s=0.1"]
+ONE = "motion.picks_per_view=1"
 VARIANTS = {
-    "old": [],
-    "new": NEW,
-    "blend": [*NEW, "motion.blend=true"],
-    "view2": ["motion.picks_per_view=2"],
+    "old": [ONE],
+    "default": [],
     "view3": ["motion.picks_per_view=3"],
+    "new": [ONE, *NEW],
+    "blend": [ONE, *NEW, "motion.blend=true"],
 }
 
 
@@ -56,7 +57,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--record", action="store_true", help="write rerun recordings, as binpick run does")
     ap.add_argument("--out", type=Path, default=Path("logs/bench_cycle"))
-    ap.add_argument("--cycles", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), help="old always runs")
+    ap.add_argument("--cycles", nargs="+", choices=list(VARIANTS), default=["default"], help="old always runs")
     args = ap.parse_args()
     variants = {name: VARIANTS[name] for name in VARIANTS if name == "old" or name in args.cycles}
     spec = SweepSpec(seeds=parse_seeds(args.seeds), variants=variants, record=args.record)

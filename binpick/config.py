@@ -238,13 +238,14 @@ class MotionConfig(Strict):
         "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
     )
     picks_per_view: int = Field(
-        1,
+        2,
         ge=1,
         le=10,
         description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
         "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
         "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
-        "(else it looks from the observation pose as usual).",
+        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, 1 gave success 0.761, "
+        "clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, 0.913, 464.",
     )
     reuse_clearance_m: float = Field(
         0.12,
