@@ -16,7 +16,12 @@ from binpick.runner import make_proposer_from
 @pytest.fixture(scope="module")
 def cells():
     out = {}
-    variants = (("new", ["motion.blend=true", "motion.release_turn=true"]), ("old", []))
+    one = "motion.picks_per_view=1"
+    variants = (
+        ("new", ["motion.blend=true", "motion.release_turn=true", one]),
+        ("old", [one]),
+        ("view2", ["motion.picks_per_view=2"]),
+    )
     for name, overrides in variants:
         cfg = load_config(overrides=["scene.objects=1", "scene.object_set=procedural", *overrides])
         out[name] = Cell(cfg, make_proposer_from(cfg))
@@ -36,6 +41,16 @@ def test_the_blended_ideal_is_quicker_and_the_bound_quicker_still(cells):
     assert new.ideal_cycle_s() < old.ideal_cycle_s() - 0.15
     assert new.bound_cycle_s() < new.ideal_cycle_s()
     assert new.bound_cycle_s() == pytest.approx(old.bound_cycle_s())  # the bound is the layout's, not the cycle's
+
+
+def test_a_second_pick_from_the_same_view_skips_the_top_view_and_the_bound_bounds_it(cells):
+    old, view2 = cells["old"], cells["view2"]
+    chosen = _plan(old)
+    # The reused pick goes straight from the release to the pre-grasp and pays one frame, no inference slot.
+    full, both = old.ideal_cycle_s(), view2.ideal_cycle_s()
+    assert both < full - 0.3
+    assert view2.bound_cycle_s() < both and view2.bound_cycle_s() == pytest.approx(old.bound_cycle_s())
+    assert chosen is not None
 
 
 def test_a_blended_plan_has_its_contact_poses_and_passes_the_pre_grasp_moving_down(cells):
@@ -68,3 +83,19 @@ def test_the_release_turn_never_makes_the_transfer_slower(cells):
     new, old = cells["new"], cells["old"]
     a, b = _plan(new), _plan(old)
     assert new.planner._transfer_s(a.q_lift, a.q_release) <= old.planner._transfer_s(b.q_lift, b.q_release) + 1e-6
+
+
+def test_the_ideal_pays_for_the_looks_of_re_perception():
+    one = ["scene.objects=1", "scene.object_set=procedural", "motion.picks_per_view=1"]
+    ideals = {}
+    for name, extra in (
+        ("none", []),
+        ("move", ["perception.reperceive.enabled=true"]),
+        ("stop", ["perception.reperceive.enabled=true", "perception.reperceive.capture=stop"]),
+    ):
+        cfg = load_config(overrides=[*one, *extra])
+        cell = Cell(cfg, make_proposer_from(cfg))
+        ideals[name] = cell.ideal_cycle_s()
+        cell.close()
+    # A look on the move costs its slots beyond the motion they overlap; one that stops costs them all, and the brake.
+    assert ideals["none"] + 0.05 < ideals["move"] < ideals["stop"]

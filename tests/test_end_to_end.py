@@ -150,6 +150,9 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
     executed = [p for p in report["picks"] if is_executed(p)]
     assert executed and report["successes"] >= 1
     for pick in executed:
+        if pick["reused_view"]:  # planned from the last pick's view: one frame at the pre-grasp, no looks
+            assert pick["looks"] == [] and pick["phases_s"]["perception"] >= 0.03
+            continue
         assert len(pick["looks"]) == 1
         look = pick["looks"][0]
         assert look["status"] in ("refined", "replanned", "kept")

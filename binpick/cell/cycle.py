@@ -88,7 +88,8 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     cell.views.tried_at(chosen.grasp.position)
     ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
     first = chosen.grasp
-    ok, chosen = cell.looks.approach(chosen, ev.looks)
+    # A pick from the last pick's view already looked at the pre-grasp: no looks above it.
+    ok, chosen = cell.looks.approach(chosen, ev.looks, look=not ev.reused_view)
     if ev.looks:
         ev.refined = any(look["status"] in ("refined", "replanned") for look in ev.looks)
         mm, deg = change(first, chosen.grasp)

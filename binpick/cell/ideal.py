@@ -82,31 +82,56 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
     back_to = chosen.q_pre if reused else q_observe
     if reused:
         compute = cfg.camera.frame_latency_s
+    # Re-perception: the way down passes the look poses and pays their slots (not on a reused view's pick).
+    looks_s, start = (0.0, (q_observe, None, None)) if reused else _looks(cell, chosen)
     if chosen.blends:
         legs = descent_legs(cell, chosen)
-        approach = chain_s(chosen.q_pre, legs[1:]) if reused else chain_s(q_observe, legs)
+        approach = chain_s(chosen.q_pre, legs[1:]) if reused else looks_s + chain_s(*start[:1], legs, *start[1:])
         lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
         to_release = plan(*state[:1], chosen.q_release, cell.fast, dq0=state[1]).duration_s
         # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.
         open_ = max(0.0, open_ - cfg.motion.release_lead_s)
         back = plan(chosen.q_release, back_to, cell.fast).duration_s
         return approach + close + lift + to_release + open_ + back + compute
+    first = 0.0 if reused else looks_s + plan(start[0], chosen.q_pre, cell.fast, dq0=start[1], ddq0=start[2]).duration_s
     legs = [
-        *([] if reused else [(q_observe, chosen.q_pre, cell.fast)]),
         (chosen.q_pre, chosen.q_grasp, cell.slow),
         (chosen.q_grasp, chosen.q_lift, cell.slow),
         (chosen.q_lift, chosen.q_release, cell.fast),
         (chosen.q_release, back_to, cell.fast),
     ]
-    motion = sum(plan(a, b, lim).duration_s for a, b, lim in legs)
+    motion = first + sum(plan(a, b, lim).duration_s for a, b, lim in legs)
     return motion + close + open_ + compute
 
 
-def chain(q0, legs) -> tuple[float, tuple]:
+def _looks(cell, chosen) -> tuple[float, tuple]:
+    """Time from the observation pose through the re-perception looks, and the state the arm is in when the
+    last look's slots end (heading for the pre-grasp; at rest at the look pose with capture "stop").
+    Each look pays its frame latency and its inference and refinement slots, on the move or at rest."""
+    rp, cfg = cell.cfg.perception.reperceive, cell.cfg
+    state, total = (cell.wc.q_observe, None, None), 0.0
+    if not rp.enabled:
+        return total, state
+    slots = cfg.camera.frame_latency_s + cell.perception_budget_s + cfg.compute.refine_budget_s
+    for height in rp.heights():
+        waypoint = cell.looks.waypoint(chosen, height)
+        if waypoint is None:
+            continue
+        q_look, dq_look = waypoint
+        total += plan(state[0], q_look, cell.fast, dq0=state[1], ddq0=state[2], dq1=dq_look).duration_s + slots
+        if rp.capture == "stop":
+            state = (q_look, None, None)
+            continue
+        onward = plan(q_look, chosen.q_pre, cell.fast, dq0=dq_look)
+        state = onward.at(min(slots, onward.duration_s))
+    return total, state
+
+
+def chain(q0, legs, dq0=None, ddq0=None) -> tuple[float, tuple]:
     """Duration of legs as Executor.through runs them (`plan_legs`), and the state reached."""
-    segments, (q, dq, _) = plan_legs(q0, legs)
+    segments, (q, dq, _) = plan_legs(q0, legs, dq0, ddq0)
     return sum(seg.duration_s for seg in segments), (q, dq)
 
 
-def chain_s(q0, legs) -> float:
-    return chain(q0, legs)[0]
+def chain_s(q0, legs, dq0=None, ddq0=None) -> float:
+    return chain(q0, legs, dq0, ddq0)[0]

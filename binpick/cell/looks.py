@@ -24,14 +24,15 @@ class Looks:
         self.cfg = cell.cfg
         self.rp = cell.cfg.perception.reperceive
 
-    def approach(self, chosen, looks: list[dict]):
-        """Pre-grasp, then descend; with re-perception, through the look poses. Returns (arrived, plan)."""
+    def approach(self, chosen, looks: list[dict], look: bool = True):
+        """Pre-grasp, then descend; with re-perception (and `look`), through the look poses. Returns
+        (arrived, plan)."""
         c = self.cell
         ex, clock, dt = c.executor, c.clock, c.clock.dt
         robot = c.wc.robot
         seg, k = plan(robot.q(), chosen.q_pre, c.fast, dq0=robot.dq()), 0
-        for height in self.rp.heights() if self.rp.enabled else []:
-            waypoint = self._waypoint(chosen, height)
+        for height in self.rp.heights() if self.rp.enabled and look else []:
+            waypoint = self.waypoint(chosen, height)
             if waypoint is None:
                 looks.append({"height_m": height, "status": "skipped", "detail": "look pose out of reach"})
                 continue
@@ -55,7 +56,7 @@ class Looks:
         ex.through(descent_legs(self.cell, chosen), start=state)
         return ex.settle(chosen.q_grasp)
 
-    def _waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Joint position and velocity that put the camera `height` above the target, looking straight
         down as in the first look, and moving straight down at the look speed (zero for capture "stop")."""
         wc = self.cell.wc
