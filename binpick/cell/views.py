@@ -9,6 +9,7 @@ its own grasps were, and the depth at the target.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -75,5 +76,5 @@ class Views:
 
 
 def _apart(a, b) -> float:
-    """Distance in the tote's plane."""
-    return float(np.hypot(a[0] - b[0], a[1] - b[1]))
+    """Distance in the tote's plane (plain floats: the same on every CPU)."""
+    return math.hypot(float(a[0]) - float(b[0]), float(a[1]) - float(b[1]))
