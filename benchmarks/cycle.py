@@ -4,8 +4,9 @@
 lift's end and the release, a 0.2 s planning slot. "default" is the default cell: two picks per top view, the
 second planned during the first one's transfer. "view3" plans three picks per view. "new" is "old" with the hand
 turning with the base on the way to the release and the measured 0.1 s planning slot; "blend" is "new" with
-motion.blend (no stops at the pre-grasp and the lift's end). All run GraspVDN with recovery on, through the sweep
-machinery.
+motion.blend (no stops at the pre-grasp and the lift's end). "fast" is the quickest ideal cycle measured: four
+picks per view, the release turn, the 0.1 s planning slot, blending with 3 cm gentle legs at 10 cm/s. All run
+GraspVDN with recovery on, through the sweep machinery.
 
     .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--cycles default view3 new blend] [--record]
         [--out logs/bench_cycle]
@@ -29,6 +30,13 @@ VARIANTS = {
     "view3": ["motion.picks_per_view=3"],
     "new": [ONE, *NEW],
     "blend": [ONE, *NEW, "motion.blend=true"],
+    "fast": [
+        "motion.picks_per_view=4",
+        *NEW,
+        "motion.blend=true",
+        "motion.contact_m=0.03",
+        "motion.contact_speed_mps=0.1",
+    ],
 }
 
 
