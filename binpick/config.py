@@ -244,8 +244,10 @@ class MotionConfig(Strict):
         description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
         "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
         "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
-        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, 1 gave success 0.761, "
-        "clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, 0.913, 464.",
+        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, while the cell still waited "
+        "for released parts, 1 gave success 0.761, clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, "
+        "0.913, 464. Without the wait, 1 gave 0.787, 0.913, 400 and 2 gave 0.778, 0.913, 371: five seeds do not "
+        "separate them; the ideal cycle is 14% quicker with 2.",
     )
     reuse_clearance_m: float = Field(
         0.12,
