@@ -155,6 +155,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     if reason is not None:  # the fingers felt something, but the object had stayed in the pile
         ev.reason, ev.detail = reason, DETAILS[reason]
         return cell.finish(ev)
-    cell.judge.later(ev, held.body, still_held)  # judged once the part rests; the cell goes on meanwhile
     ev.end_s = clock.now_s
+    cell.felt(ev)
+    cell.judge.later(ev, held.body, still_held)  # judged once the part rests; the cell goes on meanwhile
     return ev

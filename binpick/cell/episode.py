@@ -141,8 +141,15 @@ class Cell:
     def finish(self, ev: PickEvent) -> PickEvent:
         """End an attempt whose outcome is known now; it is tallied after any earlier pick still settling."""
         ev.end_s = self.clock.now_s
+        self.felt(ev)
         self.judge.done(ev)
         return ev
+
+    def felt(self, ev: PickEvent) -> None:
+        """What the cell itself learns from a pick: a grasp whose part was not in the fingers when they opened
+        over the destination failed there (the judge's later verdict is for the report only)."""
+        if ev.executed and not ev.felt_at_release:
+            self.planner.remember_failure(ev.grasp["position_m"])
 
     def next_index(self) -> int:
         return len(self.metrics.events) + self.judge.waiting()
@@ -151,8 +158,6 @@ class Cell:
         """A judged pick: remembered, recorded, counted (a released part's once it rests: see judge.py)."""
         for record in self._awaiting.pop(id(ev), []):
             record.next_pick = ev.outcome
-        if ev.outcome == "failure" and ev.executed:
-            self.planner.remember_failure(ev.grasp["position_m"])
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 
