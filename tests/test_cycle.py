@@ -6,8 +6,9 @@ import pytest
 
 from binpick.cell import stop_rule
 from binpick.cell.clock import Clock
-from binpick.cell.cycle import lift_failure, transfer_failure
+from binpick.cell.cycle import lift_failure
 from binpick.cell.executor import Executor
+from binpick.cell.judge import transfer_failure
 from binpick.config import load_config
 from binpick.metrics import PickEvent
 

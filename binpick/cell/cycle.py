@@ -5,7 +5,6 @@ destination tote.
 
 from __future__ import annotations
 
-from binpick.cell.judge import transfer_failure  # noqa: F401  (re-exported: the cycle's failure reasons)
 from binpick.cell.looks import lift_legs
 from binpick.metrics import PickEvent
 from binpick.perception import pile
@@ -155,7 +154,4 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     if reason is not None:  # the fingers felt something, but the object had stayed in the pile
         ev.reason, ev.detail = reason, DETAILS[reason]
         return cell.finish(ev)
-    ev.end_s = clock.now_s
-    cell.felt(ev)
-    cell.judge.later(ev, held.body, still_held)  # judged once the part rests; the cell goes on meanwhile
-    return ev
+    return cell.finish(ev, released=(held.body, still_held))  # judged once the part rests; the cell goes on

@@ -75,7 +75,6 @@ class Cell:
         self.ladder = Ladder(self)
         self.views = Views(self)
         self.judge = Judge(self)
-        self._awaiting: dict[int, list] = {}  # recovery records waiting for a pending pick's outcome
         self.last_frame = None
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
@@ -138,26 +137,25 @@ class Cell:
     def attempt(self) -> PickEvent:
         return cycle.attempt(self)
 
-    def finish(self, ev: PickEvent) -> PickEvent:
-        """End an attempt whose outcome is known now; it is tallied after any earlier pick still settling."""
+    def finish(self, ev: PickEvent, released: tuple[int, bool] | None = None) -> PickEvent:
+        """End an attempt. Its outcome is known now, or with `released` (the part's body, and whether it was
+        still in the fingers when they opened) once the part rests; either way it is tallied after any earlier
+        pick still settling. The cell learns only what it felt: a grasp whose part was not in the fingers when
+        they opened over the destination failed there (the judge's verdict is for the report)."""
         ev.end_s = self.clock.now_s
-        self.felt(ev)
-        self.judge.done(ev)
-        return ev
-
-    def felt(self, ev: PickEvent) -> None:
-        """What the cell itself learns from a pick: a grasp whose part was not in the fingers when they opened
-        over the destination failed there (the judge's later verdict is for the report only)."""
         if ev.executed and not ev.felt_at_release:
             self.planner.remember_failure(ev.grasp["position_m"])
+        if released is None:
+            self.judge.done(ev)
+        else:
+            self.judge.later(ev, *released)
+        return ev
 
     def next_index(self) -> int:
         return len(self.metrics.events) + self.judge.waiting()
 
     def tally(self, ev: PickEvent) -> PickEvent:
-        """A judged pick: remembered, recorded, counted (a released part's once it rests: see judge.py)."""
-        for record in self._awaiting.pop(id(ev), []):
-            record.next_pick = ev.outcome
+        """A judged pick: recorded and counted (a released part's once it rests: see judge.py)."""
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 
@@ -215,18 +213,11 @@ class Cell:
                     continue  # the pile was disturbed: look again
                 plan, rung = found
                 ev = cycle.attempt_from(self, plan, rung)
-                self.when_judged(ev, rung)
+                self.judge.when_judged(ev, rung)
             # What the cell knows of the pick: the fingers held the part until they opened over the destination.
             streak = 0 if ev.felt_at_release else streak + 1
             if ev.felt_at_release:
                 self.ladder.delivered()
-
-    def when_judged(self, ev: PickEvent, record) -> None:
-        """Give a recovery record the outcome of the pick it led to, now or once that pick is judged."""
-        if self.judge.is_pending(ev):
-            self._awaiting.setdefault(id(ev), []).append(record)
-        else:
-            record.next_pick = ev.outcome
 
     def wrap_up(self) -> None:
         """The episode is over: judge the picks whose parts were still settling. When the simulator itself

@@ -77,16 +77,15 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
     g = cfg.robot.gripper
     close = CLOSE_STROKE_M / g.speed_mps + g.settle_s
     open_ = CLOSE_STROKE_M / g.speed_mps
-    compute = cfg.camera.frame_latency_s + cell.perception_budget_s + cfg.compute.planning_budget_s
     # A reused view: the arm comes back to the pre-grasp, not the observation pose, and waits one frame there.
+    latency = cfg.camera.frame_latency_s
+    compute = latency if reused else latency + cell.perception_budget_s + cfg.compute.planning_budget_s
     back_to = chosen.q_pre if reused else q_observe
-    if reused:
-        compute = cfg.camera.frame_latency_s
     # Re-perception: the way down passes the look poses and pays their slots (not on a reused view's pick).
     looks_s, start = (0.0, (q_observe, None, None)) if reused else _looks(cell, chosen)
     if chosen.blends:
         legs = descent_legs(cell, chosen)
-        approach = chain_s(chosen.q_pre, legs[1:]) if reused else looks_s + chain_s(*start[:1], legs, *start[1:])
+        approach = chain_s(chosen.q_pre, legs[1:]) if reused else looks_s + chain_s(start[0], legs, start[1], start[2])
         lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
         to_release = plan(*state[:1], chosen.q_release, cell.fast, dq0=state[1]).duration_s
         # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.

@@ -7,7 +7,7 @@ clock must not wait for that either. The judgement waits instead: a pick stays p
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from binpick.metrics import PickEvent
 
@@ -30,6 +30,7 @@ class Pending:
     body: int | None  # the released part, still to be judged; None: judged already
     held_at_release: bool = False  # the judge's view: the part was still in the fingers when they opened
     released_s: float = 0.0
+    records: list = field(default_factory=list)  # recovery records that take this pick's outcome
 
 
 class Judge:
@@ -55,8 +56,13 @@ class Judge:
     def waiting(self) -> int:
         return len(self.queue)
 
-    def is_pending(self, ev: PickEvent) -> bool:
-        return any(p.event is ev for p in self.queue)
+    def when_judged(self, ev: PickEvent, record) -> None:
+        """Give a recovery record the outcome of the pick it led to, now or once that pick is judged."""
+        entry = next((p for p in self.queue if p.event is ev), None)
+        if entry is None:
+            record.next_pick = ev.outcome
+        else:
+            entry.records.append(record)
 
     def ready(self, force: bool = False) -> None:
         """Judge and tally, in order, every pick whose part rests or has had its time; with `force`, all."""
@@ -69,6 +75,8 @@ class Judge:
                     return
                 self._judge(p)
             self.queue.pop(0)
+            for record in p.records:
+                record.next_pick = p.event.outcome
             self.cell.tally(p.event)
 
     def settle(self) -> None:

@@ -82,7 +82,7 @@ class Ladder:
     def picked_after_push(self, ev) -> None:
         """The first executed pick after a push that moved the pile is the push's pick."""
         if self.awaiting is not None:
-            self.cell.when_judged(ev, self.awaiting)
+            self.cell.judge.when_judged(ev, self.awaiting)
             self.awaiting = None
 
     def delivered(self) -> None:

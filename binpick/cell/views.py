@@ -26,10 +26,6 @@ class Views:
         self.left = 0  # picks still to plan from this view
         self.next = None  # the plan made during the last transfer
 
-    @property
-    def enabled(self) -> bool:
-        return self.m.picks_per_view > 1
-
     def seen(self, grasps) -> None:
         """A new top view: its grasps, nothing tried from it yet."""
         self.grasps, self.tried, self.left, self.next = list(grasps), [], self.m.picks_per_view - 1, None
@@ -49,7 +45,7 @@ class Views:
         """Plan the next pick from this view while the arm tracks seg (the transfer); returns the step of
         seg reached. Nothing to plan: 0, and the arm has not moved."""
         c = self.cell
-        if not self.enabled or self.left <= 0 or not self.grasps:
+        if self.left <= 0 or not self.grasps:
             return 0
         t0 = time.perf_counter()
         far = [g for g in self.grasps if all(_apart(g.position, p) >= self.m.reuse_clearance_m for p in self.tried)]
