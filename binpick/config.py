@@ -82,6 +82,12 @@ class GripperConfig(Strict):
         "in the range of rubber pads on plastic and cardboard.",
     )
     settle_s: float = Field(0.1, ge=0, le=5.0, description="Dwell after the fingers stop before lifting or leaving.")
+    grasp: Literal["force", "position"] = Field(
+        "force",
+        description="force: once the closing fingers stall on a part they press it with force_n and keep pressing "
+        "through the lift and transfer, as the Franka Hand's grasp() does. position: the fingers stay on their "
+        "position motors (the cell before issue 22: about half of force_n reaches the part at 50 solver iterations).",
+    )
 
 
 class RobotConfig(Strict):

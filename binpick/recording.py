@@ -283,13 +283,32 @@ class RerunRecorder:
         text = f"pick {event.index}: {what}"
         if event.detail:
             text += f" ({event.detail})"
+        if event.cause:
+            text += f", cause: {event.cause}"
         if event.object:
             text += f", object {event.object}"
         text += f", cycle {event.cycle_s:.2f} s, started at {event.start_s:.2f} s"
         level = rr.TextLogLevel.INFO if event.outcome == "success" else rr.TextLogLevel.WARN
         rec.log("picks", rr.TextLog(text, level=level))
+        self._log_pads(event)
         rec.log("metrics/mpph", rr.Scalars(self.metrics.mpph))
         rec.log("metrics/success_rate", rr.Scalars(self.metrics.success_rate * 100))
+
+    def _log_pads(self, event) -> None:
+        """The pad contacts at the close and the part's surface normals there (50 mm at 70 N), shown from the
+        close to the end of the attempt: why a grasp held or not, as the judge saw it."""
+        notes = event.forensics or {}
+        points = notes.get("pad_points")
+        if not points or notes.get("closed_s") is None:
+            return
+        rr, rec = self.rr, self.rec
+        p = np.asarray(points, dtype=float)
+        colour = [80, 220, 80] if event.outcome == "success" else [240, 60, 60]
+        rec.set_time("sim_time", duration=notes["closed_s"])
+        rec.log("world/pads", rr.Arrows3D(origins=p[:, :3], vectors=p[:, 3:6] * (0.05 * p[:, 6:7] / 70.0 + 0.01),
+                                           colors=[colour], radii=0.0012))  # fmt: skip
+        rec.set_time("sim_time", duration=event.end_s)
+        rec.log("world/pads", rr.Clear(recursive=False))
 
     def _flush(self) -> bool:
         """A bounded flush: on a full disk rerun's own would wait forever. On failure the file is given up,

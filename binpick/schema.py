@@ -90,6 +90,16 @@ class Pick(Record):
         description="The fingers still held something when they opened over the destination: what the cell itself "
         "knows of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
     )
+    cause: str | None = Field(
+        None, description="Why an executed grasp failed, from the simulator's state (cell/forensics.py CAUSES)."
+    )
+    forensics: dict | None = Field(
+        None,
+        description="The judge's notes on an executed grasp, from the simulator's state: pad contacts at the close "
+        "(count, force, normal against the closing line, patch), the part's centre of mass in the jaw, what the "
+        "fingers held, its motion in the hand, the width trace, and what the hand hit on the way down. The cell "
+        "never reads them.",
+    )
     cycle_s: float
 
     @property

@@ -86,6 +86,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     ev.object = chosen.target.name if chosen.target else None
     cell.views.tried_at(chosen.grasp.position)
     ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
+    cell.forensics.aim(chosen.target, chosen.grasp)
     first = chosen.grasp
     # A pick from the last pick's view already looked at the pre-grasp: no looks above it.
     ok, chosen = cell.looks.approach(chosen, ev.looks, look=not ev.reused_view)
@@ -101,6 +102,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     held = wc.held_object()  # the judge's view: which object, if any, the fingers hold
     if held is not None:
         ev.object = held.name
+    cell.forensics.closed(held)
     state = None
     with clock.phase("motion"):
         if chosen.blends:
@@ -109,6 +111,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
             ex.track(chosen.lift, cell.slow)
         else:
             ex.move(chosen.q_lift, cell.slow)
+    cell.forensics.lifted()
     reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
     # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
     if not holding(wc.robot.gripper_width()):
@@ -130,6 +133,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
             ex.execute(seg, k)
         still_held = held is not None and wc.held_object() is held
         held_m = robot.gripper_width()
+        cell.forensics.releasing()
         with clock.phase("gripper"):
             ex.grip(gripper.max_width_m, release_from_m=held_m)
     else:  # on from the lift without a stop; the fingers start opening just before the arm stops
@@ -140,6 +144,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         with clock.phase("motion"):
             k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
             still_held = held is not None and wc.held_object() is held
+            cell.forensics.releasing()
             opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := robot.gripper_width())
         if not opened:
             with clock.phase("gripper"):

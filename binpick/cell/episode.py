@@ -13,6 +13,7 @@ import time
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
+from binpick.cell.forensics import Forensics, cause
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.judge import Judge
 from binpick.cell.looks import Looks
@@ -75,6 +76,7 @@ class Cell:
         self.ladder = Ladder(self)
         self.views = Views(self)
         self.judge = Judge(self)
+        self.forensics = Forensics(self)
         self.last_frame = None
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
@@ -143,6 +145,8 @@ class Cell:
         pick still settling. The cell learns only what it felt: a grasp whose part was not in the fingers when
         they opened over the destination failed there (the judge's verdict is for the report)."""
         ev.end_s = self.clock.now_s
+        if ev.executed:
+            ev.forensics = self.forensics.end()
         if ev.executed and not ev.felt_at_release:
             self.planner.remember_failure(ev.grasp["position_m"])
         if released is None:
@@ -155,7 +159,10 @@ class Cell:
         return len(self.metrics.events) + self.judge.waiting()
 
     def tally(self, ev: PickEvent) -> PickEvent:
-        """A judged pick: recorded and counted (a released part's once it rests: see judge.py)."""
+        """A judged pick: recorded and counted (a released part's once it rests: see judge.py). A failed grasp
+        gets its cause from the judge's notes, for the report and the recording."""
+        f = self.forensics
+        ev.cause = cause(ev.reason, ev.forensics, f.cone_deg, f.force_n) if ev.executed else None
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 

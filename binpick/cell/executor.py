@@ -119,6 +119,8 @@ class Executor:
             stalled = len(history) > GRIP_STALL_WINDOW and abs(history[-GRIP_STALL_WINDOW] - w) < 2e-4
             if abs(w - width_m) < 0.001 or stalled:
                 break
+        if width_m == 0.0 and self.cfg.robot.gripper.grasp == "force":
+            self.robot.squeeze()
         self.hold(self.cfg.robot.gripper.settle_s)
 
     def preopen(self, width_m: float) -> None:

@@ -57,6 +57,9 @@ class Panda:
             self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
         )
         c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
+        self.pressing = False
+        self._squeeze = [-cfg.gripper.force_n] * len(self.fingers)
+        world.before_step.append(self._press)
         self.reset_state(cfg.home_q, cfg.gripper.max_width_m)
 
     def reset_state(self, q, width_m: float) -> None:
@@ -93,13 +96,30 @@ class Panda:
         )
 
     def grip(self, width_m: float) -> None:
-        """Drive the fingers towards an opening width at the hand's speed and force."""
+        """Drive the fingers towards an opening width at the hand's speed and force (position control)."""
         g = self.cfg.gripper
+        self.pressing = False
         target = float(np.clip(width_m, 0.0, g.max_width_m)) / 2
         for f in self.fingers:
             self.world.client.setJointMotorControl2(
                 self.body, f, p.POSITION_CONTROL, targetPosition=target, force=g.force_n, maxVelocity=g.speed_mps / 2
             )
+
+    def squeeze(self) -> None:
+        """Hold the fingers closed with the grasp force itself, as the Franka Hand's force-controlled grasp does
+        once its fingers meet the part: the position motors give way (a velocity-constraint motor at 50 solver
+        iterations delivers about half its rated force on a pile), the commanded force goes on every step."""
+        c = self.world.client
+        c.setJointMotorControlArray(
+            self.body, self.fingers, p.VELOCITY_CONTROL, targetVelocities=[0.0] * len(self.fingers),
+            forces=[0.0] * len(self.fingers),
+        )  # fmt: skip
+        self.pressing = True
+
+    def _press(self) -> None:
+        # Bullet clears joint forces after every step: the squeeze is applied anew before each one.
+        if self.pressing:
+            self.world.client.setJointMotorControlArray(self.body, self.fingers, p.TORQUE_CONTROL, forces=self._squeeze)
 
     def gripper_width(self) -> float:
         return float(sum(s[0] for s in self.world.client.getJointStates(self.body, self.fingers)))

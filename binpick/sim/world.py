@@ -67,6 +67,7 @@ class World:
         if gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.steps = 0
+        self.before_step: list = []  # called before every physics step (forces Bullet clears after each)
         self._probe = None
         self._rest: dict[int, int] = {}
         ground = c.createCollisionShape(p.GEOM_PLANE)
@@ -86,6 +87,8 @@ class World:
     def step(self, n: int = 1) -> None:
         step = self.client.stepSimulation
         for _ in range(n):
+            for hook in self.before_step:
+                hook()
             step()
             self.steps += 1
             if self._rest and self.steps % REST_CHECK_STEPS == 0:

@@ -275,6 +275,12 @@
       </geometry>
       <material name="panda_white"/>
     </collision>
+    <!-- The rubber pad: a flat 18 x 20 mm patch (3.6 cm2, the Franka fingertip's), 0.2 mm proud of the
+         finger's inner face so that the part meets the patch and not the hull's one point. -->
+    <collision name="pad">
+      <origin rpy="0 0 0" xyz="0 0.0008 0.0438"/>
+      <geometry><box size="0.018 0.002 0.02"/></geometry>
+    </collision>
   </link>
   <link name="panda_rightfinger">
         <contact>
@@ -301,6 +307,12 @@
         <mesh filename="package://meshes/collision/finger.obj"/>
       </geometry>
       <material name="panda_white"/>
+    </collision>
+    <!-- The rubber pad: a flat 18 x 20 mm patch (3.6 cm2, the Franka fingertip's), 0.2 mm proud of the
+         finger's inner face so that the part meets the patch and not the hull's one point. -->
+    <collision name="pad">
+      <origin rpy="0 0 0" xyz="0 -0.0008 0.0438"/>
+      <geometry><box size="0.018 0.002 0.02"/></geometry>
     </collision>
   </link>
   <joint name="panda_finger_joint1" type="prismatic">
