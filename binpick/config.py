@@ -284,6 +284,30 @@ class MotionConfig(Strict):
     ik_orientation_tol_rad: float = 0.02
 
 
+class GraspCheckConfig(Strict):
+    """The checks every proposer's candidates pass before the cell plans them (perception/checks.py): what the
+    depth image tells of a top-down grasp. Their compute is part of perception's."""
+
+    mode: Literal["drop", "note", "off"] = Field(
+        "drop",
+        description="drop: candidates that fail a check are not planned; note: each candidate carries its verdict "
+        "(the executed grasp's is in the report as `check`) but none is dropped, to measure the checks; off: none.",
+    )
+    friction: float = Field(
+        1.2,
+        gt=0,
+        le=5.0,
+        description="Pad-on-part friction the cell is built for (its spec, not the simulator's state): the cone a "
+        "side's normal must lie in.",
+    )
+    cone_margin_deg: float = Field(
+        10.0, ge=0, le=45.0, description="Margin inside the friction cone, for the height map's 3 mm cells."
+    )
+    clearance_m: float = Field(
+        0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
+    )
+
+
 class EpisodeConfig(Strict):
     max_attempts_per_spot: int = Field(
         3, ge=1, description="Failed grasps within avoid_radius_m of a spot before the spot is left alone."
@@ -310,6 +334,7 @@ class Config(Strict):
     destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.40, 0.28, 0.15))
     scene: SceneConfig = SceneConfig()
     perception: PerceptionConfig = GraspVDNConfig()
+    checks: GraspCheckConfig = GraspCheckConfig()
     compute: ComputeConfig = ComputeConfig()
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()

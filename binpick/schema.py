@@ -90,6 +90,9 @@ class Pick(Record):
         description="The fingers still held something when they opened over the destination: what the cell itself "
         "knows of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
     )
+    check: str | None = Field(
+        None, description="The shared grasp checks' verdict on the executed grasp: pass, or the check it failed."
+    )
     cause: str | None = Field(
         None, description="Why an executed grasp failed, from the simulator's state (cell/forensics.py CAUSES)."
     )

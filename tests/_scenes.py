@@ -10,15 +10,18 @@ from binpick.sim.world import World
 
 
 def tote_view(boxes) -> PerceptionRequest:
-    """A top-down look from 0.6 m into a tote holding boxes given as (x, y, half extents, yaw)."""
+    """A top-down look from 0.6 m into a tote holding boxes given as (x, y, half extents, yaw[, roll])."""
     world = World(PhysicsConfig())
     tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
     c = world.client
-    for x, y, half, yaw in boxes:
+    for box in boxes:
+        x, y, half, yaw = box[:4]
+        roll = box[4] if len(box) > 4 else 0.0  # a box turned about x stands on an edge: its sides lean
         col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
         vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half)
-        orn = p.getQuaternionFromEuler([0, 0, yaw])
-        c.createMultiBody(0, col, vis, basePosition=[x, y, half[2]], baseOrientation=orn)
+        orn = p.getQuaternionFromEuler([roll, 0, yaw])
+        z = half[2] if not roll else abs(half[1] * np.sin(roll)) + abs(half[2] * np.cos(roll))
+        c.createMultiBody(0, col, vis, basePosition=[x, y, z], baseOrientation=orn)
     T = np.eye(4)
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])
     T[:3, 3] = [0.5, 0.0, 0.6]

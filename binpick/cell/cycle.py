@@ -83,6 +83,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     wc, ex, clock = cell.wc, cell.executor, cell.clock
     gripper = cell.cfg.robot.gripper
     ev.grasp = chosen.grasp.to_dict()
+    ev.check = chosen.grasp.info.get("check")
     ev.object = chosen.target.name if chosen.target else None
     cell.views.tried_at(chosen.grasp.position)
     ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)

@@ -26,6 +26,7 @@ from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, State
 from binpick.hand import HandGeometry
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
+from binpick.perception.checks import screen
 from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
 from binpick.planning.motion import Limits
@@ -107,7 +108,8 @@ class Cell:
         t0 = time.perf_counter()
         result = as_proposal((proposer or self.proposer)(req))
         pc = self.cfg.perception
-        grasps = preferred(req, result.grasps, pc.centre_weight, pc.width_weight)
+        grasps, _ = screen(req, result.grasps, self.cfg.checks)  # every proposer's, plugins' too
+        grasps = preferred(req, grasps, pc.centre_weight, pc.width_weight)
         proposal = Proposal(rank(grasps), result.maps)
         measured = time.perf_counter() - t0
         self.clock.ledger.perception_measured_s += measured

@@ -1,0 +1,118 @@
+"""The checks every proposer's candidates pass before anything moves, plugins included: what the depth image
+can tell of a top-down grasp.
+
+- Friction cone: along the closing line, the part's sides within the pads' lower band must stand steep
+  enough that the squeeze holds them. A side that leans back by r per unit height (and turns by t per unit
+  across the pad) has its normal atan(sqrt(r^2 + t^2)) from the closing line; past the cone of the pads'
+  friction, less a margin, the squeeze pushes the part out along the approach instead of holding it. This
+  is also what rules out a pinch on a slope above the part's widest section: there the side leans back.
+- Depth: the pads must overlap the part by at least the hand's least depth.
+- Swept volume: both fingers' footprints must be clear of everything down to the fingertips, and the
+  palm's down to its underside, along the whole descent (straight down, so the footprint's prism).
+
+Sensing only: the depth image, as a height map, and the hand's geometry.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from binpick.perception.analytic import GRID_M, _lookup, height_map
+from binpick.perception.grasp import Grasp, PerceptionRequest
+
+TOP_DOWN_COS = math.cos(math.radians(25))  # steeper approaches are checked; tilted ones pass unchecked
+LINES = np.array([-0.4, 0.0, 0.4])  # lines under the pad's width, as shares of it
+BAND_M = 0.01  # the pads' lower band: where they meet a part whose sides lean
+BAND_ABOVE_TIP_M = 0.001
+
+
+def _runs(prof: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per grasp and line: the extent [a, b] (m, from the centre) of the material above z that holds the
+    centre, and whether the centre holds any."""
+    mid = prof.shape[-1] // 2
+    occupied = prof > z[:, None, None]
+    right = np.cumprod(occupied[..., mid:], axis=-1).sum(axis=-1)
+    left = np.cumprod(occupied[..., mid::-1], axis=-1).sum(axis=-1)
+    return -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M, left > 0
+
+
+def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
+    """Per grasp: whether it passes, and why not ("" when it does)."""
+    if not grasps:
+        return np.zeros(0, bool), []
+    hand = req.hand
+    hmap, _, lo = height_map(req)
+    wall = float(req.roi_max[2])
+    limit = math.tan(max(math.atan(friction) - math.radians(margin_deg), 0.0))
+    pos = np.array([g.position for g in grasps])
+    down = np.array([-g.rotation[2, 2] for g in grasps])
+    d = np.array([g.rotation[:2, 1] for g in grasps])
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    q = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    half_open = np.array([g.width_m for g in grasps]) / 2
+    reach = req.max_width_m / 2 + hand.finger_thick_m + GRID_M
+    s = np.arange(-reach, reach + 1e-9, GRID_M)
+    s = s - s[len(s) // 2]  # the middle sample on the centre
+    offsets = LINES * hand.finger_width_m
+    xy = (pos[:, None, None, :2] - lo[:2] + offsets[None, :, None, None] * q[:, None, None]
+          + s[None, None, :, None] * d[:, None, None])  # fmt: skip
+    prof = _lookup(hmap, xy / GRID_M, wall)  # (G, L, S)
+    tip = pos[:, 2] - hand.finger_below_tcp_m
+    centre = prof[:, 1, len(s) // 2]
+    top = np.max(np.where(np.abs(s) <= half_open[:, None, None], prof, -np.inf), axis=(1, 2))
+    z0 = tip + BAND_ABOVE_TIP_M
+    z1 = np.maximum(np.minimum(tip + BAND_M, top - 0.001), z0 + GRID_M)
+    a0, b0, filled = _runs(prof, z0)
+    a1, b1, _ = _runs(prof, z1)
+    dz = (z1 - z0)[:, None]
+    lean = np.maximum((a1 - a0) / dz, (b0 - b1) / dz)  # (G, L): how far a side leans back per unit height
+    lean = np.where(filled, lean, 0.0).max(axis=1)
+    step = (LINES[1] - LINES[0]) * hand.finger_width_m
+    turn = np.zeros(len(grasps))
+    for i, j in ((0, 1), (1, 2)):
+        both = filled[:, i] & filled[:, j]
+        spread = np.maximum(np.abs(a0[:, i] - a0[:, j]), np.abs(b0[:, i] - b0[:, j])) / step
+        turn = np.maximum(turn, np.where(both, spread, 0.0))
+    # Fingers: their footprints at the opening, prism down to the tips; the palm's down to its underside.
+    finger = np.full(len(grasps), -np.inf)
+    for sign in (-1.0, 1.0):
+        band = (np.abs(s)[None, :] >= half_open[:, None]) & (np.abs(s)[None, :] <= half_open[:, None] +
+                                                            hand.finger_thick_m)  # fmt: skip
+        side = (np.sign(s)[None, :] == sign) & band
+        finger = np.maximum(finger, np.max(np.where(side[:, None, :], prof, -np.inf), axis=(1, 2)))
+    palm = np.max(prof, axis=(1, 2))  # the palm spans the whole profile and more: its lines are a lower bound
+    reasons = []
+    for k in range(len(grasps)):
+        if down[k] < TOP_DOWN_COS:
+            reasons.append("")
+        elif not filled[k, 1] or centre[k] <= tip[k]:
+            reasons.append("nothing between the pads")
+        elif top[k] - tip[k] < hand.min_depth_m:
+            reasons.append("too shallow")
+        elif finger[k] > tip[k] - clearance_m:
+            reasons.append("fingers blocked on the way down")
+        elif palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
+            reasons.append("palm blocked on the way down")
+        elif math.hypot(lean[k], turn[k]) > limit:
+            reasons.append("outside the friction cone")
+        else:
+            reasons.append("")
+    return np.array([r == "" for r in reasons]), reasons
+
+
+def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp], dict[str, int]]:
+    """The grasps that pass (mode drop) or all of them, each with its verdict in info["check"] ("pass" or the
+    check it failed), and how many failed each check."""
+    if cfg.mode == "off" or not grasps:
+        return grasps, {}
+    ok, reasons = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    failed: dict[str, int] = {}
+    out = []
+    for g, keep, why in zip(grasps, ok, reasons):
+        if why:
+            failed[why] = failed.get(why, 0) + 1
+        if keep or cfg.mode == "note":
+            out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, {**g.info, "check": why or "pass"}))
+    return out, failed

@@ -1,0 +1,67 @@
+"""The shared grasp checks: what the depth image tells of a top-down grasp before anything moves."""
+
+import numpy as np
+import pytest
+
+from binpick.config import GraspCheckConfig
+from binpick.perception.checks import assess, screen
+from binpick.perception.grasp import Grasp, top_down_rotation
+from tests._scenes import tote_view
+
+MU, MARGIN, CLEAR = 1.2, 10.0, 0.002
+
+
+def grasp_at(x, y, z, width, opening=(0.0, 1.0)) -> Grasp:
+    return Grasp(np.array([x, y, z]), top_down_rotation(opening), width, 1.0)
+
+
+def verdict(boxes, grasp) -> str:
+    req = tote_view(boxes)
+    _, reasons = assess(req, [grasp], MU, MARGIN, CLEAR)
+    return reasons[0]
+
+
+def test_a_box_with_upright_sides_passes():
+    # 4 cm tall, 3 cm across the jaw: pads 1.5 cm below its top on vertical faces.
+    assert verdict([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)], grasp_at(0.5, 0.0, 0.025, 0.05)) == ""
+
+
+def test_a_ridge_whose_sides_lean_45_degrees_is_outside_the_cone():
+    # A square bar stood on its edge: both faces under the pads lean back 45 degrees, past mu 1.2 less 10 deg.
+    ridge = (0.5, 0.0, (0.05, 0.02, 0.02), 0.0, np.pi / 4)
+    top = 2 * 0.02 * np.sqrt(2)  # the diagonal stands upright
+    assert verdict([ridge], grasp_at(0.5, 0.0, top - 0.012, 0.07)) == "outside the friction cone"
+
+
+def test_a_tall_neighbour_under_a_finger_blocks_the_descent():
+    part = (0.5, 0.0, (0.03, 0.012, 0.015), 0.0)
+    neighbour = (0.5, 0.032, (0.03, 0.008, 0.03), 0.0)  # 6 cm tall, right where a finger goes down
+    assert verdict([part, neighbour], grasp_at(0.5, 0.0, 0.02, 0.04)) == "fingers blocked on the way down"
+
+
+def test_a_grasp_over_nothing_or_too_shallow_is_refused():
+    part = (0.5, 0.0, (0.03, 0.015, 0.02), 0.0)
+    assert verdict([part], grasp_at(0.6, 0.1, 0.02, 0.05)) == "nothing between the pads"
+    assert verdict([part], grasp_at(0.5, 0.0, 0.046, 0.05)) == "too shallow"
+
+
+def test_a_tilted_approach_is_not_checked():
+    req = tote_view([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)])
+    g = grasp_at(0.6, 0.1, 0.02, 0.05)
+    tilt = np.deg2rad(40)
+    R = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
+    tilted = Grasp(g.position, R @ g.rotation, g.width_m, g.score)
+    assert assess(req, [tilted], MU, MARGIN, CLEAR)[1] == [""]
+
+
+@pytest.mark.parametrize("mode", ["drop", "note", "off"])
+def test_modes_drop_note_or_pass_everything(mode):
+    req = tote_view([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)])
+    good, bad = grasp_at(0.5, 0.0, 0.025, 0.05), grasp_at(0.6, 0.1, 0.02, 0.05)
+    kept, failed = screen(req, [good, bad], GraspCheckConfig(mode=mode))
+    if mode == "off":
+        assert kept == [good, bad] and failed == {}
+        return
+    assert failed == {"nothing between the pads": 1}
+    verdicts = [g.info["check"] for g in kept]
+    assert verdicts == (["pass"] if mode == "drop" else ["pass", "nothing between the pads"])

@@ -1,0 +1,99 @@
+"""The judge's forensics: each failed grasp's cause, the pads' force and contacts, and where they show."""
+
+import numpy as np
+import pytest
+
+from binpick.cell.forensics import CAUSES, cause
+from binpick.config import load_config
+from binpick.runner import run_episode
+
+CONE, FORCE = 50.2, 70.0
+
+
+def notes(**kw):
+    base = {
+        "hit": None, "holds": "target", "embedded_mm": 0.0, "under_neighbour": False, "com_across_mm": 0.0,
+        "fingers": [{"contacts": 3, "force_n": 70.0, "cone_deg": 10.0, "patch_mm": 8.0}] * 2, "lost_in": "lift",
+    }  # fmt: skip
+    return base | kw
+
+
+@pytest.mark.parametrize(
+    "reason, kw, expected",
+    [
+        ("collision", {"hit": {"what": "tote"}}, "approach hit the tote"),
+        ("collision", {"hit": {"what": "neighbour"}}, "approach hit a neighbour"),
+        ("collision", {}, "approach blocked"),
+        ("empty_grasp", {"target_pushed_mm": 25.0}, "target pushed away"),
+        ("empty_grasp", {"target_pushed_mm": 1.0}, "closed beside the target"),
+        ("slipped", {"embedded_mm": 4.0, "holds": "two"}, "part embedded in the tote"),
+        ("slipped", {"holds": "neighbour"}, "closed on a neighbour"),
+        ("slipped", {"holds": "two"}, "two parts at once"),
+        ("slipped", {"under_neighbour": True}, "pinned under a neighbour"),
+        (
+            "slipped",
+            {"fingers": [{"contacts": 1, "force_n": 70.0, "cone_deg": 60.0, "patch_mm": 0.0}] * 2},
+            "outside the friction cone",
+        ),  # fmt: skip
+        (
+            "slipped",
+            {"fingers": [{"contacts": 1, "force_n": 30.0, "cone_deg": 5.0, "patch_mm": 0.0}] * 2},
+            "weak grip",
+        ),  # fmt: skip
+        ("slipped", {"com_across_mm": -30.0}, "off the centre of mass"),
+        ("slipped", {}, "slid out in the lift"),
+        ("slipped", {"lost_in": "transfer"}, "lost in the transfer"),
+        ("missed_destination", {"released_over_destination": False}, "released outside the destination"),
+        ("missed_destination", {"released_over_destination": True}, "bounced out of the destination"),
+    ],
+)
+def test_causes_first_that_holds(reason, kw, expected):
+    assert expected in CAUSES
+    assert cause(reason, notes(**kw), CONE, FORCE) == expected
+
+
+def test_a_delivered_pick_has_no_cause():
+    assert cause(None, notes(), CONE, FORCE) is None
+
+
+@pytest.fixture(scope="module")
+def analytic_run(tmp_path_factory):
+    overrides = ["scene.objects=6", "seed=402", "perception.proposer=analytic", "compute.perception_budget_s=1.0"]
+    return run_episode(load_config(overrides=overrides), tmp_path_factory.mktemp("run"), record=True)
+
+
+def test_every_executed_grasp_has_notes_and_every_failed_one_a_cause(analytic_run):
+    picks = [p for p in analytic_run["picks"] if p["grasp"] is not None]
+    assert picks
+    for p in picks:
+        f = p["forensics"]
+        assert f is not None and len(f["fingers"]) == 2 and f["widths_mm"]
+        assert (p["cause"] in CAUSES) == (p["outcome"] == "failure"), p
+        assert p["check"] == "pass"  # checks.mode=drop: only passing grasps are planned
+
+
+def test_the_pads_press_with_the_commanded_force(analytic_run):
+    """Force-controlled grasp: the pads on a held part carry the 70 N, at the close and through the lift."""
+    held = [p["forensics"] for p in analytic_run["picks"] if (p["forensics"] or {}).get("holds") == "target"]
+    assert len(held) >= 3
+    mean = [np.mean([x["force_n"] for x in f["fingers"]]) for f in held]
+    assert np.median(mean) == pytest.approx(FORCE, rel=0.1)
+    lift = [f["lift_force_n"] for f in held if f.get("lift_force_n") is not None]
+    assert np.median(lift) == pytest.approx(FORCE, rel=0.25)  # the weaker pad, while the part hangs
+
+
+def test_the_recording_draws_the_pads_and_names_each_cause(analytic_run):
+    from rerun.chunk import RrdReader
+
+    entities = {chunk.entity_path for chunk in RrdReader(analytic_run["recording"]).stream()}
+    assert "/world/pads" in entities
+
+
+def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
+    """Why the grasp is force-controlled: the position motors deliver far less than their rated force."""
+    overrides = ["scene.objects=4", "seed=402", "perception.proposer=analytic", "robot.gripper.grasp=position",
+                 "compute.perception_budget_s=1.0"]  # fmt: skip
+    report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
+    held = [p["forensics"] for p in report["picks"] if (p["forensics"] or {}).get("holds") == "target"]
+    assert held
+    assert np.median([np.mean([x["force_n"] for x in f["fingers"]]) for f in held]) < 0.8 * FORCE
