@@ -26,6 +26,7 @@ from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 CELLS = {
     "before": ["robot.gripper.grasp=position", "robot.urdf=robots/franka_panda/panda_stock_pads.urdf"],
     "after": [],
+    "noted": ["checks.mode=note"],  # the checks judge every grasp but drop none: what they would have caught
 }
 EMBED_MM = 2.0
 
@@ -96,6 +97,16 @@ def table(name: str, picks: list[dict], episodes: list[dict], cone: float, force
     for feature, test in FEATURES.items():
         shares = [_share(group, lambda f, t=test: t(f, cone, force)) for group in (slips, failed, delivered)]
         lines.append(f"| {feature} | " + " | ".join(shares) + " |")
+    verdicts = Counter((p.get("check") or "unchecked", p["outcome"]) for p in picks)
+    if any(v != "pass" for v, _ in verdicts):
+        lines += ["", "| shared checks' verdict | delivered | failed |", "|---|---|---|"]
+        for v in sorted({v for v, _ in verdicts}):
+            lines.append(f"| {v} | {verdicts[(v, 'success')]} | {verdicts[(v, 'failure')]} |")
+    regrasps = [p["regrasp"] for p in picks if p.get("regrasp")]
+    if regrasps:
+        after = Counter(p["outcome"] for p in picks if p.get("regrasp"))
+        lines += ["", f"Re-grasps after a felt slip: {len(regrasps)}, delivered {after['success']}, "
+                      f"failed {after['failure']}."]  # fmt: skip
     held = [p["forensics"] for p in picks if (p["forensics"] or {}).get("holds") in ("target", "two")]
     embedded = [(p["forensics"] or {}).get("embedded_any_mm") or 0.0 for p in picks]
     mean_force = [statistics.fmean(x["force_n"] for x in f["fingers"]) for f in held]

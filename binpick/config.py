@@ -288,10 +288,10 @@ class GraspCheckConfig(Strict):
     """The checks every proposer's candidates pass before the cell plans them (perception/checks.py): what the
     depth image tells of a top-down grasp. Their compute is part of perception's."""
 
-    mode: Literal["drop", "note", "off"] = Field(
+    mode: Literal["drop", "note", "none"] = Field(
         "drop",
         description="drop: candidates that fail a check are not planned; note: each candidate carries its verdict "
-        "(the executed grasp's is in the report as `check`) but none is dropped, to measure the checks; off: none.",
+        "(the executed grasp's is in the report as `check`) but none is dropped, to measure them; none: no checks.",
     )
     friction: float = Field(
         1.2,
@@ -305,6 +305,17 @@ class GraspCheckConfig(Strict):
     )
     clearance_m: float = Field(
         0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
+    )
+
+
+class HoldConfig(Strict):
+    """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/hold.py)."""
+
+    enabled: bool = Field(True, description="Watch the width in the lift and re-grasp once where it falls.")
+    slip_width_m: float = Field(0.003, gt=0, le=0.04, description="A fall of the width this large is a slip.")
+    sense_m: float = Field(0.03, gt=0, le=0.25, description="How far above the grasp the lift is watched.")
+    deeper_m: float = Field(
+        0.005, ge=0, le=0.03, description="The re-grasp goes this much deeper along the approach than the first."
     )
 
 
@@ -335,6 +346,7 @@ class Config(Strict):
     scene: SceneConfig = SceneConfig()
     perception: PerceptionConfig = GraspVDNConfig()
     checks: GraspCheckConfig = GraspCheckConfig()
+    hold: HoldConfig = HoldConfig()
     compute: ComputeConfig = ComputeConfig()
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()

@@ -90,6 +90,12 @@ class Pick(Record):
         description="The fingers still held something when they opened over the destination: what the cell itself "
         "knows of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
     )
+    regrasp: dict | None = Field(
+        None,
+        description="The finger width fell early in the lift (the part slipping, as the cell felt it) and the cell "
+        "grasped again from there: felt_above_grasp_mm, width_drop_mm, and felt_after (the fingers held something "
+        "after the re-grasp). See cell/hold.py.",
+    )
     check: str | None = Field(
         None, description="The shared grasp checks' verdict on the executed grasp: pass, or the check it failed."
     )

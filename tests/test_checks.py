@@ -54,12 +54,12 @@ def test_a_tilted_approach_is_not_checked():
     assert assess(req, [tilted], MU, MARGIN, CLEAR)[1] == [""]
 
 
-@pytest.mark.parametrize("mode", ["drop", "note", "off"])
+@pytest.mark.parametrize("mode", ["drop", "note", "none"])
 def test_modes_drop_note_or_pass_everything(mode):
     req = tote_view([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)])
     good, bad = grasp_at(0.5, 0.0, 0.025, 0.05), grasp_at(0.6, 0.1, 0.02, 0.05)
     kept, failed = screen(req, [good, bad], GraspCheckConfig(mode=mode))
-    if mode == "off":
+    if mode == "none":
         assert kept == [good, bad] and failed == {}
         return
     assert failed == {"nothing between the pads": 1}

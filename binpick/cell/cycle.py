@@ -5,6 +5,7 @@ destination tote.
 
 from __future__ import annotations
 
+from binpick.cell import hold
 from binpick.cell.looks import lift_legs
 from binpick.metrics import PickEvent
 from binpick.perception import pile
@@ -111,7 +112,9 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         elif chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
-            ex.move(chosen.q_lift, cell.slow)
+            held = hold.lift(cell, chosen, ev, held)
+            if held is not None:
+                ev.object = held.name
     cell.forensics.lifted()
     reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
     # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.

@@ -34,6 +34,7 @@ WALL_BORDER_CELLS = int(0.015 / GRID_M)
 BURIED_RADIUS_M = 0.05
 MIN_DEPTH_M = FRANKA_HAND.min_depth_m
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
+PALM_SAMPLES = 22
 SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
 
 
@@ -89,9 +90,9 @@ def _lookup(hmap: np.ndarray, cells: np.ndarray, wall: float) -> np.ndarray:
     return np.where(inside, hmap[i, j], wall)  # outside the ROI stands the tote wall
 
 
-def _box_max(hmap, wall, centers, along, across, s0, s1, half_across) -> np.ndarray:
-    """Max height in boxes spanning [s0, s1] along `along` and +-half_across across, per candidate."""
-    n_s, n_t = 5, 3
+def _box_max(hmap, wall, centers, along, across, s0, s1, half_across, n_s: int = 5, n_t: int = 3) -> np.ndarray:
+    """Max height in boxes spanning [s0, s1] along `along` and +-half_across across, per candidate, sampled on
+    an n_s x n_t grid."""
     s = s0[..., None, None] + (s1 - s0)[..., None, None] * np.linspace(0, 1, n_s)[:, None]
     t = np.linspace(-1, 1, n_t)[None, :] * half_across
     pts = centers[..., None, None, :] + s[..., None] * along[..., None, None, :]
@@ -130,10 +131,12 @@ class _Candidates:
         self.top = hmap[cells[:, 0].astype(int), cells[:, 1].astype(int)][:, None]  # (C, 1)
         centres = np.broadcast_to(self.centers[:, None, :], shape)
         half = np.full(shape[:2], HAND_SIZE_M[1] / 2)
-        self.palm = self.box(centres, -half, half, HAND_SIZE_M[0] / 2)
+        # The palm every 1 cm along and at five lines across: five samples along 21 cm miss the parts and the
+        # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
+        self.palm = self.box(centres, -half, half, HAND_SIZE_M[0] / 2, n_s=PALM_SAMPLES, n_t=5)
 
-    def box(self, centres, s0, s1, half_across):
-        return _box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across)
+    def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3):
+        return _box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
 
     def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Extent [a, b] of the material above height z that contains the centre, whether it ends, and how

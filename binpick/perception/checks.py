@@ -26,6 +26,7 @@ TOP_DOWN_COS = math.cos(math.radians(25))  # steeper approaches are checked; til
 LINES = np.array([-0.4, 0.0, 0.4])  # lines under the pad's width, as shares of it
 BAND_M = 0.01  # the pads' lower band: where they meet a part whose sides lean
 BAND_ABOVE_TIP_M = 0.001
+PALM_LINES = 5
 
 
 def _runs(prof: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -36,6 +37,16 @@ def _runs(prof: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     right = np.cumprod(occupied[..., mid:], axis=-1).sum(axis=-1)
     left = np.cumprod(occupied[..., mid::-1], axis=-1).sum(axis=-1)
     return -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M, left > 0
+
+
+def _palm_max(hmap, wall: float, centres, d, q, size_m) -> np.ndarray:
+    """The highest point under each palm's footprint (across x along the closing line), the walls beyond the
+    tote's interior included: a palm 20 cm long hits a wall before the fingers do, for grasps near one."""
+    across, along = size_m
+    s = np.arange(-along / 2, along / 2 + 1e-9, GRID_M)
+    t = np.linspace(-across / 2, across / 2, PALM_LINES)
+    xy = centres[:, None, None] + t[None, :, None, None] * q[:, None, None] + s[None, None, :, None] * d[:, None, None]
+    return _lookup(hmap, xy / GRID_M, wall).max(axis=(1, 2))
 
 
 def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
@@ -82,7 +93,7 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
                                                             hand.finger_thick_m)  # fmt: skip
         side = (np.sign(s)[None, :] == sign) & band
         finger = np.maximum(finger, np.max(np.where(side[:, None, :], prof, -np.inf), axis=(1, 2)))
-    palm = np.max(prof, axis=(1, 2))  # the palm spans the whole profile and more: its lines are a lower bound
+    palm = _palm_max(hmap, wall, pos[:, :2] - lo[:2], d, q, hand.palm_size_m)
     reasons = []
     for k in range(len(grasps)):
         if down[k] < TOP_DOWN_COS:
@@ -105,7 +116,7 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
 def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp], dict[str, int]]:
     """The grasps that pass (mode drop) or all of them, each with its verdict in info["check"] ("pass" or the
     check it failed), and how many failed each check."""
-    if cfg.mode == "off" or not grasps:
+    if cfg.mode == "none" or not grasps:
         return grasps, {}
     ok, reasons = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
     failed: dict[str, int] = {}

@@ -37,10 +37,20 @@ def slip_m(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(grip_b - grip_a))
 
 
+def squeeze_n(contacts, closing: np.ndarray) -> float:
+    """The contacts' force along the closing line, friction included: the grasp force the hand controls. On a
+    leaning side part of it is friction, and the normal force alone reads less."""
+    total = np.zeros(3)
+    for cp in contacts:
+        total += cp[9] * np.asarray(cp[7]) + cp[10] * np.asarray(cp[11]) + cp[12] * np.asarray(cp[13])
+    return abs(float(total @ closing))
+
+
 def pad_forces(wc, body: int) -> list[float]:
-    """Normal force (N) of each finger's contacts on the body."""
+    """Each finger's squeeze on the body (N), along the closing line."""
     c, robot = wc.world.client, wc.robot
-    return [sum(cp[9] for cp in c.getContactPoints(robot.body, body, linkIndexA=f)) for f in robot.fingers]
+    closing = tcp_matrix(wc)[:3, 1]
+    return [squeeze_n(c.getContactPoints(robot.body, body, linkIndexA=f), closing) for f in robot.fingers]
 
 
 def embedded_m(wc, body: int) -> float:
@@ -71,7 +81,8 @@ def closed(wc, target: int | None) -> dict:
         angles = [math.degrees(math.acos(min(1.0, abs(float(np.dot(cp[7], closing)))))) for cp in on]
         fingers.append({
             "contacts": len(on),
-            "force_n": round(sum(cp[9] for cp in on), 2),
+            "force_n": round(squeeze_n(on, closing), 2),
+            "normal_n": round(sum(cp[9] for cp in on), 2),
             "cone_deg": round(max(angles), 1) if angles else None,
             "patch_mm": round(_span_m([cp[6] for cp in on]) * 1000, 1),
         })  # fmt: skip

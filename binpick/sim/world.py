@@ -15,6 +15,7 @@ REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
 SOURCE_SLACK_M = 0.03  # an object resting on a tote wall still counts as in it
+FLOOR_M = 0.025  # the tote floor's collision slab; the ground plane lies 3 cm below the floor
 
 
 @dataclass
@@ -119,8 +120,11 @@ class World:
         """A tote built from five boxes: exact, convex, and cheap to collide with."""
         lx, ly, h = cfg.inner_size_m
         w = cfg.wall_m
+        # The floor collides as a slab FLOOR_M thick, though it looks as thick as the walls: a part the hand
+        # presses into a thin slab can lodge inside it, pushed neither up nor through (issue 22).
+        f = max(w, FLOOR_M)
         boxes = [  # (half extents, centre offset)
-            ((lx / 2 + w, ly / 2 + w, w / 2), (0, 0, -w / 2)),
+            ((lx / 2 + w, ly / 2 + w, f / 2), (0, 0, -f / 2)),
             ((w / 2, ly / 2 + w, h / 2), (lx / 2 + w / 2, 0, h / 2)),
             ((w / 2, ly / 2 + w, h / 2), (-lx / 2 - w / 2, 0, h / 2)),
             ((lx / 2, w / 2, h / 2), (0, ly / 2 + w / 2, h / 2)),
@@ -131,10 +135,11 @@ class World:
         col = c.createCollisionShapeArray(
             [p.GEOM_BOX] * n, halfExtents=[b[0] for b in boxes], collisionFramePositions=[b[1] for b in boxes]
         )
+        looks = [((lx / 2 + w, ly / 2 + w, w / 2), (0, 0, -w / 2)), *boxes[1:]]
         vis = c.createVisualShapeArray(
             [p.GEOM_BOX] * n,
-            halfExtents=[b[0] for b in boxes],
-            visualFramePositions=[b[1] for b in boxes],
+            halfExtents=[b[0] for b in looks],
+            visualFramePositions=[b[1] for b in looks],
             rgbaColors=[list(rgba)] * n,
         )
         body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m)

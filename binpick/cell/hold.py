@@ -1,0 +1,71 @@
+"""Sensing the hold: the finger width through the first centimetres of the lift tells a real cell that the part
+is slipping, before it carries nothing to the destination.
+
+With force-controlled fingers the pads follow a part that slides: the width shrinks as the jaw closes on a
+narrower section, or falls to nothing when the part is gone. When it drops by `hold.slip_width_m` while the
+hand is still within `hold.sense_m` of the grasp, the cell stops the lift and grasps again from where the hand
+is: back down to the grasp, `hold.deeper_m` deeper (pads lower on the part, nearer its widest section),
+open, close, and lift again. Once per pick. Only the width and the arm's own joint states are read.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from binpick.hand import HandGeometry
+from binpick.planning.motion import plan
+from binpick.sim.workcell import HELD_MIN_WIDTH_M
+
+
+def lift(cell, chosen, ev, held):
+    """The lift from the grasp to the lift pose, watching the width; one re-grasp where the part slips.
+    Returns what the fingers hold after it (the judge's view, for the report): `held`, or the re-grasp's."""
+    hc = cell.cfg.hold
+    ex, robot = cell.executor, cell.wc.robot
+    if not hc.enabled or robot.gripper_width() < HELD_MIN_WIDTH_M:
+        ex.move(chosen.q_lift, cell.slow)
+        return held
+    closed_m = robot.gripper_width()
+    grasp_z = float(robot.tcp_pose()[0][2])
+
+    def slipping() -> bool:
+        near = float(robot.tcp_pose()[0][2]) - grasp_z <= hc.sense_m
+        return near and robot.gripper_width() < closed_m - hc.slip_width_m
+
+    seg = plan(robot.q(), chosen.q_lift, cell.slow, dq0=robot.dq())
+    _, felt = ex.follow(seg, until=slipping)
+    if not felt:
+        ex.settle(chosen.q_lift)
+        return held
+    width = robot.gripper_width()
+    ev.regrasp = {
+        "felt_above_grasp_mm": round((float(robot.tcp_pose()[0][2]) - grasp_z) * 1000, 1),
+        "width_drop_mm": round((closed_m - width) * 1000, 1),
+    }
+    q_again = _deeper(cell, chosen, hc.deeper_m)
+    gripper = cell.cfg.robot.gripper
+    with cell.clock.phase("gripper"):
+        ex.grip(min(chosen.grasp.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
+    with cell.clock.phase("motion"):
+        ex.move(q_again, cell.slow)
+    with cell.clock.phase("gripper"):
+        ex.grip(0.0)
+    held = cell.wc.held_object()
+    cell.forensics.closed(held)
+    ev.regrasp["felt_after"] = robot.gripper_width() >= HELD_MIN_WIDTH_M
+    ev.closed_width_m = round(robot.gripper_width(), 4)
+    with cell.clock.phase("motion"):
+        ex.move(chosen.q_lift, cell.slow)
+    return held
+
+
+def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:
+    """The grasp pose lowered along the approach, where IK reaches it and the fingertips stay above the floor."""
+    wc = cell.wc
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = chosen.rotation, chosen.grasp.position + chosen.rotation[:, 2] * deeper_m
+    floor = float(wc.roi()[0][2]) + HandGeometry.of(cell.cfg.robot.gripper).finger_below_tcp_m + 0.003
+    if T[2, 3] < floor:
+        return chosen.q_grasp
+    q = wc.ik(T, chosen.q_grasp)
+    return chosen.q_grasp if q is None else q
