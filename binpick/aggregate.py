@@ -79,4 +79,8 @@ def aggregate(rows: list[dict]) -> dict:
     for r in ok:
         failures.update(r["failures"])
     out["failures"] = {k: failures.get(k, 0) for k in REASONS}
+    causes = Counter()
+    for r in ok:
+        causes.update(r.get("causes") or {})  # rows from before causes were reported have none
+    out["causes"] = dict(causes.most_common())
     return out

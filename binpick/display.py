@@ -84,6 +84,10 @@ def summary_table(report: dict) -> Table:
     for reason, n in report["failures"].items():
         if n:
             rows.append((f"  failed: {reason}", str(n)))
+    for cause, n in report.get("causes", {}).items():
+        rows.append((f"    cause: {cause}", str(n)))
+    if report.get("regrasps"):
+        rows.append(("  re-grasps after a felt slip", str(report["regrasps"])))
     for kind, r in report.get("recoveries", {}).items():
         if r["count"]:
             rows.append(

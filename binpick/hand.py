@@ -22,6 +22,11 @@ class HandGeometry:
     palm_above_tcp_m: float = 0.039  # the palm's underside sits this far above the TCP
     palm_size_m: tuple[float, float] = (0.065, 0.205)  # palm footprint: across, along the opening direction
     column_m: float = 0.12  # free space above the palm for the descent
+    # The wrist camera (robots/.../panda_binpick.urdf, camera_body) hangs off one side of the palm: its box
+    # spans these distances across the fingers (on the hand's +x side), +-camera_half_along_m along them.
+    camera_across_m: tuple[float, float] = (0.0475, 0.0725)
+    camera_half_along_m: float = 0.0495
+    camera_above_tcp_m: float = 0.0835
     # Grasp centre below the local top surface, tried deep first where the palm allows.
     grasp_depths_m: tuple[float, ...] = (0.02, 0.01)
     min_depth_m: float = 0.006  # the pads must overlap at least this much of the object

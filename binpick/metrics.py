@@ -191,6 +191,8 @@ class EpisodeMetrics:
             "mpph": round(self.mpph, 2),
             "sim_time_s": round(self.cell_time_s, 4),
             "failures": self.failures(),
+            "causes": dict(Counter(e.cause for e in self.events if e.cause).most_common()),
+            "regrasps": sum(e.regrasp is not None for e in self.events),
             "cycle_breakdown_s": self.breakdown(),
             "mean_cycle_s": round(self.cell_time_s / self.attempts, 4) if self.attempts else 0.0,
             "empty_looks": self.empty_looks,

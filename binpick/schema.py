@@ -173,6 +173,10 @@ class EpisodeReport(Record):
     sim_time_s: float = Field(ge=0, description="Cell time: the sum of the attempts' cycles.")
     wall_time_s: float = Field(ge=0)
     failures: dict[Reason, int]
+    causes: dict[str, int] = Field(
+        {}, description="Failed grasps by cause, from the simulator's state (cell/forensics.py CAUSES)."
+    )
+    regrasps: int = Field(0, ge=0, description="Grasps made again after the cell felt the part slip in the lift.")
     cycle_breakdown_s: dict[Phase, float]
     proposer: str
     seed: int

@@ -31,7 +31,7 @@ PROTOCOLS = {
 }
 ROW_KEYS = (
     "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph", "bound_mpph",
-    "sim_time_s", "wall_time_s", "failures", "cycle_breakdown_s", "stop_reason",
+    "sim_time_s", "wall_time_s", "failures", "causes", "regrasps", "cycle_breakdown_s", "stop_reason",
 )  # fmt: skip
 
 

@@ -17,7 +17,7 @@ def grasp_at(x, y, z, width, opening=(0.0, 1.0)) -> Grasp:
 
 def verdict(boxes, grasp) -> str:
     req = tote_view(boxes)
-    _, reasons = assess(req, [grasp], MU, MARGIN, CLEAR)
+    _, reasons, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
     return reasons[0]
 
 
@@ -65,3 +65,10 @@ def test_modes_drop_note_or_pass_everything(mode):
     assert failed == {"nothing between the pads": 1}
     verdicts = [g.info["check"] for g in kept]
     assert verdicts == (["pass"] if mode == "drop" else ["pass", "nothing between the pads"])
+
+
+def test_the_camera_side_near_a_wall_is_marked_for_the_planner():
+    # Opening along the wall, 4 cm from it: the camera hangs over the wall on the grasp's +x side only.
+    req = tote_view([(0.5, 0.13, (0.012, 0.025, 0.015), 0.0)])
+    kept, failed = screen(req, [grasp_at(0.5, 0.13, 0.02, 0.045, opening=(1.0, 0.0))], GraspCheckConfig())
+    assert failed == {} and kept[0].info["camera_blocked"] == [1]

@@ -120,7 +120,10 @@ class Planner:
         reference = wc.observe_rotation if reference is None else reference
         seed = wc.q_observe if seed is None else seed
         for g, target in tries:
+            blocked = g.info.get("camera_blocked", ())  # from the shared checks: a side the camera would hit
             for flip in flip_order(g.rotation, reference):
+                if (-1 if flip else 1) in blocked:
+                    continue
                 R = g.rotation @ HALF_TURN if flip else g.rotation
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = R, g.position

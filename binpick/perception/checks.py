@@ -39,12 +39,11 @@ def _runs(prof: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     return -(left - 0.5) * GRID_M, (right - 0.5) * GRID_M, left > 0
 
 
-def _palm_max(hmap, wall: float, centres, d, q, size_m) -> np.ndarray:
-    """The highest point under each palm's footprint (across x along the closing line), the walls beyond the
-    tote's interior included: a palm 20 cm long hits a wall before the fingers do, for grasps near one."""
-    across, along = size_m
-    s = np.arange(-along / 2, along / 2 + 1e-9, GRID_M)
-    t = np.linspace(-across / 2, across / 2, PALM_LINES)
+def _box_max(hmap, wall: float, centres, d, q, across: tuple[float, float], half_along: float) -> np.ndarray:
+    """The highest point under each grasp's box spanning `across` (from, to) across the fingers and
+    +-half_along along the closing line, the walls beyond the tote's interior included."""
+    s = np.arange(-half_along, half_along + 1e-9, GRID_M)
+    t = np.linspace(across[0], across[1], PALM_LINES)
     xy = centres[:, None, None] + t[None, :, None, None] * q[:, None, None] + s[None, None, :, None] * d[:, None, None]
     return _lookup(hmap, xy / GRID_M, wall).max(axis=(1, 2))
 
@@ -93,7 +92,14 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
                                                             hand.finger_thick_m)  # fmt: skip
         side = (np.sign(s)[None, :] == sign) & band
         finger = np.maximum(finger, np.max(np.where(side[:, None, :], prof, -np.inf), axis=(1, 2)))
-    palm = _palm_max(hmap, wall, pos[:, :2] - lo[:2], d, q, hand.palm_size_m)
+    # The palm is 20 cm long: near a wall it meets the wall's top before the fingers reach the part.
+    centres = pos[:, :2] - lo[:2]
+    across, along = hand.palm_size_m
+    palm = _box_max(hmap, wall, centres, d, q, (-across / 2, across / 2), along / 2)
+    # The camera hangs off one side (the hand's +x, the grasp's -x when the planner turns the hand half a turn).
+    camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
+                       hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip
+    q_sign = np.array([g.rotation[:2, 0] @ qq for g, qq in zip(grasps, q)])  # +1: q is the grasp's own x
     reasons = []
     for k in range(len(grasps)):
         if down[k] < TOP_DOWN_COS:
@@ -106,11 +112,19 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
             reasons.append("fingers blocked on the way down")
         elif palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
             reasons.append("palm blocked on the way down")
+        elif min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
+            reasons.append("camera blocked on the way down")
         elif math.hypot(lean[k], turn[k]) > limit:
             reasons.append("outside the friction cone")
         else:
             reasons.append("")
-    return np.array([r == "" for r in reasons]), reasons
+    # Which way the hand may face: the side (of the grasp's own x) on which the camera would meet something.
+    blocked = []
+    for k in range(len(grasps)):
+        top_k = pos[k, 2] + hand.camera_above_tcp_m - clearance_m
+        sides = [side * q_sign[k] for side, c in zip((1.0, -1.0), camera) if c[k] > top_k]
+        blocked.append(sorted(int(round(x)) for x in sides))
+    return np.array([r == "" for r in reasons]), reasons, blocked
 
 
 def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp], dict[str, int]]:
@@ -118,12 +132,15 @@ def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp
     check it failed), and how many failed each check."""
     if cfg.mode == "none" or not grasps:
         return grasps, {}
-    ok, reasons = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    ok, reasons, blocked = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
     failed: dict[str, int] = {}
     out = []
-    for g, keep, why in zip(grasps, ok, reasons):
+    for g, keep, why, sides in zip(grasps, ok, reasons, blocked):
         if why:
             failed[why] = failed.get(why, 0) + 1
         if keep or cfg.mode == "note":
-            out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, {**g.info, "check": why or "pass"}))
+            info = {**g.info, "check": why or "pass"}
+            if sides and cfg.mode == "drop":
+                info["camera_blocked"] = sides  # +1: the camera on the grasp's +x side would hit; -1: on its -x
+            out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, info))
     return out, failed
