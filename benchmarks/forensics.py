@@ -21,6 +21,7 @@ from pathlib import Path
 
 from binpick.cell.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
 from binpick.config import load_config
+from binpick.perception.checks import CHECKS
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 CELLS = {
@@ -97,11 +98,16 @@ def table(name: str, picks: list[dict], episodes: list[dict], cone: float, force
     for feature, test in FEATURES.items():
         shares = [_share(group, lambda f, t=test: t(f, cone, force)) for group in (slips, failed, delivered)]
         lines.append(f"| {feature} | " + " | ".join(shares) + " |")
-    verdicts = Counter((p.get("check") or "unchecked", p["outcome"]) for p in picks)
-    if any(v != "pass" for v, _ in verdicts):
-        lines += ["", "| shared checks' verdict | delivered | failed |", "|---|---|---|"]
-        for v in sorted({v for v, _ in verdicts}):
-            lines.append(f"| {v} | {verdicts[(v, 'success')]} | {verdicts[(v, 'failure')]} |")
+    checked = [p for p in picks if p.get("check")]
+    if any(p["check"] != "pass" for p in checked):
+        # A grasp may fail several checks: each row counts the executed grasps that failed that one.
+        head = "| shared check (executed grasps failing it) | delivered | failed | success |"
+        lines += ["", head, "|---|---|---|---|"]
+        for v in ["pass", *CHECKS.values()]:
+            group = [p for p in checked if v in p["check"].split("; ")]
+            if group:
+                won = sum(p["outcome"] == "success" for p in group)
+                lines.append(f"| {v} | {won} | {len(group) - won} | {won / len(group):.2f} |")
     regrasps = [p["regrasp"] for p in picks if p.get("regrasp")]
     if regrasps:
         after = Counter(p["outcome"] for p in picks if p.get("regrasp"))

@@ -306,6 +306,11 @@ class GraspCheckConfig(Strict):
     clearance_m: float = Field(
         0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
     )
+    use: list[Literal["between", "depth", "fingers", "palm", "camera", "cone"]] = Field(
+        default_factory=lambda: ["between", "depth", "fingers", "palm", "camera", "cone"],
+        description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "
+        "the pads), depth (overlap), fingers, palm and camera (clear descent), cone (sides inside the friction cone).",
+    )
 
 
 class HoldConfig(Strict):

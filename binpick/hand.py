@@ -22,6 +22,7 @@ class HandGeometry:
     palm_above_tcp_m: float = 0.039  # the palm's underside sits this far above the TCP
     palm_size_m: tuple[float, float] = (0.065, 0.205)  # palm footprint: across, along the opening direction
     column_m: float = 0.12  # free space above the palm for the descent
+    open_margin_m: float = 0.01  # the fingers open this much wider than the grasp while the arm approaches
     # The wrist camera (robots/.../panda_binpick.urdf, camera_body) hangs off one side of the palm: its box
     # spans these distances across the fingers (on the hand's +x side), +-camera_half_along_m along them.
     camera_across_m: tuple[float, float] = (0.0475, 0.0725)

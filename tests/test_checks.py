@@ -17,8 +17,8 @@ def grasp_at(x, y, z, width, opening=(0.0, 1.0)) -> Grasp:
 
 def verdict(boxes, grasp) -> str:
     req = tote_view(boxes)
-    _, reasons, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
-    return reasons[0]
+    _, reasons, _, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
+    return "; ".join(reasons[0])
 
 
 def test_a_box_with_upright_sides_passes():
@@ -36,7 +36,7 @@ def test_a_ridge_whose_sides_lean_45_degrees_is_outside_the_cone():
 def test_a_tall_neighbour_under_a_finger_blocks_the_descent():
     part = (0.5, 0.0, (0.03, 0.012, 0.015), 0.0)
     neighbour = (0.5, 0.032, (0.03, 0.008, 0.03), 0.0)  # 6 cm tall, right where a finger goes down
-    assert verdict([part, neighbour], grasp_at(0.5, 0.0, 0.02, 0.04)) == "fingers blocked on the way down"
+    assert "fingers blocked on the way down" in verdict([part, neighbour], grasp_at(0.5, 0.0, 0.02, 0.04))
 
 
 def test_a_grasp_over_nothing_or_too_shallow_is_refused():
@@ -51,7 +51,7 @@ def test_a_tilted_approach_is_not_checked():
     tilt = np.deg2rad(40)
     R = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
     tilted = Grasp(g.position, R @ g.rotation, g.width_m, g.score)
-    assert assess(req, [tilted], MU, MARGIN, CLEAR)[1] == [""]
+    assert assess(req, [tilted], MU, MARGIN, CLEAR)[1] == [[]]
 
 
 @pytest.mark.parametrize("mode", ["drop", "note", "none"])
@@ -65,6 +65,16 @@ def test_modes_drop_note_or_pass_everything(mode):
     assert failed == {"nothing between the pads": 1}
     verdicts = [g.info["check"] for g in kept]
     assert verdicts == (["pass"] if mode == "drop" else ["pass", "nothing between the pads"])
+
+
+def test_only_the_checks_in_use_drop_a_grasp_but_every_failure_is_noted():
+    part = (0.5, 0.0, (0.03, 0.012, 0.015), 0.0)
+    neighbour = (0.5, 0.032, (0.03, 0.008, 0.03), 0.0)
+    req = tote_view([part, neighbour])
+    g = grasp_at(0.5, 0.0, 0.02, 0.04)
+    kept, _ = screen(req, [g], GraspCheckConfig(use=["between", "depth"]))
+    assert kept[0].info["check"].startswith("fingers blocked")
+    assert screen(req, [g], GraspCheckConfig())[0] == []
 
 
 def test_the_camera_side_near_a_wall_is_marked_for_the_planner():

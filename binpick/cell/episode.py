@@ -23,7 +23,7 @@ from binpick.cell.views import Views
 from binpick.config import Config, perception_budget_s
 from binpick.errors import BinpickError
 from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
-from binpick.hand import HandGeometry
+from binpick.hand import FRANKA_HAND, HandGeometry
 from binpick.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
 from binpick.perception.checks import screen
@@ -55,7 +55,7 @@ def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionReques
 
 
 class Cell:
-    OPEN_MARGIN_M = 0.01  # the fingers open this much wider than the grasp while the arm approaches
+    OPEN_MARGIN_M = FRANKA_HAND.open_margin_m
 
     def __init__(self, cfg: Config, proposer, observers=(), gui: bool = False):
         self.cfg = cfg

@@ -49,9 +49,10 @@ def _box_max(hmap, wall: float, centres, d, q, across: tuple[float, float], half
 
 
 def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
-    """Per grasp: whether it passes, and why not ("" when it does)."""
+    """Per grasp: whether it passes; the checks it fails (all of them, in the order above); the sides of its own
+    x on which the camera would meet something; and the side normal's angle from the closing line (deg)."""
     if not grasps:
-        return np.zeros(0, bool), []
+        return np.zeros(0, bool), [], [], np.zeros(0)
     hand = req.hand
     hmap, _, lo = height_map(req)
     wall = float(req.roi_max[2])
@@ -61,7 +62,8 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     d = np.array([g.rotation[:2, 1] for g in grasps])
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     q = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    half_open = np.array([g.width_m for g in grasps]) / 2
+    half_jaw = np.array([g.width_m for g in grasps]) / 2
+    half_open = np.minimum(half_jaw + hand.open_margin_m / 2, hand.max_width_m / 2)  # as the fingers descend
     reach = req.max_width_m / 2 + hand.finger_thick_m + GRID_M
     s = np.arange(-reach, reach + 1e-9, GRID_M)
     s = s - s[len(s) // 2]  # the middle sample on the centre
@@ -71,7 +73,7 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     prof = _lookup(hmap, xy / GRID_M, wall)  # (G, L, S)
     tip = pos[:, 2] - hand.finger_below_tcp_m
     centre = prof[:, 1, len(s) // 2]
-    top = np.max(np.where(np.abs(s) <= half_open[:, None, None], prof, -np.inf), axis=(1, 2))
+    top = np.max(np.where(np.abs(s) <= half_jaw[:, None, None], prof, -np.inf), axis=(1, 2))
     z0 = tip + BAND_ABOVE_TIP_M
     z1 = np.maximum(np.minimum(tip + BAND_M, top - 0.001), z0 + GRID_M)
     a0, b0, filled = _runs(prof, z0)
@@ -100,47 +102,61 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
                        hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip
     q_sign = np.array([g.rotation[:2, 0] @ qq for g, qq in zip(grasps, q)])  # +1: q is the grasp's own x
+    cone_deg = np.degrees(np.arctan(np.hypot(lean, turn)))
     reasons = []
     for k in range(len(grasps)):
+        failed = []
         if down[k] < TOP_DOWN_COS:
-            reasons.append("")
+            pass
         elif not filled[k, 1] or centre[k] <= tip[k]:
-            reasons.append("nothing between the pads")
+            failed.append("nothing between the pads")
         elif top[k] - tip[k] < hand.min_depth_m:
-            reasons.append("too shallow")
-        elif finger[k] > tip[k] - clearance_m:
-            reasons.append("fingers blocked on the way down")
-        elif palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
-            reasons.append("palm blocked on the way down")
-        elif min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
-            reasons.append("camera blocked on the way down")
-        elif math.hypot(lean[k], turn[k]) > limit:
-            reasons.append("outside the friction cone")
+            failed.append("too shallow")
         else:
-            reasons.append("")
+            if finger[k] > tip[k] - clearance_m:
+                failed.append("fingers blocked on the way down")
+            if palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
+                failed.append("palm blocked on the way down")
+            if min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
+                failed.append("camera blocked on the way down")
+            if math.hypot(lean[k], turn[k]) > limit:
+                failed.append("outside the friction cone")
+        reasons.append(failed)
     # Which way the hand may face: the side (of the grasp's own x) on which the camera would meet something.
     blocked = []
     for k in range(len(grasps)):
         top_k = pos[k, 2] + hand.camera_above_tcp_m - clearance_m
         sides = [side * q_sign[k] for side, c in zip((1.0, -1.0), camera) if c[k] > top_k]
         blocked.append(sorted(int(round(x)) for x in sides))
-    return np.array([r == "" for r in reasons]), reasons, blocked
+    return np.array([not r for r in reasons]), reasons, blocked, cone_deg
+
+
+CHECKS = {  # config name: the verdict of a grasp that fails it
+    "between": "nothing between the pads",
+    "depth": "too shallow",
+    "fingers": "fingers blocked on the way down",
+    "palm": "palm blocked on the way down",
+    "camera": "camera blocked on the way down",
+    "cone": "outside the friction cone",
+}
 
 
 def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp], dict[str, int]]:
-    """The grasps that pass (mode drop) or all of them, each with its verdict in info["check"] ("pass" or the
-    check it failed), and how many failed each check."""
+    """The grasps that pass the checks in cfg.use (mode drop), or all of them (mode note), each with its verdict
+    in info["check"]: "pass" or every check it fails, the ones not in use included, joined by "; "; and how
+    many grasps failed each check."""
     if cfg.mode == "none" or not grasps:
         return grasps, {}
-    ok, reasons, blocked = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    ok, reasons, blocked, _ = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    used = {CHECKS[name] for name in cfg.use}
     failed: dict[str, int] = {}
     out = []
-    for g, keep, why, sides in zip(grasps, ok, reasons, blocked):
-        if why:
-            failed[why] = failed.get(why, 0) + 1
-        if keep or cfg.mode == "note":
-            info = {**g.info, "check": why or "pass"}
-            if sides and cfg.mode == "drop":
+    for g, why, sides in zip(grasps, reasons, blocked):
+        for w in why:
+            failed[w] = failed.get(w, 0) + 1
+        if cfg.mode == "note" or not used.intersection(why):
+            info = {**g.info, "check": "; ".join(why) or "pass"}
+            if sides and cfg.mode == "drop" and "camera" in cfg.use:
                 info["camera_blocked"] = sides  # +1: the camera on the grasp's +x side would hit; -1: on its -x
             out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, info))
     return out, failed
