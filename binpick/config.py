@@ -306,10 +306,13 @@ class GraspCheckConfig(Strict):
     clearance_m: float = Field(
         0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
     )
-    use: list[Literal["between", "depth", "fingers", "palm", "camera", "cone"]] = Field(
-        default_factory=lambda: ["between", "depth", "fingers", "palm", "camera", "cone"],
+    use: list[Literal["between", "depth", "walls", "camera", "fingers", "palm", "cone"]] = Field(
+        default_factory=lambda: ["between", "depth", "walls", "camera"],
         description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "
-        "the pads), depth (overlap), fingers, palm and camera (clear descent), cone (sides inside the friction cone).",
+        "the pads), depth (overlap), walls (the palm's footprint against the tote's walls), camera (the wrist "
+        "camera's side, or the hand turns), fingers and palm (their footprints against the pile), cone (sides "
+        "inside the friction cone). Chosen on seeds 400-403: fingers, palm and cone flagged 32, 53 and 67 executed "
+        "grasps that were 94%, 87% and 93% delivered (docs/forensics.md).",
     )
 
 

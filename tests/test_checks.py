@@ -74,7 +74,16 @@ def test_only_the_checks_in_use_drop_a_grasp_but_every_failure_is_noted():
     g = grasp_at(0.5, 0.0, 0.02, 0.04)
     kept, _ = screen(req, [g], GraspCheckConfig(use=["between", "depth"]))
     assert kept[0].info["check"].startswith("fingers blocked")
+    assert screen(req, [g], GraspCheckConfig(use=["fingers"]))[0] == []
+
+
+def test_a_palm_that_would_meet_the_wall_top_is_dropped_by_default():
+    # 4 cm from the wall, opening toward it: the 20 cm palm reaches over the wall below its top.
+    req = tote_view([(0.5, 0.13, (0.012, 0.015, 0.015), 0.0)])
+    g = grasp_at(0.5, 0.13, 0.02, 0.04, opening=(0.0, 1.0))
+    assert "palm meets a wall on the way down" in verdict([(0.5, 0.13, (0.012, 0.015, 0.015), 0.0)], g)
     assert screen(req, [g], GraspCheckConfig())[0] == []
+    assert screen(req, [grasp_at(0.5, 0.13, 0.02, 0.04, opening=(1.0, 0.0))], GraspCheckConfig())[0] != []
 
 
 def test_the_camera_side_near_a_wall_is_marked_for_the_planner():

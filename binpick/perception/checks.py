@@ -8,7 +8,9 @@ can tell of a top-down grasp.
   is also what rules out a pinch on a slope above the part's widest section: there the side leans back.
 - Depth: the pads must overlap the part by at least the hand's least depth.
 - Swept volume: both fingers' footprints must be clear of everything down to the fingertips, and the
-  palm's down to its underside, along the whole descent (straight down, so the footprint's prism).
+  palm's down to its underside, along the whole descent (straight down, so the footprint's prism). The
+  tote's walls are checked on their own (the cell knows where its tote stands): a palm that meets a wall
+  top stops the arm, where one that brushes a light part pushes it aside and usually still grasps.
 
 Sensing only: the depth image, as a height map, and the hand's geometry.
 """
@@ -98,6 +100,7 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     centres = pos[:, :2] - lo[:2]
     across, along = hand.palm_size_m
     palm = _box_max(hmap, wall, centres, d, q, (-across / 2, across / 2), along / 2)
+    walls = _box_max(np.full_like(hmap, lo[2]), wall, centres, d, q, (-across / 2, across / 2), along / 2)
     # The camera hangs off one side (the hand's +x, the grasp's -x when the planner turns the hand half a turn).
     camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
                        hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip
@@ -115,6 +118,8 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
         else:
             if finger[k] > tip[k] - clearance_m:
                 failed.append("fingers blocked on the way down")
+            if walls[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
+                failed.append("palm meets a wall on the way down")
             if palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
                 failed.append("palm blocked on the way down")
             if min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
@@ -135,6 +140,7 @@ CHECKS = {  # config name: the verdict of a grasp that fails it
     "between": "nothing between the pads",
     "depth": "too shallow",
     "fingers": "fingers blocked on the way down",
+    "walls": "palm meets a wall on the way down",
     "palm": "palm blocked on the way down",
     "camera": "camera blocked on the way down",
     "cone": "outside the friction cone",
