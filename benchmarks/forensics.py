@@ -7,7 +7,8 @@ file and a time.
         [--out logs/bench_forensics] [--markdown docs/forensics.md]
 
 "before" is the cell as it was before the holding-grasps issue (position-controlled fingers, the stock finger
-hulls without pad patches); "after" is the default cell. Episodes resume from their files.
+hulls without pad patches, no shared checks, no sensing of the hold; only the tote floor's thicker collision
+slab stays); "after" is the default cell. Episodes resume from their files.
 """
 
 from __future__ import annotations
@@ -19,13 +20,19 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
+from binpick.aggregate import mean_ci, wilson
 from binpick.cell.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
 from binpick.config import load_config
 from binpick.perception.checks import CHECKS
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 CELLS = {
-    "before": ["robot.gripper.grasp=position", "robot.urdf=robots/franka_panda/panda_stock_pads.urdf"],
+    "before": [
+        "robot.gripper.grasp=position",
+        "robot.urdf=robots/franka_panda/panda_stock_pads.urdf",
+        "checks.mode=none",
+        "hold.enabled=false",
+    ],
     "after": [],
     "noted": ["checks.mode=note"],  # the checks judge every grasp but drop none: what they would have caught
 }
@@ -73,10 +80,17 @@ def table(name: str, picks: list[dict], episodes: list[dict], cone: float, force
     n = len(picks)
     objects = sum(r["objects"] for r in episodes)
     cell_s = sum(r["sim_time_s"] for r in episodes)
+    rate, lo, hi = wilson(len(delivered), n)
+    mpph, half = mean_ci([r["mpph"] for r in episodes])
+    share = Counter(p["reason"] for p in failed)
     lines = [
-        f"### {name}: {len(episodes)} episodes, {n} attempts, success {len(delivered) / max(n, 1):.3f}, "
-        f"clearance {sum(r['delivered'] for r in episodes) / max(objects, 1):.3f}, "
-        f"MPPH {3600 * len(delivered) / cell_s if cell_s else math.nan:.0f}",
+        f"### {name}: {len(episodes)} episodes, {n} attempts",
+        "",
+        f"Success per attempt {rate:.3f} (95% CI {lo:.3f}-{hi:.3f}); slips {share['slipped'] / max(n, 1):.3f}, "
+        f"approach collisions {share['collision'] / max(n, 1):.3f}; clearance "
+        f"{sum(r['delivered'] for r in episodes) / max(objects, 1):.3f} (worst episode "
+        f"{min((r['clearance'] for r in episodes), default=math.nan):.3f}); MPPH pooled "
+        f"{3600 * len(delivered) / cell_s if cell_s else math.nan:.0f}, per episode {mpph:.0f} +- {half:.0f}.",
         "",
         "| cause | attempts | share of attempts | recordings (file @ close time) |",
         "|---|---|---|---|",
