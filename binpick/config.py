@@ -22,7 +22,13 @@ Vec3 = tuple[float, float, float]
 
 class PhysicsConfig(Strict):
     timestep_s: float = Field(1 / 240, gt=0, le=0.01, description="Physics step. Smaller is stiffer and slower.")
-    solver_iterations: int = Field(50, ge=1, le=500, description="Constraint solver iterations per step.")
+    solver_iterations: int = Field(
+        150,
+        ge=1,
+        le=500,
+        description="Constraint solver iterations per step. At 50 a part squeezed against the tote floor sank "
+        "into it (2-7 mm at 8 closes of seed 402; none at 150).",
+    )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."

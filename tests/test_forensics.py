@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from binpick.cell.forensics import CAUSES, cause
-from binpick.config import load_config
+from binpick.config import GraspCheckConfig, load_config
+from binpick.perception.checks import CHECKS
 from binpick.runner import run_episode
 
 CONE, FORCE = 50.2, 70.0
@@ -69,7 +70,8 @@ def test_every_executed_grasp_has_notes_and_every_failed_one_a_cause(analytic_ru
         f = p["forensics"]
         assert f is not None and len(f["fingers"]) == 2 and f["widths_mm"]
         assert (p["cause"] in CAUSES) == (p["outcome"] == "failure"), p
-        assert p["check"] == "pass"  # checks.mode=drop: only passing grasps are planned
+        used = {CHECKS[name] for name in GraspCheckConfig().use}  # mode drop: none of these failed
+        assert p["check"] == "pass" or not used.intersection(p["check"].split("; ")), p["check"]
 
 
 def test_the_pads_press_with_the_commanded_force(analytic_run):
@@ -90,9 +92,10 @@ def test_the_recording_draws_the_pads_and_names_each_cause(analytic_run):
 
 
 def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
-    """Why the grasp is force-controlled: the position motors deliver far less than their rated force."""
+    """Why the grasp is force-controlled: at the solver's old 50 iterations the position motors delivered far
+    less than their rated force (a force that depends on the solver is not the hand's)."""
     overrides = ["scene.objects=4", "seed=402", "perception.proposer=analytic", "robot.gripper.grasp=position",
-                 "compute.perception_budget_s=1.0"]  # fmt: skip
+                 "compute.perception_budget_s=1.0", "physics.solver_iterations=50"]  # fmt: skip
     report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
     held = [p["forensics"] for p in report["picks"] if (p["forensics"] or {}).get("holds") == "target"]
     assert held
