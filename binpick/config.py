@@ -218,6 +218,14 @@ class MotionConfig(Strict):
     approach_speed_frac: float = Field(
         0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
     )
+    guard_force_n: float | None = Field(
+        40.0,
+        gt=0,
+        le=500,
+        description="The descent to the grasp is a guarded move: it stops and holds where the hand presses along its "
+        "approach harder than this, as the Panda's contact reflex does (sensed through its joint torques; the "
+        "estimate reads up to about 20 N in free descents). null: no guard, the motors push on.",
+    )
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
     lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")

@@ -100,3 +100,25 @@ def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
     held = [p["forensics"] for p in report["picks"] if (p["forensics"] or {}).get("holds") == "target"]
     assert held
     assert np.median([np.mean([x["force_n"] for x in f["fingers"]]) for f in held]) < 0.8 * FORCE
+
+
+def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
+    """The guarded descent's sensing: the external force at the TCP, from the motors' torques less the model's."""
+    import pybullet as p
+
+    from binpick.sim.workcell import Workcell
+
+    wc = Workcell(load_config(overrides=["scene.objects=1", "seed=1"]))
+    robot, c = wc.robot, wc.world.client
+    for _ in range(100):
+        robot.command(wc.q_observe, np.zeros(7))
+        c.stepSimulation()
+    assert np.linalg.norm(robot.contact_force()) < 1.0
+    for force in ([0.0, 0.0, 30.0], [20.0, 0.0, 0.0]):
+        for _ in range(240):
+            pos = c.getLinkState(robot.body, robot.tcp_link)[0]
+            c.applyExternalForce(robot.body, robot.tcp_link, force, pos, p.WORLD_FRAME)
+            robot.command(wc.q_observe, np.zeros(7))
+            c.stepSimulation()
+        assert robot.contact_force() == pytest.approx(force, abs=1.0)
+

@@ -18,6 +18,7 @@ RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far
 
 class Executor:
     def __init__(self, workcell, clock):
+        self.pressed_n = 0.0  # the hardest the hand pressed along its approach in the last guarded descent
         self.wc = workcell
         self.robot = workcell.robot
         self.clock = clock
@@ -50,14 +51,17 @@ class Executor:
                 return k, True
         return k, False
 
-    def settle(self, q_goal: np.ndarray) -> bool:
-        """Hold the goal until the arm is within tolerance (at most 0.3 s); True when it got there."""
+    def settle(self, q_goal: np.ndarray, until=None) -> bool:
+        """Hold the goal until the arm is within tolerance (at most 0.3 s, or until until() holds); True when it
+        got there."""
         self.q_target = np.asarray(q_goal)
         for _ in range(int(SETTLE_MAX_S / self.clock.dt)):
             if np.max(np.abs(self.robot.q() - self.q_target)) < self.cfg.robot.settle_tolerance_rad:
                 return True
             self.robot.command(self.q_target, np.zeros(self.robot.n))
             self.clock.step()
+            if until is not None and until():
+                return False
         return False
 
     def execute(self, seg: Segment, k: int = 0) -> bool:
@@ -100,6 +104,24 @@ class Executor:
 
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
+
+    def descend(self, q_goal, limits: Limits, approach: np.ndarray, guard_n: float | None) -> bool:
+        """A guarded move down to the grasp: where the hand presses along its approach harder than guard_n (the
+        Panda's contact reflex, from its joint torques) it stops and holds where it is. True when it arrived."""
+        if guard_n is None:
+            return self.move(q_goal, limits)
+        self.pressed_n = 0.0
+
+        def pressing() -> bool:
+            self.pressed_n = max(self.pressed_n, float(-self.robot.contact_force() @ approach))
+            return self.pressed_n > guard_n
+
+        _, stopped = self.follow(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()), until=pressing)
+        if not stopped and self.settle(q_goal, until=pressing):
+            return True
+        self.q_target = self.robot.q()
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        return False
 
     def grip(self, width_m: float, release_from_m: float | None = None, timeout_s: float = 1.5) -> None:
         """Drive the fingers until they reach the width or stall on an object, then dwell.

@@ -47,7 +47,10 @@ class Looks:
                 ok = self._descend(chosen, seg.at(k * dt))
             else:
                 ok = ex.execute(seg, k)
-                ok &= ex.track(chosen.descent, c.slow) if chosen.descent else ex.move(chosen.q_grasp, c.slow)
+                if chosen.descent:
+                    ok &= ex.track(chosen.descent, c.slow)
+                else:
+                    ok &= ex.descend(chosen.q_grasp, c.slow, chosen.rotation[:, 2], c.cfg.motion.guard_force_n)
         return ok, chosen
 
     def _descend(self, chosen, state) -> bool:

@@ -7,6 +7,7 @@ import pybullet as p
 
 from binpick.config import RobotConfig
 from binpick.errors import BinpickError
+from binpick.geometry import snap
 from binpick.sim.world import World
 
 # Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a
@@ -43,6 +44,10 @@ class Panda:
         except KeyError as exc:
             raise BinpickError(f"robot description {urdf} has no joint or link {exc}") from None
         self.links = links
+        self._movable = [
+            j for j in range(c.getNumJoints(self.body)) if c.getJointInfo(self.body, j)[2] != p.JOINT_FIXED
+        ]
+        self._arm_dof = [self._movable.index(j) for j in self.arm]
         self._forces = list(cfg.max_effort_nm)
         self._position_gains = [POSITION_GAIN] * len(self.arm)
         self._velocity_gains = [VELOCITY_GAIN] * len(self.arm)
@@ -81,6 +86,20 @@ class Panda:
 
     def dq(self) -> np.ndarray:
         return np.array([s[1] for s in self.world.client.getJointStates(self.body, self.arm)])
+
+    def contact_force(self) -> np.ndarray:
+        """The external force on the hand at the TCP (N, world frame) as the Panda estimates it from its joint
+        torque sensors: the torque the motors apply less the model's (inverse dynamics at the sensed state,
+        zero acceleration: guarded moves are slow), through the TCP's Jacobian (force and moment, least squares)."""
+        c = self.world.client
+        states = c.getJointStates(self.body, self._movable)
+        q, dq, zero = [s[0] for s in states], [s[1] for s in states], [0.0] * len(states)
+        model = np.array(c.calculateInverseDynamics(self.body, q, dq, zero))
+        applied = np.array([s[3] for s in states])
+        lin, ang = c.calculateJacobian(self.body, self.tcp_link, [0.0, 0.0, 0.0], q, dq, zero)
+        J = np.vstack([np.asarray(lin), np.asarray(ang)])[:, self._arm_dof]
+        wrench = np.linalg.lstsq(J.T, (model - applied)[self._arm_dof], rcond=None)[0]
+        return snap(wrench[:3])  # a kernel's last bit must not decide when a guarded move stops
 
     def command(self, q, dq) -> None:
         """Joint position + velocity targets for the motors; torques bounded by the Panda's ratings."""
