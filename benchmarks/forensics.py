@@ -7,8 +7,9 @@ file and a time.
         [--out logs/bench_forensics] [--markdown docs/forensics.md]
 
 "before" is the cell as it was before the holding-grasps issue (position-controlled fingers, the stock finger
-hulls without pad patches, no shared checks, no sensing of the hold, 50 solver iterations; only the tote
-floor's thicker collision slab stays); "after" is the default cell. Episodes resume from their files.
+hulls without pad patches, no shared checks, no sensing of the hold, 50 solver iterations, no guarded
+descent; only the tote floor's thicker collision slab stays); "after" is the default cell; "noted" is the
+default cell with the checks noting every verdict and dropping nothing. Episodes resume from their files.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ CELLS = {
         "checks.mode=none",
         "hold.enabled=false",
         "physics.solver_iterations=50",
+        "motion.guard_force_n=null",
     ],
     "after": [],
     "noted": ["checks.mode=note"],  # the checks judge every grasp but drop none: what they would have caught
