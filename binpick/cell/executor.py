@@ -12,6 +12,7 @@ from binpick.planning.motion import Limits, Segment, plan, plan_legs
 from binpick.sim import camera
 
 SETTLE_MAX_S = 0.3
+GUARD_HOLD_S = 0.02  # a guarded move stops on a press that lasts this long
 GRIP_STALL_WINDOW = 6  # steps over which a finger width that no longer changes has stalled on an object
 RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far past the held width
 
@@ -106,15 +107,19 @@ class Executor:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
 
     def descend(self, q_goal, limits: Limits, approach: np.ndarray, guard_n: float | None) -> bool:
-        """A guarded move down to the grasp: where the hand presses along its approach harder than guard_n (the
-        Panda's contact reflex, from its joint torques) it stops and holds where it is. True when it arrived."""
+        """A guarded move down to the grasp: where the hand presses along its approach harder than guard_n for
+        GUARD_HOLD_S on end (the Panda's contact reflex, from its joint torques; a rigid contact's one-step spike
+        as a finger brushes a part is not a press) it stops and holds where it is. True when it arrived."""
         if guard_n is None:
             return self.move(q_goal, limits)
-        self.pressed_n = 0.0
+        self.pressed_n, above = 0.0, [0]
+        need = max(1, round(GUARD_HOLD_S / self.clock.dt))
 
         def pressing() -> bool:
-            self.pressed_n = max(self.pressed_n, float(-self.robot.contact_force() @ approach))
-            return self.pressed_n > guard_n
+            press = float(-self.robot.contact_force() @ approach)
+            above[0] = above[0] + 1 if press > guard_n else 0
+            self.pressed_n = max(self.pressed_n, press)
+            return above[0] >= need
 
         _, stopped = self.follow(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()), until=pressing)
         if not stopped and self.settle(q_goal, until=pressing):
