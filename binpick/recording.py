@@ -285,6 +285,8 @@ class RerunRecorder:
             text += f" ({event.detail})"
         if event.cause:
             text += f", cause: {event.cause}"
+        if event.regrasp:
+            text += f", re-grasped after a slip felt {event.regrasp['felt_above_grasp_mm']:.0f} mm up"
         if event.object:
             text += f", object {event.object}"
         text += f", cycle {event.cycle_s:.2f} s, started at {event.start_s:.2f} s"

@@ -87,8 +87,16 @@ def test_the_pads_press_with_the_commanded_force(analytic_run):
 def test_the_recording_draws_the_pads_and_names_each_cause(analytic_run):
     from rerun.chunk import RrdReader
 
-    entities = {chunk.entity_path for chunk in RrdReader(analytic_run["recording"]).stream()}
+    entities, texts = set(), []
+    for chunk in RrdReader(analytic_run["recording"]).stream():
+        entities.add(chunk.entity_path)
+        if chunk.entity_path == "/picks":
+            texts += [t for row in chunk.to_record_batch().column("TextLog:text").to_pylist() for t in row or []]
     assert "/world/pads" in entities
+    failed = [p for p in analytic_run["picks"] if p["cause"]]
+    assert failed, "the episode has no failed pick to name"
+    for p in failed:
+        assert any(t.startswith(f"pick {p['index']}:") and f"cause: {p['cause']}" in t for t in texts), p["cause"]
 
 
 def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
