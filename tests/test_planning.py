@@ -152,3 +152,11 @@ def test_a_straight_lift_keeps_the_tcp_on_its_line_and_ends_at_rest():
         assert np.all(path[-1][1] == 0) and np.any(path[0][1] != 0)  # through the waypoints at speed, then rest
     finally:
         wc.close()
+
+
+def test_a_target_velocity_at_its_limit_plans_after_snapping():
+    """A leg that ends at full speed: snapping its target velocity to the grid must not push it past the limit."""
+    v = np.full(7, 2.175)
+    limits = Limits(v, np.full(7, 15.0), np.full(7, 7500.0))
+    seg = plan(np.zeros(7), np.ones(7), limits, dq1=v * (1 + 1e-9))
+    assert seg.duration_s > 0 and np.all(np.abs(seg.at(seg.duration_s)[1]) <= v + 1e-9)
