@@ -75,7 +75,8 @@ def test_an_episode_picks_from_a_reused_view_with_one_frame_and_no_inference(tmp
         pick, before = picks[i], picks[i - 1]
         assert pick["grasp"] is not None and pick["candidates"] == 0
         assert pick["phases_s"].get("perception", 0.0) < latency + 0.01  # one frame, no inference slot
-        assert "planning" not in pick["phases_s"]  # planned during the last pick's transfer
+        # Planned during the last pick's transfer: at most the next pick's slot, planned during this one's.
+        assert pick["phases_s"].get("planning", 0.0) <= load_config().compute.planning_budget_s + 1e-6
         assert before["felt_at_release"] and before["phases_s"]["planning"] >= 0.39  # its own slot and this one's
         gap = np.hypot(*np.subtract(pick["grasp"]["position_m"][:2], before["grasp"]["position_m"][:2]))
         assert gap >= load_config().motion.reuse_clearance_m
