@@ -17,7 +17,7 @@ def grasp_at(x, y, z, width, opening=(0.0, 1.0)) -> Grasp:
 
 def verdict(boxes, grasp) -> str:
     req = tote_view(boxes)
-    _, reasons, _, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
+    reasons, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
     return "; ".join(reasons[0])
 
 
@@ -51,7 +51,7 @@ def test_a_tilted_approach_is_not_checked():
     tilt = np.deg2rad(40)
     R = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
     tilted = Grasp(g.position, R @ g.rotation, g.width_m, g.score)
-    assert assess(req, [tilted], MU, MARGIN, CLEAR)[1] == [[]]
+    assert assess(req, [tilted], MU, MARGIN, CLEAR)[0] == [[]]
 
 
 @pytest.mark.parametrize("mode", ["drop", "note", "none"])

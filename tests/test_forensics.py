@@ -129,4 +129,3 @@ def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
             robot.command(wc.q_observe, np.zeros(7))
             c.stepSimulation()
         assert robot.contact_force() == pytest.approx(force, abs=1.0)
-

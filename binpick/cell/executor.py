@@ -19,7 +19,6 @@ RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far
 
 class Executor:
     def __init__(self, workcell, clock):
-        self.pressed_n = 0.0  # the hardest the hand pressed along its approach in the last guarded descent
         self.wc = workcell
         self.robot = workcell.robot
         self.clock = clock
@@ -106,20 +105,21 @@ class Executor:
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
 
-    def descend(self, q_goal, limits: Limits, approach: np.ndarray, guard_n: float | None) -> bool:
-        """A guarded move down to the grasp: where the hand presses along its approach harder than guard_n for
-        GUARD_HOLD_S on end (the Panda's contact reflex, from its joint torques; a rigid contact's one-step spike
-        as a finger brushes a part is not a press) it stops and holds where it is. True when it arrived."""
+    def descend(self, q_goal, limits: Limits, approach: np.ndarray) -> bool:
+        """A guarded move down to the grasp: where the hand presses along its approach harder than
+        motion.guard_force_n for GUARD_HOLD_S on end (the Panda's contact reflex, from its joint torques; a rigid
+        contact's one-step spike as a finger brushes a part is not a press) it stops and holds where it is. True
+        when it arrived."""
+        guard_n = self.cfg.motion.guard_force_n
         if guard_n is None:
             return self.move(q_goal, limits)
-        self.pressed_n, above = 0.0, [0]
         need = max(1, round(GUARD_HOLD_S / self.clock.dt))
+        above = 0
 
         def pressing() -> bool:
-            press = float(-self.robot.contact_force() @ approach)
-            above[0] = above[0] + 1 if press > guard_n else 0
-            self.pressed_n = max(self.pressed_n, press)
-            return above[0] >= need
+            nonlocal above
+            above = above + 1 if -self.robot.contact_force() @ approach > guard_n else 0
+            return above >= need
 
         _, stopped = self.follow(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()), until=pressing)
         if not stopped and self.settle(q_goal, until=pressing):

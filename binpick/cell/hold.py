@@ -47,7 +47,7 @@ def lift(cell, chosen, ev, held):
     with cell.clock.phase("gripper"):
         ex.grip(min(chosen.grasp.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
     with cell.clock.phase("motion"):
-        ex.descend(q_again, cell.slow, chosen.rotation[:, 2], cell.cfg.motion.guard_force_n)
+        ex.descend(q_again, cell.slow, chosen.rotation[:, 2])
     with cell.clock.phase("gripper"):
         ex.grip(0.0)
     held = cell.wc.held_object()

@@ -50,7 +50,7 @@ class Looks:
                 if chosen.descent:
                     ok &= ex.track(chosen.descent, c.slow)
                 else:
-                    ok &= ex.descend(chosen.q_grasp, c.slow, chosen.rotation[:, 2], c.cfg.motion.guard_force_n)
+                    ok &= ex.descend(chosen.q_grasp, c.slow, chosen.rotation[:, 2])
         return ok, chosen
 
     def _descend(self, chosen, state) -> bool:

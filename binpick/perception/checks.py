@@ -51,10 +51,10 @@ def _box_max(hmap, wall: float, centres, d, q, across: tuple[float, float], half
 
 
 def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
-    """Per grasp: whether it passes; the checks it fails (all of them, in the order above); the sides of its own
-    x on which the camera would meet something; and the side normal's angle from the closing line (deg)."""
+    """Per grasp: the checks it fails (all of them, in the order above; none when it passes), and the sides of its
+    own x on which the camera would meet something."""
     if not grasps:
-        return np.zeros(0, bool), [], [], np.zeros(0)
+        return [], []
     hand = req.hand
     hmap, _, lo = height_map(req)
     wall = float(req.roi_max[2])
@@ -105,7 +105,6 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
                        hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip
     q_sign = np.array([g.rotation[:2, 0] @ qq for g, qq in zip(grasps, q)])  # +1: q is the grasp's own x
-    cone_deg = np.degrees(np.arctan(np.hypot(lean, turn)))
     reasons = []
     for k in range(len(grasps)):
         failed = []
@@ -118,9 +117,10 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
         else:
             if finger[k] > tip[k] - clearance_m:
                 failed.append("fingers blocked on the way down")
-            if walls[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
+            palm_z = pos[k, 2] + hand.palm_above_tcp_m - clearance_m
+            if walls[k] > palm_z:
                 failed.append("palm meets a wall on the way down")
-            if palm[k] > pos[k, 2] + hand.palm_above_tcp_m - clearance_m:
+            if palm[k] > palm_z:
                 failed.append("palm blocked on the way down")
             if min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
                 failed.append("camera blocked on the way down")
@@ -133,7 +133,7 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
         top_k = pos[k, 2] + hand.camera_above_tcp_m - clearance_m
         sides = [side * q_sign[k] for side, c in zip((1.0, -1.0), camera) if c[k] > top_k]
         blocked.append(sorted(int(round(x)) for x in sides))
-    return np.array([not r for r in reasons]), reasons, blocked, cone_deg
+    return reasons, blocked
 
 
 CHECKS = {  # config name: the verdict of a grasp that fails it
@@ -153,7 +153,7 @@ def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp
     many grasps failed each check."""
     if cfg.mode == "none" or not grasps:
         return grasps, {}
-    ok, reasons, blocked, _ = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    reasons, blocked = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
     used = {CHECKS[name] for name in cfg.use}
     failed: dict[str, int] = {}
     out = []
