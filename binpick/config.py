@@ -37,9 +37,31 @@ class PhysicsConfig(Strict):
 
 
 class ToteConfig(Strict):
+    """A tote's place and shape; the shape itself is binpick/tote.py."""
+
     center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
-    inner_size_m: Vec3 = Field(description="Inner length, width and wall height.")
+    inner_size_m: Vec3 = Field(description="Inner length and width at the rim, and the wall height.")
     wall_m: float = Field(0.01, gt=0, le=0.1)
+    wall_slope_deg: float = Field(
+        0.0,
+        ge=0,
+        le=30,
+        description="Walls lean out from the floor by this angle from vertical: the floor is "
+        "smaller than the rim's opening by height x tan(slope) on each side.",
+    )
+    corner_m: float = Field(
+        0.0,
+        ge=0,
+        le=0.15,
+        description="45-degree inserts across the corners, meeting the walls this far from "
+        "each corner (floor and rim alike); 0: none.",
+    )
+    fillet_m: float = Field(
+        0.0,
+        ge=0,
+        le=0.08,
+        description="A 45-degree plate along the foot of each wall, this wide on the floor; 0: none.",
+    )
 
     @field_validator("inner_size_m")
     @classmethod
@@ -47,6 +69,20 @@ class ToteConfig(Strict):
         if min(v) <= 0 or max(v) > 2.0:
             raise ValueError("tote sizes must be positive and at most 2 m")
         return v
+
+    @model_validator(mode="after")
+    def _fits(self) -> ToteConfig:
+        from binpick.tote import ToteShape
+
+        floor = min(ToteShape.of(self).floor)
+        if floor < 0.05:
+            raise ValueError(
+                f"walls sloping {self.wall_slope_deg:g} degrees leave a floor {2 * floor * 100:.1f} cm wide; "
+                "use a smaller slope, lower walls or a larger opening"
+            )
+        if self.corner_m + self.fillet_m > floor:
+            raise ValueError("corner_m plus fillet_m must be less than half the floor's width")
+        return self
 
 
 class CameraConfig(Strict):
@@ -94,6 +130,16 @@ class GripperConfig(Strict):
         "through the lift and transfer, as the Franka Hand's grasp() does. position: the fingers stay on their "
         "position motors (the cell before issue 22: about half of force_n reaches the part at 50 solver iterations).",
     )
+    fingers: Literal["franka", "long"] = Field(
+        "franka",
+        description="franka: the stock fingers. long: each with an aluminium bar (20 x 10 mm, 2.7 g a cm) that "
+        "carries the pad fingertip_m further from the palm (binpick/sim/fingers.py).",
+    )
+    fingertip_m: float = Field(0.04, gt=0, le=0.1, description="How much longer the long fingers are.")
+
+    @property
+    def extension_m(self) -> float:
+        return self.fingertip_m if self.fingers == "long" else 0.0
 
 
 class RobotConfig(Strict):
@@ -116,7 +162,12 @@ class RobotConfig(Strict):
 
     @property
     def urdf_path(self) -> Path:
-        return ROOT / self.urdf  # an absolute urdf replaces ROOT
+        path = ROOT / self.urdf  # an absolute urdf replaces ROOT
+        if self.gripper.fingers == "long":
+            from binpick.sim.fingers import long_fingers_urdf
+
+            return long_fingers_urdf(path, self.gripper.fingertip_m)
+        return path
 
     @model_validator(mode="after")
     def _lengths(self) -> RobotConfig:

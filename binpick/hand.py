@@ -34,7 +34,13 @@ class HandGeometry:
 
     @classmethod
     def of(cls, gripper: GripperConfig) -> HandGeometry:
-        return cls(max_width_m=gripper.max_width_m)
+        """The hand as configured: its stroke, and long fingertips carry the TCP further from the palm."""
+        extra = gripper.extension_m
+        return cls(
+            max_width_m=gripper.max_width_m,
+            palm_above_tcp_m=cls.palm_above_tcp_m + extra,
+            camera_above_tcp_m=cls.camera_above_tcp_m + extra,
+        )
 
     @property
     def finger_length_m(self) -> float:

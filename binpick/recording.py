@@ -150,15 +150,17 @@ class RerunRecorder:
     def _setup(self, scene) -> None:
         rr, rec = self.rr, self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for name, (center, (lx, ly, h), rgba) in scene.totes.items():
+        for name, (center, shape, rgba) in scene.totes.items():
+            pieces = shape.pieces()  # as the world built it: floor, walls, inserts, fillets
             box = rr.Boxes3D(
-                centers=[center + [0, 0, h / 2]],
-                half_sizes=[[lx / 2, ly / 2, h / 2]],
-                labels=[name],
-                colors=[[int(255 * v) for v in rgba]],
-                radii=0.004,
+                centers=[np.asarray(b.looks[1] if b.looks else b.centre) + center for b in pieces],
+                half_sizes=[b.looks[0] if b.looks else b.half_extents for b in pieces],
+                quaternions=[b.quaternion for b in pieces],
+                colors=[[int(255 * v) for v in rgba]] * len(pieces),
+                radii=0.002,
             )
             rec.log(f"world/totes/{name}", box, static=True)
+            rec.log(f"world/totes/{name}/label", rr.Points3D([center], labels=[name], radii=0.001), static=True)
         rec.log("metrics/mpph", rr.SeriesLines(colors=[MPPH_RGB], names=["MPPH"], widths=2), static=True)
         rec.log("metrics/mpph", rr.SeriesPoints(colors=[MPPH_RGB], marker_sizes=3), static=True)
         ok = rr.SeriesLines(colors=[SUCCESS_RGB], names=["success rate, %"], widths=2)

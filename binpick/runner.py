@@ -10,6 +10,7 @@ from pathlib import Path
 
 from binpick import files
 from binpick.cell import Cell
+from binpick.cell.drops import by_cause
 from binpick.config import ROOT, Config
 from binpick.errors import BinpickError, Terminated, on_sigterm
 from binpick.metrics import mpph
@@ -92,6 +93,8 @@ def build_report(
         recovery_actions=[r.to_dict() for r in m.recoveries],
         objects_left=sorted(o.name for o in cell.in_source()),
         left_where=cell.wc.where_left(),
+        drops=(drops := cell.drops.report()),
+        dropped_by=by_cause(drops),
         config=cfg.model_dump(mode="json"),
     )
     return EpisodeReport(**report).to_json()

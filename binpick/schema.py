@@ -157,7 +157,17 @@ class LeftObject(Record):
     position_m: list[float] = Field(description="Its base position relative to the source tote's floor centre.")
     wall_gaps_m: list[float] = Field(description="Its bounding box's gap to the nearest wall along x, along y.")
     top_m: float = Field(description="The top of its bounding box above the tote floor.")
-    place: Literal["open", "wall", "corner"] = Field(description="Within 3 cm of no wall, of one, or of two.")
+    place: Literal["open", "wall", "corner"] = Field(
+        description="Within 3 cm of no wall, of one, or of two (or of a corner insert)."
+    )
+    reach: str | None = Field(None, description="Why the gripper cannot take it, where the part's shape says so.")
+
+
+class Drop(Record):
+    name: str
+    cause: str = Field(description="What the cell was doing when the object left both totes (cell/drops.py).")
+    pick: int | None = Field(description="The attempt under way then, if any.")
+    at_s: float | None = Field(description="Cell time when it left; null when it left unseen between samples.")
 
 
 class EpisodeReport(Record):
@@ -193,6 +203,8 @@ class EpisodeReport(Record):
     left_where: list[LeftObject] = Field(
         [], description="Where each object left lies (as judged): against a wall, in a corner, or in the open."
     )
+    drops: list[Drop] = Field([], description="Each object outside both totes, and when and why it left them.")
+    dropped_by: dict[str, int] = Field({}, description="Dropped objects by cause (cell/drops.py DROP_CAUSES).")
     ideal_cycle_s: float | None
     bound_mpph: float | None = Field(
         None,

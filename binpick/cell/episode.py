@@ -12,6 +12,7 @@ import time
 
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
+from binpick.cell.drops import Drops
 from binpick.cell.executor import Executor
 from binpick.cell.forensics import Forensics, cause
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
@@ -51,7 +52,8 @@ def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionReques
     """What a proposer may know: the image, the tote's interior box and the hand."""
     lo, hi = wc.roi()
     gripper = wc.cfg.robot.gripper
-    return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, HandGeometry.of(gripper))
+    hand = HandGeometry.of(gripper)
+    return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, hand, wc.source.shape)
 
 
 class Cell:
@@ -78,6 +80,7 @@ class Cell:
         self.views = Views(self)
         self.judge = Judge(self)
         self.forensics = Forensics(self)
+        self.drops = Drops(self)
         self.last_frame = None
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:

@@ -40,6 +40,7 @@ class Forensics:
         self.cone_deg = math.degrees(math.atan(cell.cfg.robot.gripper.finger_friction * cell.cfg.scene.friction))
         self.force_n = cell.cfg.robot.gripper.force_n
         self.stage: str | None = None
+        self.released: int | None = None  # the body last let go over the destination
         self.notes: dict | None = None
         self._count = 0
         self.wc.world.before_step.append(self._step)
@@ -86,6 +87,7 @@ class Forensics:
         if self.target is not None and "holds" in self.notes:
             at = self.wc.world.body_position(self.target)
             self.notes["released_over_destination"] = bool(self.wc.destination.contains(at, above_rim_m=1.0))
+        self.released = self.target
         self.stage = None
 
     def end(self) -> dict | None:

@@ -31,6 +31,7 @@ CANDIDATE_STRIDE_M = 0.012
 MAX_CANDIDATES = 500
 NMS_M = 0.02
 WALL_BORDER_CELLS = int(0.015 / GRID_M)
+ABOVE_RIM_M = 0.1  # a pile may heap this far above the rim
 BURIED_RADIUS_M = 0.05
 MIN_DEPTH_M = FRANKA_HAND.min_depth_m
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
@@ -51,7 +52,9 @@ def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarr
     lo, hi = req.roi_min, req.roi_max
     shape = np.ceil((hi[:2] - lo[:2]) / GRID_M).astype(int)
     idx = np.floor((pts[:, :2] - lo[:2]) / GRID_M).astype(int)
-    ok = np.all((idx >= 0) & (idx < shape), axis=1) & np.isfinite(pts[:, 2])
+    # Points more than a pile's heap above the rim are not in the tote: the hand's own fingertips, in view
+    # from a wrist camera when they are long.
+    ok = np.all((idx >= 0) & (idx < shape), axis=1) & np.isfinite(pts[:, 2]) & (pts[:, 2] < hi[2] + ABOVE_RIM_M)
     hmap = np.full(shape, -np.inf, dtype=np.float32)
     np.maximum.at(hmap, (idx[ok, 0], idx[ok, 1]), pts[ok, 2].astype(np.float32))
     seen = np.isfinite(hmap)
@@ -63,20 +66,38 @@ def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return np.maximum(hmap, lo[2]), seen, lo
 
 
-def _inner(hmap: np.ndarray, seen: np.ndarray, floor: float) -> np.ndarray:
-    """Heights the camera saw, with unseen cells and the band along the walls at floor height: the walls'
-    inner faces are neither objects nor lying on any."""
+def tote_bed(req: PerceptionRequest, shape: tuple[int, int]) -> np.ndarray | None:
+    """The empty tote's own surface (floor, sloped walls, inserts) on the height map's grid, as the cell
+    knows it by design; None for a straight tote, whose interior is all floor."""
+    if req.tote is None or req.tote.straight:
+        return None
+    lo, hi = req.roi_min, req.roi_max
+    # A cell holds the highest point seen in it, and a steep wall rises a centimetre across one: the
+    # surface's highest point over the cell and its neighbours (unseen cells take their neighbours' height).
+    x = lo[0] + np.arange(-1, shape[0] + 2) * GRID_M - (lo[0] + hi[0]) / 2
+    y = lo[1] + np.arange(-1, shape[1] + 2) * GRID_M - (lo[1] + hi[1]) / 2
+    z = req.tote.surface_z(np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1))
+    corners = np.maximum(np.maximum(z[:-1, :-1], z[1:, :-1]), np.maximum(z[:-1, 1:], z[1:, 1:]))
+    grown = cv2.dilate(corners.astype(np.float32), np.ones((3, 3), np.uint8))[1:-1, 1:-1]
+    return snap(lo[2] + grown).astype(np.float32)
+
+
+def _inner(hmap: np.ndarray, seen: np.ndarray, floor: float, bed: np.ndarray | None = None) -> np.ndarray:
+    """Heights the camera saw, with unseen cells, the band along the walls and the tote's own sloped
+    surfaces at floor height: the walls' inner faces are neither objects nor lying on any."""
     inner = np.where(seen, hmap, floor).astype(np.float32)
     b = WALL_BORDER_CELLS
     inner[:b], inner[-b:], inner[:, :b], inner[:, -b:] = floor, floor, floor, floor
+    if bed is not None:
+        inner = np.where((bed > floor) & (inner <= bed + MIN_OBJECT_M), np.float32(floor), inner)
     return inner
 
 
-def _candidates(hmap: np.ndarray, seen: np.ndarray, floor: float, max_candidates: int) -> np.ndarray:
+def _candidates(hmap, seen, floor: float, max_candidates: int, bed: np.ndarray | None = None) -> np.ndarray:
     """Grasp centres on a coarse grid over everything above the floor, highest first."""
     stride = int(round(CANDIDATE_STRIDE_M / GRID_M))
     border = WALL_BORDER_CELLS
-    sub = _inner(hmap, seen, floor)[border:-border:stride, border:-border:stride]
+    sub = _inner(hmap, seen, floor, bed)[border:-border:stride, border:-border:stride]
     cells = np.argwhere(sub > floor + MIN_OBJECT_M) * stride + border
     order = np.argsort(-hmap[cells[:, 0], cells[:, 1]], kind="stable")
     return cells[order[:max_candidates]].astype(float)
@@ -210,14 +231,15 @@ def _merge(first: dict, second: dict) -> dict:
 
 def _propose(req: PerceptionRequest) -> list[Grasp]:
     hmap, seen, origin = height_map(req)
-    cand_cells = _candidates(hmap, seen, float(req.roi_min[2]), MAX_CANDIDATES)
+    bed = tote_bed(req, hmap.shape)
+    cand_cells = _candidates(hmap, seen, float(req.roi_min[2]), MAX_CANDIDATES, bed)
     if len(cand_cells) == 0:
         return []
     c = _Candidates(hmap, cand_cells, req)
     below = np.clip(c.prof[:, :, 1].min(axis=-1), c.floor, None)
     depth = np.clip(0.7 * (c.top - below), 0.015, 0.04)
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
-    z0 = np.maximum(c.top - depth, c.palm - HAND_ABOVE_TCP_M + 0.004)
+    z0 = np.maximum(c.top - depth, c.palm - req.hand.palm_above_tcp_m + 0.004)
     z0 = np.maximum(z0, c.floor + FINGER_BELOW_TCP_M + 0.004)
     result = c.evaluate(z0)
     # In dense clutter the fingertips may land on a neighbour: grasp shallower so they clear it.
@@ -226,7 +248,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
     # Something higher close by may lie on the object and pin it as the hand lifts.
     k = int(2 * BURIED_RADIUS_M / GRID_M) | 1
-    inner = _inner(hmap, seen, c.floor)
+    inner = _inner(hmap, seen, c.floor, bed)
     local_max = cv2.dilate(inner, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     buried = np.clip((local_max[cand_cells[:, 0].astype(int), cand_cells[:, 1].astype(int)][:, None] - c.top), 0, None)
     score = (

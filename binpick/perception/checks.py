@@ -9,7 +9,8 @@ can tell of a top-down grasp.
 - Depth: the pads must overlap the part by at least the hand's least depth.
 - Swept volume: both fingers' footprints must be clear of everything down to the fingertips, and the
   palm's down to its underside, along the whole descent (straight down, so the footprint's prism). The
-  tote's walls are checked on their own (the cell knows where its tote stands): a palm that meets a wall
+  tote's walls, sloped faces and corner inserts are checked on their own (the cell knows its tote's shape and
+  where it stands): a palm that meets a wall
   top stops the arm, where one that brushes a light part pushes it aside and usually still grasps.
 
 Sensing only: the depth image, as a height map, and the hand's geometry.
@@ -21,7 +22,7 @@ import math
 
 import numpy as np
 
-from binpick.perception.analytic import GRID_M, _lookup, height_map
+from binpick.perception.analytic import GRID_M, _lookup, height_map, tote_bed
 from binpick.perception.grasp import Grasp, PerceptionRequest
 
 TOP_DOWN_COS = math.cos(math.radians(25))  # steeper approaches are checked; tilted ones pass unchecked
@@ -100,7 +101,9 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     centres = pos[:, :2] - lo[:2]
     across, along = hand.palm_size_m
     palm = _box_max(hmap, wall, centres, d, q, (-across / 2, across / 2), along / 2)
-    walls = _box_max(np.full_like(hmap, lo[2]), wall, centres, d, q, (-across / 2, across / 2), along / 2)
+    bed = tote_bed(req, hmap.shape)
+    bed = np.full_like(hmap, lo[2]) if bed is None else bed
+    walls = _box_max(bed, wall, centres, d, q, (-across / 2, across / 2), along / 2)
     # The camera hangs off one side (the hand's +x, the grasp's -x when the planner turns the hand half a turn).
     camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
                        hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip

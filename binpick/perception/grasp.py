@@ -10,6 +10,7 @@ import numpy as np
 from binpick.errors import BinpickError
 from binpick.geometry import Frame, snap
 from binpick.hand import FRANKA_HAND, HandGeometry
+from binpick.tote import ToteShape
 
 
 @dataclass
@@ -62,6 +63,8 @@ class PerceptionRequest:
       outside it are dropped by the cell.
     - `max_width_m`: the gripper's stroke; `hand`: the hand's geometry (fingers, palm), relative to the TCP.
     - `max_grasps`: return at most this many.
+    - `tote`: the source tote's shape (sloped walls, corner inserts), centred in the ROI; None: a straight
+      tote, its walls at the ROI's sides.
 
     A proposer returns a list of `Grasp`s, best first, in the world frame (see `Grasp`), or a `Proposal`.
     It never sees the simulator's ground truth.
@@ -73,6 +76,7 @@ class PerceptionRequest:
     max_width_m: float
     max_grasps: int = 20
     hand: HandGeometry = FRANKA_HAND
+    tote: ToteShape | None = None
 
     @property
     def rgb(self) -> np.ndarray:

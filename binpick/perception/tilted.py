@@ -33,6 +33,7 @@ from binpick.perception.analytic import (
     _candidates,
     _lookup,
     height_map,
+    tote_bed,
 )
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
 
@@ -94,7 +95,7 @@ def propose_tilted(req: PerceptionRequest) -> list[Grasp]:
 def _propose(req: PerceptionRequest) -> list[Grasp]:
     hmap, seen, origin = height_map(req)
     floor, wall = float(req.roi_min[2]), float(req.roi_max[2])
-    cells = _candidates(hmap, seen, floor, MAX_CANDIDATES)
+    cells = _candidates(hmap, seen, floor, MAX_CANDIDATES, tote_bed(req, hmap.shape))
     if len(cells) == 0:
         return []
     c = _Candidates(hmap, cells, req)

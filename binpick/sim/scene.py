@@ -73,8 +73,7 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
     specs = [catalogue[i] for i in picks]
     unique = sorted({s for s in specs if s.urdf_path is None}, key=lambda s: s.name)
     extents = {s: obj.load_mesh(s.mesh_path, s.scale * scene.scale).extents for s in unique}
-    lx, ly, h = tote.cfg.inner_size_m
-    capacity = lx * ly * h * scene.fill_limit
+    capacity = tote.shape.volume_m3() * scene.fill_limit
     need = sum(float(np.prod(extents[s])) for s in specs if s in extents) * 0.5  # piles pack boxes at about half
     if need > capacity:
         raise BinpickError(

@@ -24,6 +24,11 @@ from binpick.sim.world import SOURCE_SLACK_M, World
 PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
 HELD_MIN_WIDTH_M = 0.002
 WALL_NEAR_M = 0.03  # a part whose bounding box comes this close to a wall lies at the wall
+FLAT_M = 0.01
+FLAT_REASON = (
+    "flat: under 1 cm tall, lying flat; a top-down parallel gripper pinches it only where its fingertips reach "
+    "the floor on both sides of it"
+)
 LAYOUT_CORNER_FRAC = 0.85  # tote corners the arm must reach top-down, as a share of the half sizes
 LAYOUT_SOURCE_HEIGHT_M = 0.03
 TOTE_RGBA = {"source": (0.2, 0.35, 0.6, 1.0), "destination": (0.25, 0.55, 0.3, 1.0)}
@@ -48,7 +53,7 @@ class ObjectInfo:
 class SceneInfo:
     """What an observer needs to draw the cell: tote boxes, the robot's description and the objects."""
 
-    totes: dict[str, tuple]  # name: (floor centre, inner size, rgba)
+    totes: dict[str, tuple]  # name: (floor centre, ToteShape, rgba)
     urdf_path: object
     links: dict[str, int]  # robot link name: pybullet link index
     objects: list[ObjectInfo]
@@ -173,21 +178,29 @@ class Workcell:
         return self.destination.contains(self.world.body_position(body), above_rim_m=PILE_ABOVE_RIM_M)
 
     def where_left(self) -> list[dict]:
-        """Each object still in the source: where it lies, and how close it comes to the walls (its bounding
-        box's gap to the nearest wall along x and along y), for the review of why it was left."""
+        """Each object still in the source: where it lies, how close it comes to the walls (its bounding
+        box's gap to the foot of the nearest wall along x and along y) and to a corner insert, and whether it
+        lies flat, for the review of why it was left."""
+        shape = self.source.shape
+        floor = np.asarray(shape.floor)
         out = []
         for o in sorted(self.in_source(), key=lambda o: o.name):
             lo, hi = self._bounds(o)
             rel_lo, rel_hi = lo - self.source.center, hi - self.source.center
-            gaps = np.minimum(self.source.half_inner - rel_hi[:2], rel_lo[:2] + self.source.half_inner)
+            gaps = np.minimum(floor - rel_hi[:2], rel_lo[:2] + floor)
             near = int(np.count_nonzero(gaps < WALL_NEAR_M))
-            out.append({
+            if shape.corner_m > 0 and float(np.sum(gaps)) < shape.corner_m + WALL_NEAR_M:
+                near = 2  # against a corner insert
+            entry = {
                 "name": o.name,
                 "position_m": [round(float(x), 3) for x in self.world.body_position(o.body) - self.source.center],
                 "wall_gaps_m": [round(float(max(g, 0.0)), 3) for g in gaps],
                 "top_m": round(float(rel_hi[2]), 3),
                 "place": ("open", "wall", "corner")[near],
-            })  # fmt: skip
+            }
+            if rel_hi[2] < FLAT_M:
+                entry["reach"] = FLAT_REASON
+            out.append(entry)
         return out
 
     def _bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
@@ -201,17 +214,18 @@ class Workcell:
         v = np.asarray(o.mesh.vertices) @ R.T + pos
         return v.min(axis=0), v.max(axis=0)
 
+    def where(self, body: int) -> str:
+        """Where an object lies: in the source tote, in the destination tote, or dropped outside both."""
+        pos = self.world.body_position(body)
+        if self.destination.contains(pos, margin_m=SOURCE_SLACK_M, above_rim_m=PILE_ABOVE_RIM_M):
+            return "destination"
+        if self.source.contains(pos, margin_m=SOURCE_SLACK_M):
+            return "source"
+        return "dropped"
+
     def accounting(self) -> dict[str, int]:
         """Where every spawned object is: source tote, destination tote, or dropped outside both."""
-        counts = Counter()
-        for o in self.objects:
-            pos = self.world.body_position(o.body)
-            if self.destination.contains(pos, margin_m=SOURCE_SLACK_M, above_rim_m=PILE_ABOVE_RIM_M):
-                counts["destination"] += 1
-            elif self.source.contains(pos, margin_m=SOURCE_SLACK_M):
-                counts["source"] += 1
-            else:
-                counts["dropped"] += 1
+        counts = Counter(self.where(o.body) for o in self.objects)
         return {k: counts.get(k, 0) for k in ("source", "destination", "dropped")}
 
     def object_at(self, point) -> SceneObject | None:
@@ -245,7 +259,7 @@ class Workcell:
             for o in self.objects
         ]
         totes = {"source": self.source, "destination": self.destination}
-        totes = {name: (t.center, t.cfg.inner_size_m, TOTE_RGBA[name]) for name, t in totes.items()}
+        totes = {name: (t.center, t.shape, TOTE_RGBA[name]) for name, t in totes.items()}
         return SceneInfo(totes, self.cfg.robot.urdf_path, dict(self.robot.links), objects)
 
     def poses(self, links: list[int]) -> tuple[dict[int, Pose], dict[int, Pose]]:

@@ -10,12 +10,12 @@ from pybullet_utils.bullet_client import BulletClient
 
 from binpick.config import PhysicsConfig, ToteConfig
 from binpick.sim.quiet import quiet_stdout
+from binpick.tote import ToteShape
 
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
 SOURCE_SLACK_M = 0.03  # an object resting on a tote wall still counts as in it
-FLOOR_M = 0.025  # the tote floor's collision slab; the ground plane lies 3 cm below the floor
 
 
 @dataclass
@@ -28,7 +28,12 @@ class Tote:
         return np.asarray(self.cfg.center_m, dtype=float)
 
     @property
+    def shape(self) -> ToteShape:
+        return ToteShape.of(self.cfg)
+
+    @property
     def half_inner(self) -> np.ndarray:
+        """Half the opening at the rim."""
         return np.asarray(self.cfg.inner_size_m[:2], dtype=float) / 2
 
     def contains(self, position, margin_m: float = 0.0, above_rim_m: float | None = None) -> bool:
@@ -117,29 +122,21 @@ class World:
                 self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
-        """A tote built from five boxes: exact, convex, and cheap to collide with."""
-        lx, ly, h = cfg.inner_size_m
-        w = cfg.wall_m
-        # The floor collides as a slab FLOOR_M thick, though it looks as thick as the walls: a part the hand
-        # presses into a thin slab can lodge inside it, pushed neither up nor through (issue 22).
-        f = max(w, FLOOR_M)
-        boxes = [  # (half extents, centre offset)
-            ((lx / 2 + w, ly / 2 + w, f / 2), (0, 0, -f / 2)),
-            ((w / 2, ly / 2 + w, h / 2), (lx / 2 + w / 2, 0, h / 2)),
-            ((w / 2, ly / 2 + w, h / 2), (-lx / 2 - w / 2, 0, h / 2)),
-            ((lx / 2, w / 2, h / 2), (0, ly / 2 + w / 2, h / 2)),
-            ((lx / 2, w / 2, h / 2), (0, -ly / 2 - w / 2, h / 2)),
-        ]
+        """A tote built from boxes (binpick/tote.py): exact, convex, and cheap to collide with."""
+        pieces = ToteShape.of(cfg).pieces()
         c = self.client
-        n = len(boxes)
+        n = len(pieces)
         col = c.createCollisionShapeArray(
-            [p.GEOM_BOX] * n, halfExtents=[b[0] for b in boxes], collisionFramePositions=[b[1] for b in boxes]
+            [p.GEOM_BOX] * n,
+            halfExtents=[list(b.half_extents) for b in pieces],
+            collisionFramePositions=[list(b.centre) for b in pieces],
+            collisionFrameOrientations=[list(b.quaternion) for b in pieces],
         )
-        looks = [((lx / 2 + w, ly / 2 + w, w / 2), (0, 0, -w / 2)), *boxes[1:]]
         vis = c.createVisualShapeArray(
             [p.GEOM_BOX] * n,
-            halfExtents=[b[0] for b in looks],
-            visualFramePositions=[b[1] for b in looks],
+            halfExtents=[list(b.looks[0] if b.looks else b.half_extents) for b in pieces],
+            visualFramePositions=[list(b.looks[1] if b.looks else b.centre) for b in pieces],
+            visualFrameOrientations=[list(b.quaternion) for b in pieces],
             rgbaColors=[list(rgba)] * n,
         )
         body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m)

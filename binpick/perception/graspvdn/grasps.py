@@ -9,11 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.geometry import deproject, transform
-from binpick.hand import FRANKA_HAND, OPEN_MARGINS_M
+from binpick.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 from binpick.perception.grasp import Grasp, PerceptionRequest
 
 GRASP_DEPTH_M = 0.015  # paper mode: TCP below the surface seen at m'
-HAND = FRANKA_HAND
 STEP_M = 0.002
 # Measured in 30-object runs: objects held wider than 5 cm slipped in 11 of 29 lifts, narrower ones in 2 of 131.
 MAX_HELD_WIDTH_M = 0.05
@@ -39,7 +38,7 @@ def vertical_grasp(
         return None
     width, depth = req.max_width_m, GRASP_DEPTH_M
     if width_mode == "depth":
-        refined = depth_profile(f.depth_m, m_px, u_px, z_s, intr.fx, req.max_width_m)
+        refined = depth_profile(f.depth_m, m_px, u_px, z_s, intr.fx, req.max_width_m, req.hand)
         if refined is None or not refined[2]:
             return None  # the depth image shows no opening the fingers can reach here
         width, depth, _, shift_m = refined
@@ -55,12 +54,12 @@ def vertical_grasp(
     position = transform(f.cam_to_world, m)
     if np.any(position[:2] < req.roi_min[:2]) or np.any(position[:2] > req.roi_max[:2]):
         return None
-    position[2] = max(position[2], req.roi_min[2] + HAND.finger_below_tcp_m + 0.003)  # fingertips above the floor
+    position[2] = max(position[2], req.roi_min[2] + req.hand.finger_below_tcp_m + 0.003)  # fingertips above the floor
     R = f.cam_to_world[:3, :3] @ R_cam
     return Grasp(position, R, float(width), float(score), (float(m_px[0]), float(m_px[1])))
 
 
-def depth_profile(depth, m_px, u_px, z_s: float, fx: float, max_w: float):
+def depth_profile(depth, m_px, u_px, z_s: float, fx: float, max_w: float, hand: HandGeometry = FRANKA_HAND):
     """From the depth image around a peak: the grasp depth the palm allows, the object's extent along
     the opening line at that depth, and the narrowest opening whose fingers land in free space.
     Returns (opening, grasp depth, fingers free, shift of the centre along u) or None."""
@@ -73,16 +72,16 @@ def depth_profile(depth, m_px, u_px, z_s: float, fx: float, max_w: float):
         vv = np.clip(np.round(pts[..., 1]).astype(int), 0, depth.shape[0] - 1)
         return depth[vv, uu]
 
-    t = np.arange(-max_w / 2 - HAND.finger_thick_m - 0.005, max_w / 2 + HAND.finger_thick_m + 0.005 + 1e-9, STEP_M)
+    t = np.arange(-max_w / 2 - hand.finger_thick_m - 0.005, max_w / 2 + hand.finger_thick_m + 0.005 + 1e-9, STEP_M)
     line = sample(t, np.zeros_like(t))
     mid = len(t) // 2
-    across, along = HAND.palm_size_m
+    across, along = hand.palm_size_m
     pt, ps = np.meshgrid(np.linspace(-along / 2, along / 2, 21), np.linspace(-across / 2, across / 2, 3))
     palm_top = float(np.min(sample(pt, ps)))  # nearest surface under the palm
-    fs = np.linspace(-HAND.finger_width_m / 2, HAND.finger_width_m / 2, 3)
-    for want in HAND.grasp_depths_m:  # deep first, as the labels were made
-        z_grasp = min(z_s + want, palm_top + HAND.palm_above_tcp_m - 0.002)  # as deep as the palm allows
-        if z_grasp - z_s < HAND.min_depth_m:
+    fs = np.linspace(-hand.finger_width_m / 2, hand.finger_width_m / 2, 3)
+    for want in hand.grasp_depths_m:  # deep first, as the labels were made
+        z_grasp = min(z_s + want, palm_top + hand.palm_above_tcp_m - 0.002)  # as deep as the palm allows
+        if z_grasp - z_s < hand.min_depth_m:
             return None
         solid = line < z_grasp
         if not solid[mid]:
@@ -93,10 +92,10 @@ def depth_profile(depth, m_px, u_px, z_s: float, fx: float, max_w: float):
         if width + OPEN_MARGINS_M[0] > max_w or width > MAX_HELD_WIDTH_M:
             return None
         shift = (right - left) * STEP_M / 2
-        tip = z_grasp + HAND.finger_below_tcp_m
+        tip = z_grasp + hand.finger_below_tcp_m
         for margin in OPEN_MARGINS_M:
             o = min(width + margin, max_w) / 2
-            ft = np.linspace(o, o + HAND.finger_thick_m, 4)
+            ft = np.linspace(o, o + hand.finger_thick_m, 4)
             zt, zs = np.meshgrid(np.concatenate([shift + ft, shift - ft]), fs)
             if np.min(sample(zt, zs)) > tip:  # free space below the fingertips on both sides
                 return min(width + margin, max_w), z_grasp - z_s, True, shift

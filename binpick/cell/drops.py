@@ -1,0 +1,81 @@
+"""Where parts leave both totes, for the report: judging only, the cell never reads it.
+
+A part is watched while it lies in a tote's column (inside the tote's walls, at any height) or in the
+fingers. When it leaves both, the moment is noted with what the cell was doing then and where the part came
+from; a part that comes back into a column is forgiven. At the end, each part that lies outside both totes
+is reported with the note of its last leaving.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from binpick.sim.world import SOURCE_SLACK_M
+
+SAMPLE_STEPS = 12  # 20 Hz at the default 240 Hz step
+COLUMN_M = 1.0  # how far above the rim a tote's column reaches
+
+DROP_CAUSES = (
+    "fell from the hand in the lift", "lost in the swing", "released outside the destination",
+    "bounced out at release", "knocked out of the destination", "pushed out by the approach",
+    "flung out by the lift", "knocked out of the source", "unseen",
+)  # fmt: skip
+
+
+class Drops:
+    def __init__(self, cell):
+        self.cell, self.wc, self.forensics = cell, cell.wc, cell.forensics
+        self.came_from = {o.body: "source" for o in self.wc.objects}
+        self.leaving: dict[int, dict] = {}
+        self._count = 0
+        self.wc.world.before_step.append(self._step)
+
+    def _step(self) -> None:
+        self._count += 1
+        if self._count % SAMPLE_STEPS:
+            return
+        wc, robot = self.wc, self.wc.robot
+        for o in wc.objects:
+            pos = wc.world.body_position(o.body)
+            for name, tote in (("source", wc.source), ("destination", wc.destination)):
+                if tote.contains(pos, SOURCE_SLACK_M, above_rim_m=COLUMN_M):
+                    self.came_from[o.body] = name
+                    self.leaving.pop(o.body, None)
+                    break
+            else:
+                if robot.fingers_touching(o.body):
+                    self.came_from[o.body] = "hand"
+                    self.leaving.pop(o.body, None)
+                elif o.body not in self.leaving:
+                    self.leaving[o.body] = self._why(o.body)
+
+    def _why(self, body: int) -> dict:
+        f, ledger = self.forensics, self.cell.clock.ledger
+        came, stage = self.came_from[body], f.stage
+        if came == "hand":
+            cause = {"lift": "fell from the hand in the lift", "transfer": "lost in the swing"}.get(
+                stage, "released outside the destination"
+            )
+        elif came == "destination":
+            cause = "bounced out at release" if body == f.released else "knocked out of the destination"
+        else:
+            cause = {"approach": "pushed out by the approach", "lift": "flung out by the lift"}.get(
+                stage, "knocked out of the source"
+            )
+        pick = ledger.index if ledger is not None else None
+        return {"cause": cause, "pick": pick, "at_s": round(self.cell.clock.now_s, 2)}
+
+    def report(self) -> list[dict]:
+        """Each part outside both totes now, with why it left (`unseen`: it left between two samples)."""
+        out = []
+        for o in self.wc.objects:
+            if self.wc.where(o.body) != "dropped":
+                continue
+            note = self.leaving.get(o.body, {"cause": "unseen", "pick": None, "at_s": None})
+            out.append({"name": o.name, **note})
+        return sorted(out, key=lambda d: (d["at_s"] is None, d["at_s"] or 0.0, d["name"]))
+
+
+def by_cause(drops: list[dict]) -> dict[str, int]:
+    counts = Counter(d["cause"] for d in drops)
+    return {c: counts[c] for c in DROP_CAUSES if counts[c]}

@@ -1,0 +1,92 @@
+"""The long fingertip: the stock Franka fingers with an aluminium extension below each tip.
+
+Each extension is a 6061 aluminium bar 20 mm across, 10 mm thick along the closing direction and its
+length plus 10 mm tall, bolted over the lowest 10 mm of the stock fingertip with its inner face flush with the
+finger's. The rubber pad (the same 18 x 20 mm patch) moves to the bar's end, and so does the TCP. At
+2.70 g/cm^3 a bar weighs 2.7 g per centimetre of height; its mass and centre are added to the finger's.
+The stroke, the grasp force and the pads are the stock hand's.
+
+The description is written once per length next to nothing else: into a cache folder, with the meshes
+referred to by absolute path.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+BAR_ACROSS_M = 0.020
+BAR_THICK_M = 0.010
+BAR_OVERLAP_M = 0.010
+ALUMINIUM_KG_M3 = 2700.0
+FINGER_TIP_Z_M = 0.0556  # the stock fingertip's end in the finger link's frame (9 mm below the TCP)
+FINGERS = {"panda_leftfinger": 1.0, "panda_rightfinger": -1.0}  # the side its bar stands out to, in y
+TCP_JOINT = "panda_grasptarget_hand"
+
+
+def bar_mass_kg(length_m: float) -> float:
+    return ALUMINIUM_KG_M3 * BAR_ACROSS_M * BAR_THICK_M * (length_m + BAR_OVERLAP_M)
+
+
+def _xyz(el) -> list[float]:
+    return [float(v) for v in el.get("xyz", "0 0 0").split()]
+
+
+def _set_xyz(el, xyz) -> None:
+    el.set("xyz", " ".join(f"{v:.6g}" for v in xyz))
+
+
+def _box(parent, tag: str, xyz, size) -> None:
+    el = ET.SubElement(parent, tag)
+    ET.SubElement(el, "origin", rpy="0 0 0", xyz=" ".join(f"{v:.6g}" for v in xyz))
+    geometry = ET.SubElement(el, "geometry")
+    ET.SubElement(geometry, "box", size=" ".join(f"{v:.6g}" for v in size))
+    if tag == "visual":
+        ET.SubElement(el, "material", name="panda_white")
+
+
+def long_fingers_urdf(stock: Path, length_m: float) -> Path:
+    """The robot description `stock` with fingertips `length_m` longer (see the module's docstring)."""
+    tree = ET.parse(stock)
+    root = tree.getroot()
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename")
+        mesh.set("filename", str((stock.parent / name.replace("package://", "")).resolve()))
+    for link in root.iter("link"):
+        side = FINGERS.get(link.get("name"))
+        if side is None:
+            continue
+        for collision in link.findall("collision"):
+            if collision.get("name") == "pad":
+                origin = collision.find("origin")
+                x, y, z = _xyz(origin)
+                _set_xyz(origin, (x, y, z + length_m))
+        height = length_m + BAR_OVERLAP_M
+        centre = (0.0, side * BAR_THICK_M / 2, FINGER_TIP_Z_M - BAR_OVERLAP_M + height / 2)
+        size = (BAR_ACROSS_M, BAR_THICK_M, height)
+        _box(link, "visual", centre, size)
+        _box(link, "collision", centre, size)
+        inertial = link.find("inertial")
+        mass = inertial.find("mass")
+        m0, m1 = float(mass.get("value")), bar_mass_kg(length_m)
+        origin = inertial.find("origin")
+        com = [(m0 * a + m1 * b) / (m0 + m1) for a, b in zip(_xyz(origin), centre)]
+        _set_xyz(origin, com)
+        mass.set("value", f"{m0 + m1:.6g}")
+    for joint in root.iter("joint"):
+        if joint.get("name") == TCP_JOINT:
+            origin = joint.find("origin")
+            x, y, z = _xyz(origin)
+            _set_xyz(origin, (x, y, z + length_m))
+    text = ET.tostring(root, encoding="unicode")
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    out = Path(tempfile.gettempdir()) / "binpick" / f"{stock.stem}_long_{digest}.urdf"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        tmp.replace(out)  # atomic: a parallel worker never reads half a file
+    return out
