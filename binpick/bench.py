@@ -19,10 +19,13 @@ from binpick import __version__, files
 from binpick.aggregate import by_config, mean_ci, wilson
 from binpick.errors import BinpickError
 
-SUITE_VERSION = "1"
+SUITE_VERSION = "2"  # 2: deep_straight added, and the default cell's tote changed under the others (issue 23)
 SEEDS = (1000, 1001, 1002, 1003, 1004)  # apart from the tuning seeds (400-404) and the README's (300-309)
 QUICK_SEEDS = 2
 BENCH = "bench.json"
+
+
+STRAIGHT_TOTE = ("source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0")
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,8 @@ SCENARIOS = (
              ("scene.objects=12", "scene.object_set=procedural", "scene.layout=packed")),
     Scenario("primitives", "20 procedural primitives (boxes, cylinders, capsules, brackets), as a pile",
              ("scene.objects=20", "scene.object_set=procedural")),
+    Scenario("deep_straight", "clutter in the straight-walled tote with square corners (the cell before issue 23)",
+             ("scene.objects=30", "scene.object_set=random_train", *STRAIGHT_TOTE)),
 )  # fmt: skip
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+CAP_STRIPS = 6
 FLOOR_M = 0.025  # the floor collides as a slab this thick: a part pressed into a thin slab can lodge in it
 
 
@@ -120,6 +121,7 @@ class ToteShape:
                     p3, p4 = np.array([ax - c, ay, h]) * s, np.array([ax, ay - c, h]) * s
                     along = (p2 - p1) / np.linalg.norm(p2 - p1)
                     out.append(_plate((p1 + p2) / 2, (p3 + p4) / 2, along, s * [1, 1, 0], c / math.sqrt(2) + w, w))
+                    out.extend(_caps(np.array([sx * ax, sy * ay]), along, c, h, w))
         return out
 
 
@@ -139,6 +141,25 @@ def _plate(foot, top, along, outward, half_length: float, w: float) -> Piece:
         world_half = tuple(float(x) for x in np.abs(np.round(R)) @ half)
         return Piece(world_half, tuple(float(x) for x in centre), (0.0, 0.0, 0.0, 1.0))
     return Piece(tuple(float(x) for x in half), tuple(float(x) for x in centre), _quat(R))
+
+
+def _caps(corner, along, leg: float, h: float, w: float) -> list[Piece]:
+    """Strips at the rim, parallel to an insert's face, closing the pocket behind it from above (a real insert
+    is a solid wedge). Each strip is as long as the pocket is wide at its corner end, so that its ends stay
+    inside the walls' thickness."""
+    n = CAP_STRIPS
+    inward = -np.append(np.sign(corner), 0.0) / math.sqrt(2)  # from the corner along the diagonal
+    depth = leg / math.sqrt(2)  # the insert's face lies this far from the corner along the diagonal
+    pieces = []
+    for k in range(n):
+        s0, s1 = depth * k / n, depth * (k + 1) / n
+        centre = np.append(corner, h - w / 2) + inward * (s0 + s1) / 2
+        R = np.stack([inward, along, [0.0, 0.0, 1.0]], axis=1)
+        if np.linalg.det(R) < 0:
+            R[:, 1] = -R[:, 1]
+        half = ((s1 - s0) / 2, depth - s0, w / 2)
+        pieces.append(Piece(half, tuple(float(x) for x in centre), _quat(R)))
+    return pieces
 
 
 def _quat(R: np.ndarray) -> tuple[float, float, float, float]:

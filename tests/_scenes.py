@@ -9,10 +9,11 @@ from binpick.sim import camera
 from binpick.sim.world import World
 
 
-def tote_view(boxes) -> PerceptionRequest:
-    """A top-down look from 0.6 m into a tote holding boxes given as (x, y, half extents, yaw[, roll])."""
+def tote_view(boxes, **shape) -> PerceptionRequest:
+    """A top-down look from 0.6 m into a tote holding boxes given as (x, y, half extents, yaw[, roll]);
+    `shape` sets the tote's wall_slope_deg, corner_m and fillet_m."""
     world = World(PhysicsConfig())
-    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
+    tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15), **shape))
     c = world.client
     for box in boxes:
         x, y, half, yaw = box[:4]
@@ -29,4 +30,4 @@ def tote_view(boxes) -> PerceptionRequest:
     lo = tote.center - np.append(tote.half_inner, 0)
     hi = tote.center + np.append(tote.half_inner, 0.15)
     world.close()
-    return PerceptionRequest(frame, lo, hi, max_width_m=0.08)
+    return PerceptionRequest(frame, lo, hi, max_width_m=0.08, tote=tote.shape if shape else None)

@@ -137,9 +137,9 @@ class World:
             halfExtents=[list(b.looks[0] if b.looks else b.half_extents) for b in pieces],
             visualFramePositions=[list(b.looks[1] if b.looks else b.centre) for b in pieces],
             visualFrameOrientations=[list(b.quaternion) for b in pieces],
-            rgbaColors=[list(rgba)] * n,
-        )
+        )  # no rgbaColors: pybullet overruns its buffer past 16 of them
         body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m)
+        c.changeVisualShape(body, -1, rgbaColor=list(rgba))
         c.changeDynamics(body, -1, lateralFriction=0.6)
         return Tote(body, cfg)
 
