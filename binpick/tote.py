@@ -145,8 +145,8 @@ def _plate(foot, top, along, outward, half_length: float, w: float) -> Piece:
 
 def _caps(corner, along, leg: float, h: float, w: float) -> list[Piece]:
     """Strips at the rim, parallel to an insert's face, closing the pocket behind it from above (a real insert
-    is a solid wedge). Each strip is as long as the pocket is wide at its corner end, so that its ends stay
-    inside the walls' thickness."""
+    is a solid wedge). Each strip is as long as the pocket is wide at the strip's side toward the insert, so that
+    its ends stay inside the walls' thickness."""
     n = CAP_STRIPS
     inward = -np.append(np.sign(corner), 0.0) / math.sqrt(2)  # from the corner along the diagonal
     depth = leg / math.sqrt(2)  # the insert's face lies this far from the corner along the diagonal
@@ -157,7 +157,7 @@ def _caps(corner, along, leg: float, h: float, w: float) -> list[Piece]:
         R = np.stack([inward, along, [0.0, 0.0, 1.0]], axis=1)
         if np.linalg.det(R) < 0:
             R[:, 1] = -R[:, 1]
-        half = ((s1 - s0) / 2, depth - s0, w / 2)
+        half = ((s1 - s0) / 2, s1, w / 2)
         pieces.append(Piece(half, tuple(float(x) for x in centre), _quat(R)))
     return pieces
 

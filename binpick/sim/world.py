@@ -15,6 +15,7 @@ from binpick.tote import ToteShape
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
+SHAPES_PER_ARRAY = 16
 SOURCE_SLACK_M = 0.03  # an object resting on a tote wall still counts as in it
 
 
@@ -122,25 +123,41 @@ class World:
                 self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
-        """A tote built from boxes (binpick/tote.py): exact, convex, and cheap to collide with."""
-        pieces = ToteShape.of(cfg).pieces()
+        """A tote built from boxes (binpick/tote.py): exact, convex, and cheap to collide with. A shape array
+        holds at most 16 boxes (pybullet drops the rest, and overruns past 16 colours), so a tote of more is a
+        base and fixed links of up to 16 each."""
         c = self.client
-        n = len(pieces)
-        col = c.createCollisionShapeArray(
-            [p.GEOM_BOX] * n,
-            halfExtents=[list(b.half_extents) for b in pieces],
-            collisionFramePositions=[list(b.centre) for b in pieces],
-            collisionFrameOrientations=[list(b.quaternion) for b in pieces],
-        )
-        vis = c.createVisualShapeArray(
-            [p.GEOM_BOX] * n,
-            halfExtents=[list(b.looks[0] if b.looks else b.half_extents) for b in pieces],
-            visualFramePositions=[list(b.looks[1] if b.looks else b.centre) for b in pieces],
-            visualFrameOrientations=[list(b.quaternion) for b in pieces],
-        )  # no rgbaColors: pybullet overruns its buffer past 16 of them
-        body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m)
-        c.changeVisualShape(body, -1, rgbaColor=list(rgba))
-        c.changeDynamics(body, -1, lateralFriction=0.6)
+        pieces = ToteShape.of(cfg).pieces()
+        groups = [pieces[k : k + SHAPES_PER_ARRAY] for k in range(0, len(pieces), SHAPES_PER_ARRAY)]
+        cols, viss = [], []
+        for group in groups:
+            n = len(group)
+            cols.append(c.createCollisionShapeArray(
+                [p.GEOM_BOX] * n,
+                halfExtents=[list(b.half_extents) for b in group],
+                collisionFramePositions=[list(b.centre) for b in group],
+                collisionFrameOrientations=[list(b.quaternion) for b in group],
+            ))  # fmt: skip
+            viss.append(c.createVisualShapeArray(
+                [p.GEOM_BOX] * n,
+                halfExtents=[list(b.looks[0] if b.looks else b.half_extents) for b in group],
+                visualFramePositions=[list(b.looks[1] if b.looks else b.centre) for b in group],
+                visualFrameOrientations=[list(b.quaternion) for b in group],
+            ))  # fmt: skip
+        k = len(groups) - 1
+        links = {}
+        if k:
+            links = dict(
+                linkMasses=[0.0] * k, linkCollisionShapeIndices=cols[1:], linkVisualShapeIndices=viss[1:],
+                linkPositions=[[0.0, 0.0, 0.0]] * k, linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
+                linkInertialFramePositions=[[0.0, 0.0, 0.0]] * k,
+                linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
+                linkParentIndices=[0] * k, linkJointTypes=[p.JOINT_FIXED] * k, linkJointAxis=[[0.0, 0.0, 1.0]] * k,
+            )  # fmt: skip
+        body = c.createMultiBody(0, cols[0], viss[0], basePosition=cfg.center_m, **links)
+        for link in range(-1, k):
+            c.changeVisualShape(body, link, rgbaColor=list(rgba))
+            c.changeDynamics(body, link, lateralFriction=0.6)
         return Tote(body, cfg)
 
     def body_position(self, body: int) -> np.ndarray:
