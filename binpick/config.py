@@ -283,6 +283,14 @@ class MotionConfig(Strict):
     release_height_m: float = Field(
         0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
     )
+    release_clearance_m: float | None = Field(
+        None,
+        ge=0,
+        le=0.2,
+        description="Release lower: the TCP lets go this far above the destination's rim plus the height at which "
+        "it grasped the part above the source floor (the most the part can hang below the fingers), never higher "
+        "than release_height_m. null: always at release_height_m.",
+    )
     straight_moves: bool = Field(
         False, description="Descend to the grasp and lift from it on straight lines (IK waypoints), not joint moves."
     )

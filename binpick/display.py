@@ -69,6 +69,9 @@ def summary_table(report: dict) -> Table:
     if left:
         where = ", ".join(f"{left[p]} {LEFT_PLACES[p][left[p] > 1]}" for p in LEFT_PLACES if left[p])
         rows.append(("objects left", f"{sum(left.values())}: {where}"))
+    if report.get("dropped_by"):
+        why = ", ".join(f"{n} {cause}" for cause, n in report["dropped_by"].items())
+        rows.append(("[yellow]dropped outside both totes", f"[yellow]{report['dropped']}: {why}"))
     if report.get("compute_overrun_s"):
         rows.append(
             (

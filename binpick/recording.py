@@ -41,17 +41,20 @@ class NullRecorder:
         pass
 
 
-def _visuals(urdf: Path) -> dict[str, list[tuple[Path, list[float], list[float]]]]:
-    """Visual meshes per link: (file, xyz, rpy)."""
+def _visuals(urdf: Path) -> dict[str, list[tuple[Path | list[float], list[float], list[float]]]]:
+    """Visuals per link: (mesh file, or a box's full size, xyz, rpy)."""
     out: dict[str, list] = {}
     for link in ET.parse(urdf).getroot().iter("link"):
         for vis in link.iter("visual"):
-            mesh = vis.find("geometry/mesh")
-            if mesh is None:
+            mesh, box = vis.find("geometry/mesh"), vis.find("geometry/box")
+            if mesh is None and box is None:
                 continue
             xyz, rpy = urdf_origin(vis.find("origin"))
-            path = urdf.parent / mesh.get("filename").replace("package://", "")
-            out.setdefault(link.get("name"), []).append((path, xyz, rpy))
+            if mesh is not None:
+                shape = urdf.parent / mesh.get("filename").replace("package://", "")
+            else:
+                shape = [float(v) for v in box.get("size").split()]
+            out.setdefault(link.get("name"), []).append((shape, xyz, rpy))
     return out
 
 
@@ -177,7 +180,9 @@ class RerunRecorder:
                 entity = f"world/robot/{link}/visual{k}"
                 q = Rotation.from_euler("xyz", rpy).as_quat()
                 rec.log(entity, rr.Transform3D(translation=xyz, quaternion=q), static=True)
-                if path.is_file():
+                if isinstance(path, list):  # a box: the long fingertips' bars
+                    rec.log(entity, rr.Boxes3D(half_sizes=[[v / 2 for v in path]], fill_mode="solid"), static=True)
+                elif path.is_file():
                     rec.log(entity, rr.Asset3D(path=str(path)), static=True)
         for o in scene.objects:
             entity = f"world/objects/{o.body}"

@@ -160,3 +160,20 @@ def test_a_target_velocity_at_its_limit_plans_after_snapping():
     limits = Limits(v, np.full(7, 15.0), np.full(7, 7500.0))
     seg = plan(np.zeros(7), np.ones(7), limits, dq1=v * (1 + 1e-9))
     assert seg.duration_s > 0 and np.all(np.abs(seg.at(seg.duration_s)[1]) <= v + 1e-9)
+
+
+def test_a_lower_release_clears_the_rim_by_the_most_the_part_can_hang():
+    from types import SimpleNamespace
+
+    from binpick.cell.planner import Planner
+    from binpick.config import load_config
+    from binpick.sim.world import Tote
+
+    cfg = load_config(overrides=["motion.release_clearance_m=0.03"])
+    planner = Planner(SimpleNamespace(cfg=cfg, destination=Tote(-1, cfg.destination), source=Tote(-1, cfg.source)))
+    rim = cfg.destination.inner_size_m[2]
+    assert planner.release_height(0.02) == pytest.approx(rim + 0.03 + 0.02)  # a part picked off the floor
+    assert planner.release_height(0.2) == cfg.motion.release_height_m  # one off the top of a heap: no lower
+    assert planner.release_height(None) == cfg.motion.release_height_m
+    planner.cfg = load_config()
+    assert planner.release_height(0.02) == cfg.motion.release_height_m  # off by default

@@ -70,13 +70,23 @@ class Planner:
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
         self.limits_fast = Limits.of(self.cfg.robot).scaled(self.cfg.motion.speed_frac)
 
-    def release_point(self) -> np.ndarray:
+    def release_point(self, grasp_z: float | None = None) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
         nine spots over its floor, so that parts land beside the last ones, not on a heap that sheds them."""
         m, dest = self.cfg.motion, self.wc.destination
         reach = np.maximum(dest.half_inner - RELEASE_WALL_M, 0.0) * m.release_spread
         k = RELEASE_PATTERN[self.releases % len(RELEASE_PATTERN)]
-        return dest.center + [k[0] * reach[0], k[1] * reach[1], m.release_height_m]
+        return dest.center + [k[0] * reach[0], k[1] * reach[1], self.release_height(grasp_z)]
+
+    def release_height(self, grasp_z: float | None) -> float:
+        """The TCP's height above the destination floor at release. A part grasped this high above the source
+        floor hangs at most that far below the fingers, so it clears the rim from lower, and falls less far."""
+        m = self.cfg.motion
+        if m.release_clearance_m is None or grasp_z is None:
+            return m.release_height_m
+        hang = max(grasp_z - float(self.wc.source.center[2]), 0.0)
+        rim = float(self.wc.destination.cfg.inner_size_m[2])
+        return min(m.release_height_m, rim + m.release_clearance_m + hang)
 
     def remember_failure(self, point) -> None:
         self.failed.append(Failure(np.asarray(point, dtype=float)))
@@ -138,9 +148,10 @@ class Planner:
                 q_lift = None if q_grasp is None else wc.ik(T_lift, q_grasp)
                 if q_lift is None:
                     continue
-                q_rel = self._release_q(T_lift, q_lift, self.release_point())
+                height = self.release_height(float(g.position[2]))
+                q_rel = self._release_q(T_lift, q_lift, self.release_point(float(g.position[2])))
                 if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
-                    q_rel = self._release_q(T_lift, q_lift, wc.destination.center + [0, 0, m.release_height_m])
+                    q_rel = self._release_q(T_lift, q_lift, wc.destination.center + [0, 0, height])
                 if q_rel is not None:
                     descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
