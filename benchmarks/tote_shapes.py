@@ -27,6 +27,20 @@ CELLS = {
     "slope15_corners_fillet": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06", "source.fillet_m=0.02"],
     "slope15_corners_long": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06",
                              "robot.gripper.fingers=long"],
+    "slope20_corners": [*STRAIGHT, "source.wall_slope_deg=20", "source.corner_m=0.06"],
+    "slope15_corners8": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.08"],
+    # Where parts leave both totes: the destination, 0.40 x 0.28 m, is nearly full at 30 parts.
+    "slope15_corners_dest44": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06",
+                               "destination.inner_size_m=[0.44,0.34,0.15]"],
+    "slope15_corners_low": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06",
+                            "motion.release_clearance_m=0.03"],
+    "slope15_corners_long_dest44": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06",
+                                    "robot.gripper.fingers=long", "destination.inner_size_m=[0.44,0.34,0.15]"],
+    "slope15_corners_long_dest44_low": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06",
+                                        "robot.gripper.fingers=long", "destination.inner_size_m=[0.44,0.34,0.15]",
+                                        "motion.release_clearance_m=0.03"],
+    "slope20_corners_long_dest44": [*STRAIGHT, "source.wall_slope_deg=20", "source.corner_m=0.06",
+                                    "robot.gripper.fingers=long", "destination.inner_size_m=[0.44,0.34,0.15]"],
 }  # fmt: skip
 
 
