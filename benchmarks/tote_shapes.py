@@ -44,6 +44,11 @@ CELLS = {
 }  # fmt: skip
 
 
+def _interval(values: list[float]) -> tuple[float, float, float]:
+    mean, half = mean_ci(values)
+    return mean, mean - half, mean + half
+
+
 def summarise(out: Path, rows: list[dict]) -> dict:
     reports = [json.loads((out / r["dir"] / "report.json").read_text()) for r in rows]
     attempts = sum(r["attempts"] for r in reports)
@@ -57,9 +62,9 @@ def summarise(out: Path, rows: list[dict]) -> dict:
         "objects": sum(r["objects"] for r in reports),
         "attempts": attempts,
         "success": wilson(successes, attempts),
-        "clearance": (sum(clearance) / len(clearance), *mean_ci(clearance)),
+        "clearance": _interval(clearance),
         "worst_clearance": min(clearance),
-        "mpph": (sum(mpph) / len(mpph), *mean_ci(mpph)),
+        "mpph": _interval(mpph),
         "dropped": sum(r["dropped"] for r in reports),
         "dropped_by": dict(drops),
         "left": dict(left),

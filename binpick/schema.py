@@ -168,6 +168,7 @@ class Drop(Record):
     cause: str = Field(description="What the cell was doing when the object left both totes (cell/drops.py).")
     pick: int | None = Field(description="The attempt under way then, if any.")
     at_s: float | None = Field(description="Cell time when it left; null when it left unseen between samples.")
+    position_m: list[float] = Field([], description="Where it lies at the end, in the world frame.")
 
 
 class EpisodeReport(Record):

@@ -72,7 +72,8 @@ class Drops:
             if self.wc.where(o.body) != "dropped":
                 continue
             note = self.leaving.get(o.body, {"cause": "unseen", "pick": None, "at_s": None})
-            out.append({"name": o.name, **note})
+            at = self.wc.world.body_position(o.body)
+            out.append({"name": o.name, **note, "position_m": [round(float(v), 3) for v in at]})
         return sorted(out, key=lambda d: (d["at_s"] is None, d["at_s"] or 0.0, d["name"]))
 
 
