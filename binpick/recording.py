@@ -104,6 +104,7 @@ class RerunRecorder:
         self.rec.save(str(self.path))
         self._layout = {"points": [[0.0, 0.0, 0.0]], "looks": False, "maps": False}
         self.links: dict[str, int] = {}
+        self.hand: HandGeometry = FRANKA_HAND  # the configured hand, once the episode says
         self.metrics = EpisodeMetrics(objects=0)  # this observer's own tally of the picks it was told of
         self._flush_next_tick = False
         self.problem: str | None = None  # set when the file could not be written; the episode goes on
@@ -152,6 +153,7 @@ class RerunRecorder:
 
     def _setup(self, scene) -> None:
         rr, rec = self.rr, self.rec
+        self.hand = scene.hand or FRANKA_HAND
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for name, (center, shape, rgba) in scene.totes.items():
             pieces = shape.pieces()  # as the world built it: floor, walls, inserts, fillets
@@ -241,7 +243,8 @@ class RerunRecorder:
         if grasp is None:
             self.rec.log(entity, rr.Clear(recursive=False))
         else:
-            self.rec.log(entity, rr.LineStrips3D(_gripper_lines(grasp), colors=[colour], radii=0.003))
+            lines = _gripper_lines(grasp, self.hand)
+            self.rec.log(entity, rr.LineStrips3D(lines, colors=[colour], radii=0.003))
 
     def _log_view(self, entity: str, frame, grasps, chosen) -> None:
         rr, rec = self.rr, self.rec

@@ -56,3 +56,12 @@ def test_a_part_that_comes_back_into_a_tote_is_not_dropped(cell):
     assert cell.drops.report() == [] and cell.accounting()["dropped"] == 0
     assert set(by_cause([{"cause": c} for c in DROP_CAUSES])) == set(DROP_CAUSES)
     assert np.isfinite(cell.clock.now_s)
+
+
+def test_a_part_heaped_high_above_the_destination_is_reported_so(cell):
+    part = cell.objects[0]
+    c = cell.wc.world.client
+    c.changeDynamics(part.body, -1, mass=0.0)  # test set-up only: the part stays where it is put
+    c.resetBasePositionAndOrientation(part.body, list(cell.wc.destination.center + [0.0, 0.0, 0.3]), [0, 0, 0, 1])
+    cell.clock.step(24)
+    assert [d["cause"] for d in cell.drops.report()] == ["heaped above the destination's rim"]

@@ -18,7 +18,8 @@ COLUMN_M = 1.0  # how far above the rim a tote's column reaches
 DROP_CAUSES = (
     "fell from the hand in the lift", "lost in the swing", "released outside the destination",
     "bounced out at release", "knocked out of the destination", "pushed out by the approach",
-    "flung out by the lift", "knocked out of the source", "unseen",
+    "flung out by the lift", "knocked out of the source", "heaped above the destination's rim",
+    "heaped above the source's rim", "unseen",
 )  # fmt: skip
 
 
@@ -65,16 +66,28 @@ class Drops:
         pick = ledger.index if ledger is not None else None
         return {"cause": cause, "pick": pick, "at_s": round(self.cell.clock.now_s, 2)}
 
+    def _never_left(self, at) -> str:
+        """A part outside both totes that never left their columns lies heaped above a rim."""
+        column = _column(self.wc, at)
+        return f"heaped above the {column}'s rim" if column else "unseen"
+
     def report(self) -> list[dict]:
-        """Each part outside both totes now, with why it left (`unseen`: it left between two samples)."""
+        """Each part outside both totes now, with why it left (`unseen`: between two samples)."""
         out = []
         for o in self.wc.objects:
             if self.wc.where(o.body) != "dropped":
                 continue
-            note = self.leaving.get(o.body, {"cause": "unseen", "pick": None, "at_s": None})
             at = self.wc.world.body_position(o.body)
+            note = self.leaving.get(o.body) or {"cause": self._never_left(at), "pick": None, "at_s": None}
             out.append({"name": o.name, **note, "position_m": [round(float(v), 3) for v in at]})
         return sorted(out, key=lambda d: (d["at_s"] is None, d["at_s"] or 0.0, d["name"]))
+
+
+def _column(wc, at) -> str | None:
+    for name, tote in (("source", wc.source), ("destination", wc.destination)):
+        if tote.contains(at, SOURCE_SLACK_M, above_rim_m=COLUMN_M):
+            return name
+    return None
 
 
 def by_cause(drops: list[dict]) -> dict[str, int]:

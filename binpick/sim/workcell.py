@@ -57,6 +57,7 @@ class SceneInfo:
     urdf_path: object
     links: dict[str, int]  # robot link name: pybullet link index
     objects: list[ObjectInfo]
+    hand: object = None  # the hand's geometry (binpick.hand.HandGeometry), for drawing grasps
 
 
 def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
@@ -262,7 +263,10 @@ class Workcell:
         ]
         totes = {"source": self.source, "destination": self.destination}
         totes = {name: (t.center, t.shape, TOTE_RGBA[name]) for name, t in totes.items()}
-        return SceneInfo(totes, self.cfg.robot.urdf_path, dict(self.robot.links), objects)
+        from binpick.hand import HandGeometry
+
+        hand = HandGeometry.of(self.cfg.robot.gripper)
+        return SceneInfo(totes, self.cfg.robot.urdf_path, dict(self.robot.links), objects, hand)
 
     def poses(self, links: list[int]) -> tuple[dict[int, Pose], dict[int, Pose]]:
         """World poses of the given robot links and of every object."""
