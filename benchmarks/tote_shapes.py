@@ -19,8 +19,13 @@ from pathlib import Path
 from binpick.aggregate import mean_ci, wilson
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
-STRAIGHT = ["source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0", "robot.gripper.fingers=franka"]
+# The cell before issue 23: a straight source tote, the 0.40 x 0.28 m destination, the stock fingers.
+STRAIGHT = [
+    "source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0", "robot.gripper.fingers=franka",
+    "source.inner_size_m=[0.44,0.34,0.15]", "destination.inner_size_m=[0.40,0.28,0.15]",
+]  # fmt: skip
 CELLS = {
+    "default": [],
     "straight": STRAIGHT,
     "slope15": [*STRAIGHT, "source.wall_slope_deg=15"],
     "slope15_corners": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06"],

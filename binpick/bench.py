@@ -25,7 +25,10 @@ QUICK_SEEDS = 2
 BENCH = "bench.json"
 
 
-STRAIGHT_TOTE = ("source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0")
+STRAIGHT_TOTE = (  # the cell before issue 23: straight tote, the smaller destination, the stock fingers
+    "source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0", "source.inner_size_m=[0.44,0.34,0.15]",
+    "destination.inner_size_m=[0.40,0.28,0.15]", "robot.gripper.fingers=franka",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,8 @@ SCENARIOS = (
              ("scene.objects=12", "scene.object_set=procedural", "scene.layout=packed")),
     Scenario("primitives", "20 procedural primitives (boxes, cylinders, capsules, brackets), as a pile",
              ("scene.objects=20", "scene.object_set=procedural")),
-    Scenario("deep_straight", "clutter in the straight-walled tote with square corners (the cell before issue 23)",
+    Scenario("deep_straight", "clutter in the straight-walled tote with square corners, the smaller destination "
+             "and the stock fingers (the cell before issue 23)",
              ("scene.objects=30", "scene.object_set=random_train", *STRAIGHT_TOTE)),
 )  # fmt: skip
 

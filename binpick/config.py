@@ -131,7 +131,7 @@ class GripperConfig(Strict):
         "position motors (the cell before issue 22: about half of force_n reaches the part at 50 solver iterations).",
     )
     fingers: Literal["franka", "long"] = Field(
-        "franka",
+        "long",
         description="franka: the stock fingers. long: each with an aluminium bar (20 x 10 mm, 2.7 g a cm) that "
         "carries the pad fingertip_m further from the palm (binpick/sim/fingers.py).",
     )
@@ -423,8 +423,15 @@ class Config(Strict):
     physics: PhysicsConfig = PhysicsConfig()
     robot: RobotConfig = RobotConfig()
     camera: CameraConfig = CameraConfig()
-    source: ToteConfig = ToteConfig(center_m=(0.52, 0.0, 0.0), inner_size_m=(0.44, 0.34, 0.15))
-    destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.40, 0.28, 0.15))
+    # The cell an integrator would build for a parallel gripper (issue 23; chosen on seeds 400-411, README):
+    # walls sloping 15 degrees from a 0.40 x 0.30 m floor to a 0.48 x 0.38 m rim (it holds the 30 parts of
+    # every seed 0-499 that the straight 0.44 x 0.34 m tote holds), 6 cm corner inserts, and a destination as
+    # large as the straight tote, since a 30-part pile tops a 0.40 x 0.28 m one. The cell before is
+    # `benchmarks/tote_shapes.py`'s "straight".
+    source: ToteConfig = ToteConfig(
+        center_m=(0.52, 0.0, 0.0), inner_size_m=(0.48, 0.38, 0.15), wall_slope_deg=15, corner_m=0.06
+    )
+    destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.44, 0.34, 0.15))
     scene: SceneConfig = SceneConfig()
     perception: PerceptionConfig = GraspVDNConfig()
     checks: GraspCheckConfig = GraspCheckConfig()

@@ -78,7 +78,9 @@ def encode_request(request) -> dict:
         "max_width_m": float(request.max_width_m),
         "max_grasps": int(request.max_grasps),
         "hand": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(hand).items()},
-    }
+        "tote": None if request.tote is None else {k: (list(v) if isinstance(v, tuple) else v)
+                                                   for k, v in vars(request.tote).items()},
+    }  # fmt: skip
 
 
 def decode_request(fields: dict) -> SimpleNamespace:
@@ -92,6 +94,8 @@ def decode_request(fields: dict) -> SimpleNamespace:
     )
     rest = {k: v for k, v in fields.items() if k not in ("rgb", "depth_m", "intrinsics", "cam_to_world", "time_s")}
     rest["hand"] = SimpleNamespace(**rest["hand"])
+    if rest.get("tote") is not None:
+        rest["tote"] = SimpleNamespace(**rest["tote"])
     return SimpleNamespace(frame=frame, rgb=frame.rgb, depth_m=frame.depth_m, **rest)
 
 

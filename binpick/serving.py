@@ -9,6 +9,7 @@ from binpick.geometry import Frame, Intrinsics
 from binpick.hand import HandGeometry
 from binpick.perception.configs import PROPOSER_CONFIGS, UNKNOWN_COST_S
 from binpick.perception.grasp import PerceptionRequest, make_proposer
+from binpick.tote import ToteShape
 
 
 def decode(fields: dict) -> PerceptionRequest:
@@ -21,6 +22,8 @@ def decode(fields: dict) -> PerceptionRequest:
         fields["time_s"],
     )
     hand = HandGeometry(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields["hand"].items()})
+    tote = fields.get("tote")
+    tote = None if tote is None else ToteShape(**{k: tuple(v) if isinstance(v, list) else v for k, v in tote.items()})
     return PerceptionRequest(
         frame,
         np.array(fields["roi_min"]),
@@ -28,6 +31,7 @@ def decode(fields: dict) -> PerceptionRequest:
         fields["max_width_m"],
         fields["max_grasps"],
         hand,
+        tote,
     )
 
 
