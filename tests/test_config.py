@@ -67,8 +67,10 @@ def test_reperception_heights_and_their_floor():
     from binpick.perception.configs import ReperceiveConfig
 
     assert ReperceiveConfig(height_m=0.35, looks=3, spacing_m=0.06).heights() == pytest.approx([0.35, 0.29, 0.23])
-    # The floor is geometry: the pre-grasp stand-off plus the camera's height above the TCP (0.0825 m here).
+    # The floor is geometry: the pre-grasp stand-off plus the camera's height above the TCP (0.1225 m with the
+    # default long fingertips).
     low = ["scene.objects=1", "scene.object_set=procedural", "perception.reperceive.enabled=true",
            "perception.reperceive.height_m=0.3", "perception.reperceive.looks=3"]  # fmt: skip
-    with pytest.raises(BinpickError, match=r"0.180 m above the grasp, below the camera at the pre-grasp \(0.182 m\)"):
+    below = r"0.180 m above the grasp, below the camera at the pre-grasp \(0.22[23] m\)"
+    with pytest.raises(BinpickError, match=below):
         Cell(load_config(overrides=low), proposer=None)

@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from binpick.config import ROOT, PhysicsConfig, RobotConfig
+from binpick.config import PhysicsConfig, RobotConfig
 from binpick.geometry import pose_matrix
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, plan
 
 CFG = RobotConfig()
-CHAIN = Chain.from_urdf(ROOT / CFG.urdf, CFG.tcp_link, CFG.arm_joints)
+CHAIN = Chain.from_urdf(CFG.urdf_path, CFG.tcp_link, CFG.arm_joints)
 LIMITS = Limits(np.array(CFG.max_velocity), np.array(CFG.max_acceleration), np.array(CFG.max_jerk))
 
 

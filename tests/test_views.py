@@ -77,6 +77,10 @@ def test_an_episode_picks_from_a_reused_view_with_one_frame_and_no_inference(tmp
         assert pick["phases_s"].get("perception", 0.0) < latency + 0.01  # one frame, no inference slot
         # Planned during the last pick's transfer: at most the next pick's slot, planned during this one's.
         assert pick["phases_s"].get("planning", 0.0) <= load_config().compute.planning_budget_s + 1e-6
-        assert before["felt_at_release"] and before["phases_s"]["planning"] >= 0.39  # its own slot and this one's
+        # Some pick of the same view carried this one's slot with its own: planned during its transfer.
+        start = i - 1
+        while picks[start]["reused_view"]:
+            start -= 1
+        assert before["felt_at_release"] and max(p["phases_s"]["planning"] for p in picks[start:i]) >= 0.39
         gap = np.hypot(*np.subtract(pick["grasp"]["position_m"][:2], before["grasp"]["position_m"][:2]))
         assert gap >= load_config().motion.reuse_clearance_m
