@@ -30,7 +30,7 @@ def _run(*args, timeout=120):
         ),
         (["run", "--modality", "thermal"], "invalid choice"),
         (["run", "--reperceive", "--looks", "9"], "perception.reperceive.looks"),
-        (["run", "--reperceive", "--look-height", "0.1"], "below the camera at the pre-grasp (0.182 m)"),
+        (["run", "--reperceive", "--look-height", "0.1"], "below the camera at the pre-grasp (0.223 m)"),
         (["run", "--look-height", "-1"], "must be above 0"),
         (["fly"], "invalid choice"),
         (["run", "--policy-url", "localhost:5555"], "perception.url: expected tcp://HOST:PORT"),

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from binpick.bench import STRAIGHT_TOTE
 from binpick.cell.forensics import CAUSES, cause
 from binpick.config import GraspCheckConfig, load_config
 from binpick.perception.checks import CHECKS
@@ -59,7 +60,12 @@ def test_a_delivered_pick_has_no_cause():
 
 @pytest.fixture(scope="module")
 def analytic_run(tmp_path_factory):
-    overrides = ["scene.objects=6", "seed=402", "perception.proposer=analytic", "compute.perception_budget_s=1.0"]
+    # The cell before issue 23 (straight tote, stock fingers), where this seed fails picks the test can name. With
+    # the long fingers the analytic proposer grasps deeper, the parts' leaning sides meet the fingers above the pad
+    # at an angle, and the normal squeeze along the closing line reads less than the 70 N (a median 56 N on this
+    # seed; friction carries the rest).
+    overrides = ["scene.objects=6", "seed=402", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
+                 *STRAIGHT_TOTE]  # fmt: skip
     return run_episode(load_config(overrides=overrides), tmp_path_factory.mktemp("run"), record=True)
 
 
