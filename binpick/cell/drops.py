@@ -18,7 +18,8 @@ COLUMN_M = 1.0  # how far above the rim a tote's column reaches
 DROP_CAUSES = (
     "fell from the hand in the lift", "lost in the swing", "released outside the destination",
     "bounced out at release", "knocked out of the destination", "pushed out by the approach",
-    "flung out by the lift", "knocked out of the source", "heaped above the destination's rim",
+    "flung out by the lift", "knocked out of the source", "moved out by the recovery's drag",
+    "moved out by the recovery's disturb", "heaped above the destination's rim",
     "heaped above the source's rim", "unseen",
 )  # fmt: skip
 
@@ -51,8 +52,12 @@ class Drops:
                     self.leaving[o.body] = self._why(o.body)
 
     def _why(self, body: int) -> dict:
-        f, ledger = self.forensics, self.cell.clock.ledger
+        f, clock = self.forensics, self.cell.clock
+        ledger = clock.ledger
         came, stage = self.came_from[body], f.stage
+        rung = getattr(ledger, "kind", None) if clock.current == "recovery" else None
+        if rung is not None:  # a recovery action's own motion: a drag, a push
+            return {"cause": f"moved out by the recovery's {rung}", "pick": None, "at_s": round(clock.now_s, 2)}
         if came == "hand":
             cause = {"lift": "fell from the hand in the lift", "transfer": "lost in the swing"}.get(
                 stage, "released outside the destination"
@@ -92,4 +97,5 @@ def _column(wc, at) -> str | None:
 
 def by_cause(drops: list[dict]) -> dict[str, int]:
     counts = Counter(d["cause"] for d in drops)
-    return {c: counts[c] for c in DROP_CAUSES if counts[c]}
+    order = [*DROP_CAUSES, *sorted(set(counts) - set(DROP_CAUSES))]
+    return {c: counts[c] for c in order if counts[c]}
