@@ -72,3 +72,13 @@ def test_a_part_that_leaves_during_a_recovery_drag_is_blamed_on_the_drag(cell):
     with cell.ladder._record("drag", "no_grasp", ""):
         _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.1])
     assert by_cause(cell.drops.report()) == {"moved out by the recovery's drag": 1}
+
+
+def test_a_source_part_that_leaves_during_the_transfer_rode_out_with_the_target(cell):
+    part = cell.objects[1]
+    f = cell.forensics
+    f.aim(None, SimpleNamespace(position=np.zeros(3)))
+    f.stage = "transfer"  # the hand carries another part toward the destination
+    _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.3])
+    f.stage = None
+    assert [d["cause"] for d in cell.drops.report()] == ["carried out with the target"]

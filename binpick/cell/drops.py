@@ -18,7 +18,8 @@ COLUMN_M = 1.0  # how far above the rim a tote's column reaches
 DROP_CAUSES = (
     "fell from the hand in the lift", "lost in the swing", "released outside the destination",
     "bounced out at release", "knocked out of the destination", "pushed out by the approach",
-    "flung out by the lift", "knocked out of the source", "moved out by the recovery's drag",
+    "flung out by the lift", "carried out with the target", "knocked out of the source",
+    "moved out by the recovery's drag",
     "moved out by the recovery's disturb", "heaped above the destination's rim",
     "heaped above the source's rim", "unseen",
 )  # fmt: skip
@@ -65,9 +66,12 @@ class Drops:
         elif came == "destination":
             cause = "bounced out at release" if body == f.released else "knocked out of the destination"
         else:
-            cause = {"approach": "pushed out by the approach", "lift": "flung out by the lift"}.get(
-                stage, "knocked out of the source"
-            )
+            # Out of the source during the transfer: it rode up with the held part and fell off in the swing.
+            cause = {
+                "approach": "pushed out by the approach",
+                "lift": "flung out by the lift",
+                "transfer": "carried out with the target",
+            }.get(stage, "knocked out of the source")
         pick = ledger.index if ledger is not None else None
         return {"cause": cause, "pick": pick, "at_s": round(self.cell.clock.now_s, 2)}
 
