@@ -77,10 +77,14 @@ def encode_request(request) -> dict:
         "roi_max": np.asarray(request.roi_max, dtype=float),
         "max_width_m": float(request.max_width_m),
         "max_grasps": int(request.max_grasps),
-        "hand": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(hand).items()},
-        "tote": None if request.tote is None else {k: (list(v) if isinstance(v, tuple) else v)
-                                                   for k, v in vars(request.tote).items()},
-    }  # fmt: skip
+        "hand": plain(hand),
+        "tote": None if request.tote is None else plain(request.tote),
+    }
+
+
+def plain(record) -> dict:
+    """A dataclass's fields for the wire, tuples as lists."""
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(record).items()}
 
 
 def decode_request(fields: dict) -> SimpleNamespace:

@@ -21,9 +21,8 @@ def decode(fields: dict) -> PerceptionRequest:
         np.array(fields["cam_to_world"]),
         fields["time_s"],
     )
-    hand = HandGeometry(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields["hand"].items()})
-    tote = fields.get("tote")
-    tote = None if tote is None else ToteShape(**{k: tuple(v) if isinstance(v, list) else v for k, v in tote.items()})
+    hand = _record(HandGeometry, fields["hand"])
+    tote = None if fields.get("tote") is None else _record(ToteShape, fields["tote"])
     return PerceptionRequest(
         frame,
         np.array(fields["roi_min"]),
@@ -33,6 +32,11 @@ def decode(fields: dict) -> PerceptionRequest:
         hand,
         tote,
     )
+
+
+def _record(cls, fields: dict):
+    """A dataclass from the wire's fields (remote.plain), lists as tuples."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
 def slot_of(name: str) -> float:

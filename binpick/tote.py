@@ -58,7 +58,9 @@ class ToteShape:
         return self.slope_deg == 0 and self.corner_m == 0 and self.fillet_m == 0
 
     def volume_m3(self) -> float:
-        """Inside the walls, less the inserts' and fillets' wedges (near enough: their prisms)."""
+        """Inside the walls, less the inserts' and fillets' wedges (near enough: the frustum formula of similar
+        rectangles, where an equal inset leaves them a little unlike, within 0.1% for these totes; the wedges as
+        prisms)."""
         (ax, ay), (fx, fy), h = self.rim, self.floor, self.height_m
         frustum = h / 3 * (4 * ax * ay + 4 * fx * fy + 4 * math.sqrt(ax * ay * fx * fy))
         corners = 4 * 0.5 * self.corner_m**2 * h

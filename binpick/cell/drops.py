@@ -39,18 +39,14 @@ class Drops:
             return
         wc, robot = self.wc, self.wc.robot
         for o in wc.objects:
-            pos = wc.world.body_position(o.body)
-            for name, tote in (("source", wc.source), ("destination", wc.destination)):
-                if tote.contains(pos, SOURCE_SLACK_M, above_rim_m=COLUMN_M):
-                    self.came_from[o.body] = name
-                    self.leaving.pop(o.body, None)
-                    break
-            else:
-                if robot.fingers_touching(o.body):
-                    self.came_from[o.body] = "hand"
-                    self.leaving.pop(o.body, None)
-                elif o.body not in self.leaving:
-                    self.leaving[o.body] = self._why(o.body)
+            where = _column(wc, wc.world.body_position(o.body))
+            if where is None and robot.fingers_touching(o.body):
+                where = "hand"
+            if where is not None:
+                self.came_from[o.body] = where
+                self.leaving.pop(o.body, None)
+            elif o.body not in self.leaving:
+                self.leaving[o.body] = self._why(o.body)
 
     def _why(self, body: int) -> dict:
         f, clock = self.forensics, self.cell.clock
@@ -73,7 +69,7 @@ class Drops:
                 "transfer": "carried out with the target",
             }.get(stage, "knocked out of the source")
         pick = ledger.index if ledger is not None else None
-        return {"cause": cause, "pick": pick, "at_s": round(self.cell.clock.now_s, 2)}
+        return {"cause": cause, "pick": pick, "at_s": round(clock.now_s, 2)}
 
     def _never_left(self, at) -> str:
         """A part outside both totes that never left their columns lies heaped above a rim."""

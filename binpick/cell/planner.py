@@ -148,10 +148,10 @@ class Planner:
                 q_lift = None if q_grasp is None else wc.ik(T_lift, q_grasp)
                 if q_lift is None:
                     continue
-                height = self.release_height(float(g.position[2]))
-                q_rel = self._release_q(T_lift, q_lift, self.release_point(float(g.position[2])))
+                spot = self.release_point(float(g.position[2]))
+                q_rel = self._release_q(T_lift, q_lift, spot)
                 if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
-                    q_rel = self._release_q(T_lift, q_lift, wc.destination.center + [0, 0, height])
+                    q_rel = self._release_q(T_lift, q_lift, np.append(wc.destination.center[:2], spot[2]))
                 if q_rel is not None:
                     descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)

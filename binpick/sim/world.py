@@ -155,10 +155,15 @@ class World:
                 linkParentIndices=[0] * k, linkJointTypes=[p.JOINT_FIXED] * k, linkJointAxis=[[0.0, 0.0, 1.0]] * k,
             )  # fmt: skip
         body = c.createMultiBody(0, cols[0], viss[0], basePosition=cfg.center_m, **links)
+        self.colour(body, rgba)
         for link in range(-1, k):
-            c.changeVisualShape(body, link, rgbaColor=list(rgba))
             c.changeDynamics(body, link, lateralFriction=0.6)
         return Tote(body, cfg)
+
+    def colour(self, body: int, rgba) -> None:
+        """One colour on a body's base and every link (a tote of more than 16 boxes has links)."""
+        for link in range(-1, self.client.getNumJoints(body)):
+            self.client.changeVisualShape(body, link, rgbaColor=list(rgba))
 
     def body_position(self, body: int) -> np.ndarray:
         return np.asarray(self.client.getBasePositionAndOrientation(body)[0])
