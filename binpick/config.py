@@ -280,6 +280,14 @@ class MotionConfig(Strict):
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
     lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
+    lift_inward_m: float = Field(
+        0.08,
+        ge=0,
+        le=0.2,
+        description="The lift ends this much nearer the source tote's centre than the grasp (never past the centre): "
+        "a neighbour that rides up with the held part slides back into the pile, not over the wall it leaned on. "
+        "0: straight up.",
+    )
     release_height_m: float = Field(
         0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
     )

@@ -177,3 +177,24 @@ def test_a_lower_release_clears_the_rim_by_the_most_the_part_can_hang():
     assert planner.release_height(None) == cfg.motion.release_height_m
     planner.cfg = load_config()
     assert planner.release_height(0.02) == cfg.motion.release_height_m  # off by default
+
+
+def test_the_lift_leans_toward_the_source_centre_and_never_past_it():
+    from types import SimpleNamespace
+
+    from binpick.cell.planner import Planner
+    from binpick.config import load_config
+    from binpick.sim.world import Tote
+
+    cfg = load_config()
+    source = Tote(-1, cfg.source)
+    planner = Planner(SimpleNamespace(cfg=cfg, destination=Tote(-1, cfg.destination), source=source))
+    c = source.center
+    near_wall = c + [0.0, source.half_inner[1] - 0.03, 0.05]
+    by = planner.lift_by(near_wall)
+    assert by[2] == cfg.motion.lift_m
+    assert by[:2] == pytest.approx([0.0, -cfg.motion.lift_inward_m])  # away from the +y wall
+    assert planner.lift_by(c + [0.02, 0.0, 0.05])[:2] == pytest.approx([-0.02, 0.0])  # to the centre, not past
+    assert np.all(planner.lift_by(c)[:2] == 0.0)
+    planner.cfg = load_config(overrides=["motion.lift_inward_m=0"])
+    assert np.all(planner.lift_by(near_wall)[:2] == 0.0)

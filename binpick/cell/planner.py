@@ -144,7 +144,7 @@ class Planner:
                     continue
                 q_grasp = wc.ik(T, q_pre)
                 T_lift = T.copy()
-                T_lift[2, 3] += m.lift_m
+                T_lift[:3, 3] += self.lift_by(g.position)
                 q_lift = None if q_grasp is None else wc.ik(T_lift, q_grasp)
                 if q_lift is None:
                     continue
@@ -159,6 +159,15 @@ class Planner:
                         plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp)
                     return plan
         return None
+
+    def lift_by(self, grasp: np.ndarray) -> np.ndarray:
+        """Up by lift_m and toward the source's centre by up to lift_inward_m. Seeds 405 and 406: a part leaning
+        on the wall and on the target rode up with it and over the sloped wall."""
+        m = self.cfg.motion
+        inward = self.wc.source.center[:2] - np.asarray(grasp[:2], dtype=float)
+        span = float(np.linalg.norm(inward))
+        step = inward * (min(m.lift_inward_m, span) / span) if span > 1e-6 else np.zeros(2)
+        return np.array([step[0], step[1], m.lift_m])
 
     def _release_q(self, T_lift: np.ndarray, q_lift: np.ndarray, point: np.ndarray) -> np.ndarray | None:
         """IK at the release point. With motion.release_turn the hand may also turn with the base joint on the

@@ -44,6 +44,7 @@ GUARD_RAD = 0.008  # a joint this far behind its reference on the way down: the 
 
 DRAG_NEAR_WALL_M = 0.07  # parts with material this close to a wall are dragged off it
 DRAG_AVOID_M = 0.04  # each pass drags somewhere else
+DRAG_RIM_M = 0.03  # no drag on a part whose top is this near the rim: pressed there, it levers over the wall
 DRAG_TRIES = 60  # highest points tried for a reachable drag
 DRAG_BAND_M = 0.01  # heights within this of each other count as one top surface
 DRAG_HOVER_M = 0.02  # the TCP this far above the part's top before the guarded descent
@@ -185,7 +186,7 @@ class Ladder:
         hi = request.roi_max[:2]
         gx = np.broadcast_to(np.minimum(x - lo[0], hi[0] - x)[:, None], inner.shape)  # gaps to the walls
         gy = np.broadcast_to(np.minimum(y - lo[1], hi[1] - y)[None, :], inner.shape)
-        near = (inner > floor + MIN_OBJECT_M) & (np.minimum(gx, gy) < DRAG_NEAR_WALL_M)
+        near = (inner > floor + MIN_OBJECT_M) & (inner < rim - DRAG_RIM_M) & (np.minimum(gx, gy) < DRAG_NEAR_WALL_M)
         for p in self.dragged:
             near &= (x[:, None] - p[0]) ** 2 + (y[None, :] - p[1]) ** 2 > DRAG_AVOID_M**2
         centre = wc.source.center[:2]
