@@ -26,6 +26,8 @@ STRAIGHT = [
 ]  # fmt: skip
 CELLS = {
     "default": [],
+    # The default cell lifting straight up, as before the lift leaned toward the tote's centre.
+    "vertical_lift": ["motion.lift_inward_m=0"],
     "straight": STRAIGHT,
     "slope15": [*STRAIGHT, "source.wall_slope_deg=15"],
     "slope15_corners": [*STRAIGHT, "source.wall_slope_deg=15", "source.corner_m=0.06"],
