@@ -82,3 +82,17 @@ def test_a_source_part_that_leaves_during_the_transfer_rode_out_with_the_target(
     _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.3])
     f.stage = None
     assert [d["cause"] for d in cell.drops.report()] == ["carried out with the target"]
+
+
+def test_a_part_that_flies_on_over_the_destination_keeps_where_it_left_from(cell, monkeypatch):
+    part = cell.objects[1]
+    f = cell.forensics
+    f.aim(None, SimpleNamespace(position=np.zeros(3)))
+    f.stage = "transfer"  # it rode on the held part, and flies on when the arm brakes over the destination
+    dest = cell.wc.destination
+    with monkeypatch.context() as m:
+        m.setattr(cell.wc.world, "body_speed", lambda body: 2.0)  # test set-up only: seen in flight
+        _throw(cell, part, dest.center + [0.0, 0.0, 0.3])
+    _throw(cell, part, dest.center + [0.0, 0.4, 0.1])
+    f.stage = None
+    assert [d["cause"] for d in cell.drops.report()] == ["carried out with the target"]

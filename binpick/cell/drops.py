@@ -2,8 +2,9 @@
 
 A part is watched while it lies in a tote's column (inside the tote's walls, at any height) or in the
 fingers. When it leaves both, the moment is noted with what the cell was doing then and where the part came
-from; a part that comes back into a column is forgiven. At the end, each part that lies outside both totes
-is reported with the note of its last leaving.
+from; a part that comes back into a column is forgiven. A part that crosses another column in flight has not
+arrived there (seed 413: a neighbour riding on the target flew on over the destination and past it). At the
+end, each part that lies outside both totes is reported with the note of its last leaving.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from binpick.sim.world import SOURCE_SLACK_M
 
 SAMPLE_STEPS = 12  # 20 Hz at the default 240 Hz step
 COLUMN_M = 1.0  # how far above the rim a tote's column reaches
+FLYING_MPS = 0.3  # faster than this, a part is passing over a column, not in it
 
 DROP_CAUSES = (
     "fell from the hand in the lift", "lost in the swing", "released outside the destination",
@@ -42,6 +44,9 @@ class Drops:
             where = _column(wc, wc.world.body_position(o.body))
             if where is None and robot.fingers_touching(o.body):
                 where = "hand"
+            came = self.came_from[o.body]
+            if where not in (None, "hand", came) and wc.world.body_speed(o.body) > FLYING_MPS:
+                continue  # in flight over the other tote: where it left from still holds
             if where is not None:
                 self.came_from[o.body] = where
                 self.leaving.pop(o.body, None)
