@@ -279,6 +279,13 @@ class MotionConfig(Strict):
     )
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
+    carry_accel_frac: float = Field(
+        1.0,
+        gt=0,
+        le=1,
+        description="Fraction of the acceleration and jerk limits on the transfer to the release (the top speed "
+        "unchanged): a part resting on the held one is not flung on when the arm brakes. 1: the fast limits.",
+    )
     lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
     lift_inward_m: float = Field(
         0.08,

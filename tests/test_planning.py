@@ -198,3 +198,16 @@ def test_the_lift_leans_toward_the_source_centre_and_never_past_it():
     assert np.all(planner.lift_by(c)[:2] == 0.0)
     planner.cfg = load_config(overrides=["motion.lift_inward_m=0"])
     assert np.all(planner.lift_by(near_wall)[:2] == 0.0)
+
+
+def test_a_gentle_transfer_keeps_the_top_speed_and_brakes_within_its_scaled_limits():
+    fast = Limits.of(RobotConfig())
+    gentle = fast.gentle(0.4)
+    assert np.array_equal(gentle.velocity, fast.velocity)
+    assert np.allclose(gentle.acceleration, 0.4 * fast.acceleration) and np.allclose(gentle.jerk, 0.4 * fast.jerk)
+    q0, q1 = np.zeros(7), np.full(7, 0.8)
+    seg_fast, seg_gentle = plan(q0, q1, fast), plan(q0, q1, gentle)
+    assert seg_gentle.duration_s > seg_fast.duration_s
+    ts = np.linspace(0.0, seg_gentle.duration_s, 200)
+    acc = np.array([seg_gentle.at(t)[2] for t in ts])
+    assert np.all(np.abs(acc) <= gentle.acceleration + 1e-6)

@@ -131,7 +131,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         return cell.finish(ev)
     robot = wc.robot
     if state is None:
-        seg = plan(robot.q(), chosen.q_release, cell.fast, dq0=robot.dq())
+        seg = plan(robot.q(), chosen.q_release, cell.carry, dq0=robot.dq())
         k = cell.views.plan_during(seg)
         with clock.phase("motion"):
             ex.execute(seg, k)
@@ -142,7 +142,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
             ex.grip(gripper.max_width_m, release_from_m=held_m)
     else:  # on from the lift without a stop; the fingers start opening just before the arm stops
         q, dq, ddq = state
-        seg = plan(q, chosen.q_release, cell.fast, dq0=dq, ddq0=ddq)
+        seg = plan(q, chosen.q_release, cell.carry, dq0=dq, ddq0=ddq)
         k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
         k = cell.views.plan_during(seg)
         with clock.phase("motion"):

@@ -71,6 +71,7 @@ class Cell:
         self.limits = Limits.of(r)
         self.fast = self.limits.scaled(cfg.motion.speed_frac)
         self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
+        self.carry = self.fast.gentle(cfg.motion.carry_accel_frac)  # the transfer, a part in the fingers
         self._links = sorted(set(self.wc.robot.links.values()))
         self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._tick if self.observers.wants_ticks else None)
         self.executor = Executor(self.wc, self.clock)

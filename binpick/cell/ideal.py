@@ -87,7 +87,7 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
         legs = descent_legs(cell, chosen)
         approach = chain_s(chosen.q_pre, legs[1:]) if reused else looks_s + chain_s(start[0], legs, start[1], start[2])
         lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
-        to_release = plan(*state[:1], chosen.q_release, cell.fast, dq0=state[1]).duration_s
+        to_release = plan(*state[:1], chosen.q_release, cell.carry, dq0=state[1]).duration_s
         # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.
         open_ = max(0.0, open_ - cfg.motion.release_lead_s)
         back = plan(chosen.q_release, back_to, cell.fast).duration_s
@@ -96,7 +96,7 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
     legs = [
         (chosen.q_pre, chosen.q_grasp, cell.slow),
         (chosen.q_grasp, chosen.q_lift, cell.slow),
-        (chosen.q_lift, chosen.q_release, cell.fast),
+        (chosen.q_lift, chosen.q_release, cell.carry),
         (chosen.q_release, back_to, cell.fast),
     ]
     motion = first + sum(plan(a, b, lim).duration_s for a, b, lim in legs)

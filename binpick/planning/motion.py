@@ -26,6 +26,10 @@ class Limits:
         # Scaling all three keeps the profile shape; time stretches by between frac ** (-1/3) and 1/frac.
         return Limits(self.velocity * frac, self.acceleration * frac, self.jerk * frac)
 
+    def gentle(self, frac: float) -> Limits:
+        """The same top speed, reached and shed more gently: acceleration and jerk scaled by frac."""
+        return Limits(self.velocity, self.acceleration * frac, self.jerk * frac)
+
 
 @dataclass
 class Segment:
