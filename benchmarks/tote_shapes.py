@@ -17,13 +17,10 @@ from collections import Counter
 from pathlib import Path
 
 from binpick.aggregate import mean_ci, wilson
+from binpick.bench import STRAIGHT_TOTE
 from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
-# The cell before issue 23: a straight source tote, the 0.40 x 0.28 m destination, the stock fingers.
-STRAIGHT = [
-    "source.wall_slope_deg=0", "source.corner_m=0", "source.fillet_m=0", "robot.gripper.fingers=franka",
-    "source.inner_size_m=[0.44,0.34,0.15]", "destination.inner_size_m=[0.40,0.28,0.15]",
-]  # fmt: skip
+STRAIGHT = list(STRAIGHT_TOTE)  # the cell before issue 23, as the bench's deep_straight
 CELLS = {
     "default": [],
     # The default cell lifting straight up, as before the lift leaned toward the tote's centre.

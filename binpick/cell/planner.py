@@ -69,6 +69,7 @@ class Planner:
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
         self.limits_fast = Limits.of(self.cfg.robot).scaled(self.cfg.motion.speed_frac)
+        self.limits_carry = self.limits_fast.gentle(self.cfg.motion.carry_accel_frac)  # as the cell's transfer
 
     def release_point(self, grasp_z: float | None = None) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
@@ -192,8 +193,8 @@ class Planner:
         return min(options, key=lambda q: self._transfer_s(q_lift, q))
 
     def _transfer_s(self, q_lift: np.ndarray, q_rel: np.ndarray) -> float:
-        fast = self.limits_fast
-        return plan(q_lift, q_rel, fast).duration_s + plan(q_rel, self.wc.q_observe, fast).duration_s
+        carry, back = self.limits_carry, self.limits_fast
+        return plan(q_lift, q_rel, carry).duration_s + plan(q_rel, self.wc.q_observe, back).duration_s
 
     def _contact_poses(self, T: np.ndarray, q_grasp: np.ndarray):
         """The poses contact_m above the grasp: back along the approach (the descent slows there) and
