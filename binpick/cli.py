@@ -9,6 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
+from binpick import cli_learn
 from binpick.errors import BinpickError, Terminated, on_sigterm
 from binpick.perception.configs import MODALITIES
 from binpick.sweep import PROTOCOLS
@@ -218,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--checkpoint", type=Path, help="weights (default: the shipped ones for --modality)")
     ev.add_argument("--modality", choices=MODALITIES, default="rgbd", help="shipped weights to use")
     ev.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    cli_learn.add_parsers(sub, _positive_int, _seed)
     return parser
 
 
@@ -263,6 +265,7 @@ def _run(args) -> int:
         "report": _report,
         "serve": _serve,
         "bench": _bench,
+        **cli_learn.COMMANDS,
     }
     return commands[args.command](args)
 

@@ -261,7 +261,7 @@ def perception_budget_s(cfg: Config, proposer=None) -> float:
     """The slot charged per perception call: the compute section's, else the proposer's own."""
     if cfg.compute.perception_budget_s is not None:
         return cfg.compute.perception_budget_s
-    return cfg.perception.slot_s(proposer)
+    return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
 
 
 class MotionConfig(Strict):

@@ -109,10 +109,14 @@ class Cell:
     def propose(self, frame, proposer=None) -> tuple[Proposal, float]:
         """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
         req = self.request(frame, self.cfg.perception.max_grasps)
+        pc = self.cfg.perception
         t0 = time.perf_counter()
         result = as_proposal((proposer or self.proposer)(req))
-        pc = self.cfg.perception
         grasps, _ = screen(req, result.grasps, self.cfg.checks)  # every proposer's, plugins' too
+        if pc.rerank == "quality":
+            from binpick.perception.quality import rerank
+
+            grasps = rerank(req.frame, grasps, pc.quality_min, pc.quality_weights)
         grasps = preferred(req, grasps, pc.centre_weight, pc.width_weight)
         proposal = Proposal(rank(grasps), result.maps)
         measured = time.perf_counter() - t0
@@ -196,7 +200,12 @@ class Cell:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
         request = self.request(self.wc.render(), 1)
-        self.proposer(request)
+        grasps = as_proposal(self.proposer(request)).grasps
+        pc = self.cfg.perception
+        if pc.rerank == "quality":
+            from binpick.perception.quality import scorer
+
+            scorer(pc.quality_weights)(request.frame, grasps)
         self.ladder.warm_up(request)
 
     def run(self, should_stop=None) -> str:

@@ -74,7 +74,8 @@ class Ladder:
         wants_fallback = "fallback" in rungs
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
         slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
-        self.fallbacks = [(c.proposer, c.build(), c.slot_s() if slot is None else slot) for c in fallbacks]
+        extra = cell.cfg.perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
+        self.fallbacks = [(c.proposer, c.build(), c.slot_s() + extra if slot is None else slot) for c in fallbacks]
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
         self.dragged: list[np.ndarray] = []  # and where they dragged

@@ -13,6 +13,7 @@ from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 from binpick.strict import Strict
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
+RERANK_SLOT_S = 0.03  # the grasp-quality network on 50 candidates, crops included (benchmarks/perception_latency.py)
 Modality = Literal[MODALITIES]
 
 
@@ -75,6 +76,15 @@ class ProposerConfig(Strict):
         "slip more often. Applies to every proposal the cell ranks, fallbacks included.",
     )
     reperceive: ReperceiveConfig = ReperceiveConfig()
+    rerank: Literal["none", "quality"] = Field(
+        "none",
+        description="quality: the grasp-quality network scores every candidate (the fallbacks' and plugins' too), "
+        "drops those below quality_min and orders the rest by its score; its compute is on the clock.",
+    )
+    quality_min: float = Field(
+        0.3, ge=0, le=1, description="With rerank quality: the least predicted chance of holding worth trying."
+    )
+    quality_weights: str | None = Field(None, description="Grasp-quality weights of your own instead of the shipped.")
     fallback: list[str] = Field(
         default_factory=list,
         description="Proposers asked in turn, on the same image, when this one finds nothing to pick "
@@ -92,6 +102,10 @@ class ProposerConfig(Strict):
     def slot_s(self, proposer=None) -> float:
         """Compute slot charged per call in clock=budget mode (unless compute.perception_budget_s is set)."""
         return self.budget_s
+
+    def rerank_slot_s(self) -> float:
+        """The slot the re-ranking adds to every call it scores."""
+        return RERANK_SLOT_S if self.rerank == "quality" else 0.0
 
     def fallbacks(self) -> list[ProposerConfig]:
         return [PROPOSER_CONFIGS[name]() for name in self.fallback]

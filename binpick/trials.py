@@ -1,0 +1,316 @@
+"""Grasp trials: the cell's own hand tries grasps in piles, and the simulator judges each one.
+
+Each scene is a pile as `binpick dataset` makes them, seen from the observation pose; then part of it is taken
+away, it settles and it is seen again. On each view, candidates come from three sources: GraspVDN's proposals,
+the analytic baseline's and the ground-truth labeller's, so that the failures are the mistakes the proposers
+really make. Every candidate goes through the cell's checks and planner. A trial puts the arm at the candidate's
+pre-grasp (data, not the cell: the move there is skipped), then runs the cell's own descent, close and lift under
+motor control with the same fingers, force and speeds, and shakes the wrist. Success: a part is still between the
+fingers after the shake. A failure gets its cause from the cell's forensics. The world is restored after each
+trial, so every trial of a view starts from the pile the image shows.
+
+One .npz per scene, written atomically (a rerun resumes). It holds the images, the labeller's vector labels in
+the dataset's layout (so trial scenes also train GraspVDN), and one row per trial (TRIAL_COLUMNS).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from binpick.config import Config
+from binpick.errors import BinpickError
+
+SOURCES = ("graspvdn", "analytic", "truth")
+TRIAL_COLUMNS = (
+    "view", "source", "rank", "u", "v", "x", "y", "z", "ox", "oy", "oz", "ax", "ay", "az",
+    "width_m", "score", "success", "cause", "body", "held", "seconds",
+)  # fmt: skip
+TOP_K = 10  # trials are drawn from each source's ten best, the first always among them
+SHAKE_RAD = 0.5  # wrist turn each way after the lift
+SETTLE_S = 1.5
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    object_set: str = "random_train"
+    min_objects: int = 4
+    max_objects: int = 30
+    seed_offset: int = 0
+    per_source: int = 3  # trials per source per view
+    stages: int = 2  # pile states per scene
+
+    @property
+    def per_scene(self) -> int:
+        return self.per_source * len(SOURCES) * self.stages
+
+
+def trial_path(out: Path, index: int) -> Path:
+    return out / f"trials_{index:05d}.npz"
+
+
+def cause_names() -> tuple[str, ...]:
+    from binpick.cell.forensics import CAUSES
+
+    return (*CAUSES, "other")
+
+
+def _truth_grasps(wc, rng):
+    from binpick.dataset import _label_source
+    from binpick.hand import HandGeometry
+    from binpick.perception.grasp import Grasp, top_down_rotation
+    from binpick.sim.grasp_truth import GraspLabeller
+
+    labeller = GraspLabeller(wc.world.client, HandGeometry.of(wc.cfg.robot.gripper))
+    truth = _label_source(wc, labeller, rng)
+    grasps = [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
+    return truth, grasps
+
+
+def _sample(grasps: list, k: int, rng: np.random.Generator) -> list[tuple[int, object]]:
+    """The best grasp and k - 1 more drawn from the next best: the ones a cell would try."""
+    top = grasps[:TOP_K]
+    if not top:
+        return []
+    rest = rng.choice(np.arange(1, len(top)), size=min(k - 1, len(top) - 1), replace=False) if len(top) > 1 else []
+    return [(int(r), top[int(r)]) for r in [0, *sorted(int(x) for x in rest)]]
+
+
+def _screened(cell, frame, grasps):
+    from binpick.perception.checks import screen
+    from binpick.perception.grasp import rank
+
+    req = cell.request(frame, cell.cfg.perception.max_grasps)
+    kept, _ = screen(req, grasps, cell.cfg.checks)
+    return rank(kept)
+
+
+def run_trial(cell, plan) -> dict:
+    """One grasp from its pre-grasp: descend, close, lift, shake; judged from the simulator."""
+    from binpick.cell.cycle import holding, lift_failure
+    from binpick.cell.forensics import cause
+
+    wc, ex = cell.wc, cell.executor
+    gripper = cell.cfg.robot.gripper
+    g = plan.grasp
+    wc.reset_arm(plan.q_pre, min(g.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
+    ex.q_target = plan.q_pre
+    cell.forensics.aim(plan.target, g)
+    ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
+    collision = not ok or wc.arm_hits_tote()
+    ex.grip(0.0)
+    held = wc.held_object()
+    cell.forensics.closed(held)
+    still = None
+    if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
+        if plan.lift:
+            ex.track(plan.lift, cell.slow)
+        else:
+            ex.move(plan.q_lift, cell.slow)
+        cell.forensics.lifted()
+        for turn in (SHAKE_RAD, -SHAKE_RAD, 0.0):
+            q = np.array(plan.q_lift, dtype=float)
+            q[-1] += turn
+            ex.move(q, cell.fast)
+        still = wc.held_object()
+    success = still is not None and holding(wc.robot.gripper_width())
+    reason = lift_failure(held is not None, still is not None, collision)
+    if reason is None and not success:
+        reason = "slipped"
+    f = cell.forensics
+    notes = f.end()
+    why = None if success else (cause(reason, notes, f.cone_deg, f.force_n) or "other")
+    return dict(success=success, cause=why, held=-1 if still is None else still.body)
+
+
+def _trial_rows(cell, view: int, frame, sources: dict, rng, spec: TrialSpec) -> list[list[float]]:
+    from binpick.geometry import project, transform
+
+    wc = cell.wc
+    client = wc.world.client
+    names = cause_names()
+    cam_from_world = np.linalg.inv(frame.cam_to_world)
+    rows = []
+    for s, name in enumerate(SOURCES):
+        for rank_, g in _sample(sources[name], spec.per_source, rng):
+            target = wc.object_at(g.position)
+            plan = cell.planner.plan([(g, target)])
+            if plan is None:
+                continue
+            state = client.saveState()
+            t0 = time.perf_counter()
+            try:
+                out = run_trial(cell, plan)
+            finally:
+                client.restoreState(state)
+                client.removeState(state)
+                wc.reset_arm(wc.q_observe)  # the motors' targets are not part of the saved state
+            uv = project(transform(cam_from_world, g.position), frame.intrinsics)
+            R = plan.rotation
+            rows.append([
+                view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
+                -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
+                out["held"], time.perf_counter() - t0,
+            ])  # fmt: skip
+    return rows
+
+
+def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
+    """One scene's views, labels and trials."""
+    from binpick.cell import Cell
+    from binpick.dataset import _labels_in_view, _random_light
+    from binpick.metrics import PickEvent
+    from binpick.perception.configs import AnalyticConfig
+    from binpick.sim import camera
+
+    rng = np.random.default_rng([spec.seed_offset, index, 11])
+    cfg = cfg.model_copy(deep=True)
+    cfg.seed = 50_000_000 + spec.seed_offset * 100_000 + index  # a stream apart from the dataset's and the runs'
+    cfg.scene.objects = int(rng.integers(spec.min_objects, spec.max_objects + 1))
+    cfg.scene.object_set = spec.object_set
+    proposers = proposers or {"graspvdn": cfg.perception.build(), "analytic": AnalyticConfig().build()}
+    while True:
+        try:
+            cell = Cell(cfg, proposers["graspvdn"])
+            break
+        except BinpickError:
+            if cfg.scene.objects <= spec.min_objects:
+                raise
+            cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)
+    wc = cell.wc
+    intr = camera.intrinsics(cfg.camera)
+    rgbs, depths, poses, labels, trials = [], [], [], [], []
+    try:
+        for stage in range(spec.stages):
+            if stage > 0:
+                gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
+                for i in sorted(gone, reverse=True):
+                    wc.world.remove(wc.objects.pop(i).body)
+                wc.world.step(int(SETTLE_S / wc.world.dt))
+            if not wc.in_source():
+                break
+            truth, truth_grasps = _truth_grasps(wc, rng)
+            wc.recolour(rng)
+            wc.reset_arm(wc.q_observe)
+            T_cam = wc.camera_pose()
+            frame = wc.render(T_cam, rng, light=_random_light(rng))
+            view = len(rgbs)
+            rgbs.append(frame.rgb)
+            depths.append(frame.depth_m.astype(np.float16))
+            poses.append(T_cam)
+            labels.append(_labels_in_view(truth, T_cam, intr, view))
+            with cell.clock.attempt(PickEvent(view, "failure", "no_grasp", 0.0, 0.0)):  # a scratch ledger
+                sources = {
+                    "graspvdn": cell.propose(frame, proposers["graspvdn"])[0].grasps,
+                    "analytic": cell.propose(frame, proposers["analytic"])[0].grasps,
+                    "truth": _screened(cell, frame, truth_grasps),
+                }
+                trials += _trial_rows(cell, view, frame, sources, rng, spec)
+    finally:
+        cell.close()
+    from binpick.dataset import LABEL_COLUMNS
+
+    return dict(
+        rgb=np.stack(rgbs),
+        depth=np.stack(depths),
+        cam_to_world=np.stack(poses).astype(np.float32),
+        K=intr.K.astype(np.float32),
+        labels=np.concatenate(labels) if labels else np.zeros((0, len(LABEL_COLUMNS)), np.float32),
+        trials=np.asarray(trials, np.float32).reshape(-1, len(TRIAL_COLUMNS)),
+        objects=np.int32(cfg.scene.objects),
+    )
+
+
+_PROPOSERS: dict = {}
+
+
+def _work(args) -> tuple[int, int]:
+    cfg, spec, out, index = args
+    from binpick.perception.configs import AnalyticConfig
+    from binpick.sim.quiet import quiet_stdout
+
+    if not _PROPOSERS:  # one model load per worker process, not per scene
+        _PROPOSERS.update(graspvdn=cfg.perception.build(), analytic=AnalyticConfig().build())
+    with quiet_stdout():
+        data = generate_trials(cfg, spec, index, _PROPOSERS)
+    tmp = out / f".tmp_{index:05d}_{os.getpid()}.npz"
+    np.savez_compressed(tmp, **data)
+    tmp.replace(trial_path(out, index))
+    return index, len(data["trials"])
+
+
+def build_trials(cfg: Config, spec: TrialSpec, out: Path, trials: int, workers: int, progress=None) -> dict:
+    """Run the scenes whose files are missing until about `trials` trials are on disk (resumable)."""
+    from binpick.parallel import run_tasks
+    from binpick.sim.objects import list_object_set
+
+    if cfg.perception.proposer != "graspvdn":
+        raise BinpickError("binpick trials draws from GraspVDN's proposals: use perception.proposer=graspvdn")
+    list_object_set(spec.object_set)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".tmp_*"):
+        stale.unlink()
+    scenes = math.ceil(trials / spec.per_scene)
+    todo = [i for i in range(scenes) if not trial_path(out, i).exists()]
+    done = scenes - len(todo)
+    if progress is not None:
+        progress(done, scenes)
+    failed: list[str] = []
+    t0, made = time.perf_counter(), 0
+
+    def tick(outcome) -> None:
+        nonlocal done, made
+        done += outcome.ok
+        if outcome.ok:
+            made += outcome.value[1]
+        else:
+            failed.append(f"scene {outcome.key}: {outcome.error}")
+        if progress is not None:
+            progress(done, scenes)
+
+    run_tasks("binpick.trials:_work", [(str(i), (cfg, spec, out, i)) for i in todo], workers, tick)
+    if failed:
+        raise BinpickError(f"{len(failed)} scenes failed (rerun to retry them); first: {failed[0]}")
+    summary = summarize_trials(out)
+    elapsed = time.perf_counter() - t0
+    summary["trials_per_s"] = round(made / elapsed, 2) if made else None
+    return summary
+
+
+def load_trials(root: Path) -> list[Path]:
+    files = sorted(Path(root).glob("trials_*.npz"))
+    if not files:
+        raise BinpickError(f"no trials in {root}; make some with: binpick trials --trials N --out {root}")
+    return files
+
+
+def summarize_trials(root: Path) -> dict:
+    """Trials on disk: how many, the success rate per source, and the failures by cause."""
+    names = cause_names()
+    by_source = {s: [0, 0] for s in SOURCES}
+    causes: dict[str, int] = {}
+    for f in load_trials(root):
+        try:
+            with np.load(f) as d:
+                t = d["trials"]
+        except Exception as exc:
+            raise BinpickError(f"cannot read {f} ({type(exc).__name__}); delete it and rerun to redo it") from None
+        for row in t:
+            s = SOURCES[int(row[1])]
+            by_source[s][0] += 1
+            by_source[s][1] += int(row[16])
+            if row[16] < 0.5:
+                name = names[int(row[17])] if row[17] >= 0 else "other"
+                causes[name] = causes.get(name, 0) + 1
+    total = sum(n for n, _ in by_source.values())
+    return dict(
+        trials=total,
+        success=round(sum(k for _, k in by_source.values()) / max(total, 1), 3),
+        by_source={s: dict(trials=n, success=round(k / n, 3) if n else None) for s, (n, k) in by_source.items()},
+        failures=dict(sorted(causes.items(), key=lambda kv: -kv[1])),
+    )

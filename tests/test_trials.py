@@ -1,0 +1,80 @@
+"""Grasp trials: every row is a grasp the cell's hand tried, judged, with the pile put back after it."""
+
+import numpy as np
+import pytest
+
+from binpick.config import load_config
+from binpick.trials import SOURCES, TRIAL_COLUMNS, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
+
+SPEC = TrialSpec(object_set="procedural", min_objects=5, max_objects=5, seed_offset=9, per_source=2, stages=1)
+COL = {name: i for i, name in enumerate(TRIAL_COLUMNS)}
+
+
+@pytest.fixture(scope="module")
+def trials(tmp_path_factory):
+    out = tmp_path_factory.mktemp("trials")
+    seen = []
+    summary = build_trials(load_config(), SPEC, out, 1, workers=1, progress=lambda d, t: seen.append((d, t)))
+    with np.load(trial_path(out, 0)) as d:
+        data = {k: d[k] for k in d.files}
+    return out, summary, seen, data
+
+
+def test_rows_are_judged_trials_from_every_source(trials):
+    _, summary, _, data = trials
+    t = data["trials"]
+    assert t.shape[1] == len(TRIAL_COLUMNS) and 3 <= len(t) <= SPEC.per_scene
+    assert set(t[:, COL["source"]].astype(int)) <= set(range(len(SOURCES)))
+    ok = t[:, COL["success"]] > 0.5
+    # A success has no cause and holds a part; a failure names one of the forensics' causes.
+    assert np.all(t[ok, COL["cause"]] == -1) and np.all(t[ok, COL["held"]] >= 0)
+    assert np.all((t[~ok, COL["cause"]] >= 0) & (t[~ok, COL["cause"]] < len(cause_names())))
+    u, v = t[:, COL["u"]], t[:, COL["v"]]
+    assert np.all((u >= 0) & (u < 320) & (v >= 0) & (v < 240))
+    assert summary["trials"] == len(t) and summary["trials_per_s"] > 0
+    assert sum(s["trials"] for s in summary["by_source"].values()) == len(t)
+
+
+def test_scene_keeps_images_and_labels_for_graspvdn(trials):
+    _, _, _, data = trials
+    assert data["rgb"].shape[1:] == (240, 320, 3) and len(data["depth"]) == len(data["rgb"]) == SPEC.stages
+    assert len(data["labels"]) > 0
+
+
+def test_trials_resume_without_redoing_scenes(trials):
+    out, _, seen, _ = trials
+    assert seen[-1] == (1, 1)
+    before = trial_path(out, 0).stat().st_mtime_ns
+    build_trials(load_config(), SPEC, out, 1, workers=1)
+    assert trial_path(out, 0).stat().st_mtime_ns == before
+    assert summarize_trials(out)["trials"] == len(np.load(trial_path(out, 0))["trials"])
+
+
+def test_trial_restores_the_pile():
+    """After a trial the world is put back: the next trial starts from the pile the image shows."""
+    from binpick.cell import Cell
+    from binpick.perception.configs import AnalyticConfig
+    from binpick.trials import run_trial
+
+    cfg = load_config(None, ["scene.objects=6", "scene.object_set=procedural", "seed=3"])
+    cell = Cell(cfg, AnalyticConfig().build())
+    try:
+        wc = cell.wc
+        wc.reset_arm(wc.q_observe)
+        from binpick.metrics import PickEvent
+
+        with cell.clock.attempt(PickEvent(0, "failure", "no_grasp", 0.0, 0.0)):
+            grasps = cell.propose(wc.render())[0].grasps
+            plan = cell.planner.plan([(g, wc.object_at(g.position)) for g in grasps[:5]])
+            assert plan is not None
+            before = [wc.world.body_position(o.body) for o in wc.objects]
+            client = wc.world.client
+            state = client.saveState()
+            out = run_trial(cell, plan)
+            moved = max(np.linalg.norm(wc.world.body_position(o.body) - b) for o, b in zip(wc.objects, before))
+            assert moved > 0.01 or not out["success"]  # a held part went up with the hand
+            client.restoreState(state)
+        after = [wc.world.body_position(o.body) for o in wc.objects]
+        assert max(np.linalg.norm(a - b) for a, b in zip(after, before)) < 1e-9
+    finally:
+        cell.close()
