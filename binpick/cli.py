@@ -199,7 +199,14 @@ def build_parser() -> argparse.ArgumentParser:
         "report the accuracy metric (Eq. 17-18) on the validation scenes every epoch. Writes <out>/best.pt and "
         "<out>/last.pt; rerunning the same command resumes from last.pt.",
     )
-    tr.add_argument("--data", type=Path, required=True, help="training scenes (binpick dataset --out)")
+    tr.add_argument(
+        "--data",
+        type=Path,
+        required=True,
+        action="append",
+        help="training scenes (binpick dataset --out, or binpick trials --out: their outcomes become labels); "
+        "repeat to train on several directories",
+    )
     tr.add_argument("--val", type=Path, required=True, help="validation scenes (held-out objects)")
     tr.add_argument("--out", type=Path, required=True, help="checkpoint directory")
     tr.add_argument("--config", type=Path, help="training YAML (default configs/train_cpu.yaml)")
@@ -400,7 +407,7 @@ def _train(args) -> int:
 
     fields = {"model.modality": args.modality, "epochs": args.epochs}
     cfg = load_train_config(args.config, args.set, fields)
-    train_files, val_files = load_scenes(args.data), load_scenes(args.val)
+    train_files, val_files = [f for d in args.data for f in load_scenes(d)], load_scenes(args.val)
     bar = TaskProgress("training")
     try:
         train(

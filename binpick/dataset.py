@@ -192,7 +192,8 @@ def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, worker
 
 
 def load_scenes(root: Path) -> list[Path]:
-    files = sorted(Path(root).glob("scene_*.npz"))
+    """The scenes of a directory: `binpick dataset`'s, and `binpick trials`' (which carry the same views)."""
+    files = sorted(Path(root).glob("scene_*.npz")) + sorted(Path(root).glob("trials_*.npz"))
     if not files:
         raise BinpickError(f"no scenes in {root}; make some with: binpick dataset --scenes N --out {root}")
     return files

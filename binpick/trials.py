@@ -25,12 +25,9 @@ import numpy as np
 
 from binpick.config import Config
 from binpick.errors import BinpickError
+from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
 SOURCES = ("graspvdn", "analytic", "truth")
-TRIAL_COLUMNS = (
-    "view", "source", "rank", "u", "v", "x", "y", "z", "ox", "oy", "oz", "ax", "ay", "az",
-    "width_m", "score", "success", "cause", "body", "held", "seconds",
-)  # fmt: skip
 TOP_K = 10  # trials are drawn from each source's ten best, the first always among them
 SHAKE_RAD = 0.5  # wrist turn each way after the lift
 SETTLE_S = 1.5
@@ -301,11 +298,11 @@ def summarize_trials(root: Path) -> dict:
         except Exception as exc:
             raise BinpickError(f"cannot read {f} ({type(exc).__name__}); delete it and rerun to redo it") from None
         for row in t:
-            s = SOURCES[int(row[1])]
+            s = SOURCES[int(row[COL["source"]])]
             by_source[s][0] += 1
-            by_source[s][1] += int(row[16])
-            if row[16] < 0.5:
-                name = names[int(row[17])] if row[17] >= 0 else "other"
+            by_source[s][1] += int(row[COL["success"]])
+            if row[COL["success"]] < 0.5:
+                name = names[int(row[COL["cause"]])] if row[COL["cause"]] >= 0 else "other"
                 causes[name] = causes.get(name, 0) + 1
     total = sum(n for n, _ in by_source.values())
     return dict(

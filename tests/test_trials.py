@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
-from binpick.trials import SOURCES, TRIAL_COLUMNS, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
+from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
+from binpick.trials import SOURCES, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
 
 SPEC = TrialSpec(object_set="procedural", min_objects=5, max_objects=5, seed_offset=9, per_source=2, stages=1)
-COL = {name: i for i, name in enumerate(TRIAL_COLUMNS)}
 
 
 @pytest.fixture(scope="module")
@@ -78,3 +78,21 @@ def test_trial_restores_the_pile():
         assert max(np.linalg.norm(a - b) for a, b in zip(after, before)) < 1e-9
     finally:
         cell.close()
+
+
+def test_trial_outcomes_feed_back_into_graspvdn_labels(trials):
+    """A held grasp is a positive of its part, scored above every label; a failed one clears labels near it."""
+    from binpick.perception.graspvdn.train import VERIFIED_RADIUS_PX, VERIFIED_SCORE, SceneImages
+
+    out, _, _, data = trials
+    files = [trial_path(out, 0)]
+    plain, fed = SceneImages(files, "depth", verified=False), SceneImages(files, "depth")
+    t = data["trials"]
+    ok = t[:, COL["success"]] > 0.5
+    assert fed.verified[0] == int(ok.sum())
+    positives = [g for g in fed.labels[0] if g.score == VERIFIED_SCORE]
+    assert len(positives) == int(ok.sum()) and all(g.body >= 0 for g in positives)
+    assert len(fed.labels[0]) == len(plain.labels[0]) + fed.verified[0] - fed.verified[1]
+    for row in t[~ok]:
+        left = [g for g in fed.labels[0] if g.score < VERIFIED_SCORE]
+        assert all(np.hypot(g.u - row[COL["u"]], g.v - row[COL["v"]]) > VERIFIED_RADIUS_PX for g in left)

@@ -15,9 +15,9 @@ from torch import nn
 from binpick.errors import BinpickError
 from binpick.geometry import Intrinsics
 from binpick.perception.quality import WIDTH_UNIT_M, QualityNet, crop
+from binpick.perception.trial_rows import COL
 
-# Columns of a trial row (binpick/trials.py TRIAL_COLUMNS) read here.
-VIEW, SOURCE, X, OX, WIDTH, SUCCESS = 0, 1, 5, 8, 14, 16
+VIEW, SOURCE, X, OX, WIDTH, SUCCESS = (COL[k] for k in ("view", "source", "x", "ox", "width_m", "success"))
 
 
 def trial_crops(files: list[Path]) -> dict[str, np.ndarray]:

@@ -28,9 +28,12 @@ from binpick.perception.graspvdn.labels import (
     targets,
 )
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
+from binpick.perception.trial_rows import COL
 
 FORMAT = "binpick-graspvdn-1"
 DETECT_RADIUS_PX = 3.0  # on the output map: a peak this close to an object's labelled grasp detects it
+VERIFIED_RADIUS_PX = 6.0  # image pixels (about 1 cm at the observation height): a failed trial's reach
+VERIFIED_SCORE = 1.0  # above any label's 1.1 - mu (at most 0.9): a grasp seen to hold is its object's peak
 
 
 class TrainConfig(BaseModel):
@@ -54,21 +57,53 @@ class TrainConfig(BaseModel):
 
 
 class SceneImages:
-    """Every view of every scene in a directory, normalised for one modality, with its vector labels."""
+    """Every view of every scene in a directory, normalised for one modality, with its vector labels.
 
-    def __init__(self, files: list[Path], modality: str):
+    Scenes from `binpick trials` also carry grasps the hand tried. Those feed back into the labels: a grasp
+    seen to hold is a positive of its object, scored above any label, even where the labeller marked nothing
+    (under or against a neighbour); one seen to fail removes the labels within VERIFIED_RADIUS_PX of it.
+    """
+
+    def __init__(self, files: list[Path], modality: str, verified: bool = True):
         self.inputs, self.labels = [], []
+        self.verified = [0, 0]  # positives added, labels removed
         for f in files:
             try:
                 with np.load(f) as d:
                     rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
+                    tried = d["trials"] if verified and "trials" in d.files else None
+                    poses, K = (d["cam_to_world"], d["K"]) if tried is not None else (None, None)
             except Exception as exc:
                 raise BinpickError(f"cannot read scene {f}: {exc}") from None
             for v in range(len(rgb)):
                 self.inputs.append(normalise(rgb[v], depth[v], modality))
                 rows = lab[lab[:, 0] == v]
-                self.labels.append([VectorLabel(r[1], r[2], r[3], r[4], r[5], int(r[6])) for r in rows])
+                labels = [VectorLabel(r[1], r[2], r[3], r[4], r[5], int(r[6])) for r in rows]
+                if tried is not None:
+                    labels = self._feedback(labels, tried[tried[:, 0] == v], poses[v], K)
+                self.labels.append(labels)
         self.image_hw = self.inputs[0].shape[:2] if self.inputs else (0, 0)
+
+    def _feedback(self, labels: list[VectorLabel], tried: np.ndarray, cam_to_world, K) -> list[VectorLabel]:
+        """Labels with the verified outcomes of the trials on the same view."""
+        ok = tried[:, COL["success"]] > 0.5
+        failed = tried[~ok][:, [COL["u"], COL["v"]]]
+        if len(failed):
+            uv = np.array([(g.u, g.v) for g in labels]).reshape(-1, 2)
+            near = np.linalg.norm(uv[:, None] - failed[None], axis=-1).min(axis=1) <= VERIFIED_RADIUS_PX
+            self.verified[1] += int(near.sum())
+            labels = [g for g, n in zip(labels, near) if not n]
+        cam_from_world = np.linalg.inv(np.asarray(cam_to_world, float))
+        for row in tried[ok]:
+            at, opening = row[COL["x"] : COL["x"] + 3].astype(float), row[COL["ox"] : COL["ox"] + 3].astype(float)
+            a, b = (cam_from_world[:3, :3] @ x + cam_from_world[:3, 3] for x in (at, at + 0.02 * opening))
+            du = (b[:2] / b[2] - a[:2] / a[2]) * np.diag(K)[:2]
+            du /= max(float(np.linalg.norm(du)), 1e-9)
+            labels.append(
+                VectorLabel(row[COL["u"]], row[COL["v"]], du[0], du[1], VERIFIED_SCORE, int(row[COL["held"]]))
+            )
+            self.verified[0] += 1
+        return labels
 
     def __len__(self) -> int:
         return len(self.inputs)
@@ -207,6 +242,9 @@ def train(
     t0 = time.perf_counter()
     data, val = SceneImages(train_files, cfg.model.modality), SceneImages(val_files, cfg.model.modality)
     log(f"loaded {len(data)} train and {len(val)} val images in {time.perf_counter() - t0:.0f} s")
+    if any(data.verified):
+        added, removed = data.verified
+        log(f"trials: {added} held grasps added as labels, {removed} labels near failed grasps removed")
     model = GraspVDN(cfg.model)
     if init is not None and not (out / "last.pt").exists():
         init_from(model, init)
