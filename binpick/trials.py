@@ -127,10 +127,12 @@ def run_trial(cell, plan) -> dict:
 
 def _trial_rows(cell, view: int, frame, sources: dict, rng, spec: TrialSpec) -> list[list[float]]:
     from binpick.geometry import project, transform
+    from binpick.sim.grasp_truth import contexts
 
     wc = cell.wc
     client = wc.world.client
     names = cause_names()
+    where = {c.body: c for c in contexts(client, [o.body for o in wc.in_source()], wc.source.body)}
     cam_from_world = np.linalg.inv(frame.cam_to_world)
     rows = []
     for s, name in enumerate(SOURCES):
@@ -152,9 +154,17 @@ def _trial_rows(cell, view: int, frame, sources: dict, rng, spec: TrialSpec) -> 
             rows.append([
                 view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
                 -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
-                out["held"], time.perf_counter() - t0,
+                out["held"], time.perf_counter() - t0, *_context_row(where.get(-1 if target is None else target.body)),
             ])  # fmt: skip
     return rows
+
+
+def _context_row(c) -> list[float]:
+    from binpick.perception.trial_rows import SHAPES
+
+    if c is None:
+        return [-1.0] * 4
+    return [float(c.pinned), float(c.touching), float(c.walled), float(SHAPES.index(c.shape))]
 
 
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:

@@ -60,3 +60,21 @@ def test_an_object_with_another_resting_on_it_is_pinned(world):
     top = _box(w, [0.02, 0.02, 0.02], [0.52, 0.0, 0.065])
     w.step(120)
     assert GraspLabeller(w.client)._pinned([low, top]) == {low}
+
+
+def test_contexts_from_geometry_while_the_pile_sleeps(world):
+    """A box under another is pinned, the one on top only touches, one against a wall leans on it: read from
+    the shapes, since a sleeping pile keeps no contact points."""
+    from binpick.sim.grasp_truth import contexts
+
+    w, tote = world
+    cx, cy = tote.center[:2]
+    low = _box(w, [0.04, 0.04, 0.02], [cx, cy, 0.02])
+    high = _box(w, [0.02, 0.02, 0.02], [cx, cy, 0.061])
+    edge = tote.half_inner[0] - 0.03  # near the +x wall at the floor, inside the slope
+    side = _box(w, [0.01, 0.05, 0.01], [cx + edge, cy, 0.011])
+    w.step(480)
+    w.client.performCollisionDetection()
+    ctx = {c.body: c for c in contexts(w.client, [low, high, side], tote.body)}
+    assert ctx[low].pinned and ctx[low].touching and not ctx[high].pinned and ctx[high].touching
+    assert not ctx[side].touching and ctx[side].shape == "flat" and ctx[low].shape == "compact"

@@ -24,6 +24,47 @@ SURFACE_STEP_M = 0.008
 POINTS_PER_OBJECT = 24
 RAY_BATCH = 8000
 CLEARANCE_M = 0.002
+TOUCH_M = 0.001
+
+
+@dataclass(frozen=True)
+class Context:
+    """Where an object lies, from its contacts: for judging which objects a proposer finds, never for deciding."""
+
+    body: int
+    pinned: bool  # another object rests on it (a contact whose normal points down onto it)
+    touching: bool  # it touches another object
+    walled: bool  # it leans on a wall of the tote (a contact whose normal is not vertical)
+    extents_m: tuple[float, float, float]  # its bounding box's sides, smallest first
+
+    @property
+    def shape(self) -> str:
+        small, mid, large = self.extents_m
+        if small < 0.25 * large:
+            return "flat"
+        return "long" if large > 2 * mid else "compact"
+
+
+def contexts(client, objects: list[int], tote: int) -> list[Context]:
+    """Each object's context, from its geometry: a settled pile sleeps, and Bullet keeps no contact points
+    between sleeping bodies, so the closest points within TOUCH_M stand for the contacts."""
+    boxes = {b: np.array(client.getAABB(b)) for b in objects}
+    out = []
+    for body in objects:
+        lo, hi = boxes[body]
+        pinned = touching = walled = False
+        for other in objects:
+            olo, ohi = boxes[other]
+            if other == body or np.any(olo > hi + TOUCH_M) or np.any(ohi < lo - TOUCH_M):
+                continue
+            hits = client.getClosestPoints(bodyA=body, bodyB=other, distance=TOUCH_M)
+            touching |= bool(hits)
+            pinned |= any(cp[7][2] < -0.7 for cp in hits)  # the normal on the other points down onto this one
+        if tote >= 0:
+            near = client.getClosestPoints(bodyA=body, bodyB=tote, distance=TOUCH_M)
+            walled = any(abs(cp[7][2]) < 0.7 for cp in near)
+        out.append(Context(body, pinned, touching, walled, tuple(sorted(float(x) for x in hi - lo))))
+    return out
 
 
 @dataclass
