@@ -1,5 +1,6 @@
 """Perception latency per image: GraspVDN (every shipped modality) beside the analytic proposer, on the
-same wrist-camera frames of 30-object piles, in one run.
+same wrist-camera frames of 30-object piles, in one run; and the grasp-quality re-ranking of the analytic
+proposer's candidates, where its weights are shipped.
 
     .venv/bin/python benchmarks/perception_latency.py [--scenes 3] [--repeats 5] [--threads 2] [--device cpu]
 
@@ -17,6 +18,7 @@ import torch
 
 from binpick.cell import perception_request
 from binpick.config import load_config
+from binpick.perception import quality
 from binpick.perception.analytic import propose_analytic
 from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn.proposer import GraspVDNProposer, shipped_checkpoint
@@ -73,6 +75,10 @@ def main() -> None:
             rows.append((f"graspvdn-{modality} network on {args.device}", time_calls(net, requests, args.repeats)))
             continue
         rows.append((f"graspvdn-{modality}", time_calls(proposer, requests, args.repeats)))
+    if quality.WEIGHTS.is_file():  # the re-ranking alone, on the analytic proposer's candidates of each frame
+        candidates = {id(r): propose_analytic(r) for r in requests}
+        rows.append(("rerank: quality (crops and network)", time_calls(
+            lambda r: quality.rerank(r.frame, candidates[id(r)], 0.0), requests, args.repeats)))  # fmt: skip
     base = rows[0][1]
     print(f"{len(requests)} frames of {args.objects}-object piles, {args.repeats} repeats, {args.threads} threads")
     print(f"{'proposer':38s} {'ms/image':>9s} {'vs analytic':>12s}")

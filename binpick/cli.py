@@ -449,6 +449,11 @@ def _evaluate(args) -> int:
         f"of {result['labelled_objects']} labelled objects, "
         f"{result['ms_per_image']:.0f} ms per image"
     )
+    if result["by_class"]:
+        _print_table(
+            ["objects seen", "count", "found (a peak on it)"],
+            [[k, str(v["objects"]), f"{v['recall']:.3f}"] for k, v in result["by_class"].items()],
+        )
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
     return 0

@@ -24,6 +24,7 @@ VIEWS_PER_STAGE = 4
 STAGES = 3
 MAX_TILT_RAD = 0.12  # within Eq. 1's 0.15 rad of the optical axis, so top-down labels stay valid
 APPROACH_MAX_RAD = 0.15  # Eq. 1
+CONTEXT_COLUMNS = ("view", "body", "pinned", "touching", "walled", "shape")  # per view, each object in the source
 LABEL_COLUMNS = ("view", "u", "v", "du", "dv", "score", "body", "depth_m", "width_m", "opening_m")
 
 
@@ -82,6 +83,16 @@ def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.nda
     return np.asarray(rows, np.float32).reshape(-1, len(LABEL_COLUMNS))
 
 
+def _context_rows(wc) -> np.ndarray:
+    """The context of every object in the source (CONTEXT_COLUMNS after the view), for evaluate's breakdown."""
+    from binpick.perception.trial_rows import SHAPES
+    from binpick.sim.grasp_truth import contexts
+
+    rows = [[c.body, c.pinned, c.touching, c.walled, SHAPES.index(c.shape)]
+            for c in contexts(wc.world.client, [o.body for o in wc.in_source()], wc.source.body)]  # fmt: skip
+    return np.asarray(rows, np.float32).reshape(-1, len(CONTEXT_COLUMNS) - 1)
+
+
 def _label_source(wc, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
     return labeller.label([o.body for o in wc.in_source()], [wc.source.body], rng)
@@ -111,7 +122,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
     try:
         labeller = GraspLabeller(wc.world.client, HandGeometry.of(cfg.robot.gripper))  # labels follow the stroke
         intr = camera.intrinsics(cfg.camera)
-        rgbs, depths, poses, labels = [], [], [], []
+        rgbs, depths, poses, labels, masks, context = [], [], [], [], [], []
         for stage in range(STAGES):
             if stage > 0:
                 gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
@@ -119,6 +130,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
                     wc.world.remove(wc.objects.pop(i).body)
                 wc.world.step(int(1.5 / wc.world.dt))
             grasps = _label_source(wc, labeller, rng)
+            where = _context_rows(wc)
             wc.recolour(rng)
             for v in range(VIEWS_PER_STAGE):
                 T_cam = _view_pose(wc, rng, nominal=(v == 0))
@@ -133,6 +145,8 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
                 depths.append(frame.depth_m.astype(np.float16))
                 poses.append(T_cam)
                 labels.append(_labels_in_view(grasps, T_cam, intr, view))
+                masks.append(camera.body_mask(wc.world.client, cfg.camera, T_cam))
+                context.append(np.column_stack([np.full(len(where), view), where]))
     finally:
         wc.close()
     return dict(
@@ -141,6 +155,8 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
         cam_to_world=np.stack(poses).astype(np.float32),
         K=intr.K.astype(np.float32),
         labels=np.concatenate(labels),
+        masks=np.stack(masks),
+        context=np.concatenate(context).astype(np.float32).reshape(-1, len(CONTEXT_COLUMNS)),
         objects=np.int32(cfg.scene.objects),
     )
 

@@ -42,3 +42,19 @@ def test_generation_resumes_without_redoing_scenes(scenes):
     build_dataset(load_config(), SPEC, out, 1, workers=1, progress=lambda d, t: again.append((d, t)))
     assert again == [(1, 1)]  # already done: nothing generated
     assert scene_path(out, 0).stat().st_mtime_ns == before
+
+
+def test_scene_keeps_what_each_pixel_sees_for_the_breakdown(scenes):
+    """The body mask and each object's context travel with the views: evaluate's per-class recall reads them."""
+    from binpick.dataset import CONTEXT_COLUMNS
+
+    out, _, _ = scenes
+    with np.load(scene_path(out, 0)) as d:
+        masks, context, labels = d["masks"], d["context"], d["labels"]
+    assert masks.shape[1:] == (240, 320) and masks.dtype == np.int16
+    assert context.shape[1] == len(CONTEXT_COLUMNS)
+    view0 = context[context[:, 0] == 0]
+    seen = set(np.unique(masks[0]).tolist())
+    # Every labelled object of the first view is in its context table and shows in its mask.
+    for body in set(labels[labels[:, 0] == 0, 6].astype(int)):
+        assert body in view0[:, 1].astype(int) and body in seen

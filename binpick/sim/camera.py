@@ -57,6 +57,16 @@ def render(
     return add_noise(Frame(rgb, depth, intr, cam_to_world.copy(), time_s), cfg, rng)
 
 
+def body_mask(client, cfg: CameraConfig, cam_to_world: np.ndarray) -> np.ndarray:
+    """(H, W) int16: the body each pixel sees (-1 for none). Ground truth, for judging and labels only."""
+    intr = intrinsics(cfg)
+    view, proj = _gl_matrices(intr, snap(cam_to_world), cfg.near_m, cfg.far_m)
+    seg = client.getCameraImage(intr.width, intr.height, viewMatrix=view, projectionMatrix=proj,
+                                renderer=p.ER_TINY_RENDERER)[4]  # fmt: skip
+    seg = np.reshape(np.asarray(seg, dtype=np.int64), (intr.height, intr.width))
+    return np.where(seg >= 0, seg & ((1 << 24) - 1), -1).astype(np.int16)
+
+
 def add_noise(frame: Frame, cfg: CameraConfig, rng: np.random.Generator | None) -> Frame:
     if cfg.depth_noise_m > 0 and rng is not None:
         frame.depth_m = frame.depth_m + rng.normal(0.0, cfg.depth_noise_m, frame.depth_m.shape).astype(np.float32)

@@ -23,16 +23,21 @@ from binpick.perception.graspvdn.labels import (
     apply_points,
     compose,
     input_to_map,
+    invert,
     random_affine,
     resize_matrix,
     targets,
 )
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
-from binpick.perception.trial_rows import COL
+from binpick.perception.trial_rows import COL, SHAPES
 
 FORMAT = "binpick-graspvdn-1"
 DETECT_RADIUS_PX = 3.0  # on the output map: a peak this close to an object's labelled grasp detects it
 VERIFIED_RADIUS_PX = 6.0  # image pixels (about 1 cm at the observation height): a failed trial's reach
+MIN_VISIBLE_PX = 30  # an object showing fewer pixels is not counted as seen
+# evaluate's breakdown: every seen object; by context (another rests on it, it touches another, it leans on a
+# wall, or none); by shape; with labels or without.
+CLASSES = ("all", "free", "touching", "walled", "pinned", *SHAPES, "labelled", "unlabelled")
 VERIFIED_SCORE = 1.0  # above any label's 1.1 - mu (at most 0.9): a grasp seen to hold is its object's peak
 
 
@@ -64,18 +69,23 @@ class SceneImages:
     (under or against a neighbour); one seen to fail removes the labels within VERIFIED_RADIUS_PX of it.
     """
 
-    def __init__(self, files: list[Path], modality: str, verified: bool = True):
+    def __init__(self, files: list[Path], modality: str, verified: bool = True, truth: bool = False):
         self.inputs, self.labels = [], []
         self.verified = [0, 0]  # positives added, labels removed
+        self.masks, self.context = [], []  # with truth: what each pixel sees, and each object's context
         for f in files:
             try:
                 with np.load(f) as d:
                     rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
                     tried = d["trials"] if verified and "trials" in d.files else None
                     poses, K = (d["cam_to_world"], d["K"]) if tried is not None else (None, None)
+                    masks, context = (d["masks"], d["context"]) if truth and "masks" in d.files else (None, None)
             except Exception as exc:
                 raise BinpickError(f"cannot read scene {f}: {exc}") from None
             for v in range(len(rgb)):
+                if truth:
+                    self.masks.append(None if masks is None else masks[v])
+                    self.context.append(None if context is None else context[context[:, 0] == v, 1:])
                 self.inputs.append(normalise(rgb[v], depth[v], modality))
                 rows = lab[lab[:, 0] == v]
                 labels = [VectorLabel(r[1], r[2], r[3], r[4], r[5], int(r[6])) for r in rows]
@@ -136,6 +146,7 @@ def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig, threshold: fl
     threshold = threshold or getattr(model, "meta", {}).get("peak_threshold", decode.PEAK_THRESHOLD)
     model.eval()
     errors, losses, hits = [], [], []
+    classes = {k: [0, 0] for k in CLASSES}
     with torch.no_grad():
         for start in range(0, len(data), cfg.batch_size):
             idx = range(start, min(start + cfg.batch_size, len(data)))
@@ -147,9 +158,12 @@ def evaluate(model: GraspVDN, data: SceneImages, cfg: TrainConfig, threshold: fl
                 pred = np.array([(p.x, p.y) for p in found]).reshape(-1, 2)
                 errors.append(decode.total_error(centres[b], pred, cfg.model.output_hw))
                 hits += detected(data.labels[i], pred, data.image_hw, cfg)
+                if data.masks and data.masks[i] is not None:
+                    found_on(classes, data, i, pred, cfg)
     model.train()
     detected_objects, labelled_objects = (sum(v) for v in zip(*hits)) if hits else (0, 0)
     return dict(
+        by_class={k: dict(objects=n, recall=round(d / n, 3)) for k, (d, n) in classes.items() if n},
         loss=sum(losses) / max(len(data), 1),
         accuracy=decode.accuracy(errors),
         mean_error=float(np.mean(errors)) if errors else float("nan"),
@@ -172,6 +186,27 @@ def detected(labels: list[VectorLabel], pred: np.ndarray, image_hw, cfg: TrainCo
         near = len(pred) and np.linalg.norm(mine[:, None, :] - pred[None, :, :], axis=-1).min() <= DETECT_RADIUS_PX
         out.append((int(bool(near)), 1))
     return out
+
+
+def found_on(classes: dict, data: SceneImages, i: int, pred: np.ndarray, cfg: TrainConfig) -> None:
+    """Tally, for every object the camera sees in image i, whether a peak lies on it (within 2 image pixels
+    of its pixels), under each class it belongs to: its context, its shape, and whether it has labels."""
+    mask = data.masks[i]
+    to_map = compose(input_to_map(cfg.model.shrink), resize_matrix(data.image_hw, cfg.model.input_hw))
+    at = np.round(apply_points(invert(to_map), pred)).astype(int).reshape(-1, 2) if len(pred) else np.zeros((0, 2))
+    h, w = mask.shape
+    seen = set()
+    for u, v in at:
+        seen |= set(np.unique(mask[max(v - 2, 0) : min(v + 3, h), max(u - 2, 0) : min(u + 3, w)]).tolist())
+    labelled = {g.body for g in data.labels[i]}
+    for body, pinned, touching, walled, shape in data.context[i]:
+        if int((mask == int(body)).sum()) < MIN_VISIBLE_PX:
+            continue
+        keys = ["all", "pinned" if pinned else "touching" if touching else "walled" if walled else "free"]
+        keys += [SHAPES[int(shape)], "labelled" if int(body) in labelled else "unlabelled"]
+        for k in keys:
+            classes[k][0] += int(int(body) in seen)
+            classes[k][1] += 1
 
 
 def save(path: Path, model, cfg: TrainConfig, **extra) -> None:
@@ -332,7 +367,7 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
         cfg = TrainConfig(**model.meta.get("train_config", {"model": model.cfg.model_dump()}))
     except Exception as exc:  # pydantic's errors, or a train_config that is not a mapping
         raise BinpickError(f"checkpoint {path} has an invalid train_config ({type(exc).__name__})") from None
-    data = SceneImages(files, model.cfg.modality)
+    data = SceneImages(files, model.cfg.modality, truth=True)
     t0 = time.perf_counter()
     result = evaluate(model, data, cfg)
     seconds = time.perf_counter() - t0
@@ -345,6 +380,7 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
         mean_error=result["mean_error"],
         recall=result["recall"],
         labelled_objects=result["labelled_objects"],
+        by_class=result["by_class"],
         threshold=decode.ACCURACY_THRESHOLD,
         ms_per_image=1e3 * seconds / max(len(data), 1),
     )
