@@ -27,6 +27,7 @@ def add_parsers(sub, positive_int, seed) -> None:
     tr.add_argument("--per-source", type=positive_int, default=3, help="trials per proposer per view (default 3)")
     tr.add_argument("--seed-offset", type=seed, default=0, help="seed stream; use a different one per split")
     tr.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="worker processes")
+    tr.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
     tr.add_argument("--config", type=Path, help="cell YAML config (hand, totes, scene physics)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     tr.add_argument("--json", type=Path, help="also write the summary to this JSON file")
@@ -58,7 +59,7 @@ def trials(args) -> int:
     spec = TrialSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset, args.per_source)
     bar = TaskProgress("trial scenes")
     try:
-        summary = build_trials(cfg, spec, args.out, args.trials, args.workers, progress=bar)
+        summary = build_trials(cfg, spec, args.out, args.trials, args.workers, progress=bar, ray=args.ray)
     except KeyboardInterrupt:
         bar.close()
         print(f"interrupted; the finished scenes are in {args.out}; rerun the same command to go on")

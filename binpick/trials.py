@@ -251,8 +251,11 @@ def _work(args) -> tuple[int, int]:
     return index, len(data["trials"])
 
 
-def build_trials(cfg: Config, spec: TrialSpec, out: Path, trials: int, workers: int, progress=None) -> dict:
-    """Run the scenes whose files are missing until about `trials` trials are on disk (resumable)."""
+def build_trials(
+    cfg: Config, spec: TrialSpec, out: Path, trials: int, workers: int, progress=None, ray: str | None = None
+) -> dict:
+    """Run the scenes whose files are missing until about `trials` trials are on disk (resumable), over
+    worker processes or, with `ray`, as Ray tasks (as the sweeps do)."""
     from binpick.parallel import run_tasks
     from binpick.sim.objects import list_object_set
 
@@ -280,7 +283,14 @@ def build_trials(cfg: Config, spec: TrialSpec, out: Path, trials: int, workers: 
         if progress is not None:
             progress(done, scenes)
 
-    run_tasks("binpick.trials:_work", [(str(i), (cfg, spec, out, i)) for i in todo], workers, tick)
+    tasks = [(str(i), (cfg, spec, out, i)) for i in todo]
+    if ray and tasks:
+        from binpick.sweep import _connect_ray, _run_ray
+
+        _connect_ray(ray)
+        _run_ray(ray, tasks, tick, "binpick.trials:_work")
+    else:
+        run_tasks("binpick.trials:_work", tasks, workers, tick)
     if failed:
         raise BinpickError(f"{len(failed)} scenes failed (rerun to retry them); first: {failed[0]}")
     summary = summarize_trials(out)

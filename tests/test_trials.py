@@ -96,3 +96,14 @@ def test_trial_outcomes_feed_back_into_graspvdn_labels(trials):
     for row in t[~ok]:
         left = [g for g in fed.labels[0] if g.score < VERIFIED_SCORE]
         assert all(np.hypot(g.u - row[COL["u"]], g.v - row[COL["v"]]) > VERIFIED_RADIUS_PX for g in left)
+
+
+@pytest.mark.slow  # Ray's start-up alone takes up to minutes on 2 busy cores
+def test_ray_runs_the_same_trials(trials, tmp_path):
+    pytest.importorskip("ray")
+    _, _, _, data = trials
+    build_trials(load_config(), SPEC, tmp_path, 1, workers=1, ray="local")
+    with np.load(trial_path(tmp_path, 0)) as d:
+        same = d["trials"]
+    keep = [i for i, name in enumerate(TRIAL_COLUMNS) if name != "seconds"]  # wall time differs
+    assert np.array_equal(same[:, keep], data["trials"][:, keep])
