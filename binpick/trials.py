@@ -27,7 +27,9 @@ from binpick.config import Config
 from binpick.errors import BinpickError
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
-SOURCES = ("graspvdn", "analytic", "truth")
+# "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
+# wall), so that the grasps seen to hold there teach GraspVDN the objects its labels miss.
+SOURCES = ("graspvdn", "analytic", "truth", "unlabelled")
 TOP_K = 10  # trials are drawn from each source's ten best, the first always among them
 SHAKE_RAD = 0.5  # wrist turn each way after the lift
 SETTLE_S = 1.5
@@ -76,6 +78,21 @@ def _sample(grasps: list, k: int, rng: np.random.Generator) -> list[tuple[int, o
         return []
     rest = rng.choice(np.arange(1, len(top)), size=min(k - 1, len(top) - 1), replace=False) if len(top) > 1 else []
     return [(int(r), top[int(r)]) for r in [0, *sorted(int(x) for x in rest)]]
+
+
+def _on_unlabelled(wc, sources: dict, labelled: set[int]) -> list:
+    """The proposers' candidates whose nearest object has no label, the two proposers' interleaved."""
+    pools = []
+    for name in ("graspvdn", "analytic"):
+        pool = []
+        for g in sources[name]:
+            target = wc.object_at(g.position)
+            if target is not None and target.body not in labelled:
+                pool.append(g)
+        pools.append(pool)
+    mixed = [g for pair in zip(*pools) for g in pair]
+    longer = max(pools, key=len)
+    return mixed + longer[len(mixed) // 2 :]
 
 
 def _screened(cell, frame, grasps):
@@ -217,6 +234,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                     "analytic": cell.propose(frame, proposers["analytic"])[0].grasps,
                     "truth": _screened(cell, frame, truth_grasps),
                 }
+                sources["unlabelled"] = _on_unlabelled(wc, sources, {g.body for g in truth})
                 trials += _trial_rows(cell, view, frame, sources, rng, spec)
     finally:
         cell.close()
