@@ -54,12 +54,15 @@ def test_a_neighbour_in_the_fingers_path_removes_those_grasps(world):
     assert [g for g in blocked if g.body == body and abs(g.opening[1]) > 0.95]  # across y is still free
 
 
-def test_an_object_with_another_resting_on_it_is_pinned(world):
+def test_an_object_with_another_resting_on_it_is_labelled_where_the_hand_fits(world):
+    """Trials showed grasps on parts that others rest on holding as often as any, so they are labelled too: a
+    wide low box under a small one, gripped across its ends, clear of the box on top."""
     w, tote = world
-    low = _box(w, [0.03, 0.03, 0.02], [0.52, 0.0, 0.02])
-    top = _box(w, [0.02, 0.02, 0.02], [0.52, 0.0, 0.065])
+    low = _box(w, [0.025, 0.07, 0.02], [0.52, 0.0, 0.02])
+    top = _box(w, [0.015, 0.015, 0.015], [0.52, 0.0, 0.056])
     w.step(120)
-    assert GraspLabeller(w.client)._pinned([low, top]) == {low}
+    grasps = GraspLabeller(w.client).label([low, top], [tote.body], np.random.default_rng(0))
+    assert {g.body for g in grasps} == {low, top}
 
 
 def test_contexts_from_geometry_while_the_pile_sleeps(world):

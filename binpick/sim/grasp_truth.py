@@ -6,7 +6,9 @@ each of several horizontal closing directions, two rays find where the pads woul
 object. A pair is antipodal when both contact normals lie inside the friction cone of the closing line;
 its score is GraspNet's, 1.1 - mu for the smallest mu in 0.2 ... 1.0 that holds it. The pair's width
 must fit the stroke, and the fingers, palm and the column above the palm must not touch anything in
-the scene, the tote included. Objects that something else rests on are not labelled: they are pinned.
+the scene, the tote included. Objects that others rest on are labelled too: an earlier rule left them out,
+but in grasp trials (`binpick trials`, training objects) grasps on them held as often as any (53 of 56), and
+the rule read contact points, which a sleeping pile does not keep, so it left out only some of them.
 """
 
 from __future__ import annotations
@@ -89,31 +91,18 @@ class GraspLabeller:
         self.palm_shape = client.createCollisionShape(p.GEOM_BOX, halfExtents=self.palm_half.tolist())
 
     def label(self, objects: list[int], obstacles: list[int], rng: np.random.Generator) -> list[TrueGrasp]:
-        """Valid grasps on every unpinned object, best first per object."""
+        """Valid grasps on every object, best first per object."""
         bodies = list(objects) + list(obstacles)
         aabbs = {b: np.array(self.c.getAABB(b)) for b in bodies}
-        pinned = self._pinned(objects)
         self._bounds = np.stack([aabbs[b][0] for b in bodies]), np.stack([aabbs[b][1] for b in bodies])
         # Rays start just above the pile, below anything else in the world (the arm above the tote).
         self.ceiling_z = max(float(aabbs[b][1][2]) for b in objects) + 0.01
         out: list[TrueGrasp] = []
         for body in objects:
-            if body in pinned:
-                continue
             found = self._object_grasps(body, aabbs, bodies, rng)
             out += sorted(found, key=lambda g: -g.score)
         return out
 
-    def _pinned(self, objects: list[int]) -> set[int]:
-        """Objects with another object resting on them (a contact whose normal points down onto them)."""
-        ids = set(objects)
-        pinned = set()
-        for body in objects:
-            for cp in self.c.getContactPoints(bodyA=body):
-                if cp[2] in ids and cp[2] != body and cp[7][2] < -0.7 and cp[9] > 0.05:
-                    pinned.add(body)
-                    break
-        return pinned
 
     def _surface(self, body: int, aabb: np.ndarray, rng) -> np.ndarray:
         """Points of the body's top that a ray from straight above reaches first."""
