@@ -88,3 +88,29 @@ def test_rerank_is_a_perception_setting():
     assert cfg.perception.rerank == "quality" and cfg.perception.rerank_slot_s() > 0
     with pytest.raises(BinpickError, match="rerank"):
         load_config(None, ["perception.rerank=best"])
+
+
+def test_the_cell_reranks_every_proposers_candidates_on_the_clock(tmp_path):
+    """With rerank quality, the cell's own ranking carries the network's scores, and its time is measured."""
+    import torch
+
+    from binpick.cell import Cell
+    from binpick.config import load_config
+    from binpick.metrics import PickEvent
+
+    torch.manual_seed(1)
+    path = tmp_path / "q.pt"
+    export(QualityNet(8), path, {"threshold": 0.5})
+    sets = ["scene.objects=5", "scene.object_set=procedural", "perception.proposer=analytic",
+            "perception.rerank=quality", "perception.quality_min=0", f"perception.quality_weights={path}"]  # fmt: skip
+    cell = Cell(load_config(None, sets), load_config(None, sets).perception.build())
+    try:
+        cell.wc.reset_arm(cell.wc.q_observe)
+        ev = PickEvent(0, "failure", "no_grasp", 0.0, 0.0)
+        with cell.clock.attempt(ev):
+            proposal, measured = cell.propose(cell.wc.render())
+        assert proposal.grasps and all("quality" in g.info for g in proposal.grasps)
+        assert measured > 0 and ev.perception_measured_s == measured
+        assert cell.perception_budget_s == pytest.approx(0.3 + 0.03)
+    finally:
+        cell.close()
