@@ -24,8 +24,8 @@ SETUPS = {
     "graspvdn_rerank": ["perception.rerank=quality"],
     "analytic": ["perception.proposer=analytic"],
     "analytic_rerank": ["perception.proposer=analytic", "perception.rerank=quality"],
-    "analytic_rerank_q50": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.5"],
-    "analytic_rerank_q70": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.7"],
+    "analytic_rerank_q90": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.9"],
+    "graspvdn_rerank_q90": ["perception.rerank=quality", "perception.quality_min=0.9"],
 }
 MOVED_BINS_MM = ((0, 5), (5, 20), (20, 1e9))
 

@@ -3,8 +3,9 @@ the probability that it holds out. Trained on binpick's grasp trials (`binpick t
 
 The crop is metric: CROP_M on a side around the grasp point, turned so that the closing line runs along its
 rows, and its depths are relative to the grasp's own depth, so the same grasp reads the same from any camera
-height. The grasp's opening enters beside the image. `rerank` scores any proposer's candidates, drops those
-the network expects to fail, and orders the rest by the score.
+height. A second channel marks where the pads go down at the grasp's opening, so the network compares the depths
+under the pads with the pads themselves; the opening also enters beside the image. `rerank` scores any
+proposer's candidates, drops those the network expects to fail, and orders the rest by the score.
 """
 
 from __future__ import annotations
@@ -20,12 +21,14 @@ from torch import nn
 
 from binpick.errors import BinpickError
 from binpick.geometry import project, snap, transform
+from binpick.hand import FRANKA_HAND, HandGeometry
 
 CROP_PX = 32
 CROP_M = 0.16  # the hand's footprint (a 0.08 m stroke plus the fingers) with the surroundings it descends into
 DEPTH_UNIT_M = 0.05
 DEPTH_CLIP = 3.0
 WIDTH_UNIT_M = 0.08
+CHANNELS = 2  # depth, and the pads' footprint
 WEIGHTS = Path(__file__).parent / "weights" / "quality.pt"
 
 
@@ -34,7 +37,7 @@ class QualityNet(nn.Module):
         super().__init__()
         w = width
         self.features = nn.Sequential(
-            nn.Conv2d(1, w, 5, padding=2), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(CHANNELS, w, 5, padding=2), nn.ReLU(), nn.MaxPool2d(2),
             nn.Conv2d(w, 2 * w, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
             nn.Conv2d(2 * w, 4 * w, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
         )  # fmt: skip
@@ -43,9 +46,23 @@ class QualityNet(nn.Module):
         self.width = width
 
     def forward(self, crops: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
-        """Logits of success, (N,), for crops (N, 1, CROP_PX, CROP_PX) and openings (N,) in WIDTH_UNIT_M."""
+        """Logits of success, (N,), for crops (N, CHANNELS, CROP_PX, CROP_PX) and openings (N,) in WIDTH_UNIT_M."""
         f = self.features(crops).flatten(1)
         return self.head(torch.cat([f, widths[:, None]], dim=1))[:, 0]
+
+
+def fingers(width_m: float, hand: HandGeometry = FRANKA_HAND) -> np.ndarray:
+    """(CROP_PX, CROP_PX): 1 under the two pads of a hand opened to width_m, along the crop's rows."""
+    xs = (np.arange(CROP_PX) - (CROP_PX - 1) / 2) * (CROP_M / CROP_PX)
+    x, y = np.meshgrid(xs, xs)
+    half = hand.finger_thick_m / 2
+    on = (np.abs(np.abs(x) - (width_m / 2 + half)) <= half) & (np.abs(y) <= hand.finger_width_m / 2)
+    return on.astype(np.float64)
+
+
+def inputs(depth_m: np.ndarray, intr, cam_to_world: np.ndarray, position, opening, width_m: float) -> np.ndarray:
+    """The network's image input for one grasp: (CHANNELS, CROP_PX, CROP_PX)."""
+    return np.stack([crop(depth_m, intr, cam_to_world, position, opening), fingers(width_m)])
 
 
 def crop(depth_m: np.ndarray, intr, cam_to_world: np.ndarray, position, opening) -> np.ndarray:
@@ -89,11 +106,12 @@ class QualityScorer:
     def __call__(self, frame, grasps) -> np.ndarray:
         if not grasps:
             return np.zeros(0)
-        crops = np.stack([crop(frame.depth_m, frame.intrinsics, frame.cam_to_world, g.position, g.rotation[:, 1])
-                          for g in grasps])  # fmt: skip
+        f = frame
+        x = np.stack([inputs(f.depth_m, f.intrinsics, f.cam_to_world, g.position, g.rotation[:, 1], g.width_m)
+                      for g in grasps])  # fmt: skip
         widths = np.array([g.width_m / WIDTH_UNIT_M for g in grasps], float)
         with torch.no_grad():
-            logits = self.net(torch.from_numpy(crops)[:, None], torch.from_numpy(widths))
+            logits = self.net(torch.from_numpy(x), torch.from_numpy(widths))
         return snap(torch.sigmoid(logits).numpy())
 
 

@@ -14,14 +14,14 @@ from torch import nn
 
 from binpick.errors import BinpickError
 from binpick.geometry import Intrinsics
-from binpick.perception.quality import WIDTH_UNIT_M, QualityNet, crop
+from binpick.perception.quality import WIDTH_UNIT_M, QualityNet, inputs
 from binpick.perception.trial_rows import COL
 
 VIEW, SOURCE, X, OX, WIDTH, SUCCESS = (COL[k] for k in ("view", "source", "x", "ox", "width_m", "success"))
 
 
 def trial_crops(files: list[Path]) -> dict[str, np.ndarray]:
-    """Every trial's crop, opening, outcome, source and scene."""
+    """Every trial's network input, opening, outcome, source and scene."""
     crops, widths, ys, sources, scenes = [], [], [], [], []
     for k, f in enumerate(files):
         try:
@@ -34,7 +34,7 @@ def trial_crops(files: list[Path]) -> dict[str, np.ndarray]:
         for row in trials:
             v = int(row[VIEW])
             at, opening = row[X : X + 3], row[OX : OX + 3]
-            crops.append(crop(depth[v].astype(np.float32), intr, poses[v].astype(float), at, opening))
+            crops.append(inputs(depth[v].astype(np.float32), intr, poses[v].astype(float), at, opening, row[WIDTH]))
             widths.append(row[WIDTH] / WIDTH_UNIT_M)
             ys.append(row[SUCCESS])
             sources.append(row[SOURCE])
@@ -68,7 +68,7 @@ def auc(y: np.ndarray, p: np.ndarray) -> float:
 def predict(net: QualityNet, data: dict) -> np.ndarray:
     net.eval()
     with torch.no_grad():
-        x = torch.from_numpy(data["crops"])[:, None]
+        x = torch.from_numpy(data["crops"])
         return torch.sigmoid(net(x, torch.from_numpy(data["widths"]))).numpy()
 
 
@@ -94,7 +94,6 @@ def fit(train: dict, val: dict, epochs: int = 30, lr: float = 1e-3, batch: int =
     opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, epochs)
     x, w, y = (torch.from_numpy(train[k]) for k in ("crops", "widths", "y"))
-    x = x[:, None]
     loss_fn = nn.BCEWithLogitsLoss()
     best, best_state, curve = -1.0, None, []
     for epoch in range(epochs):

@@ -103,7 +103,6 @@ class GraspLabeller:
             out += sorted(found, key=lambda g: -g.score)
         return out
 
-
     def _surface(self, body: int, aabb: np.ndarray, rng) -> np.ndarray:
         """Points of the body's top that a ray from straight above reaches first."""
         lo, hi = aabb
