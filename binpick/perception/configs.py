@@ -13,7 +13,7 @@ from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 from binpick.strict import Strict
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
-RERANK_SLOT_S = 0.03  # the grasp-quality network on 50 candidates, crops included (benchmarks/perception_latency.py)
+RERANK_SLOT_S = 0.05  # the quality re-ranking of 50 candidates: 0.21x the analytic proposer (perception_latency.py)
 Modality = Literal[MODALITIES]
 
 
