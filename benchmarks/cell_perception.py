@@ -15,15 +15,15 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.aggregate import mean_ci, wilson
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+from binpick.aggregate import mean_ci, side_by_side, wilson
+from binpick.sweep import SweepSpec, parse_seeds
 
 SETUPS = {
     "graspvdn": [],
     "graspvdn_reperceive": ["perception.reperceive.enabled=true"],
-    "graspvdn_rerank": ["perception.rerank=quality"],
+    "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
-    "analytic_rerank": ["perception.proposer=analytic", "perception.rerank=quality"],
+    "analytic_rerank": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic_rerank_q90": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.9"],
     "graspvdn_rerank_q90": ["perception.rerank=quality", "perception.quality_min=0.9"],
 }
@@ -125,17 +125,7 @@ def main() -> None:
     spec = SweepSpec(
         objects=args.objects, base=[], seeds=seeds, variants={n: SETUPS[n] for n in args.setups}, record=False
     )
-    run_sweep(spec, args.out, args.workers)
-    rows = load_rows(args.out).values()
-    summaries = {}
-    for name in args.setups:
-        mine = [r for r in rows if r["key"].startswith(f"{name}/") and r["seed"] in seeds and r["status"] == "ok"]
-        summaries[name] = summarise(args.out, mine)
-    text = "\n".join(table(summaries, seeds)) + "\n"
-    print(text)
-    if args.markdown:
-        args.markdown.parent.mkdir(parents=True, exist_ok=True)
-        args.markdown.write_text(text)
+    side_by_side(spec, args.out, args.workers, summarise, table, args.markdown)
 
 
 if __name__ == "__main__":

@@ -16,9 +16,9 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.aggregate import mean_ci, wilson
+from binpick.aggregate import mean_ci, side_by_side, wilson
 from binpick.bench import STRAIGHT_TOTE
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+from binpick.sweep import SweepSpec, parse_seeds
 
 STRAIGHT = list(STRAIGHT_TOTE)  # the cell before issue 23, as the bench's deep_straight
 CELLS = {
@@ -118,17 +118,7 @@ def main() -> None:
         variants={name: CELLS[name] for name in args.cells},
         record=False,
     )
-    run_sweep(spec, args.out, args.workers)
-    rows = load_rows(args.out).values()
-    summaries = {}
-    for name in args.cells:
-        mine = [r for r in rows if r["key"].startswith(f"{name}/") and r["seed"] in seeds and r["status"] == "ok"]
-        summaries[name] = summarise(args.out, mine)
-    text = "\n".join(table(summaries, seeds)) + "\n"
-    print(text)
-    if args.markdown:
-        args.markdown.parent.mkdir(parents=True, exist_ok=True)
-        args.markdown.write_text(text)
+    side_by_side(spec, args.out, args.workers, summarise, table, args.markdown)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from pathlib import Path
 
 from scipy import stats
 
@@ -84,3 +85,22 @@ def aggregate(rows: list[dict]) -> dict:
         causes.update(r.get("causes") or {})  # rows from before causes were reported have none
     out["causes"] = dict(causes.most_common())
     return out
+
+
+def side_by_side(spec, out: Path, workers: int, summarise, table, markdown: Path | None = None) -> dict:
+    """Named variants over the same seeds, as the side-by-side benchmarks run them: the sweep (resumable), then
+    `summarise(out, rows)` per variant of the SweepSpec, in its order, and one table, `table(summaries, seeds)`."""
+    from binpick.sweep import load_rows, run_sweep
+
+    run_sweep(spec, out, workers)
+    rows = load_rows(out).values()
+    summaries = {}
+    for name in spec.variants:
+        mine = [r for r in rows if r["key"].startswith(f"{name}/") and r["seed"] in spec.seeds and r["status"] == "ok"]
+        summaries[name] = summarise(out, mine)
+    text = "\n".join(table(summaries, spec.seeds)) + "\n"
+    print(text)
+    if markdown:
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        markdown.write_text(text)
+    return summaries

@@ -101,7 +101,6 @@ def _label_source(wc, labeller, rng: np.random.Generator):
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
     from binpick.hand import HandGeometry
-    from binpick.sim import camera
     from binpick.sim.grasp_truth import GraspLabeller
     from binpick.sim.workcell import Workcell
 
@@ -121,8 +120,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
             cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)  # that draw of objects did not fit
     try:
         labeller = GraspLabeller(wc.world.client, HandGeometry.of(cfg.robot.gripper))  # labels follow the stroke
-        intr = camera.intrinsics(cfg.camera)
-        rgbs, depths, poses, labels, masks, context = [], [], [], [], [], []
+        views = SceneViews(cfg)
         for stage in range(STAGES):
             if stage > 0:
                 gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
@@ -139,26 +137,46 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
                     continue
                 wc.reset_arm(q)
                 T_cam = wc.camera_pose()
-                frame = wc.render(T_cam, rng, light=_random_light(rng))
-                view = len(rgbs)
-                rgbs.append(frame.rgb)
-                depths.append(frame.depth_m.astype(np.float16))
-                poses.append(T_cam)
-                labels.append(_labels_in_view(grasps, T_cam, intr, view))
-                masks.append(camera.body_mask(wc.world.client, cfg.camera, T_cam))
-                context.append(np.column_stack([np.full(len(where), view), where]))
+                views.add(wc, wc.render(T_cam, rng, light=_random_light(rng)), T_cam, grasps, where)
     finally:
         wc.close()
-    return dict(
-        rgb=np.stack(rgbs),
-        depth=np.stack(depths),
-        cam_to_world=np.stack(poses).astype(np.float32),
-        K=intr.K.astype(np.float32),
-        labels=np.concatenate(labels),
-        masks=np.stack(masks),
-        context=np.concatenate(context).astype(np.float32).reshape(-1, len(CONTEXT_COLUMNS)),
-        objects=np.int32(cfg.scene.objects),
-    )
+    return views.arrays(objects=np.int32(cfg.scene.objects))
+
+
+class SceneViews:
+    """The views of one scene and what every scene file keeps beside each: its pose, the labels in it (Eq. 3),
+    what each pixel sees and the context of every object in the source (the last two for judging only)."""
+
+    def __init__(self, cfg: Config):
+        from binpick.sim import camera
+
+        self.camera, self.intr = cfg.camera, camera.intrinsics(cfg.camera)
+        self.rgb, self.depth, self.poses, self.labels, self.masks, self.context = [], [], [], [], [], []
+
+    def add(self, wc, frame, T_cam: np.ndarray, grasps, where: np.ndarray) -> int:
+        from binpick.sim import camera
+
+        view = len(self.rgb)
+        self.rgb.append(frame.rgb)
+        self.depth.append(frame.depth_m.astype(np.float16))
+        self.poses.append(T_cam)
+        self.labels.append(_labels_in_view(grasps, T_cam, self.intr, view))
+        self.masks.append(camera.body_mask(wc.world.client, self.camera, T_cam))
+        self.context.append(np.column_stack([np.full(len(where), view), where]))
+        return view
+
+    def arrays(self, **extra) -> dict[str, np.ndarray]:
+        empty = np.zeros((0, len(LABEL_COLUMNS)), np.float32)
+        return dict(
+            rgb=np.stack(self.rgb),
+            depth=np.stack(self.depth),
+            cam_to_world=np.stack(self.poses).astype(np.float32),
+            K=self.intr.K.astype(np.float32),
+            labels=np.concatenate(self.labels) if self.labels else empty,
+            masks=np.stack(self.masks),
+            context=np.concatenate(self.context).astype(np.float32).reshape(-1, len(CONTEXT_COLUMNS)),
+            **extra,
+        )
 
 
 def write_scene(cfg: Config, spec: DatasetSpec, out: Path, index: int) -> int:

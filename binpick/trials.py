@@ -142,14 +142,14 @@ def run_trial(cell, plan) -> dict:
     return dict(success=success, cause=why, held=-1 if still is None else still.body)
 
 
-def _trial_rows(cell, view: int, frame, sources: dict, rng, spec: TrialSpec) -> list[list[float]]:
+def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, spec: TrialSpec) -> list[list[float]]:
+    """Trials of each source's sampled candidates; `where` holds each object's context (dataset._context_rows)."""
     from binpick.geometry import project, transform
-    from binpick.sim.grasp_truth import contexts
 
     wc = cell.wc
     client = wc.world.client
     names = cause_names()
-    where = {c.body: c for c in contexts(client, [o.body for o in wc.in_source()], wc.source.body)}
+    context = {int(r[0]): [float(x) for x in r[1:]] for r in where}
     cam_from_world = np.linalg.inv(frame.cam_to_world)
     rows = []
     for s, name in enumerate(SOURCES):
@@ -171,26 +171,17 @@ def _trial_rows(cell, view: int, frame, sources: dict, rng, spec: TrialSpec) -> 
             rows.append([
                 view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
                 -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
-                out["held"], time.perf_counter() - t0, *_context_row(where.get(-1 if target is None else target.body)),
+                out["held"], time.perf_counter() - t0, *context.get(-1 if target is None else target.body, [-1.0] * 4),
             ])  # fmt: skip
     return rows
-
-
-def _context_row(c) -> list[float]:
-    from binpick.perception.trial_rows import SHAPES
-
-    if c is None:
-        return [-1.0] * 4
-    return [float(c.pinned), float(c.touching), float(c.walled), float(SHAPES.index(c.shape))]
 
 
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.dataset import _labels_in_view, _random_light
+    from binpick.dataset import SceneViews, _context_rows, _random_light
     from binpick.metrics import PickEvent
     from binpick.perception.configs import AnalyticConfig
-    from binpick.sim import camera
 
     rng = np.random.default_rng([spec.seed_offset, index, 11])
     cfg = cfg.model_copy(deep=True)
@@ -207,8 +198,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                 raise
             cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)
     wc = cell.wc
-    intr = camera.intrinsics(cfg.camera)
-    rgbs, depths, poses, labels, trials = [], [], [], [], []
+    views, trials = SceneViews(cfg), []
     try:
         for stage in range(spec.stages):
             if stage > 0:
@@ -219,15 +209,12 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
             if not wc.in_source():
                 break
             truth, truth_grasps = _truth_grasps(wc, rng)
+            where = _context_rows(wc)
             wc.recolour(rng)
             wc.reset_arm(wc.q_observe)
             T_cam = wc.camera_pose()
             frame = wc.render(T_cam, rng, light=_random_light(rng))
-            view = len(rgbs)
-            rgbs.append(frame.rgb)
-            depths.append(frame.depth_m.astype(np.float16))
-            poses.append(T_cam)
-            labels.append(_labels_in_view(truth, T_cam, intr, view))
+            view = views.add(wc, frame, T_cam, truth, where)
             with cell.clock.attempt(PickEvent(view, "failure", "no_grasp", 0.0, 0.0)):  # a scratch ledger
                 sources = {
                     "graspvdn": cell.propose(frame, proposers["graspvdn"])[0].grasps,
@@ -235,20 +222,11 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                     "truth": _screened(cell, frame, truth_grasps),
                 }
                 sources["unlabelled"] = _on_unlabelled(wc, sources, {g.body for g in truth})
-                trials += _trial_rows(cell, view, frame, sources, rng, spec)
+                trials += _trial_rows(cell, view, frame, sources, where, rng, spec)
     finally:
         cell.close()
-    from binpick.dataset import LABEL_COLUMNS
-
-    return dict(
-        rgb=np.stack(rgbs),
-        depth=np.stack(depths),
-        cam_to_world=np.stack(poses).astype(np.float32),
-        K=intr.K.astype(np.float32),
-        labels=np.concatenate(labels) if labels else np.zeros((0, len(LABEL_COLUMNS)), np.float32),
-        trials=np.asarray(trials, np.float32).reshape(-1, len(TRIAL_COLUMNS)),
-        objects=np.int32(cfg.scene.objects),
-    )
+    rows = np.asarray(trials, np.float32).reshape(-1, len(TRIAL_COLUMNS))
+    return views.arrays(trials=rows, objects=np.int32(cfg.scene.objects))
 
 
 _PROPOSERS: dict = {}

@@ -51,6 +51,23 @@ def _run(*args, timeout=120):
         (["sweep", "--seeds", "0:2", "--set", "nokey", "--out", "OUT"], "expected KEY=VALUE"),
         (["report", "/no/such/dir"], "no episodes in"),
         (["evaluate", "--data", "OUT", "--checkpoint", "JUNK"], "not a readable torch file"),
+        (["trials", "--trials", "0", "--out", "OUT"], "must be at least 1"),
+        (["trials", "--trials", "5", "--out", "OUT", "--object-set", "/no/such/dir"], "neither a built-in set"),
+        (["trials", "--trials", "5", "--out", "OUT", "--set", "perception.proposer=analytic"], "draws from GraspVDN"),
+        (["train-quality", "--trials", "/no/such/dir", "--out", "OUT"], "no trials in"),
+        (
+            [
+                "run",
+                "--set",
+                "perception.rerank=quality",
+                "--set",
+                "perception.quality_weights=/no/q.pt",
+                "--objects",
+                "2",
+                "--no-record",
+            ],
+            "train them with binpick train-quality",
+        ),
     ],
 )
 def test_bad_input_is_one_line(args, message, tmp_path):

@@ -82,7 +82,11 @@ class ProposerConfig(Strict):
         "drops those below quality_min and orders the rest by its score; its compute is on the clock.",
     )
     quality_min: float = Field(
-        0.3, ge=0, le=1, description="With rerank quality: the least predicted chance of holding worth trying."
+        0.9,
+        ge=0,
+        le=1,
+        description="With rerank quality: the least predicted chance of holding worth trying (the shipped network "
+        "predicts 0.85-0.97; chosen on seeds 400-407).",
     )
     quality_weights: str | None = Field(None, description="Grasp-quality weights of your own instead of the shipped.")
     fallback: list[str] = Field(
