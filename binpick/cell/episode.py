@@ -63,6 +63,10 @@ class Cell:
         self.cfg = cfg
         self.proposer = proposer
         self.perception_budget_s = perception_budget_s(cfg, proposer)
+        if cfg.perception.rerank == "quality":
+            from binpick.perception.quality import scorer
+
+            scorer(cfg.perception.quality_weights)  # missing or unreadable weights fail here, before the episode
         self.wc = Workcell(cfg, gui=gui)
         self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
