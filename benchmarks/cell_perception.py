@@ -23,9 +23,27 @@ SETUPS = {
     "graspvdn_reperceive": ["perception.reperceive.enabled=true"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
-    "analytic_rerank": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.3"],
-    "analytic_rerank_q90": ["perception.proposer=analytic", "perception.rerank=quality", "perception.quality_min=0.9"],
+    # Before quality_top: every candidate re-ranked (quality_top=50, the proposer's whole list).
+    "analytic_rerank": [
+        "perception.proposer=analytic",
+        "perception.rerank=quality",
+        "perception.quality_min=0.3",
+        "perception.quality_top=50",
+    ],
+    "analytic_rerank_q90": [
+        "perception.proposer=analytic",
+        "perception.rerank=quality",
+        "perception.quality_min=0.9",
+        "perception.quality_top=50",
+    ],
     "graspvdn_rerank_q90": ["perception.rerank=quality", "perception.quality_min=0.9"],
+    # Only the proposer's ten best re-ranked, the range the trials sampled (quality_top, now the default).
+    "analytic_rerank_q90_top10": [
+        "perception.proposer=analytic",
+        "perception.rerank=quality",
+        "perception.quality_min=0.9",
+        "perception.quality_top=10",
+    ],
 }
 MOVED_BINS_MM = ((0, 5), (5, 20), (20, 1e9))
 

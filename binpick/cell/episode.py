@@ -120,7 +120,7 @@ class Cell:
         if pc.rerank == "quality":
             from binpick.perception.quality import rerank
 
-            grasps = rerank(req.frame, grasps, pc.quality_min, pc.quality_weights)
+            grasps = rerank(req.frame, rank(grasps)[: pc.quality_top], pc.quality_min, pc.quality_weights)
         grasps = preferred(req, grasps, pc.centre_weight, pc.width_weight)
         proposal = Proposal(rank(grasps), result.maps)
         measured = time.perf_counter() - t0

@@ -88,6 +88,12 @@ class ProposerConfig(Strict):
         description="With rerank quality: the least predicted chance of holding worth trying (the shipped network "
         "predicts 0.85-0.97; chosen on seeds 400-407).",
     )
+    quality_top: int = Field(
+        10,
+        ge=1,
+        description="With rerank quality: only the proposer's best this many are scored and kept; the network was "
+        "trained on trials of each proposer's ten best, and farther down the list it has not seen the mistakes.",
+    )
     quality_weights: str | None = Field(None, description="Grasp-quality weights of your own instead of the shipped.")
     fallback: list[str] = Field(
         default_factory=list,
