@@ -23,7 +23,7 @@ SETUPS = {
     "graspvdn_reperceive": ["perception.reperceive.enabled=true"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
-    # Before quality_top: every candidate re-ranked (quality_top=50, the proposer's whole list).
+    # Every candidate re-ranked (quality_top=50: the proposer's whole list, the default).
     "analytic_rerank": [
         "perception.proposer=analytic",
         "perception.rerank=quality",
@@ -37,7 +37,7 @@ SETUPS = {
         "perception.quality_top=50",
     ],
     "graspvdn_rerank_q90": ["perception.rerank=quality", "perception.quality_min=0.9"],
-    # Only the proposer's ten best re-ranked, the range the trials sampled (quality_top, now the default).
+    # Only the proposer's ten best re-ranked, the range the trials sampled.
     "analytic_rerank_q90_top10": [
         "perception.proposer=analytic",
         "perception.rerank=quality",

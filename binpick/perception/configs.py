@@ -89,10 +89,10 @@ class ProposerConfig(Strict):
         "predicts 0.85-0.97; chosen on seeds 400-407).",
     )
     quality_top: int = Field(
-        10,
+        50,
         ge=1,
-        description="With rerank quality: only the proposer's best this many are scored and kept; the network was "
-        "trained on trials of each proposer's ten best, and farther down the list it has not seen the mistakes.",
+        description="With rerank quality: only the proposer's best this many are scored and kept (the trials drew "
+        "from each proposer's ten best; keeping ten did worse on seeds 400-407, 0.913 against 0.963).",
     )
     quality_weights: str | None = Field(None, description="Grasp-quality weights of your own instead of the shipped.")
     fallback: list[str] = Field(
