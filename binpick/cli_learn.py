@@ -25,6 +25,9 @@ def add_parsers(sub, positive_int, seed) -> None:
     tr.add_argument("--min-objects", type=positive_int, default=4, help="smallest pile (default 4)")
     tr.add_argument("--max-objects", type=positive_int, default=30, help="largest pile (default 30)")
     tr.add_argument("--per-source", type=positive_int, default=3, help="trials per proposer per view (default 3)")
+    tr.add_argument(
+        "--top-k", type=positive_int, default=10, help="draw from each proposer's best K (default 10; more: harder)"
+    )
     tr.add_argument("--seed-offset", type=seed, default=0, help="seed stream; use a different one per split")
     tr.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="worker processes")
     tr.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
@@ -56,7 +59,7 @@ def trials(args) -> int:
     if args.min_objects > args.max_objects:
         raise BinpickError("--min-objects must not exceed --max-objects")
     cfg = load_config(args.config, args.set)
-    spec = TrialSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset, args.per_source)
+    spec = TrialSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset, args.per_source, args.top_k)
     bar = TaskProgress("trial scenes")
     try:
         summary = build_trials(cfg, spec, args.out, args.trials, args.workers, progress=bar, ray=args.ray)

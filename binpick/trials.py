@@ -30,7 +30,6 @@ from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 # "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
 # wall), so that the grasps seen to hold there teach GraspVDN the objects its labels miss.
 SOURCES = ("graspvdn", "analytic", "truth", "unlabelled")
-TOP_K = 10  # trials are drawn from each source's ten best, the first always among them
 SHAKE_RAD = 0.5  # wrist turn each way after the lift
 SETTLE_S = 1.5
 
@@ -42,6 +41,7 @@ class TrialSpec:
     max_objects: int = 30
     seed_offset: int = 0
     per_source: int = 3  # trials per source per view
+    top_k: int = 10  # drawn from each source's best top_k, the best always among them
     stages: int = 2  # pile states per scene
 
     @property
@@ -71,9 +71,9 @@ def _truth_grasps(wc, rng):
     return truth, grasps
 
 
-def _sample(grasps: list, k: int, rng: np.random.Generator) -> list[tuple[int, object]]:
+def _sample(grasps: list, k: int, rng: np.random.Generator, top_k: int = 10) -> list[tuple[int, object]]:
     """The best grasp and k - 1 more drawn from the next best: the ones a cell would try."""
-    top = grasps[:TOP_K]
+    top = grasps[:top_k]
     if not top:
         return []
     rest = rng.choice(np.arange(1, len(top)), size=min(k - 1, len(top) - 1), replace=False) if len(top) > 1 else []
@@ -153,7 +153,7 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
     cam_from_world = np.linalg.inv(frame.cam_to_world)
     rows = []
     for s, name in enumerate(SOURCES):
-        for rank_, g in _sample(sources[name], spec.per_source, rng):
+        for rank_, g in _sample(sources[name], spec.per_source, rng, spec.top_k):
             target = wc.object_at(g.position)
             plan = cell.planner.plan([(g, target)])
             if plan is None:
