@@ -107,15 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ds.add_argument("--scenes", type=_positive_int, required=True, help="number of scenes (piles)")
     ds.add_argument("--out", type=Path, required=True, help="output directory")
-    ds.add_argument(
-        "--object-set", default="random_train", help="objects to use (default random_train; random_test for val)"
-    )
-    ds.add_argument("--min-objects", type=_positive_int, default=4, help="smallest pile (default 4)")
-    ds.add_argument("--max-objects", type=_positive_int, default=30, help="largest pile (default 30)")
-    ds.add_argument("--seed-offset", type=_seed, default=0, help="seed stream; use a different one per split")
-    ds.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
-    ds.add_argument("--config", type=Path, help="cell YAML config (camera, totes, scene physics)")
-    ds.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+    cli_learn.add_pile_options(ds, _positive_int, _seed)
     sw = sub.add_parser(
         "sweep",
         help="run a grid of configurations x seeds in parallel; resumable",
@@ -464,10 +456,8 @@ def _dataset(args) -> int:
     from binpick.dataset import DatasetSpec, build_dataset
     from binpick.display import TaskProgress
 
-    if args.min_objects > args.max_objects:
-        raise BinpickError("--min-objects must not exceed --max-objects")
     cfg = load_config(args.config, args.set)
-    spec = DatasetSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset)
+    spec = DatasetSpec(*cli_learn.pile_fields(args))
     bar = TaskProgress("scenes")
     try:
         summary = build_dataset(cfg, spec, args.out, args.scenes, args.workers, progress=bar)

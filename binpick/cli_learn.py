@@ -9,6 +9,26 @@ from pathlib import Path
 from binpick.errors import BinpickError
 
 
+def add_pile_options(parser, positive_int, seed) -> None:
+    """The piles that `dataset` and `trials` drop: which objects, how many, which seed stream; and how to run."""
+    parser.add_argument(
+        "--object-set", default="random_train", help="objects to use (default random_train; random_test for val)"
+    )
+    parser.add_argument("--min-objects", type=positive_int, default=4, help="smallest pile (default 4)")
+    parser.add_argument("--max-objects", type=positive_int, default=30, help="largest pile (default 30)")
+    parser.add_argument("--seed-offset", type=seed, default=0, help="seed stream; use a different one per split")
+    parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="worker processes")
+    parser.add_argument("--config", type=Path, help="cell YAML config (camera, hand, totes, scene physics)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
+
+
+def pile_fields(args) -> tuple:
+    """(object set, min objects, max objects, seed offset) from add_pile_options' flags, checked."""
+    if args.min_objects > args.max_objects:
+        raise BinpickError("--min-objects must not exceed --max-objects")
+    return args.object_set, args.min_objects, args.max_objects, args.seed_offset
+
+
 def add_parsers(sub, positive_int, seed) -> None:
     tr = sub.add_parser(
         "trials",
@@ -21,18 +41,12 @@ def add_parsers(sub, positive_int, seed) -> None:
     )
     tr.add_argument("--trials", type=positive_int, required=True, help="about this many trials in all")
     tr.add_argument("--out", type=Path, required=True, help="output directory")
-    tr.add_argument("--object-set", default="random_train", help="objects to use (default random_train)")
-    tr.add_argument("--min-objects", type=positive_int, default=4, help="smallest pile (default 4)")
-    tr.add_argument("--max-objects", type=positive_int, default=30, help="largest pile (default 30)")
+    add_pile_options(tr, positive_int, seed)
     tr.add_argument("--per-source", type=positive_int, default=3, help="trials per proposer per view (default 3)")
     tr.add_argument(
         "--top-k", type=positive_int, default=10, help="draw from each proposer's best K (default 10; more: harder)"
     )
-    tr.add_argument("--seed-offset", type=seed, default=0, help="seed stream; use a different one per split")
-    tr.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="worker processes")
     tr.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
-    tr.add_argument("--config", type=Path, help="cell YAML config (hand, totes, scene physics)")
-    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
     tr.add_argument("--json", type=Path, help="also write the summary to this JSON file")
     tq = sub.add_parser(
         "train-quality",
@@ -56,10 +70,8 @@ def trials(args) -> int:
     from binpick.display import TaskProgress
     from binpick.trials import TrialSpec, build_trials
 
-    if args.min_objects > args.max_objects:
-        raise BinpickError("--min-objects must not exceed --max-objects")
     cfg = load_config(args.config, args.set)
-    spec = TrialSpec(args.object_set, args.min_objects, args.max_objects, args.seed_offset, args.per_source, args.top_k)
+    spec = TrialSpec(*pile_fields(args), args.per_source, args.top_k)
     bar = TaskProgress("trial scenes")
     try:
         summary = build_trials(cfg, spec, args.out, args.trials, args.workers, progress=bar, ray=args.ray)

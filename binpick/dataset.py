@@ -24,6 +24,7 @@ VIEWS_PER_STAGE = 4
 STAGES = 3
 MAX_TILT_RAD = 0.12  # within Eq. 1's 0.15 rad of the optical axis, so top-down labels stay valid
 APPROACH_MAX_RAD = 0.15  # Eq. 1
+SETTLE_S = 1.5  # after part of a pile is taken away
 CONTEXT_COLUMNS = ("view", "body", "pinned", "touching", "walled", "shape")  # per view, each object in the source
 LABEL_COLUMNS = ("view", "u", "v", "du", "dv", "score", "body", "depth_m", "width_m", "opening_m")
 
@@ -98,6 +99,32 @@ def _label_source(wc, labeller, rng: np.random.Generator):
     return labeller.label([o.body for o in wc.in_source()], [wc.source.body], rng)
 
 
+def fitting(make, cfg: Config, min_objects: int):
+    """make(cfg), with five objects fewer each time that draw of objects does not fit (cfg changes in place)."""
+    while True:
+        try:
+            return make(cfg)
+        except BinpickError:
+            if cfg.scene.objects <= min_objects:
+                raise
+            cfg.scene.objects = max(min_objects, cfg.scene.objects - 5)
+
+
+def thin(wc, rng: np.random.Generator) -> None:
+    """Take a quarter to a half of the pile away and let the rest settle, as the cell sees it mid-episode."""
+    gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
+    for i in sorted(gone, reverse=True):
+        wc.world.remove(wc.objects.pop(i).body)
+    wc.world.step(int(SETTLE_S / wc.world.dt))
+
+
+def true_grasps(truth) -> list:
+    """The labeller's grasps as the cell's Grasps: top down, opened as far as the label says."""
+    from binpick.perception.grasp import Grasp, top_down_rotation
+
+    return [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
+
+
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
     from binpick.hand import HandGeometry
@@ -110,23 +137,13 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
     cfg.seed = spec.seed_offset * 100_000 + index
     cfg.scene.objects = n
     cfg.scene.object_set = spec.object_set
-    while True:
-        try:
-            wc = Workcell(cfg)
-            break
-        except BinpickError:
-            if cfg.scene.objects <= spec.min_objects:
-                raise
-            cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)  # that draw of objects did not fit
+    wc = fitting(Workcell, cfg, spec.min_objects)
     try:
         labeller = GraspLabeller(wc.world.client, HandGeometry.of(cfg.robot.gripper))  # labels follow the stroke
         views = SceneViews(cfg)
         for stage in range(STAGES):
             if stage > 0:
-                gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
-                for i in sorted(gone, reverse=True):
-                    wc.world.remove(wc.objects.pop(i).body)
-                wc.world.step(int(1.5 / wc.world.dt))
+                thin(wc, rng)
             grasps = _label_source(wc, labeller, rng)
             where = _context_rows(wc)
             wc.recolour(rng)
@@ -179,12 +196,17 @@ class SceneViews:
         )
 
 
+def save_scene(data: dict, path: Path) -> None:
+    """Written whole or not at all: a stopped run leaves a .tmp_ file, which the next run deletes."""
+    tmp = path.parent / f".tmp_{path.stem}_{os.getpid()}.npz"
+    np.savez_compressed(tmp, **data)
+    tmp.replace(path)
+
+
 def write_scene(cfg: Config, spec: DatasetSpec, out: Path, index: int) -> int:
     """Generate and save one scene atomically; returns the number of labels."""
     data = generate_scene(cfg, spec, index)
-    tmp = out / f".tmp_{index:05d}_{os.getpid()}.npz"
-    np.savez_compressed(tmp, **data)
-    tmp.replace(scene_path(out, index))
+    save_scene(data, scene_path(out, index))
     return len(data["labels"])
 
 
@@ -198,31 +220,49 @@ def _work(args) -> tuple[int, int]:
 
 def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, workers: int, progress=None) -> dict:
     """Generate the scenes not yet on disk (resumable) over the sweep's worker processes."""
-    from binpick.parallel import run_tasks
     from binpick.sim.objects import list_object_set
 
     list_object_set(spec.object_set)  # a bad set fails here, in one line, not inside a worker
+    build_scenes("binpick.dataset:_work", out, scenes, scene_path, lambda i: (cfg, spec, out, i), workers, progress)
+    return summarize(out)
+
+
+def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: int, progress=None, ray=None) -> int:
+    """Run `task(payload(i))` for each scene i < count whose file `path_of(out, i)` is missing, over worker
+    processes or, with `ray`, as Ray tasks (as the sweeps run them). A task returns (i, how many things it made);
+    returns their sum. Scenes that failed are reported in one line once the others are done."""
+    from binpick.parallel import run_tasks
+
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".tmp_*"):
         stale.unlink()
-    todo = [i for i in range(scenes) if not scene_path(out, i).exists()]
-    done = scenes - len(todo)
+    todo = [i for i in range(count) if not path_of(out, i).exists()]
+    done, made = count - len(todo), 0
     if progress is not None:
-        progress(done, scenes)
+        progress(done, count)
     failed = []
 
     def tick(outcome) -> None:
-        nonlocal done
+        nonlocal done, made
         done += outcome.ok
-        if not outcome.ok:
+        if outcome.ok:
+            made += outcome.value[1]
+        else:
             failed.append(f"scene {outcome.key}: {outcome.error}")
         if progress is not None:
-            progress(done, scenes)
+            progress(done, count)
 
-    run_tasks("binpick.dataset:_work", [(str(i), (cfg, spec, out, i)) for i in todo], workers, tick)
+    tasks = [(str(i), payload(i)) for i in todo]
+    if ray and tasks:
+        from binpick.sweep import _connect_ray, _run_ray
+
+        _connect_ray(ray)
+        _run_ray(ray, tasks, tick, task)
+    else:
+        run_tasks(task, tasks, workers, tick)
     if failed:
         raise BinpickError(f"{len(failed)} scenes failed (rerun to retry them); first: {failed[0]}")
-    return summarize(out)
+    return made
 
 
 def load_scenes(root: Path) -> list[Path]:
@@ -259,14 +299,13 @@ class LabelOracle:
 
     def __call__(self, req):
         from binpick.hand import HandGeometry
-        from binpick.perception.grasp import Grasp, top_down_rotation
         from binpick.sim.grasp_truth import GraspLabeller
 
         wc = self.wc
         hand = HandGeometry.of(wc.cfg.robot.gripper)
         truth = _label_source(wc, GraspLabeller(wc.world.client, hand), np.random.default_rng(0))
         truth.sort(key=lambda g: -g.score)
-        return [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
+        return true_grasps(truth)
 
 
 def verify_labels(cfg: Config, seeds: list[int]) -> dict:

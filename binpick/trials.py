@@ -16,7 +16,6 @@ the dataset's layout (so trial scenes also train GraspVDN), and one row per tria
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from binpick.config import Config
+from binpick.dataset import DatasetSpec
 from binpick.errors import BinpickError
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
@@ -31,15 +31,10 @@ from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 # wall), so that the grasps seen to hold there teach GraspVDN the objects its labels miss.
 SOURCES = ("graspvdn", "analytic", "truth", "unlabelled")
 SHAKE_RAD = 0.5  # wrist turn each way after the lift
-SETTLE_S = 1.5
 
 
 @dataclass(frozen=True)
-class TrialSpec:
-    object_set: str = "random_train"
-    min_objects: int = 4
-    max_objects: int = 30
-    seed_offset: int = 0
+class TrialSpec(DatasetSpec):
     per_source: int = 3  # trials per source per view
     top_k: int = 10  # drawn from each source's best top_k, the best always among them
     stages: int = 2  # pile states per scene
@@ -60,15 +55,13 @@ def cause_names() -> tuple[str, ...]:
 
 
 def _truth_grasps(wc, rng):
-    from binpick.dataset import _label_source
+    from binpick.dataset import _label_source, true_grasps
     from binpick.hand import HandGeometry
-    from binpick.perception.grasp import Grasp, top_down_rotation
     from binpick.sim.grasp_truth import GraspLabeller
 
     labeller = GraspLabeller(wc.world.client, HandGeometry.of(wc.cfg.robot.gripper))
     truth = _label_source(wc, labeller, rng)
-    grasps = [Grasp(g.center, top_down_rotation(g.opening[:2]), g.opening_m, g.score) for g in truth]
-    return truth, grasps
+    return truth, true_grasps(truth)
 
 
 def _sample(grasps: list, k: int, rng: np.random.Generator, top_k: int = 10) -> list[tuple[int, object]]:
@@ -179,7 +172,7 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.dataset import SceneViews, _context_rows, _random_light
+    from binpick.dataset import SceneViews, _context_rows, _random_light, fitting, thin
     from binpick.metrics import PickEvent
     from binpick.perception.configs import AnalyticConfig
 
@@ -189,23 +182,13 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
     cfg.scene.objects = int(rng.integers(spec.min_objects, spec.max_objects + 1))
     cfg.scene.object_set = spec.object_set
     proposers = proposers or {"graspvdn": cfg.perception.build(), "analytic": AnalyticConfig().build()}
-    while True:
-        try:
-            cell = Cell(cfg, proposers["graspvdn"])
-            break
-        except BinpickError:
-            if cfg.scene.objects <= spec.min_objects:
-                raise
-            cfg.scene.objects = max(spec.min_objects, cfg.scene.objects - 5)
+    cell = fitting(lambda c: Cell(c, proposers["graspvdn"]), cfg, spec.min_objects)
     wc = cell.wc
     views, trials = SceneViews(cfg), []
     try:
         for stage in range(spec.stages):
             if stage > 0:
-                gone = rng.choice(len(wc.objects), size=int(len(wc.objects) * rng.uniform(0.25, 0.5)), replace=False)
-                for i in sorted(gone, reverse=True):
-                    wc.world.remove(wc.objects.pop(i).body)
-                wc.world.step(int(SETTLE_S / wc.world.dt))
+                thin(wc, rng)
             if not wc.in_source():
                 break
             truth, truth_grasps = _truth_grasps(wc, rng)
@@ -234,6 +217,7 @@ _PROPOSERS: dict = {}
 
 def _work(args) -> tuple[int, int]:
     cfg, spec, out, index = args
+    from binpick.dataset import save_scene
     from binpick.perception.configs import AnalyticConfig
     from binpick.sim.quiet import quiet_stdout
 
@@ -241,9 +225,7 @@ def _work(args) -> tuple[int, int]:
         _PROPOSERS.update(graspvdn=cfg.perception.build(), analytic=AnalyticConfig().build())
     with quiet_stdout():
         data = generate_trials(cfg, spec, index, _PROPOSERS)
-    tmp = out / f".tmp_{index:05d}_{os.getpid()}.npz"
-    np.savez_compressed(tmp, **data)
-    tmp.replace(trial_path(out, index))
+    save_scene(data, trial_path(out, index))
     return index, len(data["trials"])
 
 
@@ -252,45 +234,18 @@ def build_trials(
 ) -> dict:
     """Run the scenes whose files are missing until about `trials` trials are on disk (resumable), over
     worker processes or, with `ray`, as Ray tasks (as the sweeps do)."""
-    from binpick.parallel import run_tasks
+    from binpick.dataset import build_scenes
     from binpick.sim.objects import list_object_set
 
     if cfg.perception.proposer != "graspvdn":
         raise BinpickError("binpick trials draws from GraspVDN's proposals: use perception.proposer=graspvdn")
     list_object_set(spec.object_set)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob(".tmp_*"):
-        stale.unlink()
+    t0 = time.perf_counter()
     scenes = math.ceil(trials / spec.per_scene)
-    todo = [i for i in range(scenes) if not trial_path(out, i).exists()]
-    done = scenes - len(todo)
-    if progress is not None:
-        progress(done, scenes)
-    failed: list[str] = []
-    t0, made = time.perf_counter(), 0
-
-    def tick(outcome) -> None:
-        nonlocal done, made
-        done += outcome.ok
-        if outcome.ok:
-            made += outcome.value[1]
-        else:
-            failed.append(f"scene {outcome.key}: {outcome.error}")
-        if progress is not None:
-            progress(done, scenes)
-
-    tasks = [(str(i), (cfg, spec, out, i)) for i in todo]
-    if ray and tasks:
-        from binpick.sweep import _connect_ray, _run_ray
-
-        _connect_ray(ray)
-        _run_ray(ray, tasks, tick, "binpick.trials:_work")
-    else:
-        run_tasks("binpick.trials:_work", tasks, workers, tick)
-    if failed:
-        raise BinpickError(f"{len(failed)} scenes failed (rerun to retry them); first: {failed[0]}")
-    summary = summarize_trials(out)
+    work = lambda i: (cfg, spec, out, i)  # noqa: E731  (each scene's payload, as build_dataset's)
+    made = build_scenes("binpick.trials:_work", out, scenes, trial_path, work, workers, progress, ray)
     elapsed = time.perf_counter() - t0
+    summary = summarize_trials(out)
     summary["trials_per_s"] = round(made / elapsed, 2) if made else None
     return summary
 
