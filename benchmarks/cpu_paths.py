@@ -48,6 +48,8 @@ def signature(report: dict) -> dict:
 def sweep(out: Path, args, env: dict) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "binpick.cli", "sweep", "--objects", str(args.objects), "--seeds", args.seeds]
     cmd += ["--set", f"perception.proposer={args.proposers}", "--workers", "1", "--no-record", "--out", str(out)]
+    for setting in args.set:  # one value each: a grid axis here would be compared against itself
+        cmd += ["--set", setting]
     return subprocess.Popen(cmd, env=os.environ | env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -66,6 +68,7 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=30)
     ap.add_argument("--proposers", default="graspvdn,analytic")
     ap.add_argument("--full", action="store_true", help="also cap oneDNN and MKL at AVX2")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config key for both runs")
     ap.add_argument("--out", type=Path, default=ROOT / "logs" / "cpu_paths")
     args = ap.parse_args()
     flags = avx512_flags()
