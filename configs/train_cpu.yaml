@@ -1,4 +1,4 @@
-# GraspVDN sized for 2 CPU cores: 24 epochs of ~5000 images take about 2.5 hours (see README, "GraspVDN").
+# GraspVDN sized for 2 CPU cores: 16 epochs of ~5000 images take about an hour (see README, "GraspVDN").
 # The camera's 240x320 images are resized to 192x256; the maps are 48x64 (lambda = 0.25, Eq. 5).
 # ResNet18 at half width (32 channels in the first stage) with 64-channel deconvolutions.
 model:
@@ -7,7 +7,7 @@ model:
   base_width: 32
   deconv_width: 64
   deconv_layers: 3
-epochs: 24
+epochs: 16
 batch_size: 16
 lr: 0.001
 lr_steps: [0.8, 0.9]   # the paper drops at 160/200 and 180/200

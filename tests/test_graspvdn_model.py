@@ -105,3 +105,31 @@ def test_shipped_checkpoint_loads_runs_and_fits_the_size_limit():
         heat, scalar = model(x)
     assert heat.shape[-2:] == model.cfg.output_hw
     assert np.isfinite(heat.numpy()).all() and np.isfinite(scalar.numpy()).all()
+
+
+def test_a_resumed_run_follows_its_own_lr_steps():
+    from binpick.perception.graspvdn.train import follow_schedule
+
+    def resumed(epochs_before: int, done: int, epochs_now: int) -> list[float]:
+        opt = torch.optim.Adam(GraspVDN(TINY).parameters(), lr=1e-3)
+        steps = [int(f * epochs_before) for f in (0.8, 0.9)]
+        sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=steps, gamma=0.1)
+        for _ in range(done):
+            opt.step()
+            sched.step()
+        state = sched.state_dict()
+        opt2 = torch.optim.Adam(GraspVDN(TINY).parameters(), lr=1e-3)
+        sched2 = torch.optim.lr_scheduler.MultiStepLR(opt2, milestones=steps, gamma=0.1)
+        sched2.load_state_dict(state)
+        follow_schedule(opt2, sched2, [int(f * epochs_now) for f in (0.8, 0.9)], 1e-3)
+        lrs = []
+        for _ in range(done, epochs_now):
+            lrs.append(opt2.param_groups[0]["lr"])
+            opt2.step()
+            sched2.step()
+        return lrs
+
+    # 24 planned, cut to 16 after one epoch: drops at 12 and 14 as a 16-epoch run has them.
+    assert resumed(24, 1, 16) == pytest.approx([1e-3] * 11 + [1e-4] * 2 + [1e-5] * 2)
+    # cut after the new first step has passed: resumes at the lowered rate
+    assert resumed(20, 13, 16) == pytest.approx([1e-4] + [1e-5] * 2)

@@ -8,6 +8,7 @@ resumes from `last.pt` and any checkpoint loads into the network it fits.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -259,6 +260,13 @@ def init_from(model: GraspVDN, path: Path) -> None:
     model.load_state_dict(own)
 
 
+def follow_schedule(opt, sched, steps: list[int], lr: float) -> None:
+    """A resumed run may be given other --epochs: its LR follows this run's steps from the epoch it resumes at."""
+    sched.milestones = Counter(steps)
+    for group in opt.param_groups:
+        group["lr"] = lr * 0.1 ** sum(m <= sched.last_epoch for m in steps)
+
+
 def train(
     train_files,
     val_files,
@@ -297,6 +305,7 @@ def train(
             model.load_state_dict(ck["state_dict"])
             opt.load_state_dict(checkpoint.section(ck, "optimizer", last))
             sched.load_state_dict(checkpoint.section(ck, "scheduler", last))
+            follow_schedule(opt, sched, steps, cfg.lr)
         except (RuntimeError, ValueError, KeyError) as exc:
             raise BinpickError(
                 f"{last} does not fit this training run ({type(exc).__name__}); use a new --out"
