@@ -133,3 +133,17 @@ def test_a_resumed_run_follows_its_own_lr_steps():
     assert resumed(24, 1, 16) == pytest.approx([1e-3] * 11 + [1e-4] * 2 + [1e-5] * 2)
     # cut after the new first step has passed: resumes at the lowered rate
     assert resumed(20, 13, 16) == pytest.approx([1e-4] + [1e-5] * 2)
+
+
+def test_the_training_curve_is_written_beside_the_checkpoints(tmp_path):
+    import json
+
+    from binpick.perception.graspvdn import curve
+
+    history = [
+        dict(epoch=e, train_loss=0.1 / (e + 1), loss=0.2 / (e + 1), accuracy=0.5 + 0.1 * e, mean_error=0.2, recall=0.6)
+        for e in range(3)
+    ]
+    curve.write(tmp_path, history)
+    assert json.loads((tmp_path / "history.json").read_text()) == history
+    assert (tmp_path / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -2,7 +2,7 @@
 affine augmentation, and the accuracy metric (Eq. 17-18) on a validation split every epoch.
 
 Checkpoints carry the model and training configs, the optimiser state and the history, so training
-resumes from `last.pt` and any checkpoint loads into the network it fits.
+resumes from `last.pt` and any checkpoint loads into the network it fits. The curve goes beside them.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.errors import BinpickError
 from binpick.perception.configs import MODALITIES
-from binpick.perception.graspvdn import checkpoint, decode
+from binpick.perception.graspvdn import checkpoint, curve, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import (
     VectorLabel,
@@ -354,6 +354,7 @@ def train(
             optimizer=opt.state_dict(),
             scheduler=sched.state_dict(),
         )
+        curve.write(out, history)
     return history
 
 
