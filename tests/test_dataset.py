@@ -58,3 +58,25 @@ def test_scene_keeps_what_each_pixel_sees_for_the_breakdown(scenes):
     # Every labelled object of the first view is in its context table and shows in its mask.
     for body in set(labels[labels[:, 0] == 0, 6].astype(int)):
         assert body in view0[:, 1].astype(int) and body in seen
+
+
+def test_training_resumed_after_an_epoch_ends_where_an_unbroken_run_does(scenes, tmp_path):
+    import torch
+
+    from binpick.dataset import load_scenes
+    from binpick.perception.graspvdn import checkpoint
+    from binpick.perception.graspvdn.model import ModelConfig
+    from binpick.perception.graspvdn.train import TrainConfig, train
+
+    out, _, _ = scenes
+    files = load_scenes(out)
+    tiny = ModelConfig(input_hw=(64, 96), base_width=8, deconv_width=16)
+    cfg = TrainConfig(model=tiny, epochs=2, batch_size=4, lr_steps=[1.0, 1.0], threads=1)
+    train(files, files, tmp_path / "whole", cfg)
+    train(files, files, tmp_path / "broken", cfg.model_copy(update={"epochs": 1}))
+    history = train(files, files, tmp_path / "broken", cfg)
+    whole = checkpoint.read(tmp_path / "whole" / "last.pt")["state_dict"]
+    broken = checkpoint.read(tmp_path / "broken" / "last.pt")["state_dict"]
+    assert [row["epoch"] for row in history] == [0, 1]
+    assert all(torch.equal(whole[k], broken[k]) for k in whole)
+    assert (tmp_path / "broken" / "curve.png").exists()

@@ -313,10 +313,10 @@ def train(
         history = checkpoint.section(ck, "history", last, list)
         start, best = checkpoint.section(ck, "epoch", last, int) + 1, ck.get("best_accuracy", -1.0)
         log(f"resumed from {last} at epoch {start}")
-    rng = np.random.default_rng([cfg.seed, start])
     per_epoch = (len(data) + cfg.batch_size - 1) // cfg.batch_size
     for epoch in range(start, cfg.epochs):
         t_ep = time.perf_counter()
+        rng = np.random.default_rng([cfg.seed, epoch])  # per epoch, so a resumed run draws what an unbroken one does
         order = rng.permutation(len(data))
         total = 0.0
         for k in range(per_epoch):
