@@ -217,6 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--data", type=Path, required=True, help="test scenes (binpick dataset --out)")
     ev.add_argument("--checkpoint", type=Path, help="weights (default: the shipped ones for --modality)")
     ev.add_argument("--modality", choices=MODALITIES, default="rgbd", help="shipped weights to use")
+    ev.add_argument(
+        "--peak-threshold", type=float, help="heatmap peaks taken as detections (default: the checkpoint's, for A)"
+    )
     ev.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     cli_learn.add_parsers(sub, _positive_int, _seed)
     return parser
@@ -434,11 +437,11 @@ def _evaluate(args) -> int:
     from binpick.dataset import load_scenes
     from binpick.perception.graspvdn.train import evaluate_checkpoint
 
-    result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data))
+    result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data), args.peak_threshold)
     print(
         f"{result['images']} images from {result['scenes']} scenes: accuracy A = {result['accuracy']:.3f} "
         f"(E < {result['threshold']}), mean E = {result['mean_error']:.3f}, detection recall = {result['recall']:.3f} "
-        f"of {result['labelled_objects']} labelled objects, "
+        f"of {result['labelled_objects']} labelled objects at peak threshold {result['peak_threshold']}, "
         f"{result['ms_per_image']:.0f} ms per image"
     )
     if result["by_class"]:

@@ -69,3 +69,14 @@ def test_vertical_grasp_frame(approach):
     else:
         ray = np.array([m_cam[0], -m_cam[1], -m_cam[2]])
         assert np.allclose(R[:, 2], ray / np.linalg.norm(ray))
+
+
+def test_the_cells_peak_threshold_is_its_config_not_the_checkpoints():
+    from pydantic import ValidationError
+
+    from binpick.perception.configs import GraspVDNConfig
+
+    assert GraspVDNConfig().build().threshold == 0.3
+    assert GraspVDNConfig(peak_threshold=0.2).build().threshold == 0.2
+    with pytest.raises(ValidationError, match="peak_threshold"):
+        GraspVDNConfig(peak_threshold=1.5)

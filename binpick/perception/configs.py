@@ -154,6 +154,13 @@ class GraspVDNConfig(ProposerConfig):
     approach: Literal["axis", "ray"] = Field(
         "axis", description="GraspVDN approach: the optical axis, or the ray to the grasp point (Eq. 15)."
     )
+    peak_threshold: float = Field(
+        0.3,
+        gt=0,
+        lt=1,
+        description="Heatmap peaks above this are detections (weaker ones are kept when fewer than 3 pass). "
+        "Lower finds more parts and more wrong peaks; binpick evaluate --peak-threshold shows the trade.",
+    )
 
 
 class AnalyticConfig(ProposerConfig):

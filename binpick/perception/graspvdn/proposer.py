@@ -78,8 +78,9 @@ class GraspVDNProposer:
         self.model = load_model(path, modality if not checkpoint else None).double()
         self.cfg = self.model.cfg
         self.width_mode, self.approach = width, approach
-        # The peak threshold calibrated on the validation split when the checkpoint was exported.
-        self.threshold = threshold or self.model.meta.get("peak_threshold", decode.PEAK_THRESHOLD)
+        # Not the checkpoint's exported threshold: that one maximises A, which counts every extra peak against
+        # the model; the cell wants every part it can find, and its checks and ranking sort the candidates.
+        self.threshold = threshold
         if threads:
             torch.set_num_threads(threads)
 
@@ -116,5 +117,5 @@ class GraspVDNProposer:
 
 
 @register("graspvdn")
-def make_graspvdn(checkpoint=None, modality="rgbd", width="depth", approach="axis", **_):
-    return GraspVDNProposer(checkpoint, modality, width, approach)
+def make_graspvdn(checkpoint=None, modality="rgbd", width="depth", approach="axis", peak_threshold=None, **_):
+    return GraspVDNProposer(checkpoint, modality, width, approach, peak_threshold or decode.PEAK_THRESHOLD)

@@ -367,8 +367,9 @@ def load_train_config(path=None, overrides=(), fields=None) -> TrainConfig:
     return load_yaml_model(TrainConfig, Path(path) if path else DEFAULT_TRAIN_CONFIG, overrides, fields)
 
 
-def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
-    """Accuracy A and mean E (Eq. 17-18) of a checkpoint on held-out scenes, at its training's sigma."""
+def evaluate_checkpoint(checkpoint, modality: str, files: list[Path], peak_threshold: float | None = None) -> dict:
+    """Accuracy A and mean E (Eq. 17-18) of a checkpoint on held-out scenes, at its training's sigma and at
+    the given peak threshold (default: the one exported with it)."""
     from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint
 
     path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
@@ -379,7 +380,8 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
         raise BinpickError(f"checkpoint {path} has an invalid train_config ({type(exc).__name__})") from None
     data = SceneImages(files, model.cfg.modality, truth=True)
     t0 = time.perf_counter()
-    result = evaluate(model, data, cfg)
+    threshold = peak_threshold or model.meta.get("peak_threshold", decode.PEAK_THRESHOLD)
+    result = evaluate(model, data, cfg, threshold=threshold)
     seconds = time.perf_counter() - t0
     return dict(
         checkpoint=str(path),
@@ -392,5 +394,6 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path]) -> dict:
         labelled_objects=result["labelled_objects"],
         by_class=result["by_class"],
         threshold=decode.ACCURACY_THRESHOLD,
+        peak_threshold=threshold,
         ms_per_image=1e3 * seconds / max(len(data), 1),
     )
