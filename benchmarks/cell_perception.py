@@ -24,6 +24,7 @@ SETUPS = {
     # Only the rungs that paid on the tuning seeds (issue 24: picks per minute of each rung's time).
     "graspvdn_rungs_ft": ["recovery.rungs=[fallback,tilted]"],
     "graspvdn_rungs_f": ["recovery.rungs=[fallback]"],
+    "graspvdn_cross": ["perception.cross=true"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
     # Every candidate re-ranked (quality_top=50: the proposer's whole list, the default).

@@ -161,6 +161,11 @@ class GraspVDNConfig(ProposerConfig):
         description="Heatmap peaks above this are detections (weaker ones are kept when fewer than 3 pass). "
         "Lower finds more parts and more wrong peaks; binpick evaluate --peak-threshold shows the trade.",
     )
+    cross: bool = Field(
+        False,
+        description="Also propose each peak's grasp turned a quarter turn, scored at 0.3 of the peak, for parts "
+        "where the predicted direction puts the palm against a wall.",
+    )
 
 
 class AnalyticConfig(ProposerConfig):

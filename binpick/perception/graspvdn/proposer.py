@@ -32,6 +32,7 @@ WEIGHTS = Path(__file__).parent / "weights"
 MIN_PEAKS = 3
 WEAK_PEAK_FRAC = 0.3
 NMS_PX = 6.0
+CROSS_SCORE = 0.3
 
 
 def shipped_checkpoint(modality: str) -> Path:
@@ -69,6 +70,7 @@ class GraspVDNProposer:
         approach: str = "axis",
         threshold: float = decode.PEAK_THRESHOLD,
         threads: int = 0,
+        cross: bool = False,
     ):
         if width not in ("paper", "depth") or approach not in ("axis", "ray"):
             raise BinpickError("graspvdn width must be paper or depth, and approach axis or ray")
@@ -81,6 +83,7 @@ class GraspVDNProposer:
         # Not the checkpoint's exported threshold: that one maximises A, which counts every extra peak against
         # the model; the cell wants every part it can find, and its checks and ranking sort the candidates.
         self.threshold = threshold
+        self.cross = cross
         if threads:
             torch.set_num_threads(threads)
 
@@ -112,10 +115,28 @@ class GraspVDNProposer:
                 grasps.append(g)
             if len(grasps) >= req.max_grasps:
                 break
+        if self.cross:
+            grasps += self._crossed(req, found, centres, dirs, req.max_grasps - len(grasps))
         grasps.sort(key=lambda g: -g.score)
         return Proposal(grasps, {"heatmap": heat, "scalarmap": scalar})
 
+    def _crossed(self, req, found, centres, dirs, room: int) -> list:
+        """Each peak's grasp turned a quarter turn, scored down so it is tried after the peaks' own. Beside a
+        wall the scalarmap's direction can put the palm against it; the part between the pads is the same."""
+        out = []
+        for peak, m_px, u_px in zip(found, centres, dirs):
+            if len(out) >= room:
+                break
+            turned = np.array([-u_px[1], u_px[0]])
+            g = vertical_grasp(req, m_px, turned, peak.value * CROSS_SCORE, self.width_mode, self.approach)
+            if g is not None and all(np.hypot(*(np.subtract(g.pixel, o.pixel))) > NMS_PX for o in out):
+                out.append(g)
+        return out
+
 
 @register("graspvdn")
-def make_graspvdn(checkpoint=None, modality="rgbd", width="depth", approach="axis", peak_threshold=None, **_):
-    return GraspVDNProposer(checkpoint, modality, width, approach, peak_threshold or decode.PEAK_THRESHOLD)
+def make_graspvdn(
+    checkpoint=None, modality="rgbd", width="depth", approach="axis", peak_threshold=None, cross=False, **_
+):
+    threshold = peak_threshold or decode.PEAK_THRESHOLD
+    return GraspVDNProposer(checkpoint, modality, width, approach, threshold, cross=cross)
