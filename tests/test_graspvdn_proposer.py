@@ -80,3 +80,21 @@ def test_the_cells_peak_threshold_is_its_config_not_the_checkpoints():
     assert GraspVDNConfig(peak_threshold=0.2).build().threshold == 0.2
     with pytest.raises(ValidationError, match="peak_threshold"):
         GraspVDNConfig(peak_threshold=1.5)
+
+
+def test_crossed_grasps_are_each_peak_turned_a_quarter_and_scored_down():
+    """perception.cross: a 9 x 3 cm box whose peak points along its long side (too wide to hold) still gets
+    the grasp across it, at 0.3 of the peak's value."""
+    from types import SimpleNamespace
+
+    from binpick.perception.graspvdn.decode import Peak
+    from binpick.perception.graspvdn.proposer import CROSS_SCORE, GraspVDNProposer
+
+    req = _request(_scene(box_w=0.09, box_l=0.03))
+    found = [Peak(0.0, 0.0, 0.8, 1.0, 0.0)]
+    own = SimpleNamespace(width_mode="depth", approach="axis")
+    assert vertical_grasp(req, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.8) is None
+    (crossed,) = GraspVDNProposer._crossed(own, req, found, [np.array([160.0, 120.0])], [np.array([1.0, 0.0])], 5)
+    assert crossed.score == pytest.approx(0.8 * CROSS_SCORE)
+    assert crossed.width_m == pytest.approx(0.03 + 0.016, abs=0.005)
+    assert GraspVDNProposer._crossed(own, req, found, [np.array([160.0, 120.0])], [np.array([1.0, 0.0])], 0) == []
