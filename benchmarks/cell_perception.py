@@ -25,6 +25,8 @@ SETUPS = {
     "graspvdn_rungs_ft": ["recovery.rungs=[fallback,tilted]"],
     "graspvdn_rungs_f": ["recovery.rungs=[fallback]"],
     "graspvdn_cross": ["perception.cross=true"],
+    "graspvdn_fd": ["recovery.rungs=[fallback,drag]"],
+    "graspvdn_cross_fd": ["perception.cross=true", "recovery.rungs=[fallback,drag]"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
     # Every candidate re-ranked (quality_top=50: the proposer's whole list, the default).
