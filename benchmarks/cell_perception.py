@@ -25,9 +25,7 @@ SETUPS = {
     "graspvdn_rungs_ft": ["recovery.rungs=[fallback,tilted]"],
     "graspvdn_rungs_f": ["recovery.rungs=[fallback]"],
     "graspvdn_cross": ["perception.cross=true"],
-    # The ladder without the tilted rung (no pick in 54 passes on 400-407, GraspVDN), the default since issue 24.
-    "graspvdn_fdd": ["recovery.rungs=[fallback,drag,disturb]"],
-    "graspvdn_fdd_reperceive": ["recovery.rungs=[fallback,drag,disturb]", "perception.reperceive.enabled=true"],
+    "graspvdn_fd_reperceive": ["recovery.rungs=[fallback,drag]", "perception.reperceive.enabled=true"],
     "graspvdn_fd": ["recovery.rungs=[fallback,drag]"],
     "graspvdn_cross_fd": ["perception.cross=true", "recovery.rungs=[fallback,drag]"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
