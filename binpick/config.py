@@ -201,13 +201,13 @@ class RecoveryConfig(Strict):
 
     enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
     rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
-        ["fallback", "drag"],
+        ["fallback", "tilted", "drag", "disturb"],
         description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
         "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
         "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
         "closer_look = look again from closer over each quarter of the tote; disturb = push the highest point of "
-        "the pile with the closed fingers, then look again. The default keeps the rungs that paid for their time "
-        "on tuning seeds 400-409 (README, the recovery ladder).",
+        "the pile with the closed fingers, then look again. Behind GraspVDN, [fallback, drag] is faster and clears "
+        "less (README, the recovery ladder); the default also serves proposers without a fallback.",
     )
     close_height_m: float = Field(
         0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
