@@ -21,7 +21,7 @@ from binpick.sweep import SweepSpec, parse_seeds
 SETUPS = {
     "graspvdn": [],
     "graspvdn_reperceive": ["perception.reperceive.enabled=true"],
-    # Only the rungs that paid on the tuning seeds (issue 24: picks per minute of each rung's time).
+    # Shorter ladders (issue 24: each rung judged by the picks per minute of its own time, tuning seeds).
     "graspvdn_rungs_ft": ["recovery.rungs=[fallback,tilted]"],
     "graspvdn_rungs_f": ["recovery.rungs=[fallback]"],
     "graspvdn_cross": ["perception.cross=true"],
