@@ -23,11 +23,9 @@ SETUPS = {
     "graspvdn_reperceive": ["perception.reperceive.enabled=true"],
     # Shorter ladders (issue 24: each rung judged by the picks per minute of its own time, tuning seeds).
     "graspvdn_rungs_ft": ["recovery.rungs=[fallback,tilted]"],
-    "graspvdn_rungs_f": ["recovery.rungs=[fallback]"],
     "graspvdn_cross": ["perception.cross=true"],
     "graspvdn_fd_reperceive": ["recovery.rungs=[fallback,drag]", "perception.reperceive.enabled=true"],
     "graspvdn_fd": ["recovery.rungs=[fallback,drag]"],
-    "graspvdn_cross_fd": ["perception.cross=true", "recovery.rungs=[fallback,drag]"],
     "graspvdn_rerank": ["perception.rerank=quality", "perception.quality_min=0.3"],
     "analytic": ["perception.proposer=analytic"],
     # Every candidate re-ranked (quality_top=50: the proposer's whole list, the default).

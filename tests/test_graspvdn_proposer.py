@@ -94,7 +94,9 @@ def test_crossed_grasps_are_each_peak_turned_a_quarter_and_scored_down():
     found = [Peak(0.0, 0.0, 0.8, 1.0, 0.0)]
     own = SimpleNamespace(width_mode="depth", approach="axis")
     assert vertical_grasp(req, np.array([160.0, 120.0]), np.array([1.0, 0.0]), 0.8) is None
-    (crossed,) = GraspVDNProposer._crossed(own, req, found, [np.array([160.0, 120.0])], [np.array([1.0, 0.0])], 5)
+    at, along = [np.array([160.0, 120.0])], [np.array([1.0, 0.0])]
+    assert GraspVDNProposer.grasps_at(own, req, found, at, along, 5) == []
+    (crossed,) = GraspVDNProposer.grasps_at(own, req, found, at, along, 5, turned=True)
     assert crossed.score == pytest.approx(0.8 * CROSS_SCORE)
     assert crossed.width_m == pytest.approx(0.03 + 0.016, abs=0.005)
-    assert GraspVDNProposer._crossed(own, req, found, [np.array([160.0, 120.0])], [np.array([1.0, 0.0])], 0) == []
+    assert GraspVDNProposer.grasps_at(own, req, found, at, along, 0, turned=True) == []

@@ -108,27 +108,24 @@ class GraspVDNProposer:
         # Too few confident peaks: keep the weaker ones too, ranked by their value, rather than give up.
         found = strong if len(strong) >= MIN_PEAKS else found
         centres, dirs = decode.to_image(found, image_to_map)
-        grasps = []
-        for peak, m_px, u_px in zip(found, centres, dirs):
-            g = vertical_grasp(req, m_px, u_px, peak.value, self.width_mode, self.approach)
-            if g is not None and all(np.hypot(*(np.subtract(g.pixel, o.pixel))) > NMS_PX for o in grasps):
-                grasps.append(g)
-            if len(grasps) >= req.max_grasps:
-                break
+        grasps = self.grasps_at(req, found, centres, dirs, req.max_grasps)
         if self.cross:
-            grasps += self._crossed(req, found, centres, dirs, req.max_grasps - len(grasps))
+            grasps += self.grasps_at(req, found, centres, dirs, req.max_grasps - len(grasps), turned=True)
         grasps.sort(key=lambda g: -g.score)
         return Proposal(grasps, {"heatmap": heat, "scalarmap": scalar})
 
-    def _crossed(self, req, found, centres, dirs, room: int) -> list:
-        """Each peak's grasp turned a quarter turn, scored down so it is tried after the peaks' own. Beside a
-        wall the scalarmap's direction can put the palm against it; the part between the pads is the same."""
+    def grasps_at(self, req, found, centres, dirs, room: int, turned: bool = False) -> list:
+        """Up to `room` grasps, one per peak in order, none within NMS_PX of another. `turned`: each peak's
+        grasp a quarter turn round, scored at CROSS_SCORE of the peak so it is tried after the peaks' own
+        (beside a wall the scalarmap's direction can put the palm against it; the part between the pads is
+        the same)."""
         out = []
         for peak, m_px, u_px in zip(found, centres, dirs):
             if len(out) >= room:
                 break
-            turned = np.array([-u_px[1], u_px[0]])
-            g = vertical_grasp(req, m_px, turned, peak.value * CROSS_SCORE, self.width_mode, self.approach)
+            u = np.array([-u_px[1], u_px[0]]) if turned else u_px
+            score = peak.value * CROSS_SCORE if turned else peak.value
+            g = vertical_grasp(req, m_px, u, score, self.width_mode, self.approach)
             if g is not None and all(np.hypot(*(np.subtract(g.pixel, o.pixel))) > NMS_PX for o in out):
                 out.append(g)
         return out
@@ -136,7 +133,12 @@ class GraspVDNProposer:
 
 @register("graspvdn")
 def make_graspvdn(
-    checkpoint=None, modality="rgbd", width="depth", approach="axis", peak_threshold=None, cross=False, **_
+    checkpoint=None,
+    modality="rgbd",
+    width="depth",
+    approach="axis",
+    peak_threshold=decode.PEAK_THRESHOLD,
+    cross=False,
+    **_,
 ):
-    threshold = peak_threshold or decode.PEAK_THRESHOLD
-    return GraspVDNProposer(checkpoint, modality, width, approach, threshold, cross=cross)
+    return GraspVDNProposer(checkpoint, modality, width, approach, peak_threshold, cross=cross)
