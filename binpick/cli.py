@@ -54,6 +54,15 @@ def _seed(text: str) -> int:
     return value
 
 
+def _out_dir(text: str) -> Path:
+    from binpick.files import check_out_dir
+
+    try:
+        return check_out_dir(text)
+    except BinpickError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="binpick", description="Simulate a bin-picking cell and measure mean picks per hour.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -95,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--looks", type=_positive_int, help="extra looks per approach (default 1)")
     run.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
-    run.add_argument("--out", type=Path, help="output directory (default logs/<timestamp>/)")
+    run.add_argument("--out", type=_out_dir, help="output directory (default logs/<timestamp>/)")
     run.add_argument("--no-record", action="store_true", help="do not write the rerun recording")
     run.add_argument("--gui", action="store_true", help="watch in the pybullet GUI (needs a display)")
     run.add_argument("--quiet", action="store_true", help="no progress line, no table; report.json only")
@@ -106,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
         "wrist-camera views. One .npz per scene under --out; rerunning the same command resumes.",
     )
     ds.add_argument("--scenes", type=_positive_int, required=True, help="number of scenes (piles)")
-    ds.add_argument("--out", type=Path, required=True, help="output directory")
+    ds.add_argument("--out", type=_out_dir, required=True, help="output directory")
     cli_learn.add_pile_options(ds, _positive_int, _seed)
     sw = sub.add_parser(
         "sweep",
@@ -136,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
     sw.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
-    sw.add_argument("--out", type=Path, required=True, help="sweep directory")
+    sw.add_argument("--out", type=_out_dir, required=True, help="sweep directory")
     sw.add_argument("--no-record", action="store_true", help="do not write rerun recordings")
     sv = sub.add_parser(
         "serve",
@@ -167,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("A", "B"),
         help="table and plot two bench.json files (or bench directories) side by side",
     )
-    rp.add_argument("--out", type=Path, help="with --compare: where compare.md/.html go (default: beside A)")
+    rp.add_argument("--out", type=_out_dir, help="with --compare: where compare.md/.html go (default: beside A)")
     bn = sub.add_parser(
         "bench",
         help="run the standard suite of scenarios for a proposer and write bench.json",
@@ -182,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--policy-url", metavar="tcp://HOST:PORT", help="measure a served policy instead")
     bn.add_argument("--quick", action="store_true", help="2 seeds per scenario instead of 5, for CI and first tries")
     bn.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
-    bn.add_argument("--out", type=Path, required=True, help="bench directory")
+    bn.add_argument("--out", type=_out_dir, required=True, help="bench directory")
     bn.add_argument("--record", action="store_true", help="also write rerun recordings (off: they are large)")
     tr = sub.add_parser(
         "train",
@@ -200,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
         "repeat to train on several directories",
     )
     tr.add_argument("--val", type=Path, required=True, help="validation scenes (held-out objects)")
-    tr.add_argument("--out", type=Path, required=True, help="checkpoint directory")
+    tr.add_argument("--out", type=_out_dir, required=True, help="checkpoint directory")
     tr.add_argument("--config", type=Path, help="training YAML (default configs/train_cpu.yaml)")
     tr.add_argument("--modality", choices=MODALITIES, help="input modality (overrides the config)")
     tr.add_argument("--epochs", type=_positive_int, help="epochs (overrides the config)")
@@ -221,11 +230,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--peak-threshold", type=float, help="heatmap peaks taken as detections (default: the checkpoint's, for A)"
     )
     ev.add_argument("--json", type=Path, help="also write the figures to this JSON file")
-    cli_learn.add_parsers(sub, _positive_int, _seed)
+    cli_learn.add_parsers(sub, _positive_int, _seed, _out_dir)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    # From the first moment: a stop while the scene is built or the network loads still releases the
+    # output directory and removes a half-written recording.
+    signal.signal(signal.SIGTERM, on_sigterm)
     code = _main(argv)
     recording = sys.modules.get("binpick.recording")
     if recording is not None and recording.ABANDONED:
@@ -246,8 +258,8 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:  # before the episode's own handler is in place, e.g. during imports
         print("binpick: interrupted", file=sys.stderr)
         return 130
-    except Terminated:
-        print("binpick: terminated", file=sys.stderr)
+    except Terminated as exc:
+        print(f"binpick: terminated{f' {exc}' if str(exc) else ''}", file=sys.stderr)
         return 143
     except Exception as exc:  # noqa: BLE001  (a bug: one line; the report of any episode is already saved)
         print(f"binpick: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "

@@ -29,7 +29,7 @@ def pile_fields(args) -> tuple:
     return args.object_set, args.min_objects, args.max_objects, args.seed_offset
 
 
-def add_parsers(sub, positive_int, seed) -> None:
+def add_parsers(sub, positive_int, seed, out_dir) -> None:
     tr = sub.add_parser(
         "trials",
         help="grasp trials in piles, judged by the simulator (data for the grasp-quality network)",
@@ -40,7 +40,7 @@ def add_parsers(sub, positive_int, seed) -> None:
         epilog="Example: binpick trials --trials 3000 --out data/trials --workers 2",
     )
     tr.add_argument("--trials", type=positive_int, required=True, help="about this many trials in all")
-    tr.add_argument("--out", type=Path, required=True, help="output directory")
+    tr.add_argument("--out", type=out_dir, required=True, help="output directory")
     add_pile_options(tr, positive_int, seed)
     tr.add_argument("--per-source", type=positive_int, default=3, help="trials per proposer per view (default 3)")
     tr.add_argument(

@@ -474,11 +474,34 @@ def _format_error(err: ValidationError, source: str) -> str:
     return f"{source}: {where}: {first['msg'].removeprefix('Value error, ')}"
 
 
-def _parse_value(text: str):
+MAX_VALUES = 100_000  # a config holds a few hundred; YAML aliases that nest each other expand without end
+
+
+def _bounded(data, source: str):
+    """`data` if it expands to few enough values: aliases share their nodes, but a dump or a plugin's walk
+    over them does not (nine aliases of nine expand to 9**9 values)."""
+    stack, seen = [data], 0
+    while stack:
+        node = stack.pop()
+        seen += 1
+        if seen > MAX_VALUES:
+            raise BinpickError(
+                f"{source}: expands to over {MAX_VALUES:,} values (YAML aliases nested in each other?); "
+                "write the values out"
+            )
+        if isinstance(node, dict):
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            stack.extend(node)
+    return data
+
+
+def _parse_value(text: str, source: str = "--set"):
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError:
         return text
+    return _bounded(value, f"{source} {text[:40]!r}")
 
 
 def apply_override(data: dict, dotted: str) -> None:
@@ -496,7 +519,7 @@ def parse_options(items) -> dict:
         key, eq, value = item.partition("=")
         if not eq or not key.isidentifier():
             raise BinpickError(f"--option '{item}': expected KEY=VALUE with KEY a Python name")
-        out[key] = _parse_value(value)
+        out[key] = _parse_value(value, "--option")
     return out
 
 
@@ -534,7 +557,7 @@ def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict
     if not path.is_file():
         raise BinpickError(f"config file not found: {path}")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = _bounded(yaml.safe_load(path.read_text()) or {}, str(path))
     except yaml.YAMLError as exc:
         raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):

@@ -4,6 +4,7 @@ rather than lose a finished episode."""
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import sys
@@ -25,13 +26,25 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def check_out_dir(text: str | Path, what: str = "--out") -> Path:
+    """An output directory the user named: not empty, and not the filesystem's root."""
+    if not str(text).strip():
+        raise BinpickError(f"{what} is empty; give the directory to write into, e.g. {what} logs/run1")
+    path = Path(text).expanduser()
+    if path.resolve() == Path(path.resolve().anchor):
+        raise BinpickError(f"{what} {text} is the filesystem's root; give a directory of its own, e.g. logs/run1")
+    return path
+
+
 @contextlib.contextmanager
 def claim(out_dir: Path, what: str = "--out"):
     """Create `out_dir`, check it is writable, and hold it for this process with a lock file naming our PID.
 
     A second live run into the same directory is refused; a lock left by a dead process is taken over.
+    Directories this call created are removed again if nothing was written into them.
     """
-    out_dir = Path(out_dir)
+    out_dir = check_out_dir(out_dir, what)
+    created = [p for p in (out_dir, *out_dir.parents) if not p.exists()]
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".write-test-"):
@@ -39,31 +52,63 @@ def claim(out_dir: Path, what: str = "--out"):
     except OSError as exc:
         raise BinpickError(f"cannot write to {what} {out_dir}: {exc.strerror or exc}") from None
     lock = out_dir / LOCK
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
-            if pid and pid != os.getpid() and _alive(pid):
-                raise BinpickError(
-                    f"another binpick process (PID {pid}) is writing to {out_dir}; wait for it or choose another {what}"
-                ) from None
-            lock.unlink(missing_ok=True)  # stale: its process is gone
-            continue
-        with os.fdopen(fd, "w") as f:
-            f.write(f"{os.getpid()}\n")
-        break
-    else:
-        raise BinpickError(f"cannot lock {out_dir}: {lock} keeps reappearing")
+    fd = None
     try:
+        fd = _take(lock, out_dir, what)
         yield out_dir
     finally:
-        with contextlib.suppress(OSError):
-            if lock.read_text().strip() == str(os.getpid()):
-                lock.unlink()
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                lock.unlink()  # while still holding it: a waiting taker then sees another file and retries
+            os.close(fd)
+        for p in created:  # deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()  # only when empty
+
+
+def _take(lock: Path, out_dir: Path, what: str) -> int:
+    """The lock's descriptor, held with flock for as long as this run lasts.
+
+    Taking over a stale lock (its PID dead) must have one winner among processes that try together: the
+    flock decides who may look at the PID at all, and a file swapped or removed meanwhile is tried again.
+    """
+    for _ in range(20):
+        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise BinpickError(_busy(lock, out_dir, what)) from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:  # its holder removed it as we opened it
+            os.close(fd)
+            continue
+        pid = _pid_in(fd)
+        if pid and pid != os.getpid() and _alive(pid):  # a holder that does not flock (an older binpick)
+            os.close(fd)
+            raise BinpickError(_busy(lock, out_dir, what, pid))
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        return fd
+    raise BinpickError(f"cannot lock {out_dir}: {lock} keeps reappearing")
+
+
+def _pid_in(fd: int) -> int:
+    try:
+        return int(os.pread(fd, 32, 0).decode().strip() or 0)
+    except (OSError, ValueError, UnicodeDecodeError):
+        return 0
+
+
+def _busy(lock: Path, out_dir: Path, what: str, pid: int = 0) -> str:
+    if not pid:
+        with contextlib.suppress(OSError, ValueError):
+            pid = int(lock.read_text().strip() or 0)
+    who = f" (PID {pid})" if pid else ""
+    return f"another binpick process{who} is writing to {out_dir}; wait for it or choose another {what}"
 
 
 def write_json(path: Path, data) -> None:

@@ -101,7 +101,7 @@ class BinPickEnv(gym.Env):
         if self.cell is None:
             raise RuntimeError("call reset() before step()")
         cell = self.cell
-        a = np.asarray(action, dtype=float).reshape(7)
+        a = self._checked(action)
         rotation = Rotation.from_rotvec(a[3:6]).as_matrix()
         grasp = Grasp(a[:3].copy(), rotation, float(np.clip(a[6], 0.0, self.base.robot.gripper.max_width_m)), 1.0)
         t0 = cell.clock.now_s
@@ -126,6 +126,24 @@ class BinPickEnv(gym.Env):
         )
         reward = 1.0 if ev.outcome == "success" else 0.0
         return self._observation(), reward, terminated, truncated, self._info(ev)
+
+    def _checked(self, action) -> np.ndarray:
+        """The action as 7 finite numbers inside the action space; anything else raises, as Gymnasium's own
+        environments do, rather than becoming a silent zero reward."""
+        try:
+            a = np.asarray(action, dtype=float).reshape(7)
+        except (TypeError, ValueError):
+            raise ValueError(f"the action must be 7 numbers (position, rotation vector, width): {action!r}") from None
+        if not np.isfinite(a).all():
+            raise ValueError(f"the action holds a value that is not finite: {a.tolist()}")
+        space = self.action_space
+        outside = np.flatnonzero((a < space.low) | (a > space.high))
+        if outside.size:
+            k = int(outside[0])
+            raise ValueError(
+                f"action[{k}] = {a[k]:g} is outside the action space [{space.low[k]:g}, {space.high[k]:g}]"
+            )
+        return a
 
     def render(self):
         if self.render_mode == "rgb_array" and self._frame is not None:

@@ -344,6 +344,10 @@ class RerunRecorder:
             self.rec.disconnect()
             if not self.path.is_file() or self.path.stat().st_size == 0:
                 self.problem = f"could not write the recording {self.path}"
+        if self.problem is not None:
+            # A file without its footer fails `rerun rrd verify`: none is left where a user would open it.
+            self.path.unlink(missing_ok=True)
+            self.problem += "; the unreadable part was removed"
         return self.problem
 
     def discard(self) -> None:

@@ -56,9 +56,17 @@ def pack(message: dict) -> bytes:
 
 
 def unpack(data: bytes) -> dict:
-    message = msgpack.unpackb(data, object_hook=_hook, raw=False)
+    """A message; RemoteError, saying what is wrong with the bytes, for anything else."""
+    if not data:
+        raise RemoteError("an empty message (0 bytes)")
+    try:
+        message = msgpack.unpackb(data, object_hook=_hook, raw=False)
+    except Exception as exc:  # noqa: BLE001  (msgpack and numpy raise many types, some with no text)
+        text = str(exc).splitlines()
+        why = f"{type(exc).__name__}: {text[0]}" if text and text[0] else type(exc).__name__
+        raise RemoteError(f"{len(data)} bytes that are not a binpick message ({why}; starts {data[:16]!r})") from None
     if not isinstance(message, dict):
-        raise RemoteError("the message is not a map")
+        raise RemoteError(f"a msgpack {type(message).__name__}, not a map")
     return message
 
 
@@ -143,7 +151,7 @@ def decode_grasps(items) -> list[dict]:
             pixel = tuple(float(x) for x in g.get("pixel", (0.0, 0.0)))[:2]
         except (KeyError, TypeError, ValueError) as exc:
             raise RemoteError(f"grasp {k} is malformed ({type(exc).__name__}: {exc})") from None
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation)) and np.isfinite(width)):
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation)) and np.isfinite([width, score]).all()):
             raise RemoteError(f"grasp {k} has a value that is not finite")
         if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-3) or np.linalg.det(rotation) < 0:
             raise RemoteError(f"grasp {k}: rotation is not a rotation matrix (orthonormal, determinant +1)")
@@ -191,7 +199,7 @@ def _answer(data: bytes, policy, name: str, slot_s: float, decode) -> dict:
     try:
         message = unpack(data)
     except Exception as exc:  # noqa: BLE001  (a bad message from one client must not stop the server)
-        return {"v": PROTOCOL, "ok": False, "error": f"unreadable request ({exc})"}
+        return {"v": PROTOCOL, "ok": False, "error": f"unreadable request ({exc or type(exc).__name__})"}
     if message.get("v") != PROTOCOL:
         return {
             "v": PROTOCOL,
@@ -206,11 +214,8 @@ def _answer(data: bytes, policy, name: str, slot_s: float, decode) -> dict:
         grasps = encode_grasps(policy(decode(message["request"])))
     except Exception as exc:  # noqa: BLE001  (the policy's failure is the client's to report)
         text = str(exc).splitlines()
-        return {
-            "v": PROTOCOL,
-            "ok": False,
-            "error": f"the policy raised {type(exc).__name__}: {text[0] if text else ''}",
-        }
+        said = f": {text[0]}" if text and text[0] else " (with no message)"
+        return {"v": PROTOCOL, "ok": False, "error": f"the policy raised {type(exc).__name__}{said}"}
     return {"v": PROTOCOL, "ok": True, "grasps": grasps}
 
 
@@ -250,14 +255,17 @@ class Client:
         try:
             reply = unpack(data)
         except Exception as exc:  # noqa: BLE001
-            raise RemoteError(f"policy server at {self.url} sent an unreadable reply ({exc})") from None
+            why = exc or type(exc).__name__
+            raise RemoteError(f"policy server at {self.url} sent an unreadable reply: {why}") from None
         if reply.get("v") != PROTOCOL:
             raise RemoteError(
                 f"policy server at {self.url} speaks protocol {reply.get('v')}, this client {PROTOCOL}; "
                 "install the same binpick version on both sides"
             )
         if not reply.get("ok"):
-            raise RemoteError(f"policy server at {self.url}: {reply.get('error', 'failed without saying why')}")
+            said = reply.get("error")
+            why = str(said) if said else f"it answered not ok, without saying why (reply {reply!r:.80})"
+            raise RemoteError(f"policy server at {self.url}: {why}")
         return reply
 
     def propose(self, fields: dict) -> list[dict]:

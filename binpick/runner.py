@@ -122,9 +122,15 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
 
             recorder = RerunRecorder(out_dir / "run.rrd")
         cell = Cell(cfg, proposer, observers=[recorder, show], gui=gui)
-    except BaseException:
-        if recorder is not None:
-            recorder.discard()  # a run that never started leaves no recording behind
+    except BaseException as exc:
+        previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the clean-up is not interrupted again
+        try:
+            if recorder is not None:
+                recorder.discard()  # a run that never started leaves no recording behind
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        if isinstance(exc, Terminated):
+            raise Terminated(f"while setting up, before the first pick: no picks, so no report ({out_dir})") from None
         raise
     stop_reason, error, crash = "interrupted", None, None
     with _StopFlag() as stop:

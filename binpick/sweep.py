@@ -15,6 +15,7 @@ import importlib
 import itertools
 import json
 import re
+import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -171,9 +172,15 @@ def summary_row(report: dict) -> dict:
 
 
 # ---- the sweep ------------------------------------------------------------------------------------
+OK_ROW_KEYS = ("objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "failures",
+               "cycle_breakdown_s")  # what the report reads of a finished episode  # fmt: skip
+_WARNED: set = set()
+
+
 def load_rows(out: Path) -> dict[str, dict]:
-    """The newest line per episode key. A torn line (a run killed mid-write) is skipped; a file that is not
-    UTF-8 or a row of the wrong shape is an error, since it is not a table this tool wrote."""
+    """The newest line per episode key. A line that is not an episode row (torn by a killed run, or not
+    what this tool writes) is skipped, with one warning that names it; its episode runs again on resume.
+    A file that is not UTF-8 is an error: it is not a table this tool wrote."""
     rows: dict[str, dict] = {}
     out = Path(out)
     path = out / EPISODES
@@ -183,19 +190,41 @@ def load_rows(out: Path) -> dict[str, dict]:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise BinpickError(f"{path} is not UTF-8 text; it is not a table binpick sweep wrote") from None
+    skipped = []
     for n, line in enumerate(text.splitlines(), 1):
         try:
             row = json.loads(line)
         except json.JSONDecodeError:
+            continue  # a torn line: its episode had not finished writing
+        why = _not_a_row(row, out)
+        if why:
+            skipped.append((n, why))
             continue
-        if not isinstance(row, dict) or not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "error"):
-            raise BinpickError(f"{path}, line {n}: not an episode row (needs a key and a status of ok or error)")
-        if row["status"] == "ok" and not isinstance(row.get("dir"), str):
-            raise BinpickError(f"{path}, line {n}: an ok row without its episode's dir")
-        if isinstance(row.get("dir"), str) and not (out / row["dir"]).resolve().is_relative_to(out.resolve()):
-            raise BinpickError(f"{path}, line {n}: its dir {row['dir']!r} lies outside the sweep directory")
         rows[row["key"]] = row
+    if skipped and (str(path), tuple(skipped)) not in _WARNED:
+        _WARNED.add((str(path), tuple(skipped)))
+        n, why = skipped[0]
+        more = f" and {len(skipped) - 1} more" if len(skipped) > 1 else ""
+        print(f"binpick: warning: {path}: skipped line {n} ({why}){more}; those episodes run again on resume",
+              file=sys.stderr)  # fmt: skip
     return rows
+
+
+def _not_a_row(row, out: Path) -> str | None:
+    """Why a parsed line is not an episode row, or None."""
+    if not isinstance(row, dict):
+        return f"a JSON {type(row).__name__}, not an object"
+    if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "error"):
+        return "no key, or a status other than ok or error"
+    if not isinstance(row.get("config"), str) or not isinstance(row.get("seed"), int):
+        return "no config name or seed"
+    if isinstance(row.get("dir"), str) and not (out / row["dir"]).resolve().is_relative_to(out.resolve()):
+        return f"its dir {row['dir']!r} lies outside the sweep directory"
+    if row["status"] == "ok":
+        missing = [k for k in ("dir", *OK_ROW_KEYS) if row.get(k) is None]
+        if missing:
+            return f"an ok row without {', '.join(missing)}"
+    return None
 
 
 def _check_spec(out: Path, spec: SweepSpec) -> None:

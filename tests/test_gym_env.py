@@ -33,7 +33,7 @@ def test_a_good_grasp_delivers_an_object_and_reset_is_deterministic():
     assert info["cycle_s"] > 1.0 and info["mpph"] > 0
     # A grasp in mid-air above the tote reaches nothing: a failure, reward 0, the pile unchanged.
     miss = u.action(grasp)
-    miss[2] += 0.3
+    miss[2] += 0.15  # still inside the action space, whose top is 5 cm above the rim
     _, reward, _, _, info = env.step(miss)
     assert reward == 0.0 and info["outcome"] == "failure" and info["remaining"] == 2
     env.close()

@@ -81,13 +81,13 @@ def test_malformed_grasps_from_a_plugin_are_a_clear_error():
     from binpick.perception.grasp import as_proposal
 
     good = dict(position=[0.5, 0, 0.05], rotation=np.eye(3)[:, [1, 0, 2]] * [1, 1, -1], width_m=0.05, score=1.0)
-    assert len(as_proposal([good]).grasps) == 1
+    assert len(as_proposal([good], 0.08).grasps) == 1
     with pytest.raises(BinpickError, match="no 'rotation'"):
-        as_proposal([dict(position=[0, 0, 0], width_m=0.05, score=1.0)])
+        as_proposal([dict(position=[0, 0, 0], width_m=0.05, score=1.0)], 0.08)
     with pytest.raises(BinpickError, match="not a rotation matrix"):
-        as_proposal([{**good, "rotation": np.ones((3, 3))}])
+        as_proposal([{**good, "rotation": np.ones((3, 3))}], 0.08)
     with pytest.raises(BinpickError, match="returned None"):
-        as_proposal(None)
+        as_proposal(None, 0.08)
 
 
 def test_an_installed_package_registers_a_name_through_the_entry_point_group(tmp_path):

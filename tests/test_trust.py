@@ -181,9 +181,16 @@ def test_a_full_disk_neither_hangs_nor_loses_the_report(full_disk, tmp_path):
     assert time.monotonic() - t0 < 170
     assert result.returncode == 2
     line = _one_line(result)
-    assert "recording" in line and "report went to" in line
-    fallback = Path(line.split("the report went to ")[-1].strip())
-    assert fallback.parent == tmp_path and json.loads(fallback.read_text())["attempts"] >= 1
+    assert "recording" in line
+    if "report went to" in line:
+        where = Path(line.split("the report went to ")[-1].strip())
+        assert where.parent == tmp_path
+    else:  # the half-written recording, removed, made room for it
+        where = out / "report.json"
+    assert json.loads(where.read_text())["attempts"] >= 1
+    rrd = out / "run.rrd"  # an unreadable recording is not left where a user would open it
+    if rrd.exists() and RERUN.is_file():
+        assert subprocess.run([str(RERUN), "rrd", "verify", str(rrd)], timeout=120).returncode == 0
 
 
 def test_a_report_that_cannot_be_written_falls_back(tmp_path, monkeypatch):
@@ -252,19 +259,25 @@ def test_a_torn_last_line_costs_no_row(tmp_path):
     assert sorted(r["seed"] for r in load_rows(out).values()) == [0, 1, 2]
 
 
+def test_a_table_that_is_not_text_is_one_error(tmp_path):
+    (tmp_path / "episodes.jsonl").write_bytes(b"\xff\xfe binary\n")
+    with pytest.raises(BinpickError, match="not UTF-8"):
+        load_rows(tmp_path)
+
+
 @pytest.mark.parametrize(
-    "content, message",
+    "content, why",
     [
-        (b'{"key": 3}\n', "not an episode row"),
-        (b'["a list"]\n', "not an episode row"),
-        (b'{"key": "k", "status": "ok", "dir": "../../etc"}\n', "outside the sweep directory"),
-        (b"\xff\xfe binary\n", "not UTF-8"),
+        (b'{"key": 3}\n', "no key"),
+        (b'["a list"]\n', "a JSON list, not an object"),
+        (b'{"key": "k", "status": "ok", "config": "c", "seed": 0, "dir": "../../etc"}\n', "outside the sweep"),
+        (b'{"key": "k", "status": "ok", "config": "c", "seed": 0, "dir": "c/seed_0"}\n', "an ok row without"),
     ],
 )
-def test_a_broken_table_is_one_error(tmp_path, content, message):
+def test_a_line_that_is_not_an_episode_row_is_skipped_and_named(tmp_path, capsys, content, why):
     (tmp_path / "episodes.jsonl").write_bytes(content)
-    with pytest.raises(BinpickError, match=message):
-        load_rows(tmp_path)
+    assert load_rows(tmp_path) == {}
+    assert why in capsys.readouterr().err
 
 
 def test_a_corrupt_sweep_json_is_one_error(tmp_path):

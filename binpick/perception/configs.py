@@ -167,6 +167,22 @@ class GraspVDNConfig(ProposerConfig):
         "where the predicted direction puts the palm against a wall.",
     )
 
+    @model_validator(mode="after")
+    def _checkpoint_modality(self) -> GraspVDNConfig:
+        """A checkpoint knows its input: a modality given beside it must agree, and one not given is its."""
+        if self.checkpoint is None:
+            return self
+        from binpick.perception.graspvdn.checkpoint import modality_of
+
+        theirs = modality_of(self.checkpoint)
+        if "modality" in self.model_fields_set and self.modality != theirs:
+            raise ValueError(
+                f"checkpoint {self.checkpoint} takes {theirs} input, not {self.modality}; "
+                f"pass --modality {theirs}, or leave it out"
+            )
+        self.__dict__["modality"] = theirs  # not through validate_assignment, which would run this again
+        return self
+
 
 class AnalyticConfig(ProposerConfig):
     budget_s: ClassVar[float] = 0.3  # it measures ~0.2-0.26 s here
@@ -187,6 +203,9 @@ class PluginConfig(ProposerConfig):
     proposer: str = Field(min_length=1, description="MODULE:FACTORY or an entry-point name.")
     options: dict[str, Any] = Field(default_factory=dict, description="Keyword arguments for the factory.")
     compute_s: float = Field(UNKNOWN_COST_S, ge=0, le=60.0, description="Compute slot per call (budget clock).")
+    timeout_s: float = Field(
+        30.0, gt=0, le=3600, description="The longest one call may take; beyond it the episode ends, its picks kept."
+    )
     charges_overrun: ClassVar[bool] = True
 
     @model_validator(mode="after")
@@ -205,6 +224,11 @@ class PluginConfig(ProposerConfig):
 
     def factory_options(self) -> dict:
         return dict(self.options)
+
+    def build(self):
+        from binpick.perception.guard import Guarded
+
+        return Guarded(super().build(), self.proposer, self.timeout_s)
 
 
 class RemoteConfig(ProposerConfig):

@@ -95,23 +95,41 @@ class Proposal:
     maps: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def as_proposal(result) -> Proposal:
+def as_proposal(result, max_width_m: float) -> Proposal:
     """A proposer may return a Proposal, or a list of Grasps or of maps with a Grasp's fields (position,
-    rotation, width_m, score, optional pixel); anything malformed is a one-line error."""
-    if isinstance(result, Proposal):
-        return result
+    rotation, width_m, score, optional pixel); anything malformed is a one-line error. Openings are fitted to
+    the hand's stroke (`fit_to_hand`)."""
     if result is None:
         raise BinpickError("the proposer returned None; return a list of grasps (empty when it sees none)")
+    if isinstance(result, Proposal):
+        return Proposal(fit_to_hand(result.grasps, max_width_m), result.maps)
     items = list(result)
-    if all(isinstance(g, Grasp) for g in items):
-        return Proposal(items)
-    from binpick.remote import RemoteError, decode_grasps, encode_grasps
+    if not all(isinstance(g, Grasp) for g in items):
+        from binpick.remote import RemoteError, decode_grasps, encode_grasps
 
-    try:
-        fields = decode_grasps(encode_grasps(items))
-    except RemoteError as exc:
-        raise BinpickError(f"the proposer returned a malformed grasp: {exc}") from None
-    return Proposal([Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in fields])
+        try:
+            fields = decode_grasps(encode_grasps(items))
+        except RemoteError as exc:
+            raise BinpickError(f"the proposer returned a malformed grasp: {exc}") from None
+        items = [Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in fields]
+    return Proposal(fit_to_hand(items, max_width_m))
+
+
+def fit_to_hand(grasps: list[Grasp], max_width_m: float) -> list[Grasp]:
+    """Every grasp as the hand can do it, whoever proposed it: an opening beyond the stroke (or below zero) is
+    the stroke's end, the asked width kept in info["width_asked_m"]; a score or pose that is not finite is an
+    error, since nothing could rank or reach it."""
+    out = []
+    for k, g in enumerate(grasps):
+        values = np.concatenate([np.ravel(g.position), np.ravel(g.rotation), [g.width_m, g.score]]).astype(float)
+        if not np.isfinite(values).all():
+            raise BinpickError(f"the proposer returned grasp {k} with a value that is not finite")
+        if 0.0 <= g.width_m <= max_width_m:
+            out.append(g)
+            continue
+        width = float(min(max(g.width_m, 0.0), max_width_m))
+        out.append(Grasp(g.position, g.rotation, width, g.score, g.pixel, {**g.info, "width_asked_m": g.width_m}))
+    return out
 
 
 Proposer = Callable[[PerceptionRequest], "list[Grasp] | Proposal"]
@@ -141,8 +159,12 @@ def make_proposer(name: str, **options) -> Proposer:
     factory = resolve_factory(name)
     try:
         proposer = factory(**options)
+    except BinpickError:
+        raise
     except TypeError as exc:
         raise BinpickError(f"proposer '{name}' does not take these options {sorted(options)}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001  (the plugin's own code failed: name it, in one line)
+        raise BinpickError(f"proposer '{name}': its factory raised {one_line(exc)}") from None
     if not callable(proposer):
         raise BinpickError(f"proposer '{name}': its factory returned {type(proposer).__name__}, not a callable")
     return proposer
@@ -163,7 +185,7 @@ def resolve_factory(name: str) -> Callable[..., Proposer]:
         try:
             return points[name].load()
         except Exception as exc:  # noqa: BLE001  (someone else's package: say which, in one line)
-            raise BinpickError(f"proposer '{name}' ({points[name].value}) failed to load: {_one_line(exc)}") from None
+            raise BinpickError(f"proposer '{name}' ({points[name].value}) failed to load: {one_line(exc)}") from None
     known = sorted({*BUILTIN, *points})
     raise BinpickError(
         f"unknown proposer '{name}'; choose one of: {', '.join(known)}, or give MODULE:FACTORY for your own"
@@ -192,9 +214,9 @@ def _import_factory(spec: str):
             raise BinpickError(
                 f"proposer '{spec}': no module '{module_name}' in {os.getcwd()} or on the Python path"
             ) from None
-        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {_one_line(exc)}") from None
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {one_line(exc)}") from None
     except Exception as exc:  # noqa: BLE001  (the user's module: one line, not our traceback)
-        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {_one_line(exc)}") from None
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {one_line(exc)}") from None
     factory = getattr(module, attr, None)
     if not callable(factory):
         raise BinpickError(f"proposer '{spec}': {module_name} has no callable '{attr}'")
@@ -207,7 +229,7 @@ def _entry_points():
     return entry_points(group=ENTRY_POINTS)
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
     text = str(exc).splitlines()
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 

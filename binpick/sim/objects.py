@@ -21,6 +21,7 @@ import trimesh
 from binpick.config import ROOT, PhysicsConfig, SceneConfig
 from binpick.errors import BinpickError
 from binpick.geometry import snap
+from binpick.sim.mesh_check import check_mesh_file
 
 MESH_SUFFIXES = (".obj", ".stl")
 CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful
@@ -92,6 +93,7 @@ def list_object_set(name: str) -> list[ObjectSpec]:
 
 
 def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
+    check_mesh_file(path)
     try:
         mesh = trimesh.load(path, force="mesh", process=True)
     except Exception as exc:  # trimesh raises many types for bad files
@@ -212,9 +214,16 @@ def spawn_mesh_body(client, shape: ObjectShape, physics: PhysicsConfig, scene: S
 
 def spawn_urdf_body(client, spec: ObjectSpec, scene: SceneConfig, pos, orn):
     try:
-        ET.parse(spec.urdf_path)
+        tree = ET.parse(spec.urdf_path)
+    except ET.ParseError:
+        raise BinpickError(f"cannot load object URDF {spec.urdf_path}: not valid XML") from None
+    for mesh in tree.getroot().iter("mesh"):  # what Bullet would load, checked as a mesh of the set is
+        name = (mesh.get("filename") or "").replace("package://", "")
+        if Path(name).suffix.lower() in MESH_SUFFIXES:
+            check_mesh_file(spec.urdf_path.parent / name)
+    try:
         body = client.loadURDF(str(spec.urdf_path), list(pos), list(orn), globalScaling=spec.scale * scene.scale)
-    except (ET.ParseError, p.error):
+    except p.error:
         raise BinpickError(f"cannot load object URDF {spec.urdf_path}") from None
     return body
 

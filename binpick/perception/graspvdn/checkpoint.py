@@ -42,6 +42,14 @@ def read(path: str | Path) -> dict:
     return ck
 
 
+def modality_of(path: str | Path) -> str:
+    """The input a checkpoint's network takes."""
+    modality = read(path)["model_config"].get("modality", "rgbd")
+    if not isinstance(modality, str):
+        raise BinpickError(f"checkpoint {path} has an invalid model config: modality {modality!r}")
+    return modality
+
+
 def section(ck: dict, key: str, path: Path, kind: type = dict):
     """One more part of a checkpoint (an optimizer state, say), with an error that names it."""
     value = ck.get(key)

@@ -77,7 +77,7 @@ class GraspVDNProposer:
         path = Path(checkpoint) if checkpoint else shipped_checkpoint(modality)
         if not checkpoint and not path.is_file():
             raise BinpickError(f"no shipped GraspVDN checkpoint for {modality} input; pass --checkpoint PATH")
-        self.model = load_model(path, modality if not checkpoint else None).double()
+        self.model = load_model(path, modality).double()
         self.cfg = self.model.cfg
         self.width_mode, self.approach = width, approach
         # Not the checkpoint's exported threshold: that one maximises A, which counts every extra peak against
