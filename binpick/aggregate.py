@@ -13,7 +13,7 @@ from pathlib import Path
 
 from scipy import stats
 
-from binpick.metrics import PHASES, REASONS
+from binpick.metrics import FAILURES, PHASES
 
 Z95 = 1.959963984540054
 
@@ -79,7 +79,7 @@ def aggregate(rows: list[dict]) -> dict:
     failures = Counter()
     for r in ok:
         failures.update(r["failures"])
-    out["failures"] = {k: failures.get(k, 0) for k in REASONS}
+    out["failures"] = {k: failures.get(k, 0) for k in FAILURES}  # rows from before issue 26 held looks here too
     causes = Counter()
     for r in ok:
         causes.update(r.get("causes") or {})  # rows from before causes were reported have none

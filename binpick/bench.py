@@ -117,8 +117,8 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
             "attempts": attempts,
             "successes": successes,
             "success": {"mean": p, "lo": lo, "hi": hi, "interval": "Wilson, over attempts"},
-            "clearance": _t_interval([r["clearance"] for r in mine], 0.0, 1.0),
-            "mpph": _t_interval([r["mpph"] for r in mine], 0.0),
+            "clearance": t_interval([r["clearance"] for r in mine], 0.0, 1.0),
+            "mpph": t_interval([r["mpph"] for r in mine], 0.0),
             "ideal_mpph": agg.get("ideal_mpph"),
             "stop_reasons": sorted({r["stop_reason"] for r in mine}),
         }
@@ -135,7 +135,7 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
     }
 
 
-def _t_interval(values: list[float], floor: float, ceiling: float = math.inf) -> dict:
+def t_interval(values: list[float], floor: float, ceiling: float = math.inf) -> dict:
     """Mean and t interval over episodes, clipped to the values the figure can take (a share: 0 to 1)."""
     mean, half = mean_ci(values)
     lo, hi = max(floor, mean - half), min(ceiling, mean + half)

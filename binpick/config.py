@@ -2,180 +2,23 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError
 
 from binpick.errors import BinpickError
+from binpick.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
+from binpick.motion_config import MotionConfig
+from binpick.paths import CONFIG_DIR, ROOT
 from binpick.perception.configs import PROPOSER_CONFIGS, TAGS, GraspVDNConfig, PerceptionConfig, common_keys
 from binpick.strict import Strict
 
-ROOT = Path(__file__).resolve().parent.parent
-CONFIG_DIR = ROOT / "configs"
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
-
-Vec3 = tuple[float, float, float]
-
-
-class PhysicsConfig(Strict):
-    timestep_s: float = Field(1 / 240, gt=0, le=0.01, description="Physics step. Smaller is stiffer and slower.")
-    solver_iterations: int = Field(
-        150,
-        ge=1,
-        le=500,
-        description="Constraint solver iterations per step. At 50 a part squeezed against the tote floor sank "
-        "into it (2-7 mm at 8 closes of seed 402; none at 150).",
-    )
-    sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
-    hull_vertices_only: bool = Field(
-        True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
-    )
-    gravity_mps2: float = Field(-9.81, ge=-30.0, le=0.0, description="Along z; downwards, within a few g.")
-
-
-class ToteConfig(Strict):
-    """A tote's place and shape; the shape itself is binpick/tote.py."""
-
-    center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
-    inner_size_m: Vec3 = Field(description="Inner length and width at the rim, and the wall height.")
-    wall_m: float = Field(0.01, gt=0, le=0.1)
-    wall_slope_deg: float = Field(
-        0.0,
-        ge=0,
-        le=30,
-        description="Walls lean out from the floor by this angle from vertical: the floor is "
-        "smaller than the rim's opening by height x tan(slope) on each side.",
-    )
-    corner_m: float = Field(
-        0.0,
-        ge=0,
-        le=0.15,
-        description="45-degree inserts across the corners, meeting the walls this far from "
-        "each corner (floor and rim alike); 0: none.",
-    )
-    fillet_m: float = Field(
-        0.0,
-        ge=0,
-        le=0.08,
-        description="A 45-degree plate along the foot of each wall, this wide on the floor; 0: none.",
-    )
-
-    @field_validator("inner_size_m")
-    @classmethod
-    def _positive(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0 or max(v) > 2.0:
-            raise ValueError("tote sizes must be positive and at most 2 m")
-        return v
-
-    @model_validator(mode="after")
-    def _fits(self) -> ToteConfig:
-        from binpick.tote import ToteShape
-
-        floor = min(ToteShape.of(self).floor)
-        if floor < 0.05:
-            raise ValueError(
-                f"walls sloping {self.wall_slope_deg:g} degrees leave a floor {2 * floor * 100:.1f} cm wide; "
-                "use a smaller slope, lower walls or a larger opening"
-            )
-        if self.corner_m + self.fillet_m > floor:
-            raise ValueError("corner_m plus fillet_m must be less than half the floor's width")
-        return self
-
-
-class CameraConfig(Strict):
-    width_px: int = Field(320, ge=32, le=1920)
-    height_px: int = Field(240, ge=24, le=1080)
-    hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
-    near_m: float = Field(0.07, gt=0)
-    far_m: float = Field(2.0, gt=0, le=100.0)
-    depth_noise_m: float = Field(0.0, ge=0, description="Std of Gaussian depth noise, per pixel.")
-    frame_latency_s: float = Field(
-        1 / 30, ge=0, le=1.0, description="Exposure + transfer of one frame, paid as a wait."
-    )
-    exposure_s: float = Field(
-        0.008,
-        ge=0,
-        le=0.05,
-        description="Shutter time. A frame taken on the move integrates the scene over it: motion blur.",
-    )
-
-    @model_validator(mode="after")
-    def _clip_planes(self) -> CameraConfig:
-        if self.near_m >= self.far_m:
-            raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
-        return self
-
-    @property
-    def fx_px(self) -> float:
-        return self.width_px / (2 * math.tan(math.radians(self.hfov_deg) / 2))
-
-
-class GripperConfig(Strict):
-    max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
-    speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
-    force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
-    finger_friction: float = Field(
-        1.5,
-        gt=0,
-        description="Pad friction. Bullet multiplies coefficients: with objects at 0.8 the pad contact has mu = 1.2, "
-        "in the range of rubber pads on plastic and cardboard.",
-    )
-    settle_s: float = Field(0.1, ge=0, le=5.0, description="Dwell after the fingers stop before lifting or leaving.")
-    grasp: Literal["force", "position"] = Field(
-        "force",
-        description="force: once the closing fingers stall on a part they press it with force_n and keep pressing "
-        "through the lift and transfer, as the Franka Hand's grasp() does. position: the fingers stay on their "
-        "position motors (the cell before issue 22: about half of force_n reaches the part at 50 solver iterations).",
-    )
-    fingers: Literal["franka", "long"] = Field(
-        "long",
-        description="franka: the stock fingers. long: each with an aluminium bar (20 x 10 mm, 2.7 g a cm) that "
-        "carries the pad fingertip_m further from the palm (binpick/sim/fingers.py).",
-    )
-    fingertip_m: float = Field(0.04, gt=0, le=0.1, description="How much longer the long fingers are.")
-
-    @property
-    def extension_m(self) -> float:
-        return self.fingertip_m if self.fingers == "long" else 0.0
-
-
-class RobotConfig(Strict):
-    urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
-    base_m: Vec3 = (0.0, 0.0, 0.0)
-    arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
-    finger_joints: list[str] = ["panda_finger_joint1", "panda_finger_joint2"]
-    tcp_link: str = "panda_grasptarget"
-    camera_link: str = "camera_optical"
-    home_q: list[float] = [0.0, -0.6, 0.0, -2.3, 0.0, 1.7, 0.785]
-    # libfranka limits
-    max_velocity: list[float] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
-    max_acceleration: list[float] = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
-    max_jerk: list[float] = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
-    max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
-    settle_tolerance_rad: float = Field(
-        0.01, gt=0, le=0.5, description="Tracking error accepted at the end of a motion."
-    )
-    gripper: GripperConfig = GripperConfig()
-
-    @property
-    def urdf_path(self) -> Path:
-        path = ROOT / self.urdf  # an absolute urdf replaces ROOT
-        if self.gripper.fingers == "long":
-            from binpick.sim.fingers import long_fingers_urdf
-
-            return long_fingers_urdf(path, self.gripper.fingertip_m)
-        return path
-
-    @model_validator(mode="after")
-    def _lengths(self) -> RobotConfig:
-        n = len(self.arm_joints)
-        for name in ("home_q", "max_velocity", "max_acceleration", "max_jerk", "max_effort_nm"):
-            if len(getattr(self, name)) != n:
-                raise ValueError(f"robot.{name} needs {n} values, one per arm joint")
-        return self
+# The sections that live in their own modules, importable from here as from one place.
+__all__ = ["CONFIG_DIR", "ROOT", "CameraConfig", "Config", "GripperConfig", "MotionConfig", "PhysicsConfig",
+           "RobotConfig", "ToteConfig", "load_config", "load_yaml_model"]  # fmt: skip
 
 
 class SceneConfig(Strict):
@@ -262,114 +105,6 @@ def perception_budget_s(cfg: Config, proposer=None) -> float:
     if cfg.compute.perception_budget_s is not None:
         return cfg.compute.perception_budget_s
     return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
-
-
-class MotionConfig(Strict):
-    speed_frac: float = Field(1.0, gt=0, le=1, description="Fraction of the velocity/acceleration/jerk limits.")
-    approach_speed_frac: float = Field(
-        0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
-    )
-    guard_force_n: float | None = Field(
-        40.0,
-        gt=0,
-        le=500,
-        description="The descent to the grasp is a guarded move: it stops and holds where the hand presses along its "
-        "approach harder than this, as the Panda's contact reflex does (sensed through its joint torques; the "
-        "estimate reads up to about 20 N in free descents). null: no guard, the motors push on.",
-    )
-    observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
-    pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
-    carry_accel_frac: float = Field(
-        1.0,
-        gt=0,
-        le=1,
-        description="Fraction of the acceleration and jerk limits on the transfer to the release (the top speed "
-        "unchanged): a part resting on the held one is not flung on when the arm brakes. 1: the fast limits.",
-    )
-    lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
-    lift_inward_m: float = Field(
-        0.08,
-        ge=0,
-        le=0.2,
-        description="The lift ends this much nearer the source tote's centre than the grasp (never past the centre): "
-        "a neighbour that rides up with the held part slides back into the pile, not over the wall it leaned on. "
-        "0: straight up.",
-    )
-    release_height_m: float = Field(
-        0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
-    )
-    release_clearance_m: float | None = Field(
-        None,
-        ge=0,
-        le=0.2,
-        description="Release lower: the TCP lets go this far above the destination's rim plus the height at which "
-        "it grasped the part above the source floor (the most the part can hang below the fingers), never higher "
-        "than release_height_m. null: always at release_height_m.",
-    )
-    straight_moves: bool = Field(
-        False, description="Descend to the grasp and lift from it on straight lines (IK waypoints), not joint moves."
-    )
-    straight_speed_mps: float = Field(0.15, gt=0, le=1.0, description="TCP speed on a straight descent or lift.")
-    release_spread: float = Field(
-        1.0,
-        ge=0,
-        le=1.0,
-        description="0: release over the destination's centre; above 0, cycle through nine spots spread over "
-        "this share of its floor (8 cm inside the walls).",
-    )
-    max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
-    blend: bool = Field(
-        False,
-        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
-        "only within contact_m of the grasp. Off by default: on seeds 300-304 (with release_turn and a 0.1 s planning "
-        "slot) it raised MPPH from 383 to 449 and success from 0.790 to 0.862 but cleared 0.880 of the parts, against "
-        "0.927 for the default cycle (benchmarks/cycle.py).",
-    )
-    release_turn: bool = Field(
-        False,
-        description="Let the hand turn with the base joint on the way to the release when that makes the transfer and "
-        "return quicker (a part lets go the same at any yaw). Off by default: on seeds 300-304, with a 0.1 s planning "
-        "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
-    )
-    picks_per_view: int = Field(
-        2,
-        ge=1,
-        le=10,
-        description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
-        "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
-        "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
-        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, while the cell still waited "
-        "for released parts, 1 gave success 0.761, clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, "
-        "0.913, 464. Without the wait, 1 gave 0.787, 0.913, 400 and 2 gave 0.778, 0.913, 371: five seeds do not "
-        "separate them; the ideal cycle is 14% quicker with 2.",
-    )
-    reuse_clearance_m: float = Field(
-        0.12,
-        ge=0.0,
-        le=1.0,
-        description="How far (in the tote's plane) a grasp reused from an earlier view stays from every grasp "
-        "tried since that view: the parts those picks disturbed lie within a part's length of them.",
-    )
-    descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
-    contact_m: float = Field(
-        0.08,
-        gt=0,
-        le=0.15,
-        description="Distance above the grasp below which the hand moves at the gentle limits, both ways (blend). "
-        "On the tuning seeds 400-404, 3 cm cleared 0.887 of the parts and 8 cm 0.900 (no blend: 0.907).",
-    )
-    contact_speed_mps: float = Field(
-        0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
-    )
-    release_lead_s: float = Field(
-        0.0,
-        ge=0,
-        le=0.5,
-        description="Start opening the fingers this long before the arm stops over the destination (blend). 0.08 s "
-        "let 13 of 160 parts on seeds 300-304 land outside the destination, against none at 0.",
-    )
-    ik_position_tol_m: float = 0.002
-    ik_orientation_tol_rad: float = 0.02
 
 
 class GraspCheckConfig(Strict):

@@ -34,16 +34,23 @@ class LiveProgress:
             self.progress.start()
             self.task = self.progress.add_task("episode", total=len(event.scene.objects), stats="starting")
         elif isinstance(event, RecoveryDone) and self.task is not None:
-            self.progress.update(self.task, stats=f"recovering: {event.recovery.kind}")
+            self.metrics.notify(event)  # its time is cell time: the running MPPH the report will give
+            self.progress.update(self.task, stats=self._stats(f"recovering: {event.recovery.kind}"))
         elif isinstance(event, PickDone):
-            m, ev = self.metrics, event.event
-            m.notify(event)
-            what = "ok" if ev.outcome == "success" else ev.reason
-            stats = (
-                f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
-                f"cell {m.cell_time_s:.0f} s  last: {what}"
-            )
-            self.progress.update(self.task, completed=m.successes, stats=stats)
+            ev = event.event
+            self.metrics.notify(event)
+            if not ev.executed:
+                what = "a look found nothing"
+            else:
+                what = "ok" if ev.outcome == "success" else ev.reason
+            self.progress.update(self.task, completed=self.metrics.successes, stats=self._stats(f"last: {what}"))
+
+    def _stats(self, note: str) -> str:
+        m = self.metrics
+        return (
+            f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
+            f"cell {m.cell_time_s:.0f} s  {note}"
+        )
 
     def stop(self) -> None:
         self.progress.stop()
@@ -63,7 +70,7 @@ def summary_table(report: dict) -> Table:
         ("cell time", f"{report['sim_time_s']:.1f} s  (mean cycle {report['mean_cycle_s']:.2f} s)"),
         ("wall time", f"{report['wall_time_s']:.1f} s"),
         ("stopped because", report["stop_reason"]),
-        ("looks that found nothing", str(report.get("empty_looks", 0))),
+        ("looks that found nothing", _looks(report)),
     ]
     left = Counter(o["place"] for o in report.get("left_where", []))
     if left:
@@ -86,7 +93,7 @@ def summary_table(report: dict) -> Table:
         rows.append((f"  time in {phase}", f"{v:.1f} s  ({100 * v / total:.0f}%)"))
     for reason, n in report["failures"].items():
         if n:
-            rows.append((f"  failed: {reason}", str(n)))
+            rows.append((f"  failed attempts: {reason}", str(n)))
     for cause, n in report.get("causes", {}).items():
         rows.append((f"    cause: {cause}", str(n)))
     if report.get("regrasps"):
@@ -102,6 +109,14 @@ def summary_table(report: dict) -> Table:
     for k, v in rows:
         t.add_row(k, v)
     return t
+
+
+def _looks(report: dict) -> str:
+    """How many looks found nothing, and what they found: not attempts, and not failed picks."""
+    n = report.get("empty_looks", 0)
+    by = {k: v for k, v in (report.get("empty_looks_by") or {}).items() if v}
+    names = {"no_grasp": "no grasp", "unreachable": "none reachable"}
+    return f"{n}  ({', '.join(f'{names[k]} {v}' for k, v in by.items())})" if by else str(n)
 
 
 LEFT_PLACES = {"corner": ("in a corner", "in corners"), "wall": ("against a wall", "against walls"),

@@ -12,7 +12,9 @@ from binpick.events import PickDone, RecoveryDone
 
 PHASES = ("perception", "planning", "motion", "gripper", "wait", "recovery")
 RECOVERIES = ("fallback", "tilted", "drag", "closer_look", "disturb")
-REASONS = ("no_grasp", "unreachable", "empty_grasp", "slipped", "missed_destination", "collision")
+LOOKS = ("no_grasp", "unreachable")  # what a look that found nothing to pick found: no grasp, none reachable
+FAILURES = ("empty_grasp", "slipped", "missed_destination", "collision")  # why an executed grasp failed
+REASONS = (*LOOKS, *FAILURES)
 OUTCOMES = ("success", "failure")
 
 
@@ -75,7 +77,7 @@ class PickEvent:
         return self.end_s - self.start_s
 
     def to_dict(self) -> dict:
-        return _rounded(self) | {"cycle_s": round(self.cycle_s, 4)}
+        return _rounded(self) | {"kind": "attempt" if self.executed else "look", "cycle_s": round(self.cycle_s, 4)}
 
 
 @dataclass
@@ -175,8 +177,14 @@ class EpisodeMetrics:
         return out
 
     def failures(self) -> dict[str, int]:
-        counts = Counter(e.reason for e in self.events if e.outcome == "failure")
-        return {r: counts.get(r, 0) for r in REASONS}
+        """Failed attempts by reason; looks that found nothing are not among them (`looks`)."""
+        counts = Counter(e.reason for e in self.events if e.executed and e.outcome == "failure")
+        return {r: counts.get(r, 0) for r in FAILURES}
+
+    def looks(self) -> dict[str, int]:
+        """Looks that found nothing to pick, by what they found."""
+        counts = Counter(e.reason for e in self.events if not e.executed)
+        return {r: counts.get(r, 0) for r in LOOKS}
 
     def summary(self, delivered: int, dropped: int, remaining: int) -> dict:
         return {
@@ -196,5 +204,6 @@ class EpisodeMetrics:
             "cycle_breakdown_s": self.breakdown(),
             "mean_cycle_s": round(self.cell_time_s / self.attempts, 4) if self.attempts else 0.0,
             "empty_looks": self.empty_looks,
+            "empty_looks_by": self.looks(),
             "recoveries": self.recovery_summary(),
         }

@@ -5,7 +5,8 @@ Recording layout (timeline `sim_time`, the cell clock):
   world/camera (+ /image, /depth, /grasps)                 each capture, with a Pinhole
   world/look (+ /image, /depth, /grasps)                   each extra look on the way down
   world/grasp, world/grasp_before                          the chosen grasp in 3D; before a look refined it
-  picks                                                    one TextLog per attempt and per recovery action
+  picks                                                    one TextLog per attempt, per look that found
+                                                           nothing, and per recovery action
   metrics/mpph, metrics/success_rate                       series after each attempt
 """
 
@@ -148,6 +149,7 @@ class RerunRecorder:
                 if r.detail:
                     text += f" ({r.detail})"
                 self.rec.log("picks", self.rr.TextLog(text, level="RECOVERY"))
+                self.metrics.recoveries.append(r)  # its time is cell time: the series are the report's MPPH
             case EpisodeStarted():
                 self._setup(event.scene)
 
@@ -289,8 +291,14 @@ class RerunRecorder:
     def _log_pick(self, event) -> None:
         rr, rec = self.rr, self.rec
         self.metrics.add(event)
+        if not event.executed:  # a look, not a pick: numbered among the looks
+            found = "no grasp" if event.reason == "no_grasp" else "no grasp the arm could reach"
+            text = f"look {self.metrics.empty_looks} found nothing to pick ({found}), at {event.start_s:.2f} s"
+            rec.log("picks", rr.TextLog(text, level=rr.TextLogLevel.DEBUG))
+            rec.log("metrics/mpph", rr.Scalars(self.metrics.mpph))
+            return
         what = "success" if event.outcome == "success" else event.reason
-        text = f"pick {event.index}: {what}"
+        text = f"attempt {self.metrics.attempts}: {what}"
         if event.detail:
             text += f" ({event.detail})"
         if event.cause:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from binpick.aggregate import by_config
 from binpick.errors import BinpickError
-from binpick.metrics import PHASES, REASONS
+from binpick.metrics import FAILURES, PHASES
 from binpick.schema import EpisodeReport, executed
 from binpick.sweep import load_rows
 
@@ -105,9 +105,9 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     figs["cycle_breakdown"] = fig
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    width = 0.8 / len(REASONS)
-    for i, reason in enumerate(REASONS):
-        ax.bar([k + (i - len(REASONS) / 2) * width for k in x], [aggs[n]["failures"][reason] for n in names],
+    width = 0.8 / len(FAILURES)
+    for i, reason in enumerate(FAILURES):
+        ax.bar([k + (i - len(FAILURES) / 2) * width for k in x], [aggs[n]["failures"][reason] for n in names],
                width=width, label=reason)  # fmt: skip
     label(ax, "Failure reasons", "failed attempts", outside=True)
     figs["failures"] = fig
@@ -154,7 +154,7 @@ def _table(aggs: dict[str, dict]) -> tuple[list[str], list[list[str]]]:
 
 
 def _failed(out: Path, picks: list[dict]) -> list[dict]:
-    failed = [p for p in picks if p["outcome"] == "failure"]
+    failed = [p for p in picks if p["outcome"] == "failure" and executed(p)]  # looks are not failed picks
     listed = []
     for p in failed[:MAX_FAILED_LISTED]:
         row = p["_row"]

@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from binpick.metrics import OUTCOMES, PHASES, REASONS, RECOVERIES
+from binpick.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES
 
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "report.schema.json"
 STOP_REASONS = (
@@ -23,6 +23,8 @@ STOP_REASONS = (
 
 Outcome = Literal[OUTCOMES]
 Reason = Literal[REASONS]
+Failure = Literal[FAILURES]
+LookResult = Literal[LOOKS]
 Phase = Literal[PHASES]
 
 
@@ -60,9 +62,13 @@ class Look(Record):
 
 
 class Pick(Record):
-    """One attempt, from the capture to the judgement of where the object came to rest."""
+    """One attempt, from the capture to the judgement of where the object came to rest, or one look that found
+    nothing to pick (kind "look": no grasp was executed, and it is not an attempt)."""
 
     index: int = Field(ge=0)
+    kind: Literal["attempt", "look"] = Field(
+        "attempt", description="attempt: a grasp was executed; look: the look found nothing to pick."
+    )
     outcome: Outcome
     reason: Reason | None = Field(description="Why it failed; null on success.")
     start_s: float
@@ -183,7 +189,7 @@ class EpisodeReport(Record):
     ideal_mpph: float | None = Field(description="3600 / the ideal cycle; null when no ideal grasp was reachable.")
     sim_time_s: float = Field(ge=0, description="Cell time: the sum of the attempts' cycles.")
     wall_time_s: float = Field(ge=0)
-    failures: dict[Reason, int]
+    failures: dict[Failure, int] = Field(description="Failed attempts by reason; looks are in empty_looks_by.")
     causes: dict[str, int] = Field(
         {}, description="Failed grasps by cause, from the simulator's state (cell/forensics.py CAUSES)."
     )
@@ -198,6 +204,9 @@ class EpisodeReport(Record):
     remaining: int = Field(ge=0)
     mean_cycle_s: float = Field(ge=0)
     empty_looks: int = Field(ge=0, description="Looks that found nothing to pick: not attempts; their time counts.")
+    empty_looks_by: dict[LookResult, int] = Field(
+        {}, description="Those looks by what they found: no grasp at all, or none the arm could reach."
+    )
     recoveries: dict[Literal[RECOVERIES], RecoveryTally]
     recovery_actions: list[RecoveryAction]
     objects_left: list[str] = Field(description="The objects still in the source tote at the end (as judged).")

@@ -76,7 +76,7 @@ def test_aggregate_per_configuration():
     assert a["declutter_rate"]["mean"] == pytest.approx(0.7)
     assert a["cycle_s_per_attempt"]["perception"] == pytest.approx(0.5)
     assert a["cycle_s_per_attempt"]["gripper"] == 0.0
-    assert a["failures"]["slipped"] == 2 and a["failures"]["no_grasp"] == 1
+    assert a["failures"]["slipped"] == 2 and "no_grasp" not in a["failures"]  # a look is not a failed pick
     assert out["b"]["episodes"] == 1 and math.isnan(out["b"]["mpph"]["ci95"])
 
 

@@ -107,6 +107,15 @@ def test_recording_holds_the_pick_log(small_run):
     objects = [e for e in rows if e.startswith("/world/objects/") and e.count("/") == 3]
     assert len(objects) == report["objects"]
     assert all(rows[e] >= 0.9 * ticks for e in objects)
+    # The pick log names looks and attempts as the report counts them: a look that found nothing is no pick.
+    texts = []
+    for chunk in RrdReader(report["recording"]).stream():
+        if chunk.entity_path == "/picks":
+            texts += [t for row in chunk.to_record_batch().column("TextLog:text").to_pylist() for t in row or []]
+    assert all(t.startswith(("attempt ", "look ", "recovery ")) for t in texts), texts
+    assert sum(t.startswith("attempt ") for t in texts) == report["attempts"]
+    assert sum(t.startswith("look ") for t in texts) == report["empty_looks"]
+    assert [p["kind"] for p in report["picks"]].count("look") == report["empty_looks"]
 
 
 def _comparable(report):

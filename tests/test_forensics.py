@@ -101,8 +101,10 @@ def test_the_recording_draws_the_pads_and_names_each_cause(analytic_run):
     assert "/world/pads" in entities
     failed = [p for p in analytic_run["picks"] if p["cause"]]
     assert failed, "the episode has no failed pick to name"
+    attempt = {p["index"]: k for k, p in enumerate((p for p in analytic_run["picks"] if p["grasp"]), 1)}
     for p in failed:
-        assert any(t.startswith(f"pick {p['index']}:") and f"cause: {p['cause']}" in t for t in texts), p["cause"]
+        mine = f"attempt {attempt[p['index']]}:"
+        assert any(t.startswith(mine) and f"cause: {p['cause']}" in t for t in texts), p["cause"]
 
 
 def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):

@@ -46,6 +46,52 @@ def test_empty_looks_are_not_attempts_and_recoveries_cost_cell_time():
     assert s["cycle_breakdown_s"]["recovery"] == pytest.approx(2.0)
     assert s["recoveries"]["closer_look"] == {"count": 1, "found": 1, "picks": 1, "delivered": 1, "time_s": 2.0}
     assert s["recoveries"]["disturb"]["count"] == 0
+    assert "no_grasp" not in s["failures"] and s["empty_looks_by"] == {"no_grasp": 1, "unreachable": 0}
+    assert [e.to_dict()["kind"] for e in m.events] == ["attempt", "look", "attempt"]
+
+
+def test_the_summary_table_names_looks_apart_from_failed_attempts():
+    from rich.console import Console
+
+    from binpick.display import summary_table
+
+    m = EpisodeMetrics(objects=3)
+    m.add(_event(0, "failure", "slipped", 0.0, 5.0, motion=5.0))
+    m.add(_event(1, "failure", "no_grasp", 5.0, 5.5, grasp=None, perception=0.5))
+    m.add(_event(2, "failure", "unreachable", 5.5, 6.0, grasp=None, perception=0.5))
+    report = m.summary(delivered=0, dropped=0, remaining=3) | dict(
+        proposer="p", seed=0, ideal_mpph=None, bound_mpph=None, wall_time_s=1.0, stop_reason="stuck"
+    )
+    console = Console(width=200, record=True)
+    console.print(summary_table(report))
+    text = console.export_text()
+    assert "looks that found nothing" in text
+    assert "2  (no grasp 1, none reachable 1)" in text
+    assert "failed attempts: slipped" in text and "no_grasp" not in text and "unreachable" not in text
+
+
+def test_the_live_line_shows_the_running_mpph_through_recovery():
+    from types import SimpleNamespace
+
+    from rich.console import Console
+
+    from binpick.display import LiveProgress
+    from binpick.events import EpisodeStarted, PickDone, RecoveryDone
+    from binpick.metrics import Recovery
+
+    live = LiveProgress(Console(file=open("/dev/null", "w"), width=200))
+    live.notify(EpisodeStarted(0.0, SimpleNamespace(objects=[1, 2, 3])))
+    live.notify(PickDone(5.0, _event(0, "success", None, 0.0, 5.0, motion=5.0)))
+    assert "MPPH 720" in live.progress.tasks[0].fields["stats"]
+    live.notify(PickDone(5.5, _event(1, "failure", "no_grasp", 5.0, 6.0, grasp=None, perception=1.0)))
+    assert (
+        "MPPH 600" in live.progress.tasks[0].fields["stats"]
+        and "a look found nothing" in live.progress.tasks[0].fields["stats"]
+    )
+    live.notify(RecoveryDone(10.0, Recovery(0, "disturb", "no_grasp", 6.0, 10.0, moved=True)))
+    stats = live.progress.tasks[0].fields["stats"]
+    assert "MPPH 360" in stats and "recovering: disturb" in stats  # 1 pick in 10 s, as the report will say
+    live.stop()
 
 
 def test_unknown_reason_is_rejected():

@@ -1,0 +1,232 @@
+"""The result set, rerun at the current commit, and every results table written from the run's own files.
+
+    .venv/bin/python benchmarks/results.py --out docs/results.md [--workers 2] [--runs logs/results]
+
+It runs, in one go and resumably (rerun the same command after a stop; runs of another commit are not mixed in):
+- the headline: the default cell (GraspVDN) and the analytic baseline, 30 objects, on the report seeds 300-304,
+  beside the old stop-and-go cycle on the same seeds (the cycle table);
+- the bench suite (`binpick bench`, seeds 1000-1004) for both proposers;
+- the physics speed ratios (`benchmarks/physics_speed.py`'s variants, seed 0, 30 objects), one episode at a time
+  with nothing else running, since they are wall-clock ratios.
+
+It writes docs/results.md, the result files behind it under docs/results/ (the episode rows, both bench.json
+and the speed runs), and the README's headline table between its markers. tests/test_results.py checks that the
+README's figures are those of docs/results/headline.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shutil
+import subprocess
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from binpick.aggregate import by_config, wilson  # noqa: E402
+from binpick.bench import SEEDS as BENCH_SEEDS  # noqa: E402
+from binpick.bench import compare_table, format_interval, machine, run_bench, t_interval  # noqa: E402
+from binpick.metrics import PHASES  # noqa: E402
+from binpick.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
+
+REPORT_SEEDS = list(range(300, 305))
+HEADLINE = {"graspvdn": [], "analytic": ["perception.proposer=analytic"], "old_cycle": ["motion.picks_per_view=1"]}
+HEADLINE_NAMES = {"graspvdn": "default cell (GraspVDN)", "analytic": "analytic baseline"}
+BEGIN, END = "<!-- headline:begin -->", "<!-- headline:end -->"
+TUNING = "seeds 400-419 (tuning) chose every default; 300-304 and 1000-1004 were never tuned on"
+
+
+def code_id() -> str:
+    """The simulator's code (binpick/, configs/, robots/, objects/) as git holds it: runs of the same code are
+    reused when only this script or the docs changed; a change to the code runs everything again."""
+    trees = subprocess.run(["git", "rev-parse", "HEAD:binpick", "HEAD:configs", "HEAD:robots", "HEAD:objects"],
+                           cwd=ROOT, capture_output=True, text=True).stdout.split()  # fmt: skip
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "binpick", "configs", "robots", "objects"],
+                           cwd=ROOT, capture_output=True, text=True).stdout.strip()  # fmt: skip
+    return hashlib.sha1(" ".join(trees).encode()).hexdigest()[:10] + ("+uncommitted" if dirty else "")
+
+
+def commit() -> str:
+    sha = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "binpick", "configs", "benchmarks", "robots",
+                            "objects"], cwd=ROOT, capture_output=True, text=True).stdout.strip()  # fmt: skip
+    return sha.strip() + ("+uncommitted" if dirty else "")
+
+
+def headline_stats(rows: list[dict]) -> dict:
+    """The headline figures of one configuration's episodes: success pooled over attempts (Wilson), the rest
+    means over episodes (Student t)."""
+    ok = [r for r in rows if r["status"] == "ok"]
+    attempts, successes = sum(r["attempts"] for r in ok), sum(r["successes"] for r in ok)
+    p, lo, hi = wilson(successes, attempts)
+    looks = sum((r.get("empty_looks") or 0) for r in ok)
+    return {
+        "episodes": len(ok),
+        "attempts": attempts,
+        "success": {"mean": p, "lo": lo, "hi": hi},
+        "clearance": t_interval([r["clearance"] for r in ok], 0.0, 1.0),
+        "mpph": t_interval([r["mpph"] for r in ok], 0.0),
+        "ideal_mpph": t_interval([r["ideal_mpph"] for r in ok if r.get("ideal_mpph")], 0.0),
+        "bound_mpph": t_interval([r["bound_mpph"] for r in ok if r.get("bound_mpph")], 0.0),
+        "empty_looks": looks,
+    }
+
+
+def headline_table(headline: dict) -> list[str]:
+    """The README's table, from docs/results/headline.json alone."""
+    lines = [
+        "| cell | episodes | success per attempt | clearance | MPPH | ideal-cycle MPPH | physical bound (MPPH) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, name in HEADLINE_NAMES.items():
+        s = headline_stats(headline["rows"][key])
+        cells = [name, str(s["episodes"]), format_interval(s["success"], 3), format_interval(s["clearance"], 3)]
+        cells += [format_interval(s[k], 0) for k in ("mpph", "ideal_mpph", "bound_mpph")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _head(title: str, seeds: str, wall_s: float, info: dict) -> list[str]:
+    return [f"## {title}", "", f"Commit `{info['commit']}` on {info['machine']['cpu']} ({info['machine']['cores']} "
+            f"cores); {seeds}; this part took {wall_s / 60:.1f} min of wall time.", ""]  # fmt: skip
+
+
+def run_headline(runs: Path, workers: int) -> tuple[dict, float]:
+    t0 = time.perf_counter()
+    spec = SweepSpec(seeds=REPORT_SEEDS, variants=HEADLINE, record=False)
+    run_sweep(spec, runs / "headline", workers)
+    rows = [r for r in load_rows(runs / "headline").values() if r["seed"] in REPORT_SEEDS]
+    return {name: [r for r in rows if r["config"] == name] for name in HEADLINE}, time.perf_counter() - t0
+
+
+def cycle_section(rows: dict, wall_s: float, info: dict) -> list[str]:
+    lines = _head("The cycle: stop-and-go against the default", "seeds 300-304 (report seeds, not tuned on), "
+                  "30 objects, GraspVDN; the default's episodes are the headline's", wall_s, info)  # fmt: skip
+    lines += ["| cycle | episodes | success per attempt | clearance | MPPH | ideal-cycle MPPH | sim s per wall s |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    stats = {}
+    for name, label in (("old_cycle", "old: one pick per view, stops"), ("graspvdn", "default: two picks per view")):
+        ok = [r for r in rows[name] if r["status"] == "ok"]
+        s = headline_stats(rows[name])
+        sim_per_wall = sum(r["sim_time_s"] for r in ok) / max(1e-9, sum(r["wall_time_s"] for r in ok))
+        stats[name] = (s, sim_per_wall)
+        lines.append(f"| {label} | {s['episodes']} | {format_interval(s['success'], 3)} | "
+                     f"{format_interval(s['clearance'], 3)} | {format_interval(s['mpph'], 0)} | "
+                     f"{format_interval(s['ideal_mpph'], 0)} | {sim_per_wall:.2f} |")  # fmt: skip
+    (new, _), (old, _) = stats["graspvdn"], stats["old_cycle"]
+    lines += ["", f"Ratio default/old: MPPH {new['mpph']['mean'] / old['mpph']['mean']:.2f}x, ideal-cycle MPPH "
+              f"{new['ideal_mpph']['mean'] / old['ideal_mpph']['mean']:.2f}x.", "",
+              "Seconds per attempt, by phase:", "", "| cycle | " + " | ".join(PHASES) + " |",
+              "|---|" + "---|" * len(PHASES)]  # fmt: skip
+    aggs = by_config([*rows["old_cycle"], *rows["graspvdn"]])
+    for name in ("old_cycle", "graspvdn"):
+        per = aggs[name]["cycle_s_per_attempt"]
+        lines.append(f"| {name} | " + " | ".join(f"{per[p]:.3f}" for p in PHASES) + " |")
+    return lines + [""]
+
+
+def run_benches(runs: Path, workers: int) -> tuple[dict, float]:
+    t0 = time.perf_counter()
+    benches = {p: run_bench(runs / f"bench_{p}", p, workers=workers) for p in ("graspvdn", "analytic")}
+    return benches, time.perf_counter() - t0
+
+
+def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
+    seeds = f"seeds {BENCH_SEEDS[0]}-{BENCH_SEEDS[-1]} (not tuned on), suite v{benches['graspvdn']['suite_version']}"
+    lines = _head("The bench suite, both proposers", seeds, wall_s, info)
+    head, rows = compare_table(benches["graspvdn"], benches["analytic"])
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += ["", "Success is pooled over attempts (Wilson 95%); clearance and MPPH are means over episodes "
+              "(Student t, 95%). Scenarios: `binpick bench --help`.", ""]  # fmt: skip
+    return lines
+
+
+def run_speed(runs: Path) -> tuple[list[dict], float]:
+    import physics_speed
+
+    t0 = time.perf_counter()
+    out = []
+    for name in physics_speed.VARIANTS:
+        path = runs / "speed" / f"{name}.json"
+        if not path.is_file():  # resumable: a finished variant is kept
+            path.parent.mkdir(parents=True, exist_ok=True)
+            result = physics_speed.measure(name, physics_speed.VARIANTS[name], 30, 0, str(runs / "speed"))
+            path.write_text(json.dumps(result, indent=2))
+        out.append(json.loads(path.read_text()))
+    return out, time.perf_counter() - t0
+
+
+def speed_section(speed: list[dict], wall_s: float, info: dict) -> list[str]:
+    lines = _head("Physics speed", "seed 0, 30 objects, GraspVDN, one episode per variant with nothing else "
+                  "running (`benchmarks/physics_speed.py`)", wall_s, info)  # fmt: skip
+    lines += ["| physics | wall s | cell s | cell s per wall s | binpick's speed against it |", "|---|---|---|---|---|"]
+    base = speed[0]["sim_per_wall"]
+    for r in speed:
+        lines.append(f"| {r['label']} | {r['wall_s']:.1f} | {r['sim_s']:.1f} | {r['sim_per_wall']:.2f} | "
+                     f"{base / r['sim_per_wall']:.2f}x |")  # fmt: skip
+    return lines + ["", "The picks differ once the physics does; the comparable figure is cell seconds per wall "
+                    "second. Absolute times hold for this machine only.", ""]  # fmt: skip
+
+
+def write_readme(lines: list[str], readme: Path) -> None:
+    text = readme.read_text()
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{readme} has no {BEGIN} ... {END} markers for the headline table")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    readme.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    ap.add_argument("--runs", type=Path, default=ROOT / "logs" / "results", help="where the episodes run")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    info = {"commit": commit(), "machine": machine(), "started": datetime.now(UTC).isoformat(timespec="seconds")}
+    info["code"] = code_id()
+    runs = args.runs / info["code"]
+    files_dir = args.out.parent / "results"
+    files_dir.mkdir(parents=True, exist_ok=True)
+    rows, headline_s = run_headline(runs, args.workers)
+    headline = {**info, "seeds": REPORT_SEEDS, "objects": 30, "rows": rows, "wall_s": headline_s}
+    (files_dir / "headline.json").write_text(json.dumps(headline, indent=1))
+    benches, bench_s = run_benches(runs, args.workers)
+    for p in benches:
+        shutil.copy(runs / f"bench_{p}" / "bench.json", files_dir / f"bench_{p}.json")
+    speed, speed_s = run_speed(runs)
+    (files_dir / "speed.json").write_text(json.dumps({**info, "runs": speed, "wall_s": speed_s}, indent=1))
+    total = time.perf_counter() - t0
+    table = headline_table(headline)
+    md = ["# Results", "", f"Written by `benchmarks/results.py --out docs/results.md` at commit `{info['commit']}` "
+          f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
+          f"{total / 60:.0f} min of wall time in all. {TUNING}. The files behind every table are in "
+          "docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
+    md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
+                "on), 30 objects, docs/results/headline.json", headline_s, info)  # fmt: skip
+    md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
+                   "95%). The ideal cycle is the motion alone at the robot's limits; the bound adds the compute and "
+                   "waits no cell can avoid (docs/cell.md).", ""]  # fmt: skip
+    md += cycle_section(rows, headline_s, info)
+    md += bench_section(benches, bench_s, info)
+    md += speed_section(speed, speed_s, info)
+    args.out.write_text("\n".join(md))
+    stamp = (
+        f"Commit `{info['commit']}`, {info['machine']['cpu']}, seeds 300-304 (never tuned on); from "
+        "[docs/results/headline.json](docs/results/headline.json), written by `benchmarks/results.py`."
+    )
+    write_readme([stamp, "", *table], args.readme)
+    print(f"wrote {args.out}, {files_dir}/ and the README's headline in {total / 60:.1f} min")
+
+
+if __name__ == "__main__":
+    main()

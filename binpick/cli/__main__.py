@@ -1,0 +1,5 @@
+import sys
+
+from binpick.cli import main
+
+sys.exit(main())

@@ -1,0 +1,172 @@
+"""The physical cell's typed configs: physics, totes, the camera, the gripper and the arm."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from binpick.paths import ROOT
+from binpick.strict import Strict
+
+Vec3 = tuple[float, float, float]
+
+
+class PhysicsConfig(Strict):
+    timestep_s: float = Field(1 / 240, gt=0, le=0.01, description="Physics step. Smaller is stiffer and slower.")
+    solver_iterations: int = Field(
+        150,
+        ge=1,
+        le=500,
+        description="Constraint solver iterations per step. At 50 a part squeezed against the tote floor sank "
+        "into it (2-7 mm at 8 closes of seed 402; none at 150).",
+    )
+    sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
+    hull_vertices_only: bool = Field(
+        True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
+    )
+    gravity_mps2: float = Field(-9.81, ge=-30.0, le=0.0, description="Along z; downwards, within a few g.")
+
+
+class ToteConfig(Strict):
+    """A tote's place and shape; the shape itself is binpick/tote.py."""
+
+    center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
+    inner_size_m: Vec3 = Field(description="Inner length and width at the rim, and the wall height.")
+    wall_m: float = Field(0.01, gt=0, le=0.1)
+    wall_slope_deg: float = Field(
+        0.0,
+        ge=0,
+        le=30,
+        description="Walls lean out from the floor by this angle from vertical: the floor is "
+        "smaller than the rim's opening by height x tan(slope) on each side.",
+    )
+    corner_m: float = Field(
+        0.0,
+        ge=0,
+        le=0.15,
+        description="45-degree inserts across the corners, meeting the walls this far from "
+        "each corner (floor and rim alike); 0: none.",
+    )
+    fillet_m: float = Field(
+        0.0,
+        ge=0,
+        le=0.08,
+        description="A 45-degree plate along the foot of each wall, this wide on the floor; 0: none.",
+    )
+
+    @field_validator("inner_size_m")
+    @classmethod
+    def _positive(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0 or max(v) > 2.0:
+            raise ValueError("tote sizes must be positive and at most 2 m")
+        return v
+
+    @model_validator(mode="after")
+    def _fits(self) -> ToteConfig:
+        from binpick.tote import ToteShape
+
+        floor = min(ToteShape.of(self).floor)
+        if floor < 0.05:
+            raise ValueError(
+                f"walls sloping {self.wall_slope_deg:g} degrees leave a floor {2 * floor * 100:.1f} cm wide; "
+                "use a smaller slope, lower walls or a larger opening"
+            )
+        if self.corner_m + self.fillet_m > floor:
+            raise ValueError("corner_m plus fillet_m must be less than half the floor's width")
+        return self
+
+
+class CameraConfig(Strict):
+    width_px: int = Field(320, ge=32, le=1920)
+    height_px: int = Field(240, ge=24, le=1080)
+    hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
+    near_m: float = Field(0.07, gt=0)
+    far_m: float = Field(2.0, gt=0, le=100.0)
+    depth_noise_m: float = Field(0.0, ge=0, description="Std of Gaussian depth noise, per pixel.")
+    frame_latency_s: float = Field(
+        1 / 30, ge=0, le=1.0, description="Exposure + transfer of one frame, paid as a wait."
+    )
+    exposure_s: float = Field(
+        0.008,
+        ge=0,
+        le=0.05,
+        description="Shutter time. A frame taken on the move integrates the scene over it: motion blur.",
+    )
+
+    @model_validator(mode="after")
+    def _clip_planes(self) -> CameraConfig:
+        if self.near_m >= self.far_m:
+            raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
+        return self
+
+    @property
+    def fx_px(self) -> float:
+        return self.width_px / (2 * math.tan(math.radians(self.hfov_deg) / 2))
+
+
+class GripperConfig(Strict):
+    max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
+    speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
+    force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
+    finger_friction: float = Field(
+        1.5,
+        gt=0,
+        description="Pad friction. Bullet multiplies coefficients: with objects at 0.8 the pad contact has mu = 1.2, "
+        "in the range of rubber pads on plastic and cardboard.",
+    )
+    settle_s: float = Field(0.1, ge=0, le=5.0, description="Dwell after the fingers stop before lifting or leaving.")
+    grasp: Literal["force", "position"] = Field(
+        "force",
+        description="force: once the closing fingers stall on a part they press it with force_n and keep pressing "
+        "through the lift and transfer, as the Franka Hand's grasp() does. position: the fingers stay on their "
+        "position motors (the cell before issue 22: about half of force_n reaches the part at 50 solver iterations).",
+    )
+    fingers: Literal["franka", "long"] = Field(
+        "long",
+        description="franka: the stock fingers. long: each with an aluminium bar (20 x 10 mm, 2.7 g a cm) that "
+        "carries the pad fingertip_m further from the palm (binpick/sim/fingers.py).",
+    )
+    fingertip_m: float = Field(0.04, gt=0, le=0.1, description="How much longer the long fingers are.")
+
+    @property
+    def extension_m(self) -> float:
+        return self.fingertip_m if self.fingers == "long" else 0.0
+
+
+class RobotConfig(Strict):
+    urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
+    base_m: Vec3 = (0.0, 0.0, 0.0)
+    arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
+    finger_joints: list[str] = ["panda_finger_joint1", "panda_finger_joint2"]
+    tcp_link: str = "panda_grasptarget"
+    camera_link: str = "camera_optical"
+    home_q: list[float] = [0.0, -0.6, 0.0, -2.3, 0.0, 1.7, 0.785]
+    # libfranka limits
+    max_velocity: list[float] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
+    max_acceleration: list[float] = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+    max_jerk: list[float] = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
+    max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    settle_tolerance_rad: float = Field(
+        0.01, gt=0, le=0.5, description="Tracking error accepted at the end of a motion."
+    )
+    gripper: GripperConfig = GripperConfig()
+
+    @property
+    def urdf_path(self) -> Path:
+        path = ROOT / self.urdf  # an absolute urdf replaces ROOT
+        if self.gripper.fingers == "long":
+            from binpick.sim.fingers import long_fingers_urdf
+
+            return long_fingers_urdf(path, self.gripper.fingertip_m)
+        return path
+
+    @model_validator(mode="after")
+    def _lengths(self) -> RobotConfig:
+        n = len(self.arm_joints)
+        for name in ("home_q", "max_velocity", "max_acceleration", "max_jerk", "max_effort_nm"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"robot.{name} needs {n} values, one per arm joint")
+        return self

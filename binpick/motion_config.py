@@ -1,0 +1,115 @@
+"""How the arm moves through a pick: speeds, legs, blending, picks per view."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from binpick.strict import Strict
+
+
+class MotionConfig(Strict):
+    speed_frac: float = Field(1.0, gt=0, le=1, description="Fraction of the velocity/acceleration/jerk limits.")
+    approach_speed_frac: float = Field(
+        0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
+    )
+    guard_force_n: float | None = Field(
+        40.0,
+        gt=0,
+        le=500,
+        description="The descent to the grasp is a guarded move: it stops and holds where the hand presses along its "
+        "approach harder than this, as the Panda's contact reflex does (sensed through its joint torques; the "
+        "estimate reads up to about 20 N in free descents). null: no guard, the motors push on.",
+    )
+    observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
+    pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
+    carry_accel_frac: float = Field(
+        1.0,
+        gt=0,
+        le=1,
+        description="Fraction of the acceleration and jerk limits on the transfer to the release (the top speed "
+        "unchanged): a part resting on the held one is not flung on when the arm brakes. 1: the fast limits.",
+    )
+    lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
+    lift_inward_m: float = Field(
+        0.08,
+        ge=0,
+        le=0.2,
+        description="The lift ends this much nearer the source tote's centre than the grasp (never past the centre): "
+        "a neighbour that rides up with the held part slides back into the pile, not over the wall it leaned on. "
+        "0: straight up.",
+    )
+    release_height_m: float = Field(
+        0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
+    )
+    release_clearance_m: float | None = Field(
+        None,
+        ge=0,
+        le=0.2,
+        description="Release lower: the TCP lets go this far above the destination's rim plus the height at which "
+        "it grasped the part above the source floor (the most the part can hang below the fingers), never higher "
+        "than release_height_m. null: always at release_height_m.",
+    )
+    straight_moves: bool = Field(
+        False, description="Descend to the grasp and lift from it on straight lines (IK waypoints), not joint moves."
+    )
+    straight_speed_mps: float = Field(0.15, gt=0, le=1.0, description="TCP speed on a straight descent or lift.")
+    release_spread: float = Field(
+        1.0,
+        ge=0,
+        le=1.0,
+        description="0: release over the destination's centre; above 0, cycle through nine spots spread over "
+        "this share of its floor (8 cm inside the walls).",
+    )
+    max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
+    blend: bool = Field(
+        False,
+        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
+        "only within contact_m of the grasp. Off by default: on seeds 300-304 (with release_turn and a 0.1 s planning "
+        "slot) it raised MPPH from 383 to 449 and success from 0.790 to 0.862 but cleared 0.880 of the parts, against "
+        "0.927 for the default cycle (benchmarks/cycle.py).",
+    )
+    release_turn: bool = Field(
+        False,
+        description="Let the hand turn with the base joint on the way to the release when that makes the transfer and "
+        "return quicker (a part lets go the same at any yaw). Off by default: on seeds 300-304, with a 0.1 s planning "
+        "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
+    )
+    picks_per_view: int = Field(
+        2,
+        ge=1,
+        le=10,
+        description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
+        "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
+        "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
+        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, while the cell still waited "
+        "for released parts, 1 gave success 0.761, clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, "
+        "0.913, 464. Without the wait, 1 gave 0.787, 0.913, 400 and 2 gave 0.778, 0.913, 371: five seeds do not "
+        "separate them; the ideal cycle is 14% quicker with 2.",
+    )
+    reuse_clearance_m: float = Field(
+        0.12,
+        ge=0.0,
+        le=1.0,
+        description="How far (in the tote's plane) a grasp reused from an earlier view stays from every grasp "
+        "tried since that view: the parts those picks disturbed lie within a part's length of them.",
+    )
+    descent_speed_mps: float = Field(0.4, gt=0, le=1.5, description="TCP speed down through the pre-grasp (blend).")
+    contact_m: float = Field(
+        0.08,
+        gt=0,
+        le=0.15,
+        description="Distance above the grasp below which the hand moves at the gentle limits, both ways (blend). "
+        "On the tuning seeds 400-404, 3 cm cleared 0.887 of the parts and 8 cm 0.900 (no blend: 0.907).",
+    )
+    contact_speed_mps: float = Field(
+        0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
+    )
+    release_lead_s: float = Field(
+        0.0,
+        ge=0,
+        le=0.5,
+        description="Start opening the fingers this long before the arm stops over the destination (blend). 0.08 s "
+        "let 13 of 160 parts on seeds 300-304 land outside the destination, against none at 0.",
+    )
+    ik_position_tol_m: float = 0.002
+    ik_orientation_tol_rad: float = 0.02

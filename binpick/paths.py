@@ -1,0 +1,6 @@
+"""Where the repository's own files are: configs, robots, objects."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG_DIR = ROOT / "configs"

@@ -1,0 +1,38 @@
+"""The README's headline table is the one benchmarks/results.py writes from the result files it names."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _results_module():
+    spec = importlib.util.spec_from_file_location("results", ROOT / "benchmarks" / "results.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_readme_headline_equals_the_result_files():
+    results = _results_module()
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split(results.BEGIN, 1)[1].split(results.END, 1)[0]
+    named = ROOT / "docs" / "results" / "headline.json"
+    assert str(named.relative_to(ROOT)) in block, "the table names its result file"
+    headline = json.loads(named.read_text())
+    table = [line for line in block.strip().splitlines() if line.startswith("|")]
+    assert table == results.headline_table(headline)
+    assert headline["commit"] in block
+    for name in results.HEADLINE_NAMES:  # the rows hold what the episodes' reports said
+        assert len(headline["rows"][name]) == len(results.REPORT_SEEDS)
+        assert all(row["status"] == "ok" and row["objects"] == 30 for row in headline["rows"][name])
+
+
+def test_every_result_in_docs_says_where_it_came_from():
+    results_md = (ROOT / "docs" / "results.md").read_text()
+    assert "Written by `benchmarks/results.py --out docs/results.md`" in results_md
+    assert "min of wall time" in results_md
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        if doc.name != "results.md":  # every other file says at its head that the command did not write it
+            assert "benchmarks/results.py" in "\n".join(doc.read_text().splitlines()[:8]), doc.name
