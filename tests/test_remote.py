@@ -1,25 +1,19 @@
 """A policy served from another process: the same picks as in-process, and clear errors when it fails."""
 
 import json
-import socket
 import subprocess
 import sys
 import threading
 
 import msgpack
 import pytest
-import zmq
+from _helpers import fake_server as _fake_server
+from _helpers import free_port as _free_port
 
 from binpick import remote
 from binpick.config import load_config
 from binpick.errors import BinpickError
 from binpick.runner import run_episode
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _serve_in_thread(**kwargs) -> tuple[str, threading.Thread]:
@@ -33,22 +27,6 @@ def _serve_in_thread(**kwargs) -> tuple[str, threading.Thread]:
     thread.start()
     assert ready.wait(30)
     return f"tcp://127.0.0.1:{port}", thread
-
-
-def _fake_server(reply: bytes, replies: int = 1) -> str:
-    """A REP socket that answers every request with the same bytes."""
-    port = _free_port()
-    sock = zmq.Context.instance().socket(zmq.REP)
-    sock.bind(f"tcp://127.0.0.1:{port}")
-
-    def loop():
-        for _ in range(replies):
-            sock.recv()
-            sock.send(reply)
-        sock.close(linger=0)
-
-    threading.Thread(target=loop, daemon=True).start()
-    return f"tcp://127.0.0.1:{port}"
 
 
 def _picks(report: dict) -> list:

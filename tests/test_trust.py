@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from _helpers import cli as _cli
+from _helpers import one_line as _one_line
 
 from binpick import files
 from binpick.config import load_config
@@ -22,19 +24,6 @@ from binpick.sweep import SweepSpec, load_rows, run_sweep
 
 TESTS = Path(__file__).parent
 RERUN = Path(sys.executable).with_name("rerun")
-
-
-def _cli(*args, timeout=180, **kw):
-    return subprocess.run(
-        [sys.executable, "-m", "binpick.cli", *args], capture_output=True, text=True, timeout=timeout, **kw
-    )
-
-
-def _one_line(result) -> str:
-    assert "Traceback" not in result.stderr, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    return lines[0]
 
 
 # ---- checkpoints -----------------------------------------------------------------------------------

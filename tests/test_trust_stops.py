@@ -11,6 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import cli as _cli
+from _helpers import fake_server as _fake_server
+from _helpers import free_port as _free_port
+from _helpers import one_line as _one_line
 
 from binpick import files, remote
 from binpick.config import load_config
@@ -21,19 +25,6 @@ from binpick.sweep import SweepSpec, load_rows, run_sweep
 RERUN = Path(sys.executable).with_name("rerun")
 WEIGHTS = Path(__file__).resolve().parent.parent / "binpick" / "perception" / "graspvdn" / "weights"
 FAKE = "_sweep_tasks:fake_episode"
-
-
-def _cli(*args, timeout=180, **kw):
-    return subprocess.run(
-        [sys.executable, "-m", "binpick.cli", *args], capture_output=True, text=True, timeout=timeout, **kw
-    )
-
-
-def _one_line(result) -> str:
-    assert "Traceback" not in result.stderr, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    return lines[0]
 
 
 def _readable(rrd: Path) -> bool:
@@ -294,14 +285,6 @@ def test_rows_that_are_not_episode_rows_are_skipped_with_one_warning(tmp_path, c
 
 
 # ---- 9. values from outside ------------------------------------------------------------------------
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _serve(policy) -> str:
     port = _free_port()
     ready = threading.Event()
@@ -343,22 +326,6 @@ def test_a_nan_action_in_the_gym_environment_raises():
     with pytest.raises(ValueError, match=r"action\[0\].*outside the action space"):
         env.step(far)
     env.close()
-
-
-def _fake_server(reply: bytes) -> str:
-    import zmq
-
-    port = _free_port()
-    sock = zmq.Context.instance().socket(zmq.REP)
-    sock.bind(f"tcp://127.0.0.1:{port}")
-
-    def once():
-        sock.recv()
-        sock.send(reply)
-        sock.close(linger=0)
-
-    threading.Thread(target=once, daemon=True).start()
-    return f"tcp://127.0.0.1:{port}"
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,44 @@
+"""What several test files share: the CLI in a subprocess, its one-line errors, and fake policy servers."""
+
+import socket
+import subprocess
+import sys
+import threading
+
+
+def cli(*args, timeout=180, **kw):
+    return subprocess.run(
+        [sys.executable, "-m", "binpick.cli", *args], capture_output=True, text=True, timeout=timeout, **kw
+    )
+
+
+def one_line(result) -> str:
+    """The one line a user error prints, and no traceback."""
+    assert "Traceback" not in result.stderr, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    return lines[0]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fake_server(reply: bytes, replies: int = 1) -> str:
+    """A REP socket that answers every request with the same bytes."""
+    import zmq
+
+    port = free_port()
+    sock = zmq.Context.instance().socket(zmq.REP)
+    sock.bind(f"tcp://127.0.0.1:{port}")
+
+    def loop():
+        for _ in range(replies):
+            sock.recv()
+            sock.send(reply)
+        sock.close(linger=0)
+
+    threading.Thread(target=loop, daemon=True).start()
+    return f"tcp://127.0.0.1:{port}"
