@@ -1,17 +1,21 @@
 """The result set, rerun at the current commit, and every results table written from the run's own files.
 
-    .venv/bin/python benchmarks/results.py --out docs/results.md [--workers 2] [--runs logs/results]
+    .venv/bin/python benchmarks/results.py --out docs/results.md [--workers 2] [--bench-seeds 5] [--speed-objects 30]
 
-It runs, in one go and resumably (rerun the same command after a stop; runs of another commit are not mixed in):
+It runs, in one go and resumably (rerun the same command after a stop; episodes of other simulator code are
+never mixed in):
 - the headline: the default cell (GraspVDN) and the analytic baseline, 30 objects, on the report seeds 300-304,
   beside the old stop-and-go cycle on the same seeds (the cycle table);
-- the bench suite (`binpick bench`, seeds 1000-1004) for both proposers;
-- the physics speed ratios (`benchmarks/physics_speed.py`'s variants, seed 0, 30 objects), one episode at a time
-  with nothing else running, since they are wall-clock ratios.
+- the bench suite (`binpick bench`, seeds 1000-1004, or its first `--bench-seeds`) for both proposers;
+- the physics speed ratios (`benchmarks/physics_speed.py`'s variants, seed 0), one episode at a time with
+  nothing else running, since they are wall-clock ratios.
 
-It writes docs/results.md, the result files behind it under docs/results/ (the episode rows, both bench.json
-and the speed runs), and the README's headline table between its markers. tests/test_results.py checks that the
-README's figures are those of docs/results/headline.json.
+A 30-object episode takes 6-7 minutes of one core here, so the whole set with every bench seed is about five
+hours on 2 cores; `--bench-seeds 1 --speed-objects 10` about one and a half.
+
+It writes docs/results.md (its head gives the command as run), the result files behind it under docs/results/
+(the episode rows, both bench.json and the speed runs), and the README's headline table between its markers.
+tests/test_results.py checks that the README's figures are those of docs/results/headline.json.
 """
 
 from __future__ import annotations
@@ -29,9 +33,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from binpick import files  # noqa: E402
 from binpick.aggregate import by_config, wilson  # noqa: E402
 from binpick.bench import SEEDS as BENCH_SEEDS  # noqa: E402
-from binpick.bench import compare_table, format_interval, machine, run_bench, t_interval  # noqa: E402
+from binpick.bench import (  # noqa: E402  # noqa: E402
+    compare_table,
+    format_interval,
+    machine,
+    proposer_settings,
+    run_bench,
+    spec_for,
+    summarise,
+    t_interval,
+)
 from binpick.metrics import PHASES  # noqa: E402
 from binpick.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
 
@@ -131,14 +145,32 @@ def cycle_section(rows: dict, wall_s: float, info: dict) -> list[str]:
     return lines + [""]
 
 
-def run_benches(runs: Path, workers: int) -> tuple[dict, float]:
+def run_benches(runs: Path, workers: int, seeds: int) -> tuple[dict, float]:
+    """The suite for both proposers; on its first `seeds` seeds when fewer than all five are asked for."""
     t0 = time.perf_counter()
-    benches = {p: run_bench(runs / f"bench_{p}", p, workers=workers) for p in ("graspvdn", "analytic")}
+    benches = {}
+    for p in ("graspvdn", "analytic"):
+        out = runs / f"bench_{p}"
+        if seeds >= len(BENCH_SEEDS):
+            benches[p] = run_bench(out, p, workers=workers)
+            continue
+        spec = spec_for(proposer_settings(p, None), False, False)
+        run_sweep(SweepSpec(base=spec.base, seeds=list(BENCH_SEEDS[:seeds]), variants=spec.variants, record=False),
+                  out, workers)  # fmt: skip
+        bench = summarise(out, p, False) | {"seeds": list(BENCH_SEEDS[:seeds]), "quick": f"{seeds} of 5 seeds"}
+        files.write_json(out / "bench.json", bench)
+        benches[p] = bench
     return benches, time.perf_counter() - t0
 
 
 def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
-    seeds = f"seeds {BENCH_SEEDS[0]}-{BENCH_SEEDS[-1]} (not tuned on), suite v{benches['graspvdn']['suite_version']}"
+    ran = benches["graspvdn"]["seeds"]
+    seeds = (
+        f"seeds {', '.join(map(str, ran))} of the suite's {BENCH_SEEDS[0]}-{BENCH_SEEDS[-1]} (not tuned on), suite "
+        f"v{benches['graspvdn']['suite_version']}"
+    )
+    if len(ran) < 2:
+        seeds += "; one episode per scenario, so clearance and MPPH carry no interval"
     lines = _head("The bench suite, both proposers", seeds, wall_s, info)
     head, rows = compare_table(benches["graspvdn"], benches["analytic"])
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -148,23 +180,23 @@ def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
     return lines
 
 
-def run_speed(runs: Path) -> tuple[list[dict], float]:
+def run_speed(runs: Path, objects: int) -> tuple[list[dict], float]:
     import physics_speed
 
     t0 = time.perf_counter()
     out = []
     for name in physics_speed.VARIANTS:
-        path = runs / "speed" / f"{name}.json"
+        path = runs / "speed" / f"{name}_{objects}.json"
         if not path.is_file():  # resumable: a finished variant is kept
             path.parent.mkdir(parents=True, exist_ok=True)
-            result = physics_speed.measure(name, physics_speed.VARIANTS[name], 30, 0, str(runs / "speed"))
+            result = physics_speed.measure(name, physics_speed.VARIANTS[name], objects, 0, str(runs / "speed"))
             path.write_text(json.dumps(result, indent=2))
         out.append(json.loads(path.read_text()))
     return out, time.perf_counter() - t0
 
 
-def speed_section(speed: list[dict], wall_s: float, info: dict) -> list[str]:
-    lines = _head("Physics speed", "seed 0, 30 objects, GraspVDN, one episode per variant with nothing else "
+def speed_section(speed: list[dict], objects: int, wall_s: float, info: dict) -> list[str]:
+    lines = _head("Physics speed", f"seed 0, {objects} objects, GraspVDN, one episode per variant with nothing else "
                   "running (`benchmarks/physics_speed.py`)", wall_s, info)  # fmt: skip
     lines += ["| physics | wall s | cell s | cell s per wall s | binpick's speed against it |", "|---|---|---|---|---|"]
     base = speed[0]["sim_per_wall"]
@@ -190,8 +222,11 @@ def main() -> None:
     ap.add_argument("--runs", type=Path, default=ROOT / "logs" / "results", help="where the episodes run")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    ap.add_argument("--bench-seeds", type=int, default=5, help="run the bench on its first N seeds (5: all)")
+    ap.add_argument("--speed-objects", type=int, default=30, help="objects in the physics speed episodes")
     args = ap.parse_args()
     t0 = time.perf_counter()
+    command = " ".join(["benchmarks/results.py", *sys.argv[1:]])
     info = {"commit": commit(), "machine": machine(), "started": datetime.now(UTC).isoformat(timespec="seconds")}
     info["code"] = code_id()
     runs = args.runs / info["code"]
@@ -200,14 +235,14 @@ def main() -> None:
     rows, headline_s = run_headline(runs, args.workers)
     headline = {**info, "seeds": REPORT_SEEDS, "objects": 30, "rows": rows, "wall_s": headline_s}
     (files_dir / "headline.json").write_text(json.dumps(headline, indent=1))
-    benches, bench_s = run_benches(runs, args.workers)
+    benches, bench_s = run_benches(runs, args.workers, args.bench_seeds)
     for p in benches:
         shutil.copy(runs / f"bench_{p}" / "bench.json", files_dir / f"bench_{p}.json")
-    speed, speed_s = run_speed(runs)
+    speed, speed_s = run_speed(runs, args.speed_objects)
     (files_dir / "speed.json").write_text(json.dumps({**info, "runs": speed, "wall_s": speed_s}, indent=1))
     total = time.perf_counter() - t0
     table = headline_table(headline)
-    md = ["# Results", "", f"Written by `benchmarks/results.py --out docs/results.md` at commit `{info['commit']}` "
+    md = ["# Results", "", f"Written by `{command}` at commit `{info['commit']}` "
           f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
           f"{total / 60:.0f} min of wall time in all. {TUNING}. The files behind every table are in "
           "docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
@@ -218,11 +253,11 @@ def main() -> None:
                    "waits no cell can avoid (docs/cell.md).", ""]  # fmt: skip
     md += cycle_section(rows, headline_s, info)
     md += bench_section(benches, bench_s, info)
-    md += speed_section(speed, speed_s, info)
+    md += speed_section(speed, args.speed_objects, speed_s, info)
     args.out.write_text("\n".join(md))
     stamp = (
         f"Commit `{info['commit']}`, {info['machine']['cpu']}, seeds 300-304 (never tuned on); from "
-        "[docs/results/headline.json](docs/results/headline.json), written by `benchmarks/results.py`."
+        f"[docs/results/headline.json](docs/results/headline.json), written by `{command}`."
     )
     write_readme([stamp, "", *table], args.readme)
     print(f"wrote {args.out}, {files_dir}/ and the README's headline in {total / 60:.1f} min")
