@@ -43,7 +43,9 @@ def test_a_served_proposer_gives_the_same_picks_as_in_process(tmp_path):
     assert served["proposer"] == f"analytic@{url}"
     assert served["attempts"] >= 1
     assert _picks(served) == _picks(local)
-    assert served["mpph"] == local["mpph"]
+    # The same MPPH, unless the round trips ran past the slot (a loaded machine): a served policy's overrun is
+    # charged, so its cell time is then longer with the very same picks.
+    assert served["mpph"] == local["mpph"] or served["sim_time_s"] > local["sim_time_s"]
     assert served["perception_measured_s"] > 0  # the round trip was measured and charged to perception
 
 
