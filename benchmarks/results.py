@@ -107,21 +107,28 @@ def headline_table(headline: dict) -> list[str]:
 
 
 def _head(title: str, seeds: str, wall_s: float, info: dict) -> list[str]:
+    """A table's head: commit, machine, seeds, and its wall time (episodes: their own wall time, summed over
+    episodes that ran two at a time, so that it holds when a rerun reused finished episodes)."""
     return [f"## {title}", "", f"Commit `{info['commit']}` on {info['machine']['cpu']} ({info['machine']['cores']} "
-            f"cores); {seeds}; this part took {wall_s / 60:.1f} min of wall time.", ""]  # fmt: skip
+            f"cores); {seeds}; {wall_s / 60:.1f} min of wall time.", ""]  # fmt: skip
+
+
+def episodes_wall_s(rows) -> float:
+    return sum(r.get("wall_time_s") or 0.0 for r in rows if r.get("status") == "ok")
 
 
 def run_headline(runs: Path, workers: int) -> tuple[dict, float]:
-    t0 = time.perf_counter()
     spec = SweepSpec(seeds=REPORT_SEEDS, variants=HEADLINE, record=False)
     run_sweep(spec, runs / "headline", workers)
     rows = [r for r in load_rows(runs / "headline").values() if r["seed"] in REPORT_SEEDS]
-    return {name: [r for r in rows if r["config"] == name] for name in HEADLINE}, time.perf_counter() - t0
+    split = {name: [r for r in rows if r["config"] == name] for name in HEADLINE}
+    return split, episodes_wall_s([*split["graspvdn"], *split["analytic"]])
 
 
 def cycle_section(rows: dict, wall_s: float, info: dict) -> list[str]:
     lines = _head("The cycle: stop-and-go against the default", "seeds 300-304 (report seeds, not tuned on), "
-                  "30 objects, GraspVDN; the default's episodes are the headline's", wall_s, info)  # fmt: skip
+                  "30 objects, GraspVDN; the default's episodes are the headline's; the old cycle's episodes' own",
+                  episodes_wall_s(rows["old_cycle"]), info)  # fmt: skip
     lines += ["| cycle | episodes | success per attempt | clearance | MPPH | ideal-cycle MPPH | sim s per wall s |",
               "|---|---|---|---|---|---|---|"]  # fmt: skip
     stats = {}
@@ -147,8 +154,7 @@ def cycle_section(rows: dict, wall_s: float, info: dict) -> list[str]:
 
 def run_benches(runs: Path, workers: int, seeds: int) -> tuple[dict, float]:
     """The suite for both proposers; on its first `seeds` seeds when fewer than all five are asked for."""
-    t0 = time.perf_counter()
-    benches = {}
+    benches, wall = {}, 0.0
     for p in ("graspvdn", "analytic"):
         out = runs / f"bench_{p}"
         if seeds >= len(BENCH_SEEDS):
@@ -160,7 +166,9 @@ def run_benches(runs: Path, workers: int, seeds: int) -> tuple[dict, float]:
         bench = summarise(out, p, False) | {"seeds": list(BENCH_SEEDS[:seeds]), "quick": f"{seeds} of 5 seeds"}
         files.write_json(out / "bench.json", bench)
         benches[p] = bench
-    return benches, time.perf_counter() - t0
+    for p in benches:
+        wall += episodes_wall_s(load_rows(runs / f"bench_{p}").values())
+    return benches, wall
 
 
 def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
@@ -171,7 +179,12 @@ def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
     )
     if len(ran) < 2:
         seeds += "; one episode per scenario, so clearance and MPPH carry no interval"
-    lines = _head("The bench suite, both proposers", seeds, wall_s, info)
+    lines = _head("The bench suite, both proposers", seeds + "; the episodes' own", wall_s, info)
+    if len(ran) < 2:  # a t interval needs two episodes; the clipped [0, inf] of one would read as a figure
+        for bench in benches.values():
+            for stats in bench["scenarios"].values():
+                for key in ("clearance", "mpph"):
+                    stats[key] = {"mean": stats[key]["mean"]}
     head, rows = compare_table(benches["graspvdn"], benches["analytic"])
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -242,12 +255,15 @@ def main() -> None:
     (files_dir / "speed.json").write_text(json.dumps({**info, "runs": speed, "wall_s": speed_s}, indent=1))
     total = time.perf_counter() - t0
     table = headline_table(headline)
+    spent = headline_s + episodes_wall_s(rows["old_cycle"]) + bench_s + speed_s
     md = ["# Results", "", f"Written by `{command}` at commit `{info['commit']}` "
           f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
-          f"{total / 60:.0f} min of wall time in all. {TUNING}. The files behind every table are in "
+          f"{spent / 60:.0f} min of episode wall time in all, two episodes at a time (about {spent / 120:.0f} min "
+          f"on 2 cores); this invocation took {total / 60:.0f} min, reusing the episodes an earlier one of the same "
+          f"code had finished. {TUNING}. The files behind every table are in "
           "docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
-                "on), 30 objects, docs/results/headline.json", headline_s, info)  # fmt: skip
+                "on), 30 objects, docs/results/headline.json; the episodes' own", headline_s, info)  # fmt: skip
     md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
                    "95%). The ideal cycle is the motion alone at the robot's limits; the bound adds the compute and "
                    "waits no cell can avoid (docs/cell.md).", ""]  # fmt: skip
