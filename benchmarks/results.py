@@ -256,11 +256,11 @@ def main() -> None:
     total = time.perf_counter() - t0
     table = headline_table(headline)
     spent = headline_s + episodes_wall_s(rows["old_cycle"]) + bench_s + speed_s
+    reused = ", reusing episodes an earlier invocation on the same code had finished" if total < 0.8 * spent / 2 else ""
     md = ["# Results", "", f"Written by `{command}` at commit `{info['commit']}` "
           f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
           f"{spent / 60:.0f} min of episode wall time in all, two episodes at a time (about {spent / 120:.0f} min "
-          f"on 2 cores); this invocation took {total / 60:.0f} min, reusing the episodes an earlier one of the same "
-          f"code had finished. {TUNING}. The files behind every table are in "
+          f"on 2 cores); this invocation took {total / 60:.0f} min{reused}. {TUNING}. The files behind every table are in "
           "docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
                 "on), 30 objects, docs/results/headline.json; the episodes' own", headline_s, info)  # fmt: skip
