@@ -260,8 +260,8 @@ def main() -> None:
     md = ["# Results", "", f"Written by `{command}` at commit `{info['commit']}` "
           f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
           f"{spent / 60:.0f} min of episode wall time in all, two episodes at a time (about {spent / 120:.0f} min "
-          f"on 2 cores); this invocation took {total / 60:.0f} min{reused}. {TUNING}. The files behind every table are in "
-          "docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
+          f"on 2 cores); this invocation took {total / 60:.0f} min{reused}. {TUNING}. The files behind every "
+          "table are in docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
                 "on), 30 objects, docs/results/headline.json; the episodes' own", headline_s, info)  # fmt: skip
     md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
