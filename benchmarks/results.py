@@ -265,8 +265,10 @@ def main() -> None:
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
                 "on), 30 objects, docs/results/headline.json; the episodes' own", headline_s, info)  # fmt: skip
     md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
-                   "95%). The ideal cycle is the motion alone at the robot's limits; the bound adds the compute and "
-                   "waits no cell can avoid (docs/cell.md).", ""]  # fmt: skip
+                   "95%). The ideal cycle is this cell's fastest perfect cycle at its nominal costs (motion as it "
+                   "blends, gripper strokes, frame latency, the compute slots); the bound is the physical lower bound "
+                   "of a cycle in this layout (time-optimal motion, stopping only to close and let go; "
+                   "docs/sweeps.md).", ""]  # fmt: skip
     md += cycle_section(rows, headline_s, info)
     md += bench_section(benches, bench_s, info)
     md += speed_section(speed, args.speed_objects, speed_s, info)
