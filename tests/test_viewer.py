@@ -76,7 +76,7 @@ def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
             found = {}
             for _ in range(30):  # the wasm viewer loads and renders in software: seconds to tens of seconds
                 time.sleep(3.0)
-                page.screenshot(path=str(shot))
+                page.screenshot(path=str(shot), timeout=120_000)  # one frame of the software-rendered wasm viewer
                 found = _looks_right(cv2.imread(str(shot))[..., ::-1])
                 if all(found.values()):
                     break
