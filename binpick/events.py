@@ -4,6 +4,7 @@ nothing else: no observer holds the cell or calls the simulator.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -69,13 +70,20 @@ class Observers:
 
     def __init__(self, observers=()):
         self.all = [o for o in observers if o is not None]
+        self.wall_s = [0.0] * len(self.all)  # each observer's own time, for the report's timing
 
     @property
     def wants_ticks(self) -> bool:
         return any(getattr(o, "wants_ticks", False) for o in self.all)
 
     def notify(self, event) -> None:
-        for o in self.all:
+        for i, o in enumerate(self.all):
             if isinstance(event, StateTick) and not getattr(o, "wants_ticks", False):
                 continue
+            t0 = time.perf_counter()
             o.notify(event)
+            self.wall_s[i] += time.perf_counter() - t0
+
+    def spent_s(self, observer) -> float:
+        """Wall time one observer has taken in its notifications so far (0 for one not subscribed)."""
+        return sum(s for o, s in zip(self.all, self.wall_s) if o is observer)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import time
 from datetime import datetime
@@ -60,6 +61,27 @@ def proposer_label(cfg: Config, proposer) -> str:
     if cfg.perception.proposer == "remote":
         return f"{getattr(proposer, 'name', 'remote')}@{cfg.perception.url}"
     return cfg.perception.proposer
+
+
+def timing(cell: Cell, t0: float, recorder, extra_recording_s: float = 0.0) -> dict:
+    """Where the episode's wall time went, from the cell's own timers: setup (imports after start-up, the
+    network, the scene and the pile, up to the first attempt), then from the first attempt on physics
+    (stepSimulation), perception (renders and the proposers' compute), planning, the recording, and the
+    rest (the cycle's own Python, judging, the report). cpu_s is the whole process's CPU time."""
+    now, m = time.perf_counter(), cell.metrics
+    started = cell.started_wall or (now, time.time(), cell.wc.world.physics_wall_s, cell.wc.render_wall_s)
+    ledgers = [*m.events, *m.recoveries]
+    parts = {
+        "setup_s": started[0] - t0,
+        "physics_s": cell.wc.world.physics_wall_s - started[2],
+        "perception_s": cell.wc.render_wall_s - started[3] + sum(e.perception_measured_s for e in ledgers),
+        "planning_s": sum(e.planning_measured_s for e in ledgers),
+        "recording_s": (cell.observers.spent_s(recorder) if recorder is not None else 0.0) + extra_recording_s,
+    }
+    parts["other_s"] = max(0.0, now - t0 - sum(parts.values()))
+    cpu = os.times()
+    out = {k: round(v, 3) for k, v in parts.items()}
+    return out | {"cpu_s": round(cpu.user + cpu.system, 2), "first_attempt_unix": round(started[1], 3)}
 
 
 def build_report(
@@ -149,12 +171,15 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
         report = build_report(
             cell, cfg, stop_reason, time.perf_counter() - t0, recorder.path if recorder else None, error
         )
-        problems = []
+        problems, close_s = [], 0.0
         if recorder is not None:
+            t_close = time.perf_counter()
             problem = recorder.close()
+            close_s = time.perf_counter() - t_close
             if problem:
                 problems.append(problem)
                 report["recording"] = None
+        report["timing"] = timing(cell, t0, recorder, close_s)
         where, problem = files.save_report(out_dir / "report.json", report)
         cell.close()
     report["report_path"] = str(where) if where else None

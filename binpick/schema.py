@@ -177,6 +177,19 @@ class Drop(Record):
     position_m: list[float] = Field([], description="Where it lies at the end, in the world frame.")
 
 
+class Timing(Record):
+    """Where the episode's wall time went, from the cell's own timers (runner.timing)."""
+
+    setup_s: float = Field(ge=0, description="From the start (network, scene, pile) to the first attempt.")
+    physics_s: float = Field(ge=0, description="From the first attempt on: inside pybullet's stepSimulation.")
+    perception_s: float = Field(ge=0, description="Renders and the proposers' compute.")
+    planning_s: float = Field(ge=0, description="IK and trajectory planning, as measured for the clock.")
+    recording_s: float = Field(ge=0, description="The rerun recorder's own time, closing the file included.")
+    other_s: float = Field(ge=0, description="The rest: the cycle's Python, judging, the report.")
+    cpu_s: float = Field(ge=0, description="The whole process's CPU time (user + system), start-up included.")
+    first_attempt_unix: float = Field(description="Unix time of the first attempt, to time a command's start-up.")
+
+
 class EpisodeReport(Record):
     """report.json: one episode. Success rate, MPPH and clearance always come together."""
 
@@ -232,6 +245,7 @@ class EpisodeReport(Record):
     compute_overrun_s: float = Field(ge=0)
     mpph_with_overrun: float = Field(ge=0)
     config: dict = Field(description="The full config the episode ran with.")
+    timing: Timing | None = Field(None, description="Where the wall time went (null in reports of older versions).")
 
     def to_json(self) -> dict:
         return self.model_dump(mode="json")

@@ -87,6 +87,7 @@ class Cell:
         self.forensics = Forensics(self)
         self.drops = Drops(self)
         self.last_frame = None
+        self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
@@ -217,6 +218,7 @@ class Cell:
         with self.clock.phase("motion"):
             self.executor.move(self.wc.q_observe, self.fast)
         self._warm_up()
+        self.started_wall = (time.perf_counter(), time.time(), self.wc.world.physics_wall_s, self.wc.render_wall_s)
         streak = 0
         while True:
             self.judge.ready()

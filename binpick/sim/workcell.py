@@ -7,6 +7,7 @@ restarts) and the camera's (depth noise).
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 from dataclasses import dataclass
 
@@ -76,6 +77,7 @@ class Workcell:
         self.cfg = cfg
         scene_rng, self.rng, self.camera_rng = (np.random.default_rng([cfg.seed, k]) for k in range(3))
         self.world = World(cfg.physics, gui=gui)
+        self.render_wall_s = 0.0  # wall time spent rendering, for the report's timing
         self.source = self.world.add_tote(cfg.source, rgba=TOTE_RGBA["source"])
         self.destination = self.world.add_tote(cfg.destination, rgba=TOTE_RGBA["destination"])
         self.robot = Panda(self.world, cfg.robot)
@@ -156,8 +158,11 @@ class Workcell:
 
     def render(self, T_cam=None, rng=None, time_s: float = 0.0, light: dict | None = None) -> Frame:
         """One frame from T_cam (default: where the wrist camera is), noise drawn from rng if given."""
+        t0 = time.perf_counter()
         T_cam = self.camera_pose() if T_cam is None else T_cam
-        return camera.render(self.world.client, self.cfg.camera, T_cam, rng, time_s, light=light)
+        frame = camera.render(self.world.client, self.cfg.camera, T_cam, rng, time_s, light=light)
+        self.render_wall_s += time.perf_counter() - t0
+        return frame
 
     def recolour(self, rng: np.random.Generator) -> None:
         """New colours for the objects and totes: dataset generation only."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +75,7 @@ class World:
         if gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.steps = 0
+        self.physics_wall_s = 0.0  # wall time inside stepSimulation, for the report's timing
         self.before_step: list = []  # called before every physics step (forces Bullet clears after each)
         self._probe = None
         self._rest: dict[int, int] = {}
@@ -92,11 +94,13 @@ class World:
         return self.steps * self.physics.timestep_s
 
     def step(self, n: int = 1) -> None:
-        step = self.client.stepSimulation
+        step, clock = self.client.stepSimulation, time.perf_counter
         for _ in range(n):
             for hook in self.before_step:
                 hook()
+            t0 = clock()
             step()
+            self.physics_wall_s += clock() - t0
             self.steps += 1
             if self._rest and self.steps % REST_CHECK_STEPS == 0:
                 self._sleep_resting()

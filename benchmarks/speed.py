@@ -1,0 +1,214 @@
+"""Speed: `binpick run` on the report seeds, this tree beside a baseline commit in the same run, one process per core.
+
+    .venv/bin/python benchmarks/speed.py [--seeds 300:305] [--objects 30] [--baseline e8e14aa] [--workers N]
+
+Every episode is a whole `binpick run` process, timed from launch to exit with its own CPU time (wait4), so the
+figures are the ones a user waits for. Both commits (the baseline, and this tree's HEAD) are checked out into
+temporary git worktrees, so that edits made while it runs do not leak in, and run with this tree's virtual
+environment; baseline and this tree alternate in one queue, so that a machine that slows
+down mid-run slows both. Three kinds of run:
+
+- `norec`: each seed with `--no-record`, in both trees; its picks are compared seed by seed (the same-picks
+  check: every pick's object, outcome, reason and end time, and the cell time);
+- `rec`: each seed with the recording on, this tree only;
+- `demo`: the README's demo command (`binpick run --objects 30`, seed 0, recording on) on a fresh machine's
+  cache (an empty BINPICK_CACHE), in both trees: its wall time and its time from the command to the first attempt.
+
+The breakdown (setup, physics, perception, planning, recording, other) comes from the report's `timing`, the
+cell's own timers; a baseline from before those timers shows none. Each process gets one thread
+(OMP_NUM_THREADS=1), as one process per core should. The table goes to stdout, docs/results/speed_bench.json and
+the speed block of docs/results.md (between its markers, which benchmarks/results.py keeps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BEGIN, END = "<!-- speed-bench:begin -->", "<!-- speed-bench:end -->"
+PARTS = ("setup_s", "physics_s", "perception_s", "planning_s", "recording_s", "other_s")
+
+
+def signature(report: dict) -> list:
+    """What the same-picks check compares (as benchmarks/cpu_paths.py does)."""
+    picks = [(p["object"], p["outcome"], p["reason"], p["end_s"]) for p in report["picks"]]
+    return [picks, report["sim_time_s"], report["successes"]]
+
+
+def episode(job: dict, objects: int, tmp: Path) -> dict:
+    tree, out = Path(job["tree"]), tmp / f"{job['label']}_{job['kind']}_{job['seed']}"
+    cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", str(objects), "--seed", str(job["seed"]), "--quiet"]
+    cmd += ["--out", str(out)] + (["--no-record"] if job["kind"] == "norec" else [])
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    if job["kind"] == "demo":
+        env["BINPICK_CACHE"] = str(tmp / f"cache_{job['label']}")  # empty: a fresh machine's first run
+    launched, t0 = time.time(), time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read().decode(errors="replace").strip().splitlines()
+    if proc.returncode != 0:
+        raise SystemExit(f"{job['label']} seed {job['seed']} ({job['kind']}) failed: {err[-1] if err else '?'}")
+    report = json.loads((out / "report.json").read_text())
+    timing = report.get("timing")
+    row = dict(job, wall_s=wall, cpu_s=usage.ru_utime + usage.ru_stime, sim_s=report["sim_time_s"])
+    row.update(successes=report["successes"], attempts=report["attempts"], clearance=report["clearance"])
+    row.update(mpph=report["mpph"], signature=signature(report), timing=timing)
+    row["to_first_attempt_s"] = timing["first_attempt_unix"] - launched if timing else None
+    return row
+
+
+def median(values) -> float | None:
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else None
+
+
+def summarise(rows: list[dict], label: str, kind: str) -> dict | None:
+    rs = [r for r in rows if r["label"] == label and r["kind"] == kind]
+    if not rs:
+        return None
+    s = {
+        "episodes": len(rs),
+        "real_time_x": median(r["sim_s"] / r["wall_s"] for r in rs),
+        "sim_per_cpu_s": median(r["sim_s"] / r["cpu_s"] for r in rs),
+        "wall_s": median(r["wall_s"] for r in rs),
+        "to_first_attempt_s": median(r["to_first_attempt_s"] for r in rs),
+        "success": sum(r["successes"] for r in rs) / max(1, sum(r["attempts"] for r in rs)),
+        "clearance": statistics.mean(r["clearance"] for r in rs),
+        "mpph": statistics.mean(r["mpph"] for r in rs),
+    }
+    timed = [r["timing"] for r in rs if r["timing"]]
+    if timed:
+        total = sum(sum(t[p] for p in PARTS) for t in timed)
+        s["shares"] = {p: sum(t[p] for t in timed) / total for p in PARTS}
+    return s
+
+
+def same_picks(rows: list[dict]) -> dict[int, bool]:
+    by = {(r["label"], r["seed"]): r["signature"] for r in rows if r["kind"] == "norec"}
+    return {seed: by[("baseline", seed)] == sig for (label, seed), sig in by.items() if label == "this tree"}
+
+
+def fmt(x, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def table(result: dict) -> list[str]:
+    rows, commits = result["rows"], result["commits"]
+    lines = [
+        f"Baseline `{commits['baseline']}` beside this tree `{commits['this tree']}`, on {result['cpu']} "
+        f"({result['cores']} cores, {result['workers']} processes at a time, one thread each); seeds "
+        f"{result['seeds']}, {result['objects']} objects; `{result['command']}`; {result['wall_s'] / 60:.1f} min of "
+        "wall time. Medians over seeds; success pooled, clearance and MPPH means.",
+        "",
+        "| tree | run | episodes | x real time | sim s per CPU s | wall s | command to first attempt s | success "
+        "| clearance | MPPH |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label in ("baseline", "this tree"):
+        for kind in ("norec", "rec", "demo"):
+            s = summarise(rows, label, kind)
+            if s is None:
+                continue
+            lines.append(
+                f"| {label} | {kind} | {s['episodes']} | {s['real_time_x']:.2f} | {s['sim_per_cpu_s']:.2f} | "
+                f"{s['wall_s']:.1f} | {fmt(s['to_first_attempt_s'], '.1f')} | {s['success']:.3f} | "
+                f"{s['clearance']:.3f} | {s['mpph']:.0f} |"
+            )
+    lines += ["", "Where this tree's wall time went (shares of the episodes' wall time, the cell's own timers):", ""]
+    lines += ["| run | " + " | ".join(p[:-2] for p in PARTS) + " |", "|---|" + "---|" * len(PARTS)]
+    for kind in ("norec", "rec", "demo"):
+        s = summarise(rows, "this tree", kind)
+        if s and "shares" in s:
+            lines.append(f"| {kind} | " + " | ".join(f"{s['shares'][p]:.1%}" for p in PARTS) + " |")
+    same = result["same_picks"]
+    if same:
+        ok = [str(k) for k, v in same.items() if v]
+        lines += ["", f"The same picks as the baseline (norec): {len(ok)} of {len(same)} seeds"
+                  + (f" ({', '.join(ok)})" if ok and len(ok) < len(same) else "") + "."]  # fmt: skip
+    base, this = summarise(rows, "baseline", "norec"), summarise(rows, "this tree", "norec")
+    if base and this:
+        lines.append(
+            f"Real-time factor, this tree against the baseline (norec): {this['real_time_x'] / base['real_time_x']:.2f}x."
+        )
+    return lines
+
+
+def write_block(path: Path, lines: list[str]) -> None:
+    text = path.read_text() if path.exists() else "# Results\n"
+    block = "\n".join([BEGIN, "## Speed: this tree beside its baseline", "", *lines, END])
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        text = head + block + rest.split(END, 1)[1]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(text)
+
+
+def git(*args: str) -> str:
+    return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True, text=True).stdout.strip()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="300:305", help="A:B, end exclusive (default the report seeds 300:305)")
+    ap.add_argument("--objects", type=int, default=30)
+    ap.add_argument("--baseline", default="e8e14aa", help="the commit to compare with (default: before issue 34)")
+    ap.add_argument("--this", default="HEAD", help="the commit measured as this tree (default HEAD)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes at a time (default: cores)")
+    ap.add_argument("--kinds", nargs="+", choices=("norec", "rec", "demo"), default=["norec", "rec", "demo"])
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    args = ap.parse_args()
+    a, b = (int(x) for x in args.seeds.split(":"))
+    seeds = list(range(a, b))
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="binpick_speed_") as tmp:
+        base, here = Path(tmp) / "baseline", Path(tmp) / "this"
+        for path, commit in ((base, args.baseline), (here, args.this)):
+            subprocess.run(["git", "worktree", "add", "--detach", str(path), commit], cwd=ROOT, check=True,
+                           capture_output=True)  # fmt: skip
+        try:
+            jobs = []
+            for kind in args.kinds:
+                for seed in [0] if kind == "demo" else seeds:
+                    for label, tree in (("baseline", base), ("this tree", here)):
+                        if kind != "rec" or label == "this tree":
+                            jobs.append({"label": label, "tree": str(tree), "kind": kind, "seed": seed})
+            rows = []
+            with ThreadPoolExecutor(args.workers) as pool:
+                for row in pool.map(lambda j: episode(j, args.objects, Path(tmp)), jobs):
+                    rows.append(row)
+                    print(f"{row['label']:<9} {row['kind']:<5} seed {row['seed']}: {row['wall_s']:6.1f} s wall, "
+                          f"{row['sim_s'] / row['wall_s']:5.2f}x real time, {row['successes']}/{row['attempts']} "
+                          f"picks, clearance {row['clearance']:.3f}", flush=True)  # fmt: skip
+        finally:
+            for path in (base, here):
+                subprocess.run(["git", "worktree", "remove", "--force", str(path)], cwd=ROOT, check=False)
+    result = {
+        "commits": {"baseline": git("rev-parse", "--short", args.baseline), "this tree": git("rev-parse", "--short", args.this)},
+        "cpu": next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                     if ln.startswith("model name")), "unknown CPU"),  # fmt: skip
+        "cores": os.cpu_count(), "workers": args.workers, "seeds": args.seeds, "objects": args.objects,
+        "command": " ".join(["benchmarks/speed.py", *sys.argv[1:]]), "wall_s": time.perf_counter() - t0,
+        "rows": rows, "same_picks": same_picks(rows),
+    }  # fmt: skip
+    lines = table(result)
+    print("\n".join(lines))
+    files = args.out.parent / "results"
+    files.mkdir(parents=True, exist_ok=True)
+    (files / "speed_bench.json").write_text(json.dumps(result, indent=1))
+    write_block(args.out, lines)
+
+
+if __name__ == "__main__":
+    main()
