@@ -138,9 +138,8 @@ def table(result: dict) -> list[str]:
                   + (f" ({', '.join(ok)})" if ok and len(ok) < len(same) else "") + "."]  # fmt: skip
     base, this = summarise(rows, "baseline", "norec"), summarise(rows, "this tree", "norec")
     if base and this:
-        lines.append(
-            f"Real-time factor, this tree against the baseline (norec): {this['real_time_x'] / base['real_time_x']:.2f}x."
-        )
+        ratio = this["real_time_x"] / base["real_time_x"]
+        lines.append(f"Real-time factor, this tree against the baseline (norec): {ratio:.2f}x.")
     return lines
 
 
@@ -195,7 +194,7 @@ def main() -> None:
             for path in (base, here):
                 subprocess.run(["git", "worktree", "remove", "--force", str(path)], cwd=ROOT, check=False)
     result = {
-        "commits": {"baseline": git("rev-parse", "--short", args.baseline), "this tree": git("rev-parse", "--short", args.this)},
+        "commits": {"baseline": git("rev-parse", "--short", args.baseline), "this tree": git("rev-parse", "--short", args.this)},  # noqa: E501
         "cpu": next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
                      if ln.startswith("model name")), "unknown CPU"),  # fmt: skip
         "cores": os.cpu_count(), "workers": args.workers, "seeds": args.seeds, "objects": args.objects,

@@ -6,6 +6,7 @@ so that what collides is what the camera sees.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -34,6 +35,7 @@ MIN_THICKNESS_M = 0.002
 MIN_SIZE_M = 0.01
 # random_urdfs meshes that load_mesh rejects (tests/test_objects.py checks the list): never drawn into a pile.
 UNSIMULATABLE_RANDOM = frozenset({"168", "295", "297", "602", "824"})
+SHIPPED_PARTS = Path(__file__).resolve().parent / "convex_parts.npz"  # objects/make_convex_parts.py writes it
 
 
 @dataclass(frozen=True)
@@ -118,22 +120,20 @@ def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
 
 
 def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
-    """Vertex arrays of convex parts covering the mesh; decomposed once and cached on disk."""
+    """Vertex arrays of convex parts covering the mesh: one hull for a convex enough mesh, else V-HACD's parts,
+    from the decompositions shipped for the built-in sets, the user's cache, or computed once and cached."""
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH:
         return [np.asarray(mesh.vertices)]
-    params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}|snapped".encode()
-    digest = hashlib.sha1(params + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
+    digest = parts_digest(mesh, key)
+    parts = shipped_parts(digest)
+    if parts is not None:
+        return parts
     cached = cache_dir() / "vhacd" / f"{digest}.npz"
     parts = read_cached_parts(cached)
     if parts is not None:
         return parts
-    import vhacdx
-
-    raw = vhacdx.compute_vhacd(
-        mesh.vertices, mesh.faces, maxConvexHulls=MAX_PARTS, resolution=20000, maxNumVerticesPerCH=HULL_VERTICES
-    )
-    parts = [snap(v) for v, _ in raw if len(v) >= 4] or [snap(hull.vertices)]
+    parts = decompose(mesh, hull)
     try:
         cached.parent.mkdir(parents=True, exist_ok=True)
         tmp = cached.with_name(f"{cached.stem}.{os.getpid()}.tmp.npz")  # one per process: workers race here
@@ -142,6 +142,48 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     except OSError:
         pass  # a cache that cannot be written costs time, not results
     return parts
+
+
+def parts_digest(mesh: trimesh.Trimesh, key: str) -> str:
+    """What a decomposition is filed under: the object's name (not its path, which differs between machines),
+    V-HACD's settings and the mesh itself."""
+    params = f"{key}|{MAX_PARTS}|{HULL_VERTICES}|snapped".encode()
+    return hashlib.sha1(params + mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
+
+
+def decompose(mesh: trimesh.Trimesh, hull: trimesh.Trimesh) -> list[np.ndarray]:
+    import vhacdx
+
+    raw = vhacdx.compute_vhacd(
+        mesh.vertices, mesh.faces, maxConvexHulls=MAX_PARTS, resolution=20000, maxNumVerticesPerCH=HULL_VERTICES
+    )
+    return [snap(v) for v, _ in raw if len(v) >= 4] or [snap(hull.vertices)]
+
+
+@functools.cache
+def _shipped() -> tuple[np.ndarray, dict[str, tuple[int, list[int]]]]:
+    """The shipped decompositions: every part's vertices stacked, and digest -> (first row, rows per part)."""
+    if not SHIPPED_PARTS.is_file():
+        return np.zeros((0, 3)), {}
+    with np.load(SHIPPED_PARTS) as data:
+        vertices, digests, sizes = data["vertices"], data["digests"], data["sizes"]
+    index, row = {}, 0
+    for digest, counts in zip(digests, sizes):
+        counts = [int(n) for n in counts if n > 0]  # rows of MAX_PARTS counts, padded with zeros
+        index[str(digest)] = (row, counts)
+        row += sum(counts)
+    return vertices, index
+
+
+def shipped_parts(digest: str) -> list[np.ndarray] | None:
+    """The built-in sets' decompositions, made by objects/make_convex_parts.py and shipped with the package: a
+    fresh machine skips V-HACD (about 0.45 s a shape), and every machine collides with the same parts."""
+    vertices, index = _shipped()
+    if digest not in index:
+        return None
+    start, counts = index[digest]
+    rows = np.cumsum([start, *counts])
+    return [vertices[a:b].copy() for a, b in zip(rows[:-1], rows[1:])]
 
 
 def read_cached_parts(path: Path) -> list[np.ndarray] | None:
@@ -171,7 +213,7 @@ def prepare_shape(spec: ObjectSpec, scene: SceneConfig) -> ObjectShape:
     mesh = load_mesh(spec.mesh_path, spec.scale * scene.scale)
     center = mesh.bounds.mean(axis=0)
     mesh.apply_translation(-center)
-    parts = convex_parts(mesh, str(spec.mesh_path))
+    parts = convex_parts(mesh, spec.name)
     return ObjectShape(parts, mesh, mesh.extents.copy())
 
 
