@@ -209,8 +209,10 @@ class ObjectShape:
     extents: np.ndarray
 
 
-def prepare_shape(spec: ObjectSpec, scene: SceneConfig) -> ObjectShape:
-    mesh = load_mesh(spec.mesh_path, spec.scale * scene.scale)
+def prepare_shape(spec: ObjectSpec, scene: SceneConfig, mesh: trimesh.Trimesh | None = None) -> ObjectShape:
+    """The shape to spawn; `mesh`, the spec's mesh as load_mesh gave it, when the caller has it already (it is
+    centred in place)."""
+    mesh = load_mesh(spec.mesh_path, spec.scale * scene.scale) if mesh is None else mesh
     center = mesh.bounds.mean(axis=0)
     mesh.apply_translation(-center)
     parts = convex_parts(mesh, spec.name)
@@ -218,13 +220,13 @@ def prepare_shape(spec: ObjectSpec, scene: SceneConfig) -> ObjectShape:
 
 
 def _parts_obj(parts: list[np.ndarray]) -> Path:
-    """pybullet builds a compound of convex hulls from a multi-object .obj file, so write one."""
-    hulls = [trimesh.convex.convex_hull(v) for v in parts]
-    digest = hashlib.sha1(b"".join(h.vertices.tobytes() for h in hulls)).hexdigest()[:16]
+    """pybullet builds a compound of convex hulls from a multi-object .obj file, so write one (once: the file is
+    named after the parts, so the hulls are built only when it is missing)."""
+    digest = hashlib.sha1(b"".join(np.ascontiguousarray(v).tobytes() for v in parts)).hexdigest()[:16]
     path = cache_dir() / "parts" / f"{digest}.obj"
     if not path.is_file():
         lines, offset = [], 1
-        for i, h in enumerate(hulls):
+        for i, h in enumerate(trimesh.convex.convex_hull(v) for v in parts):
             lines.append(f"o part{i}")
             lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in h.vertices]
             lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in h.faces]

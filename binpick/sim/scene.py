@@ -72,7 +72,8 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
     picks = rng.choice(len(catalogue), size=scene.objects, replace=len(catalogue) < scene.objects)
     specs = [catalogue[i] for i in picks]
     unique = sorted({s for s in specs if s.urdf_path is None}, key=lambda s: s.name)
-    extents = {s: obj.load_mesh(s.mesh_path, s.scale * scene.scale).extents for s in unique}
+    meshes = {s: obj.load_mesh(s.mesh_path, s.scale * scene.scale) for s in unique}
+    extents = {s: m.extents.copy() for s, m in meshes.items()}
     capacity = tote.shape.volume_m3() * scene.fill_limit
     need = sum(float(np.prod(extents[s])) for s in specs if s in extents) * 0.5  # piles pack boxes at about half
     if need > capacity:
@@ -80,7 +81,7 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
             f"{scene.objects} objects of set '{scene.object_set}' need about {need * 1e3:.1f} L but the source tote "
             f"holds {capacity * 1e3:.1f} L at fill_limit={scene.fill_limit}; use fewer objects or a larger tote"
         )
-    shapes = {s: obj.prepare_shape(s, scene) for s in unique}  # convex decomposition: after the cheap checks
+    shapes = {s: obj.prepare_shape(s, scene, meshes[s]) for s in unique}  # convex decomposition: after the checks
     if scene.layout == "packed":
         return _stand(world, tote, scene, rng, specs, shapes, placed, on_spawn)
     pending = list(specs)

@@ -41,10 +41,13 @@ class Tote:
     def contains(self, position, margin_m: float = 0.0, above_rim_m: float | None = None) -> bool:
         """True when a point lies between the walls (plus a margin), above the floor and below the rim
         plus `above_rim_m` (default: the margin), e.g. an object resting on a pile that tops the rim."""
-        rel = np.asarray(position, dtype=float) - self.center
-        inside_xy = bool(np.all(np.abs(rel[:2]) <= self.half_inner + margin_m))
+        # Plain floats: the judges ask this of every part many times a second, and numpy's call overhead on
+        # three numbers was 2 % of an episode. The same IEEE operations, so the same answers.
+        (cx, cy, cz), (sx, sy, sz) = self.cfg.center_m, self.cfg.inner_size_m
+        x, y, z = (float(v) for v in position)
         above = margin_m if above_rim_m is None else above_rim_m
-        return inside_xy and -0.02 <= rel[2] <= self.cfg.inner_size_m[2] + above
+        inside_xy = abs(x - cx) <= sx / 2 + margin_m and abs(y - cy) <= sy / 2 + margin_m
+        return inside_xy and -0.02 <= z - cz <= sz + above
 
 
 class _Client(BulletClient):
