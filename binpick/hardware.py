@@ -20,8 +20,16 @@ class PhysicsConfig(Strict):
         150,
         ge=1,
         le=500,
-        description="Constraint solver iterations per step. At 50 a part squeezed against the tote floor sank "
-        "into it (2-7 mm at 8 closes of seed 402; none at 150).",
+        description="Constraint solver iterations per step while the arm touches something. At 50 a part "
+        "squeezed against the tote floor sank into it (docs/cell.md).",
+    )
+    free_solver_iterations: int | None = Field(
+        50,
+        ge=1,
+        le=500,
+        description="Solver iterations while the arm touches nothing (the pile settling, the arm in free space); "
+        "solver_iterations from the first step the arm touches anything until it touches nothing. null: always "
+        "solver_iterations.",
     )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     hull_vertices_only: bool = Field(

@@ -72,7 +72,7 @@ class World:
         c.setGravity(0, 0, physics.gravity_mps2)
         c.setPhysicsEngineParameter(
             fixedTimeStep=physics.timestep_s,
-            numSolverIterations=physics.solver_iterations,
+            numSolverIterations=self._iterations(touching=False),
             deterministicOverlappingPairs=1,
         )
         if gui:
@@ -82,6 +82,8 @@ class World:
         self.before_step: list = []  # called before every physics step (forces Bullet clears after each)
         self._probe = None
         self._rest: dict[int, int] = {}
+        self._toucher: int | None = None  # the body whose contacts decide the solver iterations
+        self._touching = False
         ground = c.createCollisionShape(p.GEOM_PLANE)
         ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
         # The floor sits below the totes' bases so the two never z-fight in renders.
@@ -101,12 +103,32 @@ class World:
         for _ in range(n):
             for hook in self.before_step:
                 hook()
+            if self._toucher is not None:
+                self._refine_on_touch()
             t0 = clock()
             step()
             self.physics_wall_s += clock() - t0
             self.steps += 1
             if self._rest and self.steps % REST_CHECK_STEPS == 0:
                 self._sleep_resting()
+
+    def _iterations(self, touching: bool) -> int:
+        free = self.physics.free_solver_iterations
+        return self.physics.solver_iterations if touching or free is None else free
+
+    def refine_while_touching(self, body: int) -> None:
+        """Solve with physics.solver_iterations while this body (the arm) touches anything, and with
+        physics.free_solver_iterations while it touches nothing. A grasp needs the fine count (a part squeezed
+        at 50 sank into the floor); a pile at rest, or settling with nothing pressing on it, does not, and
+        there the solver's cost grows with the count."""
+        self._toucher = body
+
+    def _refine_on_touch(self) -> None:
+        # The contacts of the last step decide this one: a first touch is solved coarsely for one step.
+        touching = bool(self.client.getContactPoints(bodyA=self._toucher))
+        if touching != self._touching:
+            self._touching = touching
+            self.client.setPhysicsEngineParameter(numSolverIterations=self._iterations(touching))
 
     def track_rest(self, body: int) -> None:
         """Put this body to sleep whenever it has rested for two checks in a row (see _sleep_resting)."""
