@@ -1,8 +1,9 @@
 """Physics speed: `--objects 30` with binpick's physics settings beside other settings, in one run.
 
 All runs use the same scene seed, cell and proposer. "pybullet_defaults" differs only in the physics settings
-pybullet ships with (no sleeping, collision hulls built from every mesh vertex); "iterations_50" in the solver
-iterations the cell ran at before the holding-grasps issue; "hand_before" is that issue's whole old hand (50
+pybullet ships with (no sleeping, collision hulls built from every mesh vertex); "iterations_150" runs the fine
+solver count throughout (as before issue 34), "iterations_50" the coarse one throughout (as before the
+holding-grasps issue); "hand_before" is that issue's whole old hand (50
 iterations, position-controlled fingers, the stock finger hulls). The picks differ once the physics does, so
 the comparable figure is simulated seconds per wall second.
 
@@ -20,6 +21,7 @@ from binpick.runner import run_episode
 BASELINE = ["physics.sleeping=false", "physics.hull_vertices_only=false"]
 VARIANTS = {
     "binpick": [],
+    "iterations_150": ["physics.free_solver_iterations=null"],
     "iterations_50": ["physics.solver_iterations=50"],
     "hand_before": [
         "physics.solver_iterations=50",

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -196,7 +197,6 @@ def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
 def run_speed(runs: Path, objects: int) -> tuple[list[dict], float]:
     import physics_speed
 
-    t0 = time.perf_counter()
     out = []
     for name in physics_speed.VARIANTS:
         path = runs / "speed" / f"{name}_{objects}.json"
@@ -205,7 +205,7 @@ def run_speed(runs: Path, objects: int) -> tuple[list[dict], float]:
             result = physics_speed.measure(name, physics_speed.VARIANTS[name], objects, 0, str(runs / "speed"))
             path.write_text(json.dumps(result, indent=2))
         out.append(json.loads(path.read_text()))
-    return out, time.perf_counter() - t0
+    return out, sum(r["wall_s"] for r in out)  # the runs' own wall time, whether run now or reused
 
 
 def speed_section(speed: list[dict], objects: int, wall_s: float, info: dict) -> list[str]:
@@ -218,6 +218,16 @@ def speed_section(speed: list[dict], objects: int, wall_s: float, info: dict) ->
                      f"{base / r['sim_per_wall']:.2f}x |")  # fmt: skip
     return lines + ["", "The picks differ once the physics does; the comparable figure is cell seconds per wall "
                     "second. Absolute times hold for this machine only.", ""]  # fmt: skip
+
+
+def kept_speed_bench(path: Path) -> str:
+    """benchmarks/speed.py's block of the old file, kept as it was: that script writes it, not this one."""
+    import speed
+
+    text = path.read_text() if path.is_file() else ""
+    if speed.BEGIN not in text or speed.END not in text:
+        return ""
+    return "\n" + speed.BEGIN + text.split(speed.BEGIN, 1)[1].split(speed.END, 1)[0] + speed.END + "\n"
 
 
 def write_readme(lines: list[str], readme: Path) -> None:
@@ -233,7 +243,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument("--runs", type=Path, default=ROOT / "logs" / "results", help="where the episodes run")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="episodes at a time (default: cores)")
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
     ap.add_argument("--bench-seeds", type=int, default=5, help="run the bench on its first N seeds (5: all)")
     ap.add_argument("--speed-objects", type=int, default=30, help="objects in the physics speed episodes")
@@ -272,7 +282,7 @@ def main() -> None:
     md += cycle_section(rows, headline_s, info)
     md += bench_section(benches, bench_s, info)
     md += speed_section(speed, args.speed_objects, speed_s, info)
-    args.out.write_text("\n".join(md))
+    args.out.write_text("\n".join(md) + kept_speed_bench(args.out))
     stamp = (
         f"Commit `{info['commit']}`, {info['machine']['cpu']}, seeds 300-304 (never tuned on); from "
         f"[docs/results/headline.json](docs/results/headline.json), written by `{command}`."

@@ -84,6 +84,7 @@ class World:
         self._rest: dict[int, int] = {}
         self._toucher: int | None = None  # the body whose contacts decide the solver iterations
         self._touching = False
+        self._fixed: dict[int, bool] = {}  # body: whether it has no mass (a tote, the floor)
         ground = c.createCollisionShape(p.GEOM_PLANE)
         ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
         # The floor sits below the totes' bases so the two never z-fight in renders.
@@ -117,18 +118,26 @@ class World:
         return self.physics.solver_iterations if touching or free is None else free
 
     def refine_while_touching(self, body: int) -> None:
-        """Solve with physics.solver_iterations while this body (the arm) touches anything, and with
-        physics.free_solver_iterations while it touches nothing. A grasp needs the fine count (a part squeezed
-        at 50 sank into the floor); a pile at rest, or settling with nothing pressing on it, does not, and
-        there the solver's cost grows with the count."""
+        """Solve with physics.solver_iterations while this body (the arm) presses on something, and with
+        physics.free_solver_iterations otherwise. It presses where it touches a fixed body (a tote, the floor) or
+        a part that touches anything besides the arm: a part squeezed against the floor at 50 iterations sank into
+        it. A part held clear in the fingers, a pile at rest or settling with nothing pressing on it, and the arm
+        in free space do not need the fine count, and the solver's cost grows with it."""
         self._toucher = body
 
     def _refine_on_touch(self) -> None:
-        # The contacts of the last step decide this one: a first touch is solved coarsely for one step.
-        touching = bool(self.client.getContactPoints(bodyA=self._toucher))
-        if touching != self._touching:
-            self._touching = touching
-            self.client.setPhysicsEngineParameter(numSolverIterations=self._iterations(touching))
+        # The contacts of the last step decide this one: a first press is solved coarsely for one step.
+        touched = {cp[2] for cp in self.client.getContactPoints(bodyA=self._toucher)}
+        pressing = any(self._pressed(body) for body in sorted(touched))
+        if pressing != self._touching:
+            self._touching = pressing
+            self.client.setPhysicsEngineParameter(numSolverIterations=self._iterations(pressing))
+
+    def _pressed(self, body: int) -> bool:
+        """The arm touching this body presses on something: it is fixed, or it touches more than the arm."""
+        if body not in self._fixed:
+            self._fixed[body] = self.client.getDynamicsInfo(body, -1)[0] == 0.0
+        return self._fixed[body] or any(cp[2] != self._toucher for cp in self.client.getContactPoints(bodyA=body))
 
     def track_rest(self, body: int) -> None:
         """Put this body to sleep whenever it has rested for two checks in a row (see _sleep_resting)."""
