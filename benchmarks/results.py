@@ -10,8 +10,8 @@ never mixed in):
 - the physics speed ratios (`benchmarks/physics_speed.py`'s variants, seed 0), one episode at a time with
   nothing else running, since they are wall-clock ratios.
 
-A 30-object episode takes 6-7 minutes of one core here, so the whole set with every bench seed is about five
-hours on 2 cores; `--bench-seeds 1 --speed-objects 10` about one and a half.
+A 30-object episode takes about a minute of one core here (benchmarks/speed.py); the head of results.md says
+how long the set took.
 
 It writes docs/results.md (its head gives the command as run), the result files behind it under docs/results/
 (the episode rows, both bench.json and the speed runs), and the README's headline table between its markers.

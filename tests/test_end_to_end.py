@@ -48,6 +48,17 @@ def test_small_episode_picks_and_reports(small_run):
         assert (pick["reason"] is None) == (pick["outcome"] == "success")
 
 
+def test_the_timing_adds_up_to_the_wall_time(small_run):
+    """The report says where the wall time went, from the cell's own timers, and the parts add up."""
+    out, report = small_run
+    t = json.loads((out / "report.json").read_text())["timing"]
+    parts = [t[k] for k in ("setup_s", "physics_s", "perception_s", "planning_s", "recording_s", "other_s")]
+    assert all(v >= 0 for v in parts)
+    assert t["physics_s"] > 0 and t["perception_s"] > 0 and t["recording_s"] > 0  # it recorded
+    assert sum(parts) == pytest.approx(report["wall_time_s"], rel=0.05, abs=0.5)
+    assert t["cpu_s"] > 0.5 * t["physics_s"]
+
+
 def test_every_object_is_accounted_for(small_run):
     _, report = small_run
     assert report["delivered"] + report["dropped"] + report["remaining"] == report["objects"]

@@ -19,10 +19,10 @@ def _falling_box(world: World) -> int:
 def test_the_fine_count_runs_from_the_first_touch_to_the_last():
     world = World(PhysicsConfig(solver_iterations=150, free_solver_iterations=40))
     box = _falling_box(world)
+    assert _iterations(world) == 150  # the fine count until the rule runs (a pile forms at it)
     world.refine_while_touching(box)
-    assert _iterations(world) == 40  # nothing touched yet
     world.step(5)
-    assert _iterations(world) == 40
+    assert _iterations(world) == 40  # nothing touched yet
     world.step(120)  # it lands on the floor and rests there
     assert world.client.getContactPoints(bodyA=box)
     assert _iterations(world) == 150

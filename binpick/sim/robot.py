@@ -65,7 +65,6 @@ class Panda:
         self.pressing = False
         self._squeeze = [-cfg.gripper.force_n] * len(self.fingers)
         world.before_step.append(self._press)
-        world.refine_while_touching(self.body)
         self.reset_state(cfg.home_q, cfg.gripper.max_width_m)
 
     def reset_state(self, q, width_m: float) -> None:

@@ -97,6 +97,9 @@ class Workcell:
         self.objects: list[SceneObject] = build_pile(
             self.world, self.source, cfg.scene, scene_rng, clear_of=(self.robot.body,)
         )
+        # The pile forms at the fine count, as every scene did before issue 34 (the datasets' and trials' too);
+        # from here on, the count follows the arm's contacts.
+        self.world.refine_while_touching(self.robot.body)
 
     # ---- poses ---------------------------------------------------------------------------------
     def camera_in_tcp(self) -> np.ndarray:

@@ -72,7 +72,7 @@ class World:
         c.setGravity(0, 0, physics.gravity_mps2)
         c.setPhysicsEngineParameter(
             fixedTimeStep=physics.timestep_s,
-            numSolverIterations=self._iterations(touching=False),
+            numSolverIterations=physics.solver_iterations,
             deterministicOverlappingPairs=1,
         )
         if gui:
@@ -83,7 +83,7 @@ class World:
         self._probe = None
         self._rest: dict[int, int] = {}
         self._toucher: int | None = None  # the body whose contacts decide the solver iterations
-        self._touching = False
+        self._touching = True  # the fine count until refine_while_touching's rule first runs
         self._fixed: dict[int, bool] = {}  # body: whether it has no mass (a tote, the floor)
         ground = c.createCollisionShape(p.GEOM_PLANE)
         ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
