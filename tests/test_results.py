@@ -36,3 +36,19 @@ def test_every_result_in_docs_says_where_it_came_from():
     for doc in sorted((ROOT / "docs").glob("*.md")):
         if doc.name != "results.md":  # every other file says at its head that the command did not write it
             assert "benchmarks/results.py" in "\n".join(doc.read_text().splitlines()[:8]), doc.name
+
+
+def test_results_keeps_the_speed_block_that_speed_py_writes(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    results = _results_module()
+    import speed
+
+    md = tmp_path / "results.md"
+    md.write_text("# Results\n\nold tables\n")
+    speed.write_block(md, ["| tree | x real time |", "|---|---|", "| this tree | 2.13 |"])
+    speed.write_block(md, ["| tree | x real time |", "|---|---|", "| this tree | 2.50 |"])  # replaced, not added
+    kept = results.kept_speed_bench(md)
+    assert kept.count(speed.BEGIN) == 1 and "| this tree | 2.50 |" in kept and "2.13" not in kept
+    assert results.kept_speed_bench(tmp_path / "missing.md") == ""
+    block = (ROOT / "docs" / "results.md").read_text().split(speed.BEGIN, 1)[1].split(speed.END, 1)[0]
+    assert "Baseline `" in block and "beside this tree `" in block  # the committed block names both commits
