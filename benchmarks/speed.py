@@ -33,15 +33,11 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from cpu_paths import signature  # the same-picks check's signature: every pick, and the cell time
+
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- speed-bench:begin -->", "<!-- speed-bench:end -->"
 PARTS = ("setup_s", "physics_s", "perception_s", "planning_s", "recording_s", "other_s")
-
-
-def signature(report: dict) -> list:
-    """What the same-picks check compares (as benchmarks/cpu_paths.py does)."""
-    picks = [(p["object"], p["outcome"], p["reason"], p["end_s"]) for p in report["picks"]]
-    return [picks, report["sim_time_s"], report["successes"]]
 
 
 def episode(job: dict, objects: int, tmp: Path) -> dict:

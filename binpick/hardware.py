@@ -20,16 +20,16 @@ class PhysicsConfig(Strict):
         150,
         ge=1,
         le=500,
-        description="Constraint solver iterations per step while the arm touches something. At 50 a part "
-        "squeezed against the tote floor sank into it (docs/cell.md).",
+        description="Constraint solver iterations per step while the pile forms and while the arm presses on "
+        "something. At 50 a part squeezed against the tote floor sank into it (docs/cell.md).",
     )
     free_solver_iterations: int | None = Field(
         50,
         ge=1,
         le=500,
-        description="Solver iterations while the arm touches nothing (the pile settling, the arm in free space); "
-        "solver_iterations from the first step the arm touches anything until it touches nothing. null: always "
-        "solver_iterations.",
+        description="Solver iterations, once the pile is built, while the arm presses on nothing: it touches "
+        "no tote, floor, or part that touches anything besides the arm (free space, a part held clear, piles "
+        "settling). null: always solver_iterations (docs/speed.md).",
     )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     hull_vertices_only: bool = Field(

@@ -28,7 +28,7 @@ def parts_of(spec: obj.ObjectSpec):
         return None
     mesh.apply_translation(-mesh.bounds.mean(axis=0))  # as prepare_shape centres it
     hull = mesh.convex_hull
-    if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= obj.CONVEX_ENOUGH:
+    if obj.convex_enough(mesh, hull):
         return None
     return obj.parts_digest(mesh, spec.name), obj.decompose(mesh, hull)
 

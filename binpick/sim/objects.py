@@ -123,7 +123,7 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     """Vertex arrays of convex parts covering the mesh: one hull for a convex enough mesh, else V-HACD's parts,
     from the decompositions shipped for the built-in sets, the user's cache, or computed once and cached."""
     hull = mesh.convex_hull
-    if mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH:
+    if convex_enough(mesh, hull):
         return [np.asarray(mesh.vertices)]
     digest = parts_digest(mesh, key)
     parts = shipped_parts(digest)
@@ -142,6 +142,11 @@ def convex_parts(mesh: trimesh.Trimesh, key: str) -> list[np.ndarray]:
     except OSError:
         pass  # a cache that cannot be written costs time, not results
     return parts
+
+
+def convex_enough(mesh: trimesh.Trimesh, hull: trimesh.Trimesh) -> bool:
+    """One hull is faithful to this mesh: it is closed and fills most of its hull."""
+    return bool(mesh.is_watertight and mesh.volume / max(hull.volume, 1e-12) >= CONVEX_ENOUGH)
 
 
 def parts_digest(mesh: trimesh.Trimesh, key: str) -> str:
