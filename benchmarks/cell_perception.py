@@ -15,8 +15,8 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.aggregate import mean_ci, side_by_side, wilson
-from binpick.sweep import SweepSpec, parse_seeds
+from binpick.experiments.aggregate import mean_ci, side_by_side, wilson
+from binpick.experiments.sweep import SweepSpec, parse_seeds
 
 SETUPS = {
     "graspvdn": [],

@@ -18,8 +18,8 @@ import argparse
 import json
 from pathlib import Path
 
-from binpick.schema import EpisodeReport
-from binpick.sweep import SweepSpec, load_rows, parse_variants, run_sweep
+from binpick.experiments.schema import EpisodeReport
+from binpick.experiments.sweep import SweepSpec, load_rows, parse_variants, run_sweep
 
 
 def row(name: str, reps: list[EpisodeReport]) -> tuple[str, dict]:

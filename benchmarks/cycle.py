@@ -18,9 +18,9 @@ import argparse
 import math
 from pathlib import Path
 
-from binpick.aggregate import by_config
-from binpick.metrics import PHASES
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+from binpick.experiments.aggregate import by_config
+from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+from binpick.observe.metrics import PHASES
 
 NEW = ["motion.release_turn=true", "compute.planning_budget_s=0.1"]
 ONE = "motion.picks_per_view=1"

@@ -21,11 +21,11 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
-from binpick.aggregate import mean_ci, wilson
 from binpick.cell.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
 from binpick.config import load_config
+from binpick.experiments.aggregate import mean_ci, wilson
+from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 from binpick.perception.checks import CHECKS
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 CELLS = {
     "before": [

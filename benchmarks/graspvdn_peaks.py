@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from binpick.dataset import load_scenes
+from binpick.data.scenes import load_scenes
 from binpick.perception.graspvdn import decode
 from binpick.perception.graspvdn.labels import apply_points, compose, input_to_map, invert, resize_matrix
 from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint

@@ -16,7 +16,7 @@ import argparse
 import time
 
 from binpick.config import load_config
-from binpick.runner import run_episode
+from binpick.experiments.runner import run_episode
 
 BASELINE = ["physics.sleeping=false", "physics.hull_vertices_only=false"]
 VARIANTS = {

@@ -35,9 +35,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from binpick import files  # noqa: E402
-from binpick.aggregate import by_config, wilson  # noqa: E402
-from binpick.bench import SEEDS as BENCH_SEEDS  # noqa: E402
-from binpick.bench import (  # noqa: E402  # noqa: E402
+from binpick.experiments.aggregate import by_config, wilson  # noqa: E402
+from binpick.experiments.bench import SEEDS as BENCH_SEEDS  # noqa: E402
+from binpick.experiments.bench import (  # noqa: E402  # noqa: E402
     compare_table,
     format_interval,
     machine,
@@ -47,8 +47,8 @@ from binpick.bench import (  # noqa: E402  # noqa: E402
     summarise,
     t_interval,
 )
-from binpick.metrics import PHASES  # noqa: E402
-from binpick.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
+from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
+from binpick.observe.metrics import PHASES  # noqa: E402
 
 REPORT_SEEDS = list(range(300, 305))
 HEADLINE = {"graspvdn": [], "analytic": ["perception.proposer=analytic"], "old_cycle": ["motion.picks_per_view=1"]}

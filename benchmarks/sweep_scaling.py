@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
+from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 
 
 def main() -> None:

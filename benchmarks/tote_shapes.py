@@ -16,9 +16,9 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.aggregate import mean_ci, side_by_side, wilson
-from binpick.bench import STRAIGHT_TOTE
-from binpick.sweep import SweepSpec, parse_seeds
+from binpick.experiments.aggregate import mean_ci, side_by_side, wilson
+from binpick.experiments.bench import STRAIGHT_TOTE
+from binpick.experiments.sweep import SweepSpec, parse_seeds
 
 STRAIGHT = list(STRAIGHT_TOTE)  # the cell before issue 23, as the bench's deep_straight
 CELLS = {

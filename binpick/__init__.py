@@ -29,4 +29,4 @@ if importlib.util.find_spec("gymnasium") is not None:
     from gymnasium.envs.registration import registry as _registry
 
     if "binpick/BinPick-v0" not in _registry:
-        _register(id="binpick/BinPick-v0", entry_point="binpick.gym_env:BinPickEnv")
+        _register(id="binpick/BinPick-v0", entry_point="binpick.envs.gym:BinPickEnv")

@@ -8,12 +8,12 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, Field, ValidationError
 
-from binpick.errors import BinpickError
-from binpick.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
-from binpick.motion_config import MotionConfig
-from binpick.paths import CONFIG_DIR, ROOT
+from binpick.core.errors import BinpickError
+from binpick.core.paths import CONFIG_DIR, ROOT
+from binpick.core.strict import Strict
 from binpick.perception.configs import PROPOSER_CONFIGS, TAGS, GraspVDNConfig, PerceptionConfig, common_keys
-from binpick.strict import Strict
+from binpick.spec.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
+from binpick.spec.motion import MotionConfig
 
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
 # The sections that live in their own modules, importable from here as from one place.

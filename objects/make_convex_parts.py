@@ -16,7 +16,7 @@ from multiprocessing import Pool
 import numpy as np
 
 from binpick.config import SceneConfig
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.sim import objects as obj
 
 

@@ -3,7 +3,7 @@
 import os
 import signal
 
-from binpick.metrics import PHASES, REASONS
+from binpick.observe.metrics import PHASES, REASONS
 
 
 def fake_episode(payload: dict) -> dict:

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from binpick.aggregate import aggregate, by_config, mean_ci, wilson
-from binpick.metrics import REASONS
+from binpick.experiments.aggregate import aggregate, by_config, mean_ci, wilson
+from binpick.observe.metrics import REASONS
 
 
 def test_mean_ci_matches_the_t_interval_by_hand():

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from binpick.bench import SCENARIOS, SUITE_VERSION, Scenario, load_bench, run_bench
 from binpick.cli import main
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
+from binpick.experiments.bench import SCENARIOS, SUITE_VERSION, Scenario, load_bench, run_bench
 
 
 def _small(n: int = 2) -> tuple[Scenario, ...]:

@@ -8,9 +8,9 @@ from binpick.cell import Cell
 from binpick.cell.ideal import GRASP_HEIGHT_M
 from binpick.cell.looks import descent_legs, lift_legs
 from binpick.config import load_config
+from binpick.experiments.runner import make_proposer_from
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
-from binpick.runner import make_proposer_from
 
 
 @pytest.fixture(scope="module")

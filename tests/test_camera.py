@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from binpick.config import CameraConfig, PhysicsConfig
-from binpick.geometry import Intrinsics, deproject, project, transform
+from binpick.core.geometry import Intrinsics, deproject, project, transform
 from binpick.sim import camera
 from binpick.sim.world import World
 

@@ -1,7 +1,7 @@
 import pytest
 
 from binpick.config import CONFIG_DIR, Config, load_config
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def test_defaults_load():

@@ -10,7 +10,7 @@ from binpick.cell.cycle import lift_failure
 from binpick.cell.executor import Executor
 from binpick.cell.judge import transfer_failure
 from binpick.config import load_config
-from binpick.metrics import PickEvent
+from binpick.observe.metrics import PickEvent
 
 
 class FakeWorld:

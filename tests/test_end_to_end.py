@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
-from binpick.runner import REPORT_KEYS, run_episode
-from binpick.schema import executed as is_executed
+from binpick.experiments.runner import REPORT_KEYS, run_episode
+from binpick.experiments.schema import executed as is_executed
 
 # Budgets far above the proposers' compute, so a loaded CI machine seldom overruns them; overruns are
 # recorded, not charged, so the picks and the cell clock, hence MPPH, repeat exactly either way.
@@ -148,7 +148,7 @@ def test_same_seed_same_report(tmp_path, small_run):
 
 def test_accounting_counts_a_knocked_out_object_as_dropped():
     from binpick.cell import Cell
-    from binpick.runner import make_proposer_from
+    from binpick.experiments.runner import make_proposer_from
 
     cfg = load_config(overrides=["scene.objects=2", "scene.object_set=procedural"])
     cell = Cell(cfg, make_proposer_from(cfg))
@@ -203,7 +203,7 @@ def test_reperception_stop_capture_brakes_and_looks_at_rest(tmp_path):
 def test_the_summary_says_where_the_objects_left_lie(small_run):
     from rich.console import Console
 
-    from binpick.display import summary_table
+    from binpick.observe.display import summary_table
 
     _, report = small_run
     console = Console(record=True, width=120)

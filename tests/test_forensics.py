@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from binpick.bench import STRAIGHT_TOTE
 from binpick.cell.forensics import CAUSES, cause
 from binpick.config import GraspCheckConfig, load_config
+from binpick.experiments.bench import STRAIGHT_TOTE
+from binpick.experiments.runner import run_episode
 from binpick.perception.checks import CHECKS
-from binpick.runner import run_episode
 
 CONE, FORCE = 50.2, 70.0
 

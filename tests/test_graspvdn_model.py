@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
 from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint
 from binpick.perception.graspvdn.train import TrainConfig, export_fp16, loss_fn, save

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from binpick.geometry import Frame, Intrinsics, deproject, project, transform
+from binpick.core.geometry import Frame, Intrinsics, deproject, project, transform
 from binpick.perception.grasp import PerceptionRequest
 from binpick.perception.graspvdn.grasps import depth_profile, vertical_grasp
 

@@ -4,7 +4,7 @@ tallied in the order they ended."""
 from types import SimpleNamespace
 
 from binpick.cell.judge import Judge
-from binpick.metrics import PickEvent
+from binpick.observe.metrics import PickEvent
 
 
 class FakeCell:

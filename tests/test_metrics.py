@@ -1,6 +1,6 @@
 import pytest
 
-from binpick.metrics import EpisodeMetrics, PickEvent, mpph
+from binpick.observe.metrics import EpisodeMetrics, PickEvent, mpph
 
 GRASP = {"position_m": [0.5, 0.0, 0.05]}
 
@@ -32,7 +32,7 @@ def test_summary_arithmetic():
 
 
 def test_empty_looks_are_not_attempts_and_recoveries_cost_cell_time():
-    from binpick.metrics import Recovery
+    from binpick.observe.metrics import Recovery
 
     m = EpisodeMetrics(objects=3)
     m.add(_event(0, "success", None, 0.0, 5.0, motion=5.0))
@@ -53,7 +53,7 @@ def test_empty_looks_are_not_attempts_and_recoveries_cost_cell_time():
 def test_the_summary_table_names_looks_apart_from_failed_attempts():
     from rich.console import Console
 
-    from binpick.display import summary_table
+    from binpick.observe.display import summary_table
 
     m = EpisodeMetrics(objects=3)
     m.add(_event(0, "failure", "slipped", 0.0, 5.0, motion=5.0))
@@ -75,9 +75,9 @@ def test_the_live_line_shows_the_running_mpph_through_recovery():
 
     from rich.console import Console
 
-    from binpick.display import LiveProgress
-    from binpick.events import EpisodeStarted, PickDone, RecoveryDone
-    from binpick.metrics import Recovery
+    from binpick.observe.display import LiveProgress
+    from binpick.observe.events import EpisodeStarted, PickDone, RecoveryDone
+    from binpick.observe.metrics import Recovery
 
     live = LiveProgress(Console(file=open("/dev/null", "w"), width=200))
     live.notify(EpisodeStarted(0.0, SimpleNamespace(objects=[1, 2, 3])))

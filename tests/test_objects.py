@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from binpick.config import PhysicsConfig, SceneConfig, ToteConfig
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.sim import objects
 from binpick.sim.scene import build_pile
 from binpick.sim.world import World

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from binpick.config import PhysicsConfig, RobotConfig
-from binpick.geometry import pose_matrix
+from binpick.core.geometry import pose_matrix
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, plan
 

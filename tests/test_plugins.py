@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import binpick
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 ROOT = Path(__file__).resolve().parent.parent
 

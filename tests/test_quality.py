@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from binpick.errors import BinpickError
-from binpick.geometry import Frame, Intrinsics
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import Frame, Intrinsics
 from binpick.perception.grasp import Grasp, top_down_rotation
 from binpick.perception.quality import CROP_PX, QualityNet, crop, load_net, rerank
 from binpick.perception.quality_train import auc, export
@@ -96,7 +96,7 @@ def test_the_cell_reranks_every_proposers_candidates_on_the_clock(tmp_path):
 
     from binpick.cell import Cell
     from binpick.config import load_config
-    from binpick.metrics import PickEvent
+    from binpick.observe.metrics import PickEvent
 
     torch.manual_seed(1)
     path = tmp_path / "q.pt"

@@ -39,7 +39,7 @@ def test_a_moved_box_changes_the_pile_and_the_same_view_does_not():
 
 
 def test_without_recovery_an_episode_ends_at_the_first_empty_look_and_with_it_never_there(tmp_path):
-    from binpick.runner import run_episode
+    from binpick.experiments.runner import run_episode
 
     base = ["scene.objects=6", "scene.object_set=procedural", "seed=2", "perception.proposer=analytic"]
     plain = run_episode(load_config(overrides=[*base, "recovery.enabled=false"]), tmp_path / "plain", record=False)
@@ -54,7 +54,7 @@ def test_without_recovery_an_episode_ends_at_the_first_empty_look_and_with_it_ne
 
 def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
     from binpick.cell.recovery import Ladder
-    from binpick.metrics import Recovery
+    from binpick.observe.metrics import Recovery
 
     class Judge:  # judges every pick at once
         def when_judged(self, ev, record):

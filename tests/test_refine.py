@@ -77,7 +77,7 @@ def test_reapproach_keeps_the_opening_direction_and_gives_a_proper_rotation():
 
 
 def _frame_looking_down(surface_z: float, camera_z: float = 0.40):
-    from binpick.geometry import Frame, Intrinsics
+    from binpick.core.geometry import Frame, Intrinsics
 
     intr = Intrinsics.symmetric(64, 48, 60.0)
     T = np.eye(4)

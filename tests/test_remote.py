@@ -10,14 +10,15 @@ import pytest
 from _helpers import fake_server as _fake_server
 from _helpers import free_port as _free_port
 
-from binpick import remote
 from binpick.config import load_config
-from binpick.errors import BinpickError
-from binpick.runner import run_episode
+from binpick.core import wire
+from binpick.core.errors import BinpickError
+from binpick.experiments.runner import run_episode
+from binpick.remote import client
 
 
 def _serve_in_thread(**kwargs) -> tuple[str, threading.Thread]:
-    from binpick.serving import serve_proposer
+    from binpick.remote.proposer_server import serve_proposer
 
     port = _free_port()
     ready = threading.Event()
@@ -52,31 +53,31 @@ def test_a_served_proposer_gives_the_same_picks_as_in_process(tmp_path):
 def test_no_server_is_one_line_naming_the_url():
     port = _free_port()
     with pytest.raises(BinpickError, match=rf"tcp://127.0.0.1:{port} did not answer the hello within 0.5 s"):
-        remote.RemoteProposer(f"tcp://127.0.0.1:{port}", timeout_s=0.5)
+        client.RemoteProposer(f"tcp://127.0.0.1:{port}", timeout_s=0.5)
 
 
 def test_a_version_mismatch_says_to_install_the_same_version():
     url = _fake_server(msgpack.packb({"v": 99, "ok": True, "name": "x", "slot_s": 0.1}))
     with pytest.raises(BinpickError, match="speaks protocol 99.*same binpick version"):
-        remote.RemoteProposer(url, timeout_s=5)
+        client.RemoteProposer(url, timeout_s=5)
 
 
 def test_a_malformed_reply_is_one_line():
     url = _fake_server(b"\xc1 not msgpack")
     with pytest.raises(BinpickError, match="unreadable reply"):
-        remote.RemoteProposer(url, timeout_s=5)
+        client.RemoteProposer(url, timeout_s=5)
 
 
 def test_malformed_grasps_from_a_server_are_refused():
-    hello = msgpack.packb({"v": remote.PROTOCOL, "ok": True, "name": "x", "slot_s": 0.1})
+    hello = msgpack.packb({"v": wire.PROTOCOL, "ok": True, "name": "x", "slot_s": 0.1})
     url = _fake_server(hello, replies=1)
-    client = remote.Client(url, timeout_s=5)
-    client._sock.close(linger=0)
-    client._sock = None
-    bad = msgpack.packb({"v": remote.PROTOCOL, "ok": True, "grasps": [{"position": [0, 0]}]})
-    client.url = _fake_server(bad)
-    with pytest.raises(remote.RemoteError, match="grasp 0 is malformed"):
-        client.propose({})
+    c = client.Client(url, timeout_s=5)
+    c._sock.close(linger=0)
+    c._sock = None
+    bad = msgpack.packb({"v": wire.PROTOCOL, "ok": True, "grasps": [{"position": [0, 0]}]})
+    c.url = _fake_server(bad)
+    with pytest.raises(wire.RemoteError, match="grasp 0 is malformed"):
+        c.propose({})
 
 
 def test_a_server_that_dies_mid_episode_ends_it_with_the_picks_so_far(tmp_path, capsys):
@@ -98,7 +99,7 @@ def test_a_server_that_dies_mid_episode_ends_it_with_the_picks_so_far(tmp_path, 
 
 def test_the_client_module_needs_neither_the_simulator_nor_scipy():
     code = (
-        "import sys, binpick.remote; "
+        "import sys, binpick.remote.server; "
         "print(sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'pybullet', 'torch', 'pydantic', 'cv2'}))"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from binpick.errors import BinpickError
-from binpick.sweep import SweepSpec, load_rows, parse_seeds, parse_sets, run_sweep
+from binpick.core.errors import BinpickError
+from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, parse_sets, run_sweep
 
 FAKE = "_sweep_tasks:fake_episode"
 
@@ -29,7 +29,7 @@ def test_seeds_and_sets_parse_into_a_grid():
 
 
 def test_named_variants_cross_the_grid_and_keep_their_settings():
-    from binpick.sweep import parse_variants
+    from binpick.experiments.sweep import parse_variants
 
     variants = parse_variants(["vdn=", "analytic=perception.proposer=analytic,scene.friction=0.6"])
     assert variants == {"vdn": [], "analytic": ["perception.proposer=analytic", "scene.friction=0.6"]}
@@ -126,7 +126,7 @@ def test_the_ray_backend_runs_the_same_sweep(tmp_path):
 @pytest.fixture(scope="module")
 def real_sweep(tmp_path_factory):
     """Two small real episodes on two workers, recorded, then reported."""
-    from binpick.report import write
+    from binpick.experiments.report import write
 
     out = tmp_path_factory.mktemp("real") / "sweep"
     spec = SweepSpec(

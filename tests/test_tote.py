@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from binpick.config import GraspCheckConfig, ToteConfig, load_config
-from binpick.errors import BinpickError
-from binpick.hand import HandGeometry
+from binpick.core.errors import BinpickError
 from binpick.perception import pile
 from binpick.perception.checks import assess, screen
 from binpick.perception.grasp import Grasp, top_down_rotation
 from binpick.sim.fingers import bar_mass_kg
 from binpick.sim.world import World
-from binpick.tote import ToteShape
+from binpick.spec.hand import HandGeometry
+from binpick.spec.tote import ToteShape
 from tests._scenes import tote_view
 
 SHAPED = {"wall_slope_deg": 15.0, "corner_m": 0.06, "fillet_m": 0.02}

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
+from binpick.data.trials import SOURCES, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
-from binpick.trials import SOURCES, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
 
 SPEC = TrialSpec(object_set="procedural", min_objects=5, max_objects=5, seed_offset=9, per_source=2, stages=1)
 
@@ -53,15 +53,15 @@ def test_trials_resume_without_redoing_scenes(trials):
 def test_trial_restores_the_pile():
     """After a trial the world is put back: the next trial starts from the pile the image shows."""
     from binpick.cell import Cell
+    from binpick.data.trials import run_trial
     from binpick.perception.configs import AnalyticConfig
-    from binpick.trials import run_trial
 
     cfg = load_config(None, ["scene.objects=6", "scene.object_set=procedural", "seed=3"])
     cell = Cell(cfg, AnalyticConfig().build())
     try:
         wc = cell.wc
         wc.reset_arm(wc.q_observe)
-        from binpick.metrics import PickEvent
+        from binpick.observe.metrics import PickEvent
 
         with cell.clock.attempt(PickEvent(0, "failure", "no_grasp", 0.0, 0.0)):
             grasps = cell.propose(wc.render())[0].grasps

@@ -16,11 +16,11 @@ import torch
 from _helpers import cli as _cli
 from _helpers import one_line as _one_line
 
-from binpick import files
 from binpick.config import load_config
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
+from binpick.experiments import outdir
+from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
 from binpick.sim import objects
-from binpick.sweep import SweepSpec, load_rows, run_sweep
 
 TESTS = Path(__file__).parent
 RERUN = Path(sys.executable).with_name("rerun")
@@ -106,7 +106,7 @@ def test_sigterm_mid_run_saves_the_report_and_a_valid_recording(tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert report["stop_reason"] == "terminated"
     assert report["attempts"] + report["empty_looks"] == len(report["picks"])
-    assert not (out / files.LOCK).exists()
+    assert not (out / outdir.LOCK).exists()
     if RERUN.is_file():
         verify = subprocess.run([str(RERUN), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
         assert verify.returncode == 0, verify.stderr
@@ -118,8 +118,8 @@ def test_sigterm_to_a_sweep_stops_its_workers_and_keeps_finished_rows(tmp_path):
     driver = textwrap.dedent(f"""
         import signal, sys
         sys.path.insert(0, {str(TESTS)!r})
-        from binpick.errors import Terminated, on_sigterm
-        from binpick.sweep import SweepSpec, run_sweep
+        from binpick.core.errors import Terminated, on_sigterm
+        from binpick.experiments.sweep import SweepSpec, run_sweep
         signal.signal(signal.SIGTERM, on_sigterm)  # as binpick sweep does
         try:
             run_sweep(SweepSpec(seeds=[0, 1, 2, 3], record=False), {str(out)!r}, 2, task="_sweep_tasks:slow_episode")
@@ -186,7 +186,7 @@ def test_a_report_that_cannot_be_written_falls_back(tmp_path, monkeypatch):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     blocked = tmp_path / "report.json"
     blocked.mkdir()  # a directory where the file should go: the write fails
-    where, problem = files.save_report(blocked, {"a": 1})
+    where, problem = outdir.save_report(blocked, {"a": 1})
     assert problem and where.parent == tmp_path and json.loads(where.read_text()) == {"a": 1}
     where.unlink()  # a stand-in payload, not a report: the suite's schema check would refuse it
 
@@ -195,15 +195,15 @@ def test_a_report_that_cannot_be_written_falls_back(tmp_path, monkeypatch):
 def test_two_live_runs_cannot_share_an_out_directory(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
-        (tmp_path / files.LOCK).write_text(f"{holder.pid}\n")
+        (tmp_path / outdir.LOCK).write_text(f"{holder.pid}\n")
         result = _cli("run", "--objects", "2", "--no-record", "--out", str(tmp_path))
         assert result.returncode == 2 and f"PID {holder.pid}" in _one_line(result)
     finally:
         holder.kill()
         holder.wait()
-    with files.claim(tmp_path):  # its process is gone: the stale lock is taken over
-        assert (tmp_path / files.LOCK).read_text().strip() == str(os.getpid())
-    assert not (tmp_path / files.LOCK).exists()
+    with outdir.claim(tmp_path):  # its process is gone: the stale lock is taken over
+        assert (tmp_path / outdir.LOCK).read_text().strip() == str(os.getpid())
+    assert not (tmp_path / outdir.LOCK).exists()
 
 
 def test_a_failed_start_leaves_no_recording(tmp_path):

@@ -16,11 +16,13 @@ from _helpers import fake_server as _fake_server
 from _helpers import free_port as _free_port
 from _helpers import one_line as _one_line
 
-from binpick import files, remote
 from binpick.config import load_config
-from binpick.errors import BinpickError
+from binpick.core import wire
+from binpick.core.errors import BinpickError
+from binpick.experiments import outdir
+from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
+from binpick.remote import client, server
 from binpick.sim import objects
-from binpick.sweep import SweepSpec, load_rows, run_sweep
 
 RERUN = Path(sys.executable).with_name("rerun")
 WEIGHTS = Path(__file__).resolve().parent.parent / "binpick" / "perception" / "graspvdn" / "weights"
@@ -68,7 +70,7 @@ def test_sigterm_at_any_moment_leaves_a_report_or_a_line_and_nothing_broken(tmp_
         [sys.executable, "-c", KILL_AT, module, name, str(nth), *args], capture_output=True, text=True, timeout=300
     )
     assert result.returncode == 143, result.stderr
-    assert not (out / files.LOCK).exists()
+    assert not (out / outdir.LOCK).exists()
     rrd = out / "run.rrd"
     assert not rrd.exists() or _readable(rrd)
     if moment == "setup":
@@ -186,7 +188,7 @@ def test_an_empty_or_root_out_is_refused(tmp_path, out, message):
 def _contend(out: str, start, done, results) -> None:
     start.wait()
     try:
-        with files.claim(Path(out)):
+        with outdir.claim(Path(out)):
             results.put("won")
             done.wait()  # hold it until every contender has tried
     except BinpickError:
@@ -202,7 +204,7 @@ def test_a_stale_lock_is_taken_over_by_exactly_one_of_many(tmp_path):
     for trial in range(40):
         out = tmp_path / f"t{trial}"
         out.mkdir()
-        (out / files.LOCK).write_text(f"{dead.pid}\n")
+        (out / outdir.LOCK).write_text(f"{dead.pid}\n")
         start, done, results = ctx.Barrier(contenders), ctx.Barrier(contenders), ctx.Queue()
         procs = [ctx.Process(target=_contend, args=(str(out), start, done, results)) for _ in range(contenders)]
         for p in procs:
@@ -211,7 +213,7 @@ def test_a_stale_lock_is_taken_over_by_exactly_one_of_many(tmp_path):
         for p in procs:
             p.join(timeout=60)
         assert outcomes.count("won") == 1, f"trial {trial}: {outcomes}"
-        assert not (out / files.LOCK).exists()
+        assert not (out / outdir.LOCK).exists()
 
 
 def test_a_refused_checkpoint_leaves_no_empty_out(tmp_path):
@@ -266,7 +268,7 @@ def test_a_proposer_past_its_time_limit_ends_the_episode_with_its_picks(tmp_path
 
 # ---- 8. sweep tables -------------------------------------------------------------------------------
 def test_rows_that_are_not_episode_rows_are_skipped_with_one_warning(tmp_path, capsys):
-    from binpick.report import write
+    from binpick.experiments.report import write
 
     out = tmp_path / "sweep"
     run_sweep(SweepSpec(seeds=[0, 1], record=False), out, workers=1, task=FAKE)
@@ -288,17 +290,17 @@ def test_rows_that_are_not_episode_rows_are_skipped_with_one_warning(tmp_path, c
 def _serve(policy) -> str:
     port = _free_port()
     ready = threading.Event()
-    from binpick.serving import decode
+    from binpick.remote.proposer_server import decode
 
     kw = {"ready": lambda url: ready.set(), "name": "wide", "decode": decode}
-    threading.Thread(target=remote.serve, args=(policy, port), kwargs=kw, daemon=True).start()
+    threading.Thread(target=server.serve, args=(policy, port), kwargs=kw, daemon=True).start()
     assert ready.wait(30)
     return f"tcp://127.0.0.1:{port}"
 
 
 def test_a_served_grasp_wider_than_the_hand_is_fitted_to_it(tmp_path):
+    from binpick.experiments.runner import run_episode
     from binpick.perception import make_proposer
-    from binpick.runner import run_episode
 
     analytic = make_proposer("analytic")
 
@@ -333,12 +335,12 @@ def test_a_nan_action_in_the_gym_environment_raises():
     [
         (b"", "an empty message"),
         (b"\xc1 not msgpack", "13 bytes that are not a binpick message (FormatError"),
-        (remote.pack({"v": remote.PROTOCOL, "ok": False, "error": ""}), "answered not ok, without saying why"),
+        (wire.pack({"v": wire.PROTOCOL, "ok": False, "error": ""}), "answered not ok, without saying why"),
     ],
 )
 def test_a_server_error_says_what_was_wrong(reply, message):
     with pytest.raises(BinpickError) as caught:
-        remote.RemoteProposer(_fake_server(reply), timeout_s=5)
+        client.RemoteProposer(_fake_server(reply), timeout_s=5)
     assert message in str(caught.value) and "()" not in str(caught.value)
 
 
@@ -346,6 +348,6 @@ def test_a_policy_error_without_a_message_is_named():
     def silent(request):
         raise ValueError
 
-    reply = remote._answer(remote.pack({"v": remote.PROTOCOL, "op": "propose", "request": {}}), silent, "x", 0.1,
+    reply = server._answer(wire.pack({"v": wire.PROTOCOL, "op": "propose", "request": {}}), silent, "x", 0.1,
                            lambda fields: fields)  # fmt: skip
     assert reply["error"] == "the policy raised ValueError (with no message)"

@@ -7,7 +7,7 @@ import numpy as np
 
 from binpick.cell.views import Views
 from binpick.config import load_config
-from binpick.runner import run_episode
+from binpick.experiments.runner import run_episode
 
 
 def _grasp(x, y):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from binpick.cell import hold
 from binpick.cell.looks import lift_legs
-from binpick.metrics import PickEvent
+from binpick.observe.metrics import PickEvent
 from binpick.perception import pile
 from binpick.perception.grasp import Proposal
 from binpick.perception.refine import change

@@ -22,16 +22,16 @@ from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
 from binpick.cell.views import Views
 from binpick.config import Config, perception_budget_s
-from binpick.errors import BinpickError
-from binpick.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
-from binpick.hand import FRANKA_HAND, HandGeometry
-from binpick.metrics import EpisodeMetrics, PickEvent
+from binpick.core.errors import BinpickError
+from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
+from binpick.observe.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest
 from binpick.perception.checks import screen
 from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
 from binpick.planning.motion import Limits
 from binpick.sim.workcell import Workcell
+from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 
 def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.hand import HandGeometry
 from binpick.planning.motion import plan
 from binpick.sim.workcell import HELD_MIN_WIDTH_M
+from binpick.spec.hand import HandGeometry
 
 
 def lift(cell, chosen, ev, held):

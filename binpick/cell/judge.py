@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from binpick.metrics import PickEvent
+from binpick.observe.metrics import PickEvent
 
 RESTING_MPS = 0.01
 SETTLE_POLL_STEPS = 10

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from binpick.events import Looked
+from binpick.observe.events import Looked
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.motion import Limits, Segment, brake, plan
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.geometry import snap
+from binpick.core.geometry import snap
 from binpick.perception import Grasp
 from binpick.perception.analytic import GRID_M
 from binpick.perception.grasp import HALF_TURN, turn_nearer

@@ -21,14 +21,14 @@ from contextlib import contextmanager
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.events import RecoveryDone
-from binpick.geometry import snap, top_down_camera
-from binpick.hand import HandGeometry
-from binpick.metrics import Recovery
+from binpick.core.geometry import snap, top_down_camera
+from binpick.observe.events import RecoveryDone
+from binpick.observe.metrics import Recovery
 from binpick.perception import pile, tilted
 from binpick.perception.analytic import MIN_OBJECT_M, _inner, height_map, tote_bed
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 from binpick.perception.tilted import propose_tilted
+from binpick.spec.hand import HandGeometry
 
 STUCK = "stuck"
 LOOK_AGAIN = "look again"  # a rung changed the pile: the next look sees something new

@@ -6,7 +6,7 @@ import os
 import signal
 import sys
 
-from binpick.errors import BinpickError, Terminated, on_sigterm
+from binpick.core.errors import BinpickError, Terminated, on_sigterm
 
 
 def build_parser():
@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     # output directory and removes a half-written recording.
     signal.signal(signal.SIGTERM, on_sigterm)
     code = _main(argv)
-    recording = sys.modules.get("binpick.recording")
+    recording = sys.modules.get("binpick.observe.recording")
     if recording is not None and recording.ABANDONED:
         # A recording's writer is stuck on a full disk, and rerun's exit flush would wait on it forever.
         sys.stdout.flush()

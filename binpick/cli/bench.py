@@ -28,8 +28,8 @@ def add(sub) -> None:
 
 
 def bench(args) -> int:
-    from binpick.bench import SCENARIOS, format_interval, run_bench
-    from binpick.report import write
+    from binpick.experiments.bench import SCENARIOS, format_interval, run_bench
+    from binpick.experiments.report import write
 
     def work(bar):
         progress = lambda d, t, c: bar(d, t, episode_counts(c))  # noqa: E731

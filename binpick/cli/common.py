@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from binpick.errors import BinpickError, Terminated
+from binpick.core.errors import BinpickError, Terminated
 
 
 class Parser(argparse.ArgumentParser):
@@ -48,7 +48,7 @@ def seed(text: str) -> int:
 
 
 def out_dir(text: str) -> Path:
-    from binpick.files import check_out_dir
+    from binpick.experiments.outdir import check_out_dir
 
     try:
         return check_out_dir(text)
@@ -83,7 +83,7 @@ def pile_fields(args) -> tuple:
 def under_progress(label: str, work, kept: str):
     """`work(bar)` under a progress bar: (its result, None). Ctrl-C or SIGTERM stop it with one line saying
     what was kept (`kept`): then (None, exit status)."""
-    from binpick.display import TaskProgress
+    from binpick.observe.display import TaskProgress
 
     bar = TaskProgress(label)
     try:

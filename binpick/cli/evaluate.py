@@ -27,7 +27,7 @@ def add(sub) -> None:
 
 
 def evaluate(args) -> int:
-    from binpick.dataset import load_scenes
+    from binpick.data.scenes import load_scenes
     from binpick.perception.graspvdn.train import evaluate_checkpoint
 
     result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data), args.peak_threshold)

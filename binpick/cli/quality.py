@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from binpick.cli.common import positive_int, seed
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def add(sub) -> None:
@@ -29,8 +29,8 @@ def add(sub) -> None:
 
 
 def train_quality(args) -> int:
+    from binpick.data.trials import load_trials
     from binpick.perception.quality_train import export, fit, predict, scores, split_scenes, trial_crops
-    from binpick.trials import load_trials
 
     train, val = split_scenes(trial_crops(load_trials(args.trials)))
     if not len(val["y"]) or not len(train["y"]):

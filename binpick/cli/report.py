@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from binpick.cli.common import out_dir, print_table
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def add(sub) -> None:
@@ -31,7 +31,7 @@ def add(sub) -> None:
 
 def report(args) -> int:
     if args.compare:
-        from binpick.bench import compare_table, load_bench, write_compare
+        from binpick.experiments.bench import compare_table, load_bench, write_compare
 
         a, b = (load_bench(p) for p in args.compare)
         out = args.out or Path(a["path"]).parent / "compare"
@@ -41,7 +41,7 @@ def report(args) -> int:
         return 0
     if args.dir is None:
         raise BinpickError("give a sweep or bench directory, or --compare A B")
-    from binpick.report import write
+    from binpick.experiments.report import write
 
     paths = write(args.dir)
     print(f"wrote {paths['markdown']} and {paths['html']}")

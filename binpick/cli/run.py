@@ -7,7 +7,7 @@ import shlex
 from pathlib import Path
 
 from binpick.cli.common import add_config_options, out_dir, positive_float, positive_int, seed
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.perception.configs import MODALITIES
 
 
@@ -58,7 +58,7 @@ def add(sub) -> None:
 
 def episode(args) -> int:
     from binpick.config import load_config
-    from binpick.runner import default_out_dir, run_episode
+    from binpick.experiments.runner import default_out_dir, run_episode
 
     fields = {
         "scene.objects": args.objects,
@@ -78,14 +78,14 @@ def episode(args) -> int:
     cfg = load_config(args.config, args.set, fields)
     show = None
     if not args.quiet:
-        from binpick.display import LiveProgress
+        from binpick.observe.display import LiveProgress
 
         show = LiveProgress()
     report = run_episode(cfg, args.out or default_out_dir(), record=not args.no_record, gui=args.gui, show=show)
     if not args.quiet:
         from rich.console import Console
 
-        from binpick.display import summary_table
+        from binpick.observe.display import summary_table
 
         console = Console()
         console.print(summary_table(report))

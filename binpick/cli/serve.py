@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from binpick.cli.common import positive_int
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def add(sub) -> None:
@@ -27,8 +27,8 @@ def add(sub) -> None:
 
 def serve(args) -> int:
     from binpick.config import parse_options
-    from binpick.remote import RemoteError
-    from binpick.serving import serve_proposer
+    from binpick.core.wire import RemoteError
+    from binpick.remote.proposer_server import serve_proposer
 
     options = parse_options(args.option)
     try:

@@ -9,7 +9,7 @@ from binpick.cli.common import episode_counts, out_dir, positive_int, under_prog
 
 
 def add(sub) -> None:
-    from binpick.sweep import PROTOCOLS
+    from binpick.experiments.sweep import PROTOCOLS
 
     sw = sub.add_parser(
         "sweep",
@@ -45,7 +45,7 @@ def add(sub) -> None:
 
 
 def sweep(args) -> int:
-    from binpick.sweep import SweepSpec, parse_seeds, parse_sets, parse_variants, run_sweep
+    from binpick.experiments.sweep import SweepSpec, parse_seeds, parse_sets, parse_variants, run_sweep
 
     base, grid = parse_sets(args.set)
     spec = SweepSpec(

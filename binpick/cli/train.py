@@ -37,7 +37,7 @@ def add(sub) -> None:
 
 
 def train(args) -> int:
-    from binpick.dataset import load_scenes
+    from binpick.data.scenes import load_scenes
     from binpick.perception.graspvdn.train import export_fp16, load_train_config
     from binpick.perception.graspvdn.train import train as fit
 

@@ -32,7 +32,7 @@ def add(sub) -> None:
 
 def trials(args) -> int:
     from binpick.config import load_config
-    from binpick.trials import TrialSpec, build_trials
+    from binpick.data.trials import TrialSpec, build_trials
 
     cfg = load_config(args.config, args.set)
     spec = TrialSpec(*pile_fields(args), args.per_source, args.top_k)

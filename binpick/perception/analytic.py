@@ -13,9 +13,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from binpick.geometry import deproject, project, snap, transform
-from binpick.hand import FRANKA_HAND
+from binpick.core.geometry import deproject, project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
+from binpick.spec.hand import FRANKA_HAND
 
 GRID_M = 0.003
 ANGLES = 16

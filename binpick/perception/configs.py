@@ -10,7 +10,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
-from binpick.strict import Strict
+from binpick.core.strict import Strict
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
 RERANK_SLOT_S = 0.05  # the quality re-ranking of 50 candidates: 0.21x the analytic proposer (perception_latency.py)
@@ -235,7 +235,7 @@ class RemoteConfig(ProposerConfig):
     """A policy served by another process or machine (`binpick serve`, or `binpick.remote.serve`). The round
     trip is measured and charged to perception; the slot is the server's own unless `compute_s` is set."""
 
-    module: ClassVar[str] = "binpick.remote"
+    module: ClassVar[str] = "binpick.remote.client"
     charges_overrun: ClassVar[bool] = True
 
     proposer: Literal["remote"] = "remote"
@@ -258,7 +258,7 @@ class RemoteConfig(ProposerConfig):
         return float(getattr(proposer, "slot_s", UNKNOWN_COST_S))  # the server's, from its hello
 
     def build(self):
-        from binpick.remote import RemoteProposer
+        from binpick.remote.client import RemoteProposer
 
         return RemoteProposer(self.url, self.timeout_s)
 

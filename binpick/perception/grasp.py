@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from binpick.errors import BinpickError
-from binpick.geometry import Frame, snap
-from binpick.hand import FRANKA_HAND, HandGeometry
-from binpick.tote import ToteShape
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import Frame, snap
+from binpick.spec.hand import FRANKA_HAND, HandGeometry
+from binpick.spec.tote import ToteShape
 
 
 @dataclass
@@ -105,7 +105,7 @@ def as_proposal(result, max_width_m: float) -> Proposal:
         return Proposal(fit_to_hand(result.grasps, max_width_m), result.maps)
     items = list(result)
     if not all(isinstance(g, Grasp) for g in items):
-        from binpick.remote import RemoteError, decode_grasps, encode_grasps
+        from binpick.core.wire import RemoteError, decode_grasps, encode_grasps
 
         try:
             fields = decode_grasps(encode_grasps(items))

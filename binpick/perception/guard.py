@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.perception.grasp import one_line
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from binpick.geometry import snap
+from binpick.core.geometry import snap
 from binpick.perception import pile
 from binpick.perception.analytic import GRID_M, MIN_OBJECT_M
 from binpick.perception.grasp import Grasp, PerceptionRequest

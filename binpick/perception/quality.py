@@ -19,9 +19,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from binpick.errors import BinpickError
-from binpick.geometry import project, snap, transform
-from binpick.hand import FRANKA_HAND, HandGeometry
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import project, snap, transform
+from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 CROP_PX = 32
 CROP_M = 0.16  # the hand's footprint (a 0.08 m stroke plus the fingers) with the surroundings it descends into

@@ -13,8 +13,8 @@ import torch
 from scipy import stats
 from torch import nn
 
-from binpick.errors import BinpickError
-from binpick.geometry import Intrinsics
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import Intrinsics
 from binpick.perception.quality import WIDTH_UNIT_M, QualityNet, inputs
 from binpick.perception.trial_rows import COL
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.geometry import Frame, project, transform
+from binpick.core.geometry import Frame, project, transform
 from binpick.perception.grasp import HALF_TURN, Grasp, turn_nearer
 
 

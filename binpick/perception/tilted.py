@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.geometry import project, snap, transform
+from binpick.core.geometry import project, snap, transform
 from binpick.perception.analytic import (
     ANGLES,
     EDGE_TILT_MAX,

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 
 
 def urdf_origin(el) -> tuple[list[float], list[float]]:

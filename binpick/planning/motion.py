@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
 
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 
 
 @dataclass(frozen=True)

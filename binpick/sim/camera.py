@@ -6,7 +6,7 @@ import numpy as np
 import pybullet as p
 
 from binpick.config import CameraConfig
-from binpick.geometry import Frame, Intrinsics, snap
+from binpick.core.geometry import Frame, Intrinsics, snap
 
 
 def intrinsics(cfg: CameraConfig) -> Intrinsics:

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from binpick.geometry import pose_matrix
+from binpick.core.geometry import pose_matrix
 
 
 def _span_m(points: list) -> float:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def check_mesh_file(path: Path) -> None:

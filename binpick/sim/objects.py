@@ -20,8 +20,8 @@ import pybullet_data
 import trimesh
 
 from binpick.config import ROOT, PhysicsConfig, SceneConfig
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 from binpick.sim.mesh_check import check_mesh_file
 
 MESH_SUFFIXES = (".obj", ".stl")

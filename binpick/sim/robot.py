@@ -6,8 +6,8 @@ import numpy as np
 import pybullet as p
 
 from binpick.config import RobotConfig
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 from binpick.sim.world import World
 
 # Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a

@@ -8,8 +8,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.config import PhysicsConfig, SceneConfig
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 from binpick.sim import objects as obj
 from binpick.sim.world import SOURCE_SLACK_M, Tote, World
 

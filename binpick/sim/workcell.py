@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.config import Config
-from binpick.errors import BinpickError
-from binpick.geometry import Frame, pose_matrix, top_down_camera
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import Frame, pose_matrix, top_down_camera
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.sim import camera
 from binpick.sim.robot import Panda
@@ -58,7 +58,7 @@ class SceneInfo:
     urdf_path: object
     links: dict[str, int]  # robot link name: pybullet link index
     objects: list[ObjectInfo]
-    hand: object = None  # the hand's geometry (binpick.hand.HandGeometry), for drawing grasps
+    hand: object = None  # the hand's geometry (binpick.spec.hand.HandGeometry), for drawing grasps
 
 
 def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
@@ -269,7 +269,7 @@ class Workcell:
         ]
         totes = {"source": self.source, "destination": self.destination}
         totes = {name: (t.center, t.shape, TOTE_RGBA[name]) for name, t in totes.items()}
-        from binpick.hand import HandGeometry
+        from binpick.spec.hand import HandGeometry
 
         hand = HandGeometry.of(self.cfg.robot.gripper)
         return SceneInfo(totes, self.cfg.robot.urdf_path, dict(self.robot.links), objects, hand)

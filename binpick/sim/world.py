@@ -11,7 +11,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from binpick.config import PhysicsConfig, ToteConfig
 from binpick.sim.quiet import quiet_stdout
-from binpick.tote import ToteShape
+from binpick.spec.tote import ToteShape
 
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005

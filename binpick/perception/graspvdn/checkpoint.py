@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 
 def read(path: str | Path) -> dict:

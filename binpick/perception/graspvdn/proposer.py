@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from binpick.errors import BinpickError
-from binpick.geometry import snap
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import snap
 from binpick.perception.grasp import PerceptionRequest, Proposal, register
 from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.grasps import vertical_grasp

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn import checkpoint, curve, decode
 from binpick.perception.graspvdn.inputs import normalise, warp

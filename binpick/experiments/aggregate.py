@@ -1,6 +1,6 @@
 """Per-configuration statistics over the episodes of a sweep: means with 95% confidence intervals.
 
-Pure arithmetic on the rows of episodes.jsonl (see binpick.sweep); no simulator, no plotting.
+Pure arithmetic on the rows of episodes.jsonl (see binpick.experiments.sweep); no simulator, no plotting.
 Per-episode figures (success rate, MPPH, clearance) get Student-t intervals over episodes, since
 episodes are the independent units. Pooled proportions over grasps (GSR) get Wilson intervals.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from scipy import stats
 
-from binpick.metrics import FAILURES, PHASES
+from binpick.observe.metrics import FAILURES, PHASES
 
 Z95 = 1.959963984540054
 
@@ -90,7 +90,7 @@ def aggregate(rows: list[dict]) -> dict:
 def side_by_side(spec, out: Path, workers: int, summarise, table, markdown: Path | None = None) -> dict:
     """Named variants over the same seeds, as the side-by-side benchmarks run them: the sweep (resumable), then
     `summarise(out, rows)` per variant of the SweepSpec, in its order, and one table, `table(summaries, seeds)`."""
-    from binpick.sweep import load_rows, run_sweep
+    from binpick.experiments.sweep import load_rows, run_sweep
 
     run_sweep(spec, out, workers)
     rows = load_rows(out).values()

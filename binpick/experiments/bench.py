@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from binpick import __version__, files
-from binpick.aggregate import by_config, mean_ci, wilson
-from binpick.errors import BinpickError
+from binpick import __version__
+from binpick.core.errors import BinpickError
+from binpick.experiments import outdir
+from binpick.experiments.aggregate import by_config, mean_ci, wilson
 
 SUITE_VERSION = "2"  # 2: deep_straight added, and the default cell's tote changed under the others (issue 23)
 SEEDS = (1000, 1001, 1002, 1003, 1004)  # apart from the tuning seeds (400-404) and the README's (300-309)
@@ -64,7 +65,7 @@ def proposer_settings(proposer: str | None, policy_url: str | None) -> list[str]
 
 
 def spec_for(settings: list[str], quick: bool, record: bool, scenarios=SCENARIOS):
-    from binpick.sweep import SweepSpec
+    from binpick.experiments.sweep import SweepSpec
 
     seeds = list(SEEDS[:QUICK_SEEDS] if quick else SEEDS)
     variants = {s.name: list(s.settings) for s in scenarios}
@@ -81,10 +82,10 @@ def run_bench(
     record: bool = False,
     progress=None,
     scenarios=SCENARIOS,
-    task: str = "binpick.sweep:run_one",
+    task: str = "binpick.experiments.sweep:run_one",
 ) -> dict:
     """Run the suite into `out` (resuming what is there) and write `out/bench.json`; returns it."""
-    from binpick.sweep import run_sweep
+    from binpick.experiments.sweep import run_sweep
 
     out = Path(out)
     settings = proposer_settings(proposer, policy_url)
@@ -92,12 +93,12 @@ def run_bench(
     counts = run_sweep(spec, out, workers, progress=progress, task=task)
     bench = summarise(out, proposer or ("remote " + policy_url if policy_url else "graspvdn"), quick, scenarios)
     bench["counts"] = counts
-    files.write_json(out / BENCH, bench)
+    outdir.write_json(out / BENCH, bench)
     return bench
 
 
 def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dict:
-    from binpick.sweep import load_rows
+    from binpick.experiments.sweep import load_rows
 
     seeds = set(SEEDS[:QUICK_SEEDS] if quick else SEEDS)
     rows = [r for r in load_rows(out).values() if r.get("seed") in seeds]

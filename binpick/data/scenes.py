@@ -17,8 +17,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.config import Config
-from binpick.errors import BinpickError
-from binpick.geometry import project, top_down_camera, transform
+from binpick.core.errors import BinpickError
+from binpick.core.geometry import project, top_down_camera, transform
 
 VIEWS_PER_STAGE = 4
 STAGES = 3
@@ -127,7 +127,7 @@ def true_grasps(truth) -> list:
 
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
-    from binpick.hand import HandGeometry
+    from binpick.spec.hand import HandGeometry
     from binpick.sim.grasp_truth import GraspLabeller
     from binpick.sim.workcell import Workcell
 
@@ -223,7 +223,7 @@ def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, worker
     from binpick.sim.objects import list_object_set
 
     list_object_set(spec.object_set)  # a bad set fails here, in one line, not inside a worker
-    build_scenes("binpick.dataset:_work", out, scenes, scene_path, lambda i: (cfg, spec, out, i), workers, progress)
+    build_scenes("binpick.data.scenes:_work", out, scenes, scene_path, lambda i: (cfg, spec, out, i), workers, progress)
     return summarize(out)
 
 
@@ -231,7 +231,7 @@ def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: in
     """Run `task(payload(i))` for each scene i < count whose file `path_of(out, i)` is missing, over worker
     processes or, with `ray`, as Ray tasks (as the sweeps run them). A task returns (i, how many things it made);
     returns their sum. Scenes that failed are reported in one line once the others are done."""
-    from binpick.parallel import run_tasks
+    from binpick.experiments.parallel import run_tasks
 
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".tmp_*"):
@@ -254,7 +254,7 @@ def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: in
 
     tasks = [(str(i), payload(i)) for i in todo]
     if ray and tasks:
-        from binpick.sweep import _connect_ray, _run_ray
+        from binpick.experiments.sweep import _connect_ray, _run_ray
 
         _connect_ray(ray)
         _run_ray(ray, tasks, tick, task)
@@ -298,7 +298,7 @@ class LabelOracle:
         self.wc = None
 
     def __call__(self, req):
-        from binpick.hand import HandGeometry
+        from binpick.spec.hand import HandGeometry
         from binpick.sim.grasp_truth import GraspLabeller
 
         wc = self.wc

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from binpick.cell import Cell, cycle
 from binpick.config import load_config
-from binpick.metrics import PickEvent
+from binpick.observe.metrics import PickEvent
 from binpick.perception import Grasp
 
 REACH_MARGIN_M = 0.05  # actions may aim this far outside the tote's interior box

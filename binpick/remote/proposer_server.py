@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick import remote
-from binpick.geometry import Frame, Intrinsics
-from binpick.hand import HandGeometry
+from binpick.core.geometry import Frame, Intrinsics
 from binpick.perception.configs import PROPOSER_CONFIGS, UNKNOWN_COST_S
 from binpick.perception.grasp import PerceptionRequest, make_proposer
-from binpick.tote import ToteShape
+from binpick.remote.server import serve
+from binpick.spec.hand import HandGeometry
+from binpick.spec.tote import ToteShape
 
 
 def decode(fields: dict) -> PerceptionRequest:
@@ -35,7 +35,7 @@ def decode(fields: dict) -> PerceptionRequest:
 
 
 def _record(cls, fields: dict):
-    """A dataclass from the wire's fields (remote.plain), lists as tuples."""
+    """A dataclass from the wire's fields (plain), lists as tuples."""
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
@@ -49,4 +49,4 @@ def serve_proposer(
     name: str, port: int, host: str = "127.0.0.1", options: dict | None = None, ready=None, max_requests=None
 ) -> None:
     proposer = make_proposer(name, **(options or {}))
-    remote.serve(proposer, port, host, name, slot_of(name), decode, ready, max_requests)
+    serve(proposer, port, host, name, slot_of(name), decode, ready, max_requests)

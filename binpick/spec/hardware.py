@@ -8,8 +8,8 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from binpick.paths import ROOT
-from binpick.strict import Strict
+from binpick.core.paths import ROOT
+from binpick.core.strict import Strict
 
 Vec3 = tuple[float, float, float]
 
@@ -74,7 +74,7 @@ class ToteConfig(Strict):
 
     @model_validator(mode="after")
     def _fits(self) -> ToteConfig:
-        from binpick.tote import ToteShape
+        from binpick.spec.tote import ToteShape
 
         floor = min(ToteShape.of(self).floor)
         if floor < 0.05:

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from binpick.config import Config
-from binpick.dataset import DatasetSpec
-from binpick.errors import BinpickError
+from binpick.data.scenes import DatasetSpec
+from binpick.core.errors import BinpickError
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
 # "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
@@ -55,8 +55,8 @@ def cause_names() -> tuple[str, ...]:
 
 
 def _truth_grasps(wc, rng):
-    from binpick.dataset import _label_source, true_grasps
-    from binpick.hand import HandGeometry
+    from binpick.data.scenes import _label_source, true_grasps
+    from binpick.spec.hand import HandGeometry
     from binpick.sim.grasp_truth import GraspLabeller
 
     labeller = GraspLabeller(wc.world.client, HandGeometry.of(wc.cfg.robot.gripper))
@@ -137,7 +137,7 @@ def run_trial(cell, plan) -> dict:
 
 def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, spec: TrialSpec) -> list[list[float]]:
     """Trials of each source's sampled candidates; `where` holds each object's context (dataset._context_rows)."""
-    from binpick.geometry import project, transform
+    from binpick.core.geometry import project, transform
 
     wc = cell.wc
     client = wc.world.client
@@ -172,8 +172,8 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.dataset import SceneViews, _context_rows, _random_light, fitting, thin
-    from binpick.metrics import PickEvent
+    from binpick.data.scenes import SceneViews, _context_rows, _random_light, fitting, thin
+    from binpick.observe.metrics import PickEvent
     from binpick.perception.configs import AnalyticConfig
 
     rng = np.random.default_rng([spec.seed_offset, index, 11])
@@ -217,7 +217,7 @@ _PROPOSERS: dict = {}
 
 def _work(args) -> tuple[int, int]:
     cfg, spec, out, index = args
-    from binpick.dataset import save_scene
+    from binpick.data.scenes import save_scene
     from binpick.perception.configs import AnalyticConfig
     from binpick.sim.quiet import quiet_stdout
 
@@ -234,7 +234,7 @@ def build_trials(
 ) -> dict:
     """Run the scenes whose files are missing until about `trials` trials are on disk (resumable), over
     worker processes or, with `ray`, as Ray tasks (as the sweeps do)."""
-    from binpick.dataset import build_scenes
+    from binpick.data.scenes import build_scenes
     from binpick.sim.objects import list_object_set
 
     if cfg.perception.proposer != "graspvdn":
@@ -243,7 +243,7 @@ def build_trials(
     t0 = time.perf_counter()
     scenes = math.ceil(trials / spec.per_scene)
     work = lambda i: (cfg, spec, out, i)  # noqa: E731  (each scene's payload, as build_dataset's)
-    made = build_scenes("binpick.trials:_work", out, scenes, trial_path, work, workers, progress, ray)
+    made = build_scenes("binpick.data.trials:_work", out, scenes, trial_path, work, workers, progress, ray)
     elapsed = time.perf_counter() - t0
     summary = summarize_trials(out)
     summary["trials_per_s"] = round(made / elapsed, 2) if made else None

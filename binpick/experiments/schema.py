@@ -1,7 +1,7 @@
 """The report's schema: one episode's report.json, each pick in it, and each extra look of a pick.
 
 runner builds the report through these models, and sweep and `binpick report` read episodes back
-through them. `docs/report.schema.json` is generated from `EpisodeReport` (`python -m binpick.schema`)
+through them. `docs/report.schema.json` is generated from `EpisodeReport` (`python -m binpick.experiments.schema`)
 and a test keeps it current.
 """
 
@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from binpick.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES
+from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES
 
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "report.schema.json"
 STOP_REASONS = (

@@ -5,7 +5,7 @@ Layout of a sweep directory:
   episodes.jsonl                  one line per finished or failed episode, appended as they end
   <config>/seed_<s>/report.json   each episode's report, and run.rrd its recording
 
-Episodes run on `binpick.parallel` worker processes, or on a Ray cluster with `ray=`. A rerun skips every
+Episodes run on `binpick.experiments.parallel` worker processes, or on a Ray cluster with `ray=`. A rerun skips every
 episode with an "ok" line; episodes that errored run again, and their newest line wins.
 """
 
@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from binpick import files
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
+from binpick.experiments import outdir
 
 EPISODES = "episodes.jsonl"
 SPEC = "sweep.json"
@@ -153,7 +153,7 @@ def parse_sets(items: list[str]) -> tuple[list[str], dict[str, list[str]]]:
 def run_one(payload: dict) -> dict:
     """Worker entry: run one episode and return its row for the table."""
     from binpick.config import load_config
-    from binpick.runner import run_episode
+    from binpick.experiments.runner import run_episode
 
     cfg = load_config(payload["config"], payload["overrides"])
     out = Path(payload["out"])
@@ -162,7 +162,7 @@ def run_one(payload: dict) -> dict:
 
 
 def summary_row(report: dict) -> dict:
-    from binpick.schema import executed
+    from binpick.experiments.schema import executed
 
     row = {k: report.get(k) for k in ROW_KEYS}
     done = [p for p in report["picks"] if executed(p)]
@@ -245,7 +245,7 @@ def _check_spec(out: Path, spec: SweepSpec) -> None:
             mine["grid"][k] = list(dict.fromkeys([*vals, *mine["grid"].get(k, [])]))
         mine["seeds"] = sorted(set(theirs.get("seeds", [])) | set(mine["seeds"]))
         mine["variants"] = {**theirs.get("variants", {}), **mine["variants"]}
-    files.write_json(path, mine)
+    outdir.write_json(path, mine)
 
 
 def run_sweep(
@@ -254,7 +254,7 @@ def run_sweep(
     workers: int,
     ray: str | None = None,
     progress: Callable[[int, int, dict], None] | None = None,
-    task: str = "binpick.sweep:run_one",
+    task: str = "binpick.experiments.sweep:run_one",
 ) -> dict:
     """Run every episode of the spec not already finished in `out`; returns counts.
 
@@ -266,7 +266,7 @@ def run_sweep(
     episodes = spec.episodes()
     for ep in {e.config: e for e in episodes}.values():
         load_config(spec.config, spec.overrides_for(ep))  # a bad key or value fails here, once, in one line
-    with files.claim(out, "sweep directory"):
+    with outdir.claim(out, "sweep directory"):
         return _run_claimed(spec, out, episodes, workers, ray, progress, task)
 
 
@@ -293,7 +293,7 @@ def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dic
         )
         for e in todo
     ]
-    files.terminate_torn_line(out / EPISODES)  # else the next row joins the fragment and is lost with it
+    outdir.terminate_torn_line(out / EPISODES)  # else the next row joins the fragment and is lost with it
     with open(out / EPISODES, "a") as table:
 
         def on_outcome(o) -> None:
@@ -312,7 +312,7 @@ def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dic
         if ray:
             _run_ray(ray, tasks, on_outcome, task)
         else:
-            from binpick.parallel import run_tasks
+            from binpick.experiments.parallel import run_tasks
 
             run_tasks(task, tasks, workers, on_outcome)
     return counts
@@ -323,7 +323,7 @@ def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
     running cluster (every node needs binpick installed and the sweep directory on a shared path)."""
     import ray
 
-    from binpick.parallel import Outcome, _resolve
+    from binpick.experiments.parallel import Outcome, _resolve
 
     _connect_ray(address)
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
@@ -384,7 +384,7 @@ def _ray_task(fn, payload: dict) -> dict:
 
 
 def _ray_error(exc) -> str:
-    from binpick.parallel import one_line
+    from binpick.experiments.parallel import one_line
 
     cause = getattr(exc, "cause", None)
     return one_line(cause if cause is not None else exc)

@@ -8,8 +8,8 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from binpick.events import EpisodeStarted, PickDone, RecoveryDone
-from binpick.metrics import PHASES, EpisodeMetrics
+from binpick.observe.events import EpisodeStarted, PickDone, RecoveryDone
+from binpick.observe.metrics import PHASES, EpisodeMetrics
 
 
 class LiveProgress:

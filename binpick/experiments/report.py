@@ -14,11 +14,11 @@ import math
 import shlex
 from pathlib import Path
 
-from binpick.aggregate import by_config
-from binpick.errors import BinpickError
-from binpick.metrics import FAILURES, PHASES
-from binpick.schema import EpisodeReport, executed
-from binpick.sweep import load_rows
+from binpick.core.errors import BinpickError
+from binpick.experiments.aggregate import by_config
+from binpick.experiments.schema import EpisodeReport, executed
+from binpick.experiments.sweep import load_rows
+from binpick.observe.metrics import FAILURES, PHASES
 
 MAX_FAILED_LISTED = 200
 TITLES = {
@@ -177,7 +177,7 @@ def _write_blueprint(path: Path, pick: dict, looks: bool) -> bool:
         import rerun as rr
         import rerun.blueprint as rrb
 
-        from binpick import blueprint
+        from binpick.observe import blueprint
 
         cfg = pick["_config"]
         points = [cfg["robot"]["base_m"], cfg["source"]["center_m"], cfg["destination"]["center_m"]]

@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from binpick.errors import BinpickError
+from binpick.core.errors import BinpickError
 
 LOCK = ".binpick.lock"
 

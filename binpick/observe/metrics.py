@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 
-from binpick.events import PickDone, RecoveryDone
+from binpick.observe.events import PickDone, RecoveryDone
 
 PHASES = ("perception", "planning", "motion", "gripper", "wait", "recovery")
 RECOVERIES = ("fallback", "tilted", "drag", "closer_look", "disturb")

@@ -9,13 +9,13 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from binpick import files
 from binpick.cell import Cell
 from binpick.cell.drops import by_cause
 from binpick.config import ROOT, Config
-from binpick.errors import BinpickError, Terminated, on_sigterm
-from binpick.metrics import mpph
-from binpick.schema import EpisodeReport
+from binpick.core.errors import BinpickError, Terminated, on_sigterm
+from binpick.experiments import outdir
+from binpick.experiments.schema import EpisodeReport
+from binpick.observe.metrics import mpph
 
 REPORT_KEYS = tuple(EpisodeReport.model_fields)
 
@@ -130,7 +130,7 @@ def run_episode(cfg: Config, out_dir: Path | None = None, record: bool = True, g
     it went. A crash is re-raised after the report is saved.
     """
     out_dir = Path(out_dir) if out_dir else default_out_dir()
-    with files.claim(out_dir):
+    with outdir.claim(out_dir):
         return _run_claimed(cfg, out_dir, record, gui, show)
 
 
@@ -140,7 +140,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
     try:
         proposer = make_proposer_from(cfg)
         if record:
-            from binpick.recording import RerunRecorder
+            from binpick.observe.recording import RerunRecorder
 
             recorder = RerunRecorder(out_dir / "run.rrd")
         cell = Cell(cfg, proposer, observers=[recorder, show], gui=gui)
@@ -180,7 +180,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
                 problems.append(problem)
                 report["recording"] = None
         report["timing"] = timing(cell, t0, recorder, close_s)
-        where, problem = files.save_report(out_dir / "report.json", report)
+        where, problem = outdir.save_report(out_dir / "report.json", report)
         cell.close()
     report["report_path"] = str(where) if where else None
     if problem:

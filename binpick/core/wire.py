@@ -1,0 +1,145 @@
+"""How grasp requests and grasps travel between processes: msgpack maps with raw array buffers.
+
+It imports only numpy and msgpack, so that a policy server needs nothing of the simulator stack.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import msgpack
+import numpy as np
+
+PROTOCOL = 1
+DEFAULT_SLOT_S = 0.5  # a served policy's compute slot when its server does not say
+
+
+class RemoteError(Exception):
+    """The policy server or its answer is not usable; one line that says what to fix."""
+
+
+def _pack_array(a) -> dict:
+    a = np.ascontiguousarray(a)
+    return {"__nd__": True, "dtype": a.dtype.str, "shape": list(a.shape), "data": a.tobytes()}
+
+
+def _default(obj):
+    if isinstance(obj, np.ndarray):
+        return _pack_array(obj)
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"cannot send {type(obj).__name__}")
+
+
+def _hook(d: dict):
+    if d.get("__nd__"):
+        return np.frombuffer(d["data"], dtype=np.dtype(d["dtype"])).reshape(d["shape"])
+    return d
+
+
+def pack(message: dict) -> bytes:
+    return msgpack.packb(message, default=_default, use_bin_type=True)
+
+
+def unpack(data: bytes) -> dict:
+    """A message; RemoteError, saying what is wrong with the bytes, for anything else."""
+    if not data:
+        raise RemoteError("an empty message (0 bytes)")
+    try:
+        message = msgpack.unpackb(data, object_hook=_hook, raw=False)
+    except Exception as exc:  # noqa: BLE001  (msgpack and numpy raise many types, some with no text)
+        text = str(exc).splitlines()
+        why = f"{type(exc).__name__}: {text[0]}" if text and text[0] else type(exc).__name__
+        raise RemoteError(f"{len(data)} bytes that are not a binpick message ({why}; starts {data[:16]!r})") from None
+    if not isinstance(message, dict):
+        raise RemoteError(f"a msgpack {type(message).__name__}, not a map")
+    return message
+
+
+def encode_request(request) -> dict:
+    """A PerceptionRequest as plain fields, arrays raw."""
+    f = request.frame
+    i = f.intrinsics
+    hand = request.hand
+    return {
+        "rgb": f.rgb,
+        "depth_m": f.depth_m,
+        "intrinsics": {"width": i.width, "height": i.height, "fx": i.fx, "fy": i.fy, "cx": i.cx, "cy": i.cy},
+        "cam_to_world": f.cam_to_world,
+        "time_s": float(f.time_s),
+        "roi_min": np.asarray(request.roi_min, dtype=float),
+        "roi_max": np.asarray(request.roi_max, dtype=float),
+        "max_width_m": float(request.max_width_m),
+        "max_grasps": int(request.max_grasps),
+        "hand": plain(hand),
+        "tote": None if request.tote is None else plain(request.tote),
+    }
+
+
+def plain(record) -> dict:
+    """A dataclass's fields for the wire, tuples as lists."""
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(record).items()}
+
+
+def decode_request(fields: dict) -> SimpleNamespace:
+    """The request as the same attribute names a PerceptionRequest has (frame.rgb, roi_min, hand, ...)."""
+    frame = SimpleNamespace(
+        rgb=fields["rgb"],
+        depth_m=fields["depth_m"],
+        intrinsics=SimpleNamespace(**fields["intrinsics"]),
+        cam_to_world=fields["cam_to_world"],
+        time_s=fields["time_s"],
+    )
+    rest = {k: v for k, v in fields.items() if k not in ("rgb", "depth_m", "intrinsics", "cam_to_world", "time_s")}
+    rest["hand"] = SimpleNamespace(**rest["hand"])
+    if rest.get("tote") is not None:
+        rest["tote"] = SimpleNamespace(**rest["tote"])
+    return SimpleNamespace(frame=frame, rgb=frame.rgb, depth_m=frame.depth_m, **rest)
+
+
+def _field(g, name: str, default=None):
+    value = g.get(name, default) if isinstance(g, dict) else getattr(g, name, default)
+    if value is None:
+        raise RemoteError(f"a grasp ({type(g).__name__}) has no '{name}'")
+    return value
+
+
+def encode_grasps(grasps) -> list[dict]:
+    """Grasps (binpick.Grasp, or maps with position, rotation, width_m, score and optional pixel) to the wire."""
+    grasps = getattr(grasps, "grasps", grasps)  # a Proposal's grasps; its display maps stay home
+    out = []
+    for k, g in enumerate(grasps):
+        try:
+            out.append(
+                {
+                    "position": np.asarray(_field(g, "position"), dtype=float).reshape(3).tolist(),
+                    "rotation": np.asarray(_field(g, "rotation"), dtype=float).reshape(3, 3).tolist(),
+                    "width_m": float(_field(g, "width_m")),
+                    "score": float(_field(g, "score")),
+                    "pixel": [float(x) for x in _field(g, "pixel", (0.0, 0.0))][:2],
+                }
+            )
+        except (TypeError, ValueError) as exc:
+            raise RemoteError(f"grasp {k} is malformed ({exc})") from None
+    return out
+
+
+def decode_grasps(items) -> list[dict]:
+    """Checked grasp fields from a reply; raises RemoteError on anything malformed."""
+    if not isinstance(items, list):
+        raise RemoteError("'grasps' is not a list")
+    out = []
+    for k, g in enumerate(items):
+        try:
+            position = np.asarray(g["position"], dtype=float).reshape(3)
+            rotation = np.asarray(g["rotation"], dtype=float).reshape(3, 3)
+            width, score = float(g["width_m"]), float(g["score"])
+            pixel = tuple(float(x) for x in g.get("pixel", (0.0, 0.0)))[:2]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise RemoteError(f"grasp {k} is malformed ({type(exc).__name__}: {exc})") from None
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation)) and np.isfinite([width, score]).all()):
+            raise RemoteError(f"grasp {k} has a value that is not finite")
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-3) or np.linalg.det(rotation) < 0:
+            raise RemoteError(f"grasp {k}: rotation is not a rotation matrix (orthonormal, determinant +1)")
+        out.append({"position": position, "rotation": rotation, "width_m": width, "score": score, "pixel": pixel})
+    return out

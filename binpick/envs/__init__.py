@@ -1,0 +1,1 @@
+"""Environments for outside learners: the Gymnasium environment binpick/BinPick-v0."""

@@ -1,0 +1,94 @@
+"""The simulator's side of a served policy: one REQ socket to the server, and the proposer that uses it."""
+
+from __future__ import annotations
+
+import time
+
+import zmq
+
+from binpick.core.errors import BinpickError
+from binpick.core.wire import DEFAULT_SLOT_S, PROTOCOL, RemoteError, decode_grasps, encode_request, pack, unpack
+from binpick.perception.grasp import Grasp
+
+
+class Client:
+    """One REQ socket to a policy server; every failure is a RemoteError with one line saying what happened."""
+
+    def __init__(self, url: str, timeout_s: float = 30.0):
+        self.url = url
+        self.timeout_s = timeout_s
+        self._context = zmq.Context.instance()
+        self._sock = None
+        self.hello = self._request({"op": "hello"}, "hello")
+        if not isinstance(self.hello.get("slot_s", DEFAULT_SLOT_S), (int, float)):
+            raise RemoteError(f"policy server at {url} sent a malformed hello")
+
+    def _connect(self):
+        sock = self._context.socket(zmq.REQ)
+        sock.setsockopt(zmq.LINGER, 0)
+        sock.setsockopt(zmq.RCVTIMEO, int(self.timeout_s * 1000))
+        sock.setsockopt(zmq.SNDTIMEO, int(self.timeout_s * 1000))
+        sock.connect(self.url)
+        return sock
+
+    def _request(self, message: dict, what: str) -> dict:
+        if self._sock is None:
+            self._sock = self._connect()
+        try:
+            self._sock.send(pack({"v": PROTOCOL, **message}))
+            data = self._sock.recv()
+        except zmq.Again:
+            self.close()  # a REQ socket that missed its reply cannot be used again
+            raise RemoteError(
+                f"policy server at {self.url} did not answer the {what} within {self.timeout_s:g} s "
+                "(is it running? start it with binpick serve, or raise perception.timeout_s)"
+            ) from None
+        try:
+            reply = unpack(data)
+        except Exception as exc:  # noqa: BLE001
+            why = exc or type(exc).__name__
+            raise RemoteError(f"policy server at {self.url} sent an unreadable reply: {why}") from None
+        if reply.get("v") != PROTOCOL:
+            raise RemoteError(
+                f"policy server at {self.url} speaks protocol {reply.get('v')}, this client {PROTOCOL}; "
+                "install the same binpick version on both sides"
+            )
+        if not reply.get("ok"):
+            said = reply.get("error")
+            why = str(said) if said else f"it answered not ok, without saying why (reply {reply!r:.80})"
+            raise RemoteError(f"policy server at {self.url}: {why}")
+        return reply
+
+    def propose(self, fields: dict) -> list[dict]:
+        reply = self._request({"op": "propose", "request": fields}, "grasp request")
+        if "grasps" not in reply:
+            raise RemoteError(f"policy server at {self.url} replied without grasps")
+        try:
+            return decode_grasps(reply["grasps"])
+        except RemoteError as exc:
+            raise RemoteError(f"policy server at {self.url}: {exc}") from None
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+
+class RemoteProposer:
+    """The simulator's side: a proposer whose grasps come from a server; the round trip is its compute."""
+
+    def __init__(self, url: str, timeout_s: float = 30.0):
+        try:
+            self.client = Client(url, timeout_s)
+        except RemoteError as exc:
+            raise BinpickError(str(exc)) from None
+        self.name = str(self.client.hello.get("name", "remote"))
+        self.slot_s = float(self.client.hello.get("slot_s", DEFAULT_SLOT_S))
+
+    def __call__(self, request):
+        t0 = time.perf_counter()
+        try:
+            grasps = self.client.propose(encode_request(request))
+        except RemoteError as exc:
+            raise BinpickError(f"{exc} (after {time.perf_counter() - t0:.1f} s)") from None
+        return [Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in grasps]
