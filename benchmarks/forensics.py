@@ -21,7 +21,7 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
-from binpick.cell.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
+from binpick.cell.referee.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
 from binpick.config import load_config
 from binpick.experiments.aggregate import mean_ci, wilson
 from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep

@@ -17,12 +17,12 @@ import time
 import torch
 
 from binpick.cell import perception_request
+from binpick.cell.workcell import Workcell
 from binpick.config import load_config
 from binpick.perception import quality
 from binpick.perception.analytic import propose_analytic
-from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn.proposer import GraspVDNProposer, shipped_checkpoint
-from binpick.sim.workcell import Workcell
+from binpick.perception.proposers import MODALITIES
 
 
 def frames(n: int, objects: int):

@@ -18,9 +18,9 @@ _API = {"Grasp", "PerceptionRequest", "Proposal", "make_proposer"}
 def __getattr__(name: str):
     # Lazily: `binpick.remote` must import without scipy, pydantic or the simulator.
     if name in _API:
-        from binpick.perception import grasp
+        from binpick.perception import factory, grasp
 
-        return getattr(grasp, name)
+        return getattr(factory if name == "make_proposer" else grasp, name)
     raise AttributeError(f"module 'binpick' has no attribute {name!r}")
 
 

@@ -11,32 +11,19 @@ from pydantic import BaseModel, Field, ValidationError
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR, ROOT
 from binpick.core.strict import Strict
-from binpick.perception.configs import PROPOSER_CONFIGS, TAGS, GraspVDNConfig, PerceptionConfig, common_keys
+from binpick.perception import PROPOSERS
+from binpick.perception.graspvdn.config import GraspVDNConfig
+from binpick.perception.plugin import PluginConfig
+from binpick.perception.proposers import common_keys, perception_union, tags
 from binpick.spec.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
 from binpick.spec.motion import MotionConfig
+from binpick.spec.scene import SceneConfig
 
+PerceptionConfig = perception_union(PluginConfig)  # every registered proposer's config, else a plugin's
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
 # The sections that live in their own modules, importable from here as from one place.
 __all__ = ["CONFIG_DIR", "ROOT", "CameraConfig", "Config", "GripperConfig", "MotionConfig", "PhysicsConfig",
-           "RobotConfig", "ToteConfig", "load_config", "load_yaml_model"]  # fmt: skip
-
-
-class SceneConfig(Strict):
-    objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
-    object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
-    mass_kg: float = Field(0.1, gt=0, le=10.0)
-    friction: float = Field(0.8, gt=0, le=10.0)
-    scale: float = Field(1.0, gt=0, le=10.0, description="Extra scale on every object mesh.")
-    drop_height_m: float = Field(
-        0.05, ge=0, le=1.0, description="Gap above the pile at which each new object is released."
-    )
-    settle_s: float = Field(1.0, gt=0, le=60.0)
-    fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
-    layout: Literal["pile", "packed"] = Field(
-        "pile",
-        description="pile: dropped at random poses into a heap; packed: stood upright, longest side vertical, side by "
-        "side on the tote floor at random yaws, as in GIGA's packed scenes.",
-    )
+           "RobotConfig", "SceneConfig", "ToteConfig", "load_config", "load_yaml_model"]  # fmt: skip
 
 
 class RecoveryConfig(Strict):
@@ -183,7 +170,7 @@ class Config(Strict):
     )
     destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.44, 0.34, 0.15))
     scene: SceneConfig = SceneConfig()
-    perception: PerceptionConfig = GraspVDNConfig()
+    perception: PerceptionConfig = GraspVDNConfig()  # type: ignore[valid-type]
     checks: GraspCheckConfig = GraspCheckConfig()
     hold: HoldConfig = HoldConfig()
     compute: ComputeConfig = ComputeConfig()
@@ -196,7 +183,7 @@ def _format_error(err: ValidationError, source: str) -> str:
     first = err.errors()[0]
     loc = [str(p) for p in first["loc"]]
     proposer = None
-    if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in TAGS:
+    if loc[:1] == ["perception"] and len(loc) > 1 and loc[1] in tags():
         proposer = loc.pop(1)  # the union's tag, not a key the user wrote
     where = ".".join(loc) or "(top level)"
     if first["type"] == "extra_forbidden":
@@ -205,7 +192,7 @@ def _format_error(err: ValidationError, source: str) -> str:
         return f"{source}: unknown config key '{where}'"
     if first["type"] == "union_tag_invalid":
         tag = first.get("ctx", {}).get("tag")
-        return f"{source}: unknown proposer '{tag}'; choose one of: {', '.join(PROPOSER_CONFIGS)}"
+        return f"{source}: unknown proposer '{tag}'; choose one of: {', '.join(PROPOSERS)}"
     return f"{source}: {where}: {first['msg'].removeprefix('Value error, ')}"
 
 

@@ -64,7 +64,7 @@ def test_every_shipped_cell_config_loads(path):
 
 def test_reperception_heights_and_their_floor():
     from binpick.cell import Cell
-    from binpick.perception.configs import ReperceiveConfig
+    from binpick.perception.proposers import ReperceiveConfig
 
     assert ReperceiveConfig(height_m=0.35, looks=3, spacing_m=0.06).heights() == pytest.approx([0.35, 0.29, 0.23])
     # The floor is geometry: the pre-grasp stand-off plus the camera's height above the TCP (0.1225 m with the

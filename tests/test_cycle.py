@@ -6,9 +6,9 @@ import pytest
 
 from binpick.cell import stop_rule
 from binpick.cell.clock import Clock
-from binpick.cell.cycle import lift_failure
 from binpick.cell.executor import Executor
-from binpick.cell.judge import transfer_failure
+from binpick.cell.referee import lift_failure
+from binpick.cell.referee.judge import transfer_failure
 from binpick.config import load_config
 from binpick.observe.metrics import PickEvent
 

@@ -7,7 +7,7 @@ import pybullet
 import pytest
 
 from binpick.cell import Cell
-from binpick.cell.drops import DROP_CAUSES, by_cause
+from binpick.cell.referee.drops import DROP_CAUSES, by_cause
 from binpick.config import load_config
 
 
@@ -27,7 +27,7 @@ def _throw(cell, obj, to) -> None:
 
 
 def test_a_part_that_leaves_the_source_during_the_approach_was_pushed_out(cell):
-    part = cell.objects[0]
+    part = cell.wc.objects[0]
     cell.forensics.aim(None, SimpleNamespace(position=np.zeros(3)))  # the hand sets off
     _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.1])
     drops = cell.drops.report()
@@ -37,7 +37,7 @@ def test_a_part_that_leaves_the_source_during_the_approach_was_pushed_out(cell):
 
 
 def test_a_part_that_leaves_the_destination_after_its_release_bounced_out(cell):
-    part, other = cell.objects[0], cell.objects[1]
+    part, other = cell.wc.objects[0], cell.wc.objects[1]
     dest = cell.wc.destination
     _throw(cell, part, dest.center + [0.0, 0.0, 0.05])
     _throw(cell, other, dest.center + [0.05, 0.0, 0.05])
@@ -50,16 +50,16 @@ def test_a_part_that_leaves_the_destination_after_its_release_bounced_out(cell):
 
 
 def test_a_part_that_comes_back_into_a_tote_is_not_dropped(cell):
-    part = cell.objects[0]
+    part = cell.wc.objects[0]
     _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.1])
     _throw(cell, part, cell.wc.source.center + [0.0, 0.0, 0.2])
-    assert cell.drops.report() == [] and cell.accounting()["dropped"] == 0
+    assert cell.drops.report() == [] and cell.referee.accounting()["dropped"] == 0
     assert set(by_cause([{"cause": c} for c in DROP_CAUSES])) == set(DROP_CAUSES)
     assert np.isfinite(cell.clock.now_s)
 
 
 def test_a_part_heaped_high_above_the_destination_is_reported_so(cell):
-    part = cell.objects[0]
+    part = cell.wc.objects[0]
     c = cell.wc.world.client
     c.changeDynamics(part.body, -1, mass=0.0)  # test set-up only: the part stays where it is put
     c.resetBasePositionAndOrientation(part.body, list(cell.wc.destination.center + [0.0, 0.0, 0.3]), [0, 0, 0, 1])
@@ -68,14 +68,14 @@ def test_a_part_heaped_high_above_the_destination_is_reported_so(cell):
 
 
 def test_a_part_that_leaves_during_a_recovery_drag_is_blamed_on_the_drag(cell):
-    part = cell.objects[0]
+    part = cell.wc.objects[0]
     with cell.ladder._record("drag", "no_grasp", ""):
         _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.1])
     assert by_cause(cell.drops.report()) == {"moved out by the recovery's drag": 1}
 
 
 def test_a_source_part_that_leaves_during_the_transfer_rode_out_with_the_target(cell):
-    part = cell.objects[1]
+    part = cell.wc.objects[1]
     f = cell.forensics
     f.aim(None, SimpleNamespace(position=np.zeros(3)))
     f.stage = "transfer"  # the hand carries another part toward the destination
@@ -85,7 +85,7 @@ def test_a_source_part_that_leaves_during_the_transfer_rode_out_with_the_target(
 
 
 def test_a_part_that_flies_on_over_the_destination_keeps_where_it_left_from(cell, monkeypatch):
-    part = cell.objects[1]
+    part = cell.wc.objects[1]
     f = cell.forensics
     f.aim(None, SimpleNamespace(position=np.zeros(3)))
     f.stage = "transfer"  # it rode on the held part, and flies on when the arm brakes over the destination

@@ -68,7 +68,7 @@ def test_every_object_is_accounted_for(small_run):
 
 
 def test_parts_are_measured_by_their_meshes_where_they_lie():
-    from binpick.sim.workcell import Workcell
+    from binpick.cell.workcell import Workcell
 
     wc = Workcell(load_config(overrides=["scene.objects=6", "scene.object_set=random", "seed=3"]))
     try:
@@ -152,10 +152,10 @@ def test_accounting_counts_a_knocked_out_object_as_dropped():
 
     cfg = load_config(overrides=["scene.objects=2", "scene.object_set=procedural"])
     cell = Cell(cfg, make_proposer_from(cfg))
-    body = cell.objects[0].body
+    body = cell.wc.objects[0].body
     cell.wc.world.client.resetBasePositionAndOrientation(body, [0.0, -0.6, 0.1], [0, 0, 0, 1])
     cell.wc.world.step(240)
-    where = cell.accounting()
+    where = cell.referee.accounting()
     assert where == {"source": 1, "destination": 0, "dropped": 1}
     assert np.isfinite(cell.ideal_cycle_s())
     cell.close()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from binpick.cell.forensics import CAUSES, cause
+from binpick.cell.referee.forensics import CAUSES, cause
 from binpick.config import GraspCheckConfig, load_config
 from binpick.experiments.bench import STRAIGHT_TOTE
 from binpick.experiments.runner import run_episode
@@ -122,7 +122,7 @@ def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
     """The guarded descent's sensing: the external force at the TCP, from the motors' torques less the model's."""
     import pybullet as p
 
-    from binpick.sim.workcell import Workcell
+    from binpick.cell.workcell import Workcell
 
     wc = Workcell(load_config(overrides=["scene.objects=1", "seed=1"]))
     robot, c = wc.robot, wc.world.client

@@ -74,10 +74,11 @@ def test_vertical_grasp_frame(approach):
 def test_the_cells_peak_threshold_is_its_config_not_the_checkpoints():
     from pydantic import ValidationError
 
-    from binpick.perception.configs import GraspVDNConfig
+    from binpick.perception.factory import build_proposer
+    from binpick.perception.graspvdn.config import GraspVDNConfig
 
-    assert GraspVDNConfig().build().threshold == 0.3
-    assert GraspVDNConfig(peak_threshold=0.2).build().threshold == 0.2
+    assert build_proposer(GraspVDNConfig()).threshold == 0.3
+    assert build_proposer(GraspVDNConfig(peak_threshold=0.2)).threshold == 0.2
     with pytest.raises(ValidationError, match="peak_threshold"):
         GraspVDNConfig(peak_threshold=1.5)
 

@@ -3,7 +3,7 @@ tallied in the order they ended."""
 
 from types import SimpleNamespace
 
-from binpick.cell.judge import Judge
+from binpick.cell.referee.judge import Judge
 from binpick.observe.metrics import PickEvent
 
 

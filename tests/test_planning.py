@@ -5,9 +5,10 @@ from binpick.config import PhysicsConfig, RobotConfig
 from binpick.core.geometry import pose_matrix
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.planning.motion import Limits, plan
+from binpick.sim.fingers import robot_urdf
 
 CFG = RobotConfig()
-CHAIN = Chain.from_urdf(CFG.urdf_path, CFG.tcp_link, CFG.arm_joints)
+CHAIN = Chain.from_urdf(robot_urdf(CFG), CFG.tcp_link, CFG.arm_joints)
 LIMITS = Limits(np.array(CFG.max_velocity), np.array(CFG.max_acceleration), np.array(CFG.max_jerk))
 
 
@@ -132,9 +133,9 @@ def test_release_spots_cycle_over_the_destination_floor_inside_its_walls():
 
 def test_a_straight_lift_keeps_the_tcp_on_its_line_and_ends_at_rest():
     from binpick.cell.planner import Planner
+    from binpick.cell.workcell import Workcell
     from binpick.config import load_config
     from binpick.perception.grasp import top_down_rotation
-    from binpick.sim.workcell import Workcell
 
     wc = Workcell(load_config(overrides=["scene.objects=1", "motion.straight_moves=true"]))
     try:

@@ -5,6 +5,7 @@ import pytest
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame, Intrinsics
+from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import Grasp, top_down_rotation
 from binpick.perception.quality import CROP_PX, QualityNet, crop, load_net, rerank
 from binpick.perception.quality_train import auc, export
@@ -103,7 +104,7 @@ def test_the_cell_reranks_every_proposers_candidates_on_the_clock(tmp_path):
     export(QualityNet(8), path, {"threshold": 0.5})
     sets = ["scene.objects=5", "scene.object_set=procedural", "perception.proposer=analytic",
             "perception.rerank=quality", "perception.quality_min=0", f"perception.quality_weights={path}"]  # fmt: skip
-    cell = Cell(load_config(None, sets), load_config(None, sets).perception.build())
+    cell = Cell(load_config(None, sets), build_proposer(load_config(None, sets).perception))
     try:
         cell.wc.reset_arm(cell.wc.q_observe)
         ev = PickEvent(0, "failure", "no_grasp", 0.0, 0.0)

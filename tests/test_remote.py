@@ -14,7 +14,7 @@ from binpick.config import load_config
 from binpick.core import wire
 from binpick.core.errors import BinpickError
 from binpick.experiments.runner import run_episode
-from binpick.remote import client
+from binpick.perception import remote as client
 
 
 def _serve_in_thread(**kwargs) -> tuple[str, threading.Thread]:

@@ -2,14 +2,15 @@
 
 import pytest
 
+from binpick.cell.referee import Referee
+from binpick.cell.workcell import Workcell
 from binpick.config import load_config
-from binpick.sim.workcell import Workcell
 
 
 def _fits(seed: int) -> None:
     wc = Workcell(load_config(overrides=[f"seed={seed}"]))
     try:
-        assert len(wc.in_source()) == 30
+        assert len(Referee(wc).in_source()) == 30
         # Once built, the pile collides with the arm again: nothing rests inside the hand.
         assert not any(wc.robot.touching(o.body) for o in wc.objects)
     finally:

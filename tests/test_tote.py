@@ -90,7 +90,7 @@ def test_the_palm_meeting_a_sloped_wall_is_a_wall_where_a_straight_tote_has_room
 
 
 def test_long_fingers_carry_the_tcp_and_the_hand_geometry_further_from_the_palm():
-    from binpick.sim.workcell import Workcell
+    from binpick.cell.workcell import Workcell
 
     tcp_to_hand = {}
     for fingers in ("franka", "long"):

@@ -54,10 +54,11 @@ def test_trial_restores_the_pile():
     """After a trial the world is put back: the next trial starts from the pile the image shows."""
     from binpick.cell import Cell
     from binpick.data.trials import run_trial
-    from binpick.perception.configs import AnalyticConfig
+    from binpick.perception.analytic import AnalyticConfig
+    from binpick.perception.factory import build_proposer
 
     cfg = load_config(None, ["scene.objects=6", "scene.object_set=procedural", "seed=3"])
-    cell = Cell(cfg, AnalyticConfig().build())
+    cell = Cell(cfg, build_proposer(AnalyticConfig()))
     try:
         wc = cell.wc
         wc.reset_arm(wc.q_observe)
@@ -65,7 +66,7 @@ def test_trial_restores_the_pile():
 
         with cell.clock.attempt(PickEvent(0, "failure", "no_grasp", 0.0, 0.0)):
             grasps = cell.propose(wc.render())[0].grasps
-            plan = cell.planner.plan([(g, wc.object_at(g.position)) for g in grasps[:5]])
+            plan = cell.planner.plan([(g, cell.referee.object_at(g.position)) for g in grasps[:5]])
             assert plan is not None
             before = [wc.world.body_position(o.body) for o in wc.objects]
             client = wc.world.client

@@ -21,7 +21,8 @@ from binpick.core import wire
 from binpick.core.errors import BinpickError
 from binpick.experiments import outdir
 from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
-from binpick.remote import client, server
+from binpick.perception import remote as client
+from binpick.remote import server
 from binpick.sim import objects
 
 RERUN = Path(sys.executable).with_name("rerun")

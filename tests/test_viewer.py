@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from binpick.cell.workcell import TOTE_RGBA
 from binpick.config import load_config
 from binpick.experiments.runner import run_episode
 from binpick.observe.blueprint import MPPH_RGB, SUCCESS_RGB
-from binpick.sim.workcell import TOTE_RGBA
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMIUM_ARGS = [

@@ -7,32 +7,17 @@ from __future__ import annotations
 
 from binpick.cell import hold
 from binpick.cell.looks import lift_legs
+from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.observe.metrics import PickEvent
 from binpick.perception import pile
 from binpick.perception.grasp import Proposal
 from binpick.perception.refine import change
 from binpick.planning.motion import plan
-from binpick.sim.workcell import HELD_MIN_WIDTH_M
-
-DETAILS = {
-    "collision": "approach blocked, nothing between the fingers",
-    "slipped": "lost during lift",
-    "empty_grasp": "nothing between the fingers after closing",
-}
 
 
 def holding(width_m: float) -> bool:
     """What the hand senses: fingers that closed to a stop short of touching each other hold something."""
     return width_m >= HELD_MIN_WIDTH_M
-
-
-def lift_failure(held_at_close: bool, held_after_lift: bool, collision: bool) -> str | None:
-    """Why a grasp did not leave the pile with its object, or None when it did."""
-    if held_at_close and held_after_lift:
-        return None
-    if held_at_close:
-        return "slipped"
-    return "collision" if collision else "empty_grasp"
 
 
 def attempt(cell) -> PickEvent:
@@ -41,7 +26,7 @@ def attempt(cell) -> PickEvent:
     t0 = clock.now_s
     ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
     with clock.attempt(ev):
-        ev.pile = len(wc.in_source())
+        cell.referee.count_pile(ev)
         reused = cell.views.take()
         if reused is not None:
             there, frame = cell.views.check(reused)
@@ -74,7 +59,7 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
     clock = cell.clock
     t0 = clock.now_s
     ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
-    ev.pile = len(cell.wc.in_source())
+    cell.referee.count_pile(ev)
     cell.views.forget()  # the rung moved the pile or looked from elsewhere
     with clock.attempt(ev):
         return _execute(cell, ev, chosen)
@@ -85,10 +70,9 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     gripper = cell.cfg.robot.gripper
     ev.grasp = chosen.grasp.to_dict()
     ev.check = chosen.grasp.info.get("check")
-    ev.object = chosen.target.name if chosen.target else None
     cell.views.tried_at(chosen.grasp.position)
     ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
-    cell.forensics.aim(chosen.target, chosen.grasp)
+    cell.referee.aim(ev, chosen)
     first = chosen.grasp
     # A pick from the last pick's view already looked at the pre-grasp: no looks above it.
     ok, chosen = cell.looks.approach(chosen, ev.looks, look=not ev.reused_view)
@@ -97,14 +81,12 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         mm, deg = change(first, chosen.grasp)
         ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
         ev.grasp = chosen.grasp.to_dict()
-    ev.collision = not ok or wc.arm_hits_tote()
+    ev.collision = not ok
+    cell.referee.touched_tote(ev)
     with clock.phase("gripper"):
         ex.grip(0.0)
     ev.closed_width_m = round(wc.robot.gripper_width(), 4)
-    held = wc.held_object()  # the judge's view: which object, if any, the fingers hold
-    if held is not None:
-        ev.object = held.name
-    cell.forensics.closed(held)
+    cell.referee.closed(ev)
     state = None
     with clock.phase("motion"):
         if chosen.blends:
@@ -112,15 +94,11 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         elif chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
-            held = hold.lift(cell, chosen, ev, held)
-            if held is not None:
-                ev.object = held.name
-    cell.forensics.lifted()
-    reason = lift_failure(held is not None, held is not None and wc.held_object() is not None, ev.collision)
+            hold.lift(cell, chosen, ev)
+    cell.referee.lifted(ev)
     # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
     if not holding(wc.robot.gripper_width()):
-        ev.reason = reason or "empty_grasp"
-        ev.detail = DETAILS[ev.reason] if reason else "the fingers closed on nothing the cell could feel"
+        cell.referee.lost(ev)
         if state is None:
             with clock.phase("gripper"):
                 ex.grip(gripper.max_width_m)
@@ -135,9 +113,8 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         k = cell.views.plan_during(seg)
         with clock.phase("motion"):
             ex.execute(seg, k)
-        still_held = held is not None and wc.held_object() is held
         held_m = robot.gripper_width()
-        cell.forensics.releasing()
+        cell.referee.releasing()
         with clock.phase("gripper"):
             ex.grip(gripper.max_width_m, release_from_m=held_m)
     else:  # on from the lift without a stop; the fingers start opening just before the arm stops
@@ -147,8 +124,7 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         k = cell.views.plan_during(seg)
         with clock.phase("motion"):
             k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
-            still_held = held is not None and wc.held_object() is held
-            cell.forensics.releasing()
+            cell.referee.releasing()
             opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := robot.gripper_width())
         if not opened:
             with clock.phase("gripper"):
@@ -160,7 +136,4 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
     following = cell.views.next
     with clock.phase("motion"):
         ex.move(following.q_pre if following is not None else wc.q_observe, cell.fast)
-    if reason is not None:  # the fingers felt something, but the object had stayed in the pile
-        ev.reason, ev.detail = reason, DETAILS[reason]
-        return cell.finish(ev)
-    return cell.finish(ev, released=(held.body, still_held))  # judged once the part rests; the cell goes on
+    return cell.finish(ev, released=True)  # judged by the referee; the cell goes on

@@ -12,15 +12,17 @@ import time
 
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
-from binpick.cell.drops import Drops
 from binpick.cell.executor import Executor
-from binpick.cell.forensics import Forensics, cause
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
-from binpick.cell.judge import Judge
 from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
+from binpick.cell.referee.drops import Drops
+from binpick.cell.referee.forensics import Forensics, cause
+from binpick.cell.referee.judge import Judge
+from binpick.cell.referee.truth import Referee
 from binpick.cell.views import Views
+from binpick.cell.workcell import Workcell
 from binpick.config import Config, perception_budget_s
 from binpick.core.errors import BinpickError
 from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
@@ -30,7 +32,6 @@ from binpick.perception.checks import screen
 from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
 from binpick.planning.motion import Limits
-from binpick.sim.workcell import Workcell
 from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 
@@ -68,7 +69,8 @@ class Cell:
 
             scorer(cfg.perception.quality_weights)  # missing or unreadable weights fail here, before the episode
         self.wc = Workcell(cfg, gui=gui)
-        self.metrics = EpisodeMetrics(objects=len(self.wc.objects))
+        self.referee = Referee(self.wc)
+        self.metrics = EpisodeMetrics(objects=self.referee.spawned())
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
         r = cfg.robot
@@ -79,18 +81,19 @@ class Cell:
         self._links = sorted(set(self.wc.robot.links.values()))
         self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._tick if self.observers.wants_ticks else None)
         self.executor = Executor(self.wc, self.clock)
-        self.planner = Planner(self.wc)
+        self.planner = Planner(self.wc, self.referee)
         self.looks = Looks(self)
         self.ladder = Ladder(self)
         self.views = Views(self)
         self.judge = Judge(self)
         self.forensics = Forensics(self)
+        self.referee.forensics, self.referee.judge = self.forensics, self.judge
         self.drops = Drops(self)
         self.last_frame = None
         self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         if len(self.observers.all) > 1:
-            self.observers.notify(EpisodeStarted(self.clock.now_s, self.wc.describe()))
+            self.observers.notify(EpisodeStarted(self.clock.now_s, self.referee.describe()))
             self._tick()
 
     def _check_looks(self) -> None:
@@ -104,7 +107,7 @@ class Cell:
             )
 
     def _tick(self) -> None:
-        links, objects = self.wc.poses(self._links)
+        links, objects = self.referee.poses(self._links)
         self.observers.notify(StateTick(self.clock.now_s, links, objects))
 
     # ---- perception and planning, on the clock ----------------------------------------------------
@@ -154,20 +157,20 @@ class Cell:
     def attempt(self) -> PickEvent:
         return cycle.attempt(self)
 
-    def finish(self, ev: PickEvent, released: tuple[int, bool] | None = None) -> PickEvent:
-        """End an attempt. Its outcome is known now, or with `released` (the part's body, and whether it was
-        still in the fingers when they opened) once the part rests; either way it is tallied after any earlier
-        pick still settling. The cell learns only what it felt: a grasp whose part was not in the fingers when
-        they opened over the destination failed there (the judge's verdict is for the report)."""
+    def finish(self, ev: PickEvent, released: bool = False) -> PickEvent:
+        """End an attempt. Its outcome is known now, or, `released` over the destination, from the referee
+        (once the part rests); either way it is tallied after any earlier pick still settling. The cell learns
+        only what it felt: a grasp whose part was not in the fingers when they opened over the destination
+        failed there (the judge's verdict is for the report)."""
         ev.end_s = self.clock.now_s
         if ev.executed:
             ev.forensics = self.forensics.end()
         if ev.executed and not ev.felt_at_release:
             self.planner.remember_failure(ev.grasp["position_m"])
-        if released is None:
-            self.judge.done(ev)
+        if released:
+            self.referee.released(ev)
         else:
-            self.judge.later(ev, *released)
+            self.judge.done(ev)
         return ev
 
     def next_index(self) -> int:
@@ -191,16 +194,6 @@ class Cell:
         return ideal_and_bound_s(self)
 
     # ---- the episode -----------------------------------------------------------------------------
-    @property
-    def objects(self):
-        return self.wc.objects
-
-    def in_source(self):
-        return self.wc.in_source()
-
-    def accounting(self) -> dict[str, int]:
-        return self.wc.accounting()
-
     def _warm_up(self) -> None:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
@@ -245,7 +238,7 @@ class Cell:
             # What the cell knows of the pick: the fingers held the part until they opened over the destination.
             streak = 0 if ev.felt_at_release else streak + 1
             if ev.felt_at_release:
-                self.ladder.delivered()
+                self.ladder.felt_a_pick()
 
     def wrap_up(self) -> None:
         """The episode is over: judge the picks whose parts were still settling. When the simulator itself

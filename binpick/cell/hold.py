@@ -12,19 +12,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.planning.motion import plan
-from binpick.sim.workcell import HELD_MIN_WIDTH_M
 from binpick.spec.hand import HandGeometry
 
 
-def lift(cell, chosen, ev, held):
-    """The lift from the grasp to the lift pose, watching the width; one re-grasp where the part slips.
-    Returns what the fingers hold after it (the judge's view, for the report): `held`, or the re-grasp's."""
+def lift(cell, chosen, ev) -> None:
+    """The lift from the grasp to the lift pose, watching the width; one re-grasp where the part slips (the
+    referee notes what the re-grasp holds)."""
     hc = cell.cfg.hold
     ex, robot = cell.executor, cell.wc.robot
     if not hc.enabled or robot.gripper_width() < HELD_MIN_WIDTH_M:
         ex.move(chosen.q_lift, cell.slow)
-        return held
+        return
     closed_m = robot.gripper_width()
     grasp_z = float(robot.tcp_pose()[0][2])
 
@@ -36,7 +36,7 @@ def lift(cell, chosen, ev, held):
     _, felt = ex.follow(seg, until=slipping)
     if not felt:
         ex.settle(chosen.q_lift)
-        return held
+        return
     width = robot.gripper_width()
     ev.regrasp = {
         "felt_above_grasp_mm": round((float(robot.tcp_pose()[0][2]) - grasp_z) * 1000, 1),
@@ -50,13 +50,11 @@ def lift(cell, chosen, ev, held):
         ex.descend(q_again, cell.slow, chosen.rotation[:, 2])
     with cell.clock.phase("gripper"):
         ex.grip(0.0)
-    held = cell.wc.held_object()
-    cell.forensics.closed(held)
+    cell.referee.closed(ev)
     ev.regrasp["felt_after"] = robot.gripper_width() >= HELD_MIN_WIDTH_M
     ev.closed_width_m = round(robot.gripper_width(), 4)
     with cell.clock.phase("motion"):
         ex.move(chosen.q_lift, cell.slow)
-    return held
 
 
 def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:

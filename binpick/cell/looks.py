@@ -135,7 +135,7 @@ class Looks:
         seen = match(chosen.grasp, grasps, self.rp.match_radius_m)
         if seen is not None:
             seen = reapproach(seen, approach)
-            refined = planner.plan([(seen, chosen.target)], reference=chosen.rotation, seed=seed)
+            refined = planner.plan(planner.candidates([seen], False), reference=chosen.rotation, seed=seed)
             if refined is not None:
                 return refined, "refined", target
         elif there:

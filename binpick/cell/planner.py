@@ -63,8 +63,9 @@ RELEASE_PATTERN = ((0, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (1, 0), (-1, 0), 
 
 
 class Planner:
-    def __init__(self, workcell):
+    def __init__(self, workcell, referee=None):
         self.wc = workcell
+        self.referee = referee  # names each candidate's object, for the record only
         self.cfg = workcell.cfg
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
@@ -120,7 +121,7 @@ class Planner:
         """Grasps worth planning: not where grasps failed. The object each aims at is looked up for the
         record only (the simulator's judgement); nothing here decides by it."""
         keep = [g for g in grasps if not (avoid_failures and self.near_failure(g.position))]
-        return [(g, self.wc.object_at(g.position)) for g in keep]
+        return [(g, self.referee.object_at(g.position)) for g in keep]
 
     def plan(self, tries, reference: np.ndarray | None = None, seed: np.ndarray | None = None) -> Plan | None:
         """IK for pre-grasp, grasp, lift and release; the first grasp (either yaw) that all four reach.

@@ -26,6 +26,7 @@ from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
 from binpick.perception import pile, tilted
 from binpick.perception.analytic import MIN_OBJECT_M, _inner, height_map, tote_bed
+from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 from binpick.perception.tilted import propose_tilted
 from binpick.spec.hand import HandGeometry
@@ -75,7 +76,9 @@ class Ladder:
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
         slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
         extra = cell.cfg.perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
-        self.fallbacks = [(c.proposer, c.build(), c.slot_s() + extra if slot is None else slot) for c in fallbacks]
+        self.fallbacks = [
+            (c.proposer, build_proposer(c), c.slot_s() + extra if slot is None else slot) for c in fallbacks
+        ]
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
         self.dragged: list[np.ndarray] = []  # and where they dragged
@@ -87,7 +90,8 @@ class Ladder:
             self.cell.judge.when_judged(ev, self.awaiting)
             self.awaiting = None
 
-    def delivered(self) -> None:
+    def felt_a_pick(self) -> None:
+        """The fingers held a part to the destination: the ladder starts again from its first rung."""
         self.passes, self.pushed, self.dragged = 0, [], []
 
     def warm_up(self, request) -> None:

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from binpick.cli.common import print_table
-from binpick.perception.configs import MODALITIES
+from binpick.perception.proposers import MODALITIES
 
 
 def add(sub) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from binpick.cli.common import add_config_options, out_dir, positive_float, positive_int, seed
 from binpick.core.errors import BinpickError
-from binpick.perception.configs import MODALITIES
+from binpick.perception.proposers import MODALITIES
 
 
 def add(sub) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from binpick.cli.common import out_dir, positive_int, under_progress
-from binpick.perception.configs import MODALITIES
+from binpick.perception.proposers import MODALITIES
 
 
 def add(sub) -> None:

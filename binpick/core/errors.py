@@ -12,6 +12,12 @@ class BinpickError(Exception):
         self.report = report
 
 
+def one_line(exc: BaseException) -> str:
+    """An exception as one line: its type, and the first line of its message when it has one."""
+    text = str(exc).splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text and text[0] else type(exc).__name__
+
+
 class Terminated(BaseException):
     """SIGTERM (how Ray, Slurm, Docker and systemd stop work): stop now and save what is done.
 

@@ -87,16 +87,18 @@ def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.nda
 def _context_rows(wc) -> np.ndarray:
     """The context of every object in the source (CONTEXT_COLUMNS after the view), for evaluate's breakdown."""
     from binpick.perception.trial_rows import SHAPES
-    from binpick.sim.grasp_truth import contexts
+    from binpick.cell.referee import Referee, contexts
 
     rows = [[c.body, c.pinned, c.touching, c.walled, SHAPES.index(c.shape)]
-            for c in contexts(wc.world.client, [o.body for o in wc.in_source()], wc.source.body)]  # fmt: skip
+            for c in contexts(wc.world.client, [o.body for o in Referee(wc).in_source()], wc.source.body)]  # fmt: skip
     return np.asarray(rows, np.float32).reshape(-1, len(CONTEXT_COLUMNS) - 1)
 
 
 def _label_source(wc, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
-    return labeller.label([o.body for o in wc.in_source()], [wc.source.body], rng)
+    from binpick.cell.referee import Referee
+
+    return labeller.label([o.body for o in Referee(wc).in_source()], [wc.source.body], rng)
 
 
 def fitting(make, cfg: Config, min_objects: int):
@@ -127,9 +129,8 @@ def true_grasps(truth) -> list:
 
 def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.ndarray]:
     """One scene: STAGES pile states x VIEWS_PER_STAGE views, with labels per view."""
-    from binpick.spec.hand import HandGeometry
-    from binpick.sim.grasp_truth import GraspLabeller
-    from binpick.sim.workcell import Workcell
+    from binpick.cell.referee import labeller as make_labeller
+    from binpick.cell.workcell import Workcell
 
     rng = np.random.default_rng([spec.seed_offset, index, 7])
     n = int(rng.integers(spec.min_objects, spec.max_objects + 1))
@@ -139,7 +140,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
     cfg.scene.object_set = spec.object_set
     wc = fitting(Workcell, cfg, spec.min_objects)
     try:
-        labeller = GraspLabeller(wc.world.client, HandGeometry.of(cfg.robot.gripper))  # labels follow the stroke
+        labeller = make_labeller(wc)  # labels follow the stroke
         views = SceneViews(cfg)
         for stage in range(STAGES):
             if stage > 0:
@@ -298,12 +299,10 @@ class LabelOracle:
         self.wc = None
 
     def __call__(self, req):
-        from binpick.spec.hand import HandGeometry
-        from binpick.sim.grasp_truth import GraspLabeller
+        from binpick.cell.referee import labeller
 
         wc = self.wc
-        hand = HandGeometry.of(wc.cfg.robot.gripper)
-        truth = _label_source(wc, GraspLabeller(wc.world.client, hand), np.random.default_rng(0))
+        truth = _label_source(wc, labeller(wc), np.random.default_rng(0))
         truth.sort(key=lambda g: -g.score)
         return true_grasps(truth)
 

@@ -49,17 +49,16 @@ def trial_path(out: Path, index: int) -> Path:
 
 
 def cause_names() -> tuple[str, ...]:
-    from binpick.cell.forensics import CAUSES
+    from binpick.cell.referee.forensics import CAUSES
 
     return (*CAUSES, "other")
 
 
 def _truth_grasps(wc, rng):
     from binpick.data.scenes import _label_source, true_grasps
-    from binpick.spec.hand import HandGeometry
-    from binpick.sim.grasp_truth import GraspLabeller
+    from binpick.cell.referee import labeller as make_labeller
 
-    labeller = GraspLabeller(wc.world.client, HandGeometry.of(wc.cfg.robot.gripper))
+    labeller = make_labeller(wc)
     truth = _label_source(wc, labeller, rng)
     return truth, true_grasps(truth)
 
@@ -73,13 +72,13 @@ def _sample(grasps: list, k: int, rng: np.random.Generator, top_k: int = 10) -> 
     return [(int(r), top[int(r)]) for r in [0, *sorted(int(x) for x in rest)]]
 
 
-def _on_unlabelled(wc, sources: dict, labelled: set[int]) -> list:
+def _on_unlabelled(referee, sources: dict, labelled: set[int]) -> list:
     """The proposers' candidates whose nearest object has no label, the two proposers' interleaved."""
     pools = []
     for name in ("graspvdn", "analytic"):
         pool = []
         for g in sources[name]:
-            target = wc.object_at(g.position)
+            target = referee.object_at(g.position)
             if target is not None and target.body not in labelled:
                 pool.append(g)
         pools.append(pool)
@@ -99,8 +98,9 @@ def _screened(cell, frame, grasps):
 
 def run_trial(cell, plan) -> dict:
     """One grasp from its pre-grasp: descend, close, lift, shake; judged from the simulator."""
-    from binpick.cell.cycle import holding, lift_failure
-    from binpick.cell.forensics import cause
+    from binpick.cell.cycle import holding
+    from binpick.cell.referee import lift_failure
+    from binpick.cell.referee.forensics import cause
 
     wc, ex = cell.wc, cell.executor
     gripper = cell.cfg.robot.gripper
@@ -109,9 +109,10 @@ def run_trial(cell, plan) -> dict:
     ex.q_target = plan.q_pre
     cell.forensics.aim(plan.target, g)
     ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
-    collision = not ok or wc.arm_hits_tote()
+    referee = cell.referee
+    collision = not ok or referee.arm_hits_tote()
     ex.grip(0.0)
-    held = wc.held_object()
+    held = referee.held_object()
     cell.forensics.closed(held)
     still = None
     if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
@@ -124,7 +125,7 @@ def run_trial(cell, plan) -> dict:
             q = np.array(plan.q_lift, dtype=float)
             q[-1] += turn
             ex.move(q, cell.fast)
-        still = wc.held_object()
+        still = referee.held_object()
     success = still is not None and holding(wc.robot.gripper_width())
     reason = lift_failure(held is not None, still is not None, collision)
     if reason is None and not success:
@@ -147,7 +148,7 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
     rows = []
     for s, name in enumerate(SOURCES):
         for rank_, g in _sample(sources[name], spec.per_source, rng, spec.top_k):
-            target = wc.object_at(g.position)
+            target = cell.referee.object_at(g.position)
             plan = cell.planner.plan([(g, target)])
             if plan is None:
                 continue
@@ -174,14 +175,15 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
     from binpick.cell import Cell
     from binpick.data.scenes import SceneViews, _context_rows, _random_light, fitting, thin
     from binpick.observe.metrics import PickEvent
-    from binpick.perception.configs import AnalyticConfig
+    from binpick.perception.analytic import AnalyticConfig
+    from binpick.perception.factory import build_proposer
 
     rng = np.random.default_rng([spec.seed_offset, index, 11])
     cfg = cfg.model_copy(deep=True)
     cfg.seed = 50_000_000 + spec.seed_offset * 100_000 + index  # a stream apart from the dataset's and the runs'
     cfg.scene.objects = int(rng.integers(spec.min_objects, spec.max_objects + 1))
     cfg.scene.object_set = spec.object_set
-    proposers = proposers or {"graspvdn": cfg.perception.build(), "analytic": AnalyticConfig().build()}
+    proposers = proposers or {"graspvdn": build_proposer(cfg.perception), "analytic": build_proposer(AnalyticConfig())}
     cell = fitting(lambda c: Cell(c, proposers["graspvdn"]), cfg, spec.min_objects)
     wc = cell.wc
     views, trials = SceneViews(cfg), []
@@ -189,7 +191,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
         for stage in range(spec.stages):
             if stage > 0:
                 thin(wc, rng)
-            if not wc.in_source():
+            if not cell.referee.in_source():
                 break
             truth, truth_grasps = _truth_grasps(wc, rng)
             where = _context_rows(wc)
@@ -204,7 +206,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                     "analytic": cell.propose(frame, proposers["analytic"])[0].grasps,
                     "truth": _screened(cell, frame, truth_grasps),
                 }
-                sources["unlabelled"] = _on_unlabelled(wc, sources, {g.body for g in truth})
+                sources["unlabelled"] = _on_unlabelled(cell.referee, sources, {g.body for g in truth})
                 trials += _trial_rows(cell, view, frame, sources, where, rng, spec)
     finally:
         cell.close()
@@ -218,11 +220,12 @@ _PROPOSERS: dict = {}
 def _work(args) -> tuple[int, int]:
     cfg, spec, out, index = args
     from binpick.data.scenes import save_scene
-    from binpick.perception.configs import AnalyticConfig
+    from binpick.perception.analytic import AnalyticConfig
+    from binpick.perception.factory import build_proposer
     from binpick.sim.quiet import quiet_stdout
 
     if not _PROPOSERS:  # one model load per worker process, not per scene
-        _PROPOSERS.update(graspvdn=cfg.perception.build(), analytic=AnalyticConfig().build())
+        _PROPOSERS.update(graspvdn=build_proposer(cfg.perception), analytic=build_proposer(AnalyticConfig()))
     with quiet_stdout():
         data = generate_trials(cfg, spec, index, _PROPOSERS)
     save_scene(data, trial_path(out, index))

@@ -107,7 +107,7 @@ class BinPickEnv(gym.Env):
         t0 = cell.clock.now_s
         ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
         with cell.clock.attempt(ev):
-            ev.pile = len(cell.wc.in_source())
+            ev.pile = len(cell.referee.in_source())
             with cell.clock.phase("planning"):
                 chosen, reason = cell.plan_pick([grasp], avoid_failures=False)  # the agent's call
             if chosen is None:
@@ -120,7 +120,7 @@ class BinPickEnv(gym.Env):
             ev.end_s = cell.clock.now_s
         cell.judge.settle()  # the reward is the judgement: let the released part come to rest first
         self._steps += 1
-        terminated = not cell.wc.in_source()
+        terminated = not cell.referee.in_source()
         truncated = not terminated and (
             self._steps >= self.max_steps or cell.metrics.cell_time_s >= self.base.episode.time_budget_s
         )
@@ -177,7 +177,7 @@ class BinPickEnv(gym.Env):
             "successes": m.successes,
             "mpph": round(m.mpph, 2),
             "clearance": round(m.successes / max(1, m.objects), 4),
-            "remaining": len(self.cell.wc.in_source()),
+            "remaining": len(self.cell.referee.in_source()),
         }
         if ev is not None:
             info.update(

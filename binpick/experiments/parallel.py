@@ -18,6 +18,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from binpick.core.errors import one_line
+
 
 @dataclass
 class Outcome:
@@ -25,12 +27,6 @@ class Outcome:
     ok: bool
     value: Any = None  # the task function's return value when ok
     error: str | None = None  # one line when not ok
-
-
-def one_line(exc: BaseException) -> str:
-    """An exception as one line: its type and the first line of its message."""
-    text = str(exc)
-    return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
 
 
 def _resolve(path: str) -> Callable:

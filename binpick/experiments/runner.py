@@ -10,12 +10,13 @@ from datetime import datetime
 from pathlib import Path
 
 from binpick.cell import Cell
-from binpick.cell.drops import by_cause
+from binpick.cell.referee.drops import by_cause
 from binpick.config import ROOT, Config
 from binpick.core.errors import BinpickError, Terminated, on_sigterm
 from binpick.experiments import outdir
 from binpick.experiments.schema import EpisodeReport
 from binpick.observe.metrics import mpph
+from binpick.perception.factory import build_proposer
 
 REPORT_KEYS = tuple(EpisodeReport.model_fields)
 
@@ -25,7 +26,7 @@ def default_out_dir() -> Path:
 
 
 def make_proposer_from(cfg: Config):
-    return cfg.perception.build()
+    return build_proposer(cfg.perception)
 
 
 class _StopFlag:
@@ -88,7 +89,7 @@ def build_report(
     cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error: str | None = None
 ) -> dict:
     cell.wrap_up()
-    where = cell.accounting()
+    where = cell.referee.accounting()
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
     ideal, bound = cell.ideal_and_bound_s()
@@ -113,8 +114,8 @@ def build_report(
         mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
-        objects_left=sorted(o.name for o in cell.in_source()),
-        left_where=cell.wc.where_left(),
+        objects_left=sorted(o.name for o in cell.referee.in_source()),
+        left_where=cell.referee.where_left(),
         drops=(drops := cell.drops.report()),
         dropped_by=by_cause(drops),
         config=cfg.model_dump(mode="json"),

@@ -384,7 +384,7 @@ def _ray_task(fn, payload: dict) -> dict:
 
 
 def _ray_error(exc) -> str:
-    from binpick.experiments.parallel import one_line
+    from binpick.core.errors import one_line
 
     cause = getattr(exc, "cause", None)
     return one_line(cause if cause is not None else exc)

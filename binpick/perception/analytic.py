@@ -10,11 +10,14 @@ squareness and whether something higher lies close by.
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal
+
 import cv2
 import numpy as np
 
 from binpick.core.geometry import deproject, project, snap, transform
-from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
+from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
+from binpick.perception.proposers import ProposerConfig, register_proposer
 from binpick.spec.hand import FRANKA_HAND
 
 GRID_M = 0.003
@@ -280,6 +283,12 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     return grasps
 
 
-@register("analytic")
+@register_proposer("analytic", factory="binpick.perception.analytic:make_analytic")
+class AnalyticConfig(ProposerConfig):
+    budget_s: ClassVar[float] = 0.3  # it measures ~0.2-0.26 s here
+
+    proposer: Literal["analytic"] = "analytic"
+
+
 def make_analytic(**_):
     return propose_analytic

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import threading
 
-from binpick.core.errors import BinpickError
-from binpick.perception.grasp import one_line
+from binpick.core.errors import BinpickError, one_line
 
 
 class Guarded:

@@ -12,6 +12,7 @@ above the rim).
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import ClassVar, Literal
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -35,7 +36,8 @@ from binpick.perception.analytic import (
     height_map,
     tote_bed,
 )
-from binpick.perception.grasp import Grasp, PerceptionRequest, register, top_down_rotation
+from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
+from binpick.perception.proposers import ProposerConfig, register_proposer
 
 LEANS_RAD = tuple(np.deg2rad(d) for d in (30.0, 50.0))
 HAND_TALL_M = 0.092  # palm underside to the top of the hand's body, 2.6 cm past the flange (robots/: hand.obj)
@@ -181,6 +183,12 @@ def _select(req: PerceptionRequest, best: dict) -> list[Grasp]:
     return grasps
 
 
-@register("tilted")
+@register_proposer("tilted", factory="binpick.perception.tilted:make_tilted")
+class TiltedConfig(ProposerConfig):
+    budget_s: ClassVar[float] = 0.5  # recovery.tilted_budget_s, the slot the recovery ladder gives it
+
+    proposer: Literal["tilted"] = "tilted"
+
+
 def make_tilted(**_):
     return propose_tilted

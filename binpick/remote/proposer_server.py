@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.core.geometry import Frame, Intrinsics
-from binpick.perception.configs import PROPOSER_CONFIGS, UNKNOWN_COST_S
-from binpick.perception.grasp import PerceptionRequest, make_proposer
+from binpick.perception.factory import make_proposer, slot_of
+from binpick.perception.grasp import PerceptionRequest
 from binpick.remote.server import serve
 from binpick.spec.hand import HandGeometry
 from binpick.spec.tote import ToteShape
@@ -37,12 +37,6 @@ def decode(fields: dict) -> PerceptionRequest:
 def _record(cls, fields: dict):
     """A dataclass from the wire's fields (plain), lists as tuples."""
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
-
-
-def slot_of(name: str) -> float:
-    """The compute slot the cell charges for this proposer in-process, so that remote picks match."""
-    cls = PROPOSER_CONFIGS.get(name)
-    return cls.budget_s if cls is not None and name != "remote" else UNKNOWN_COST_S
 
 
 def serve_proposer(

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
-from binpick.config import CameraConfig
 from binpick.core.geometry import Frame, Intrinsics, snap
+from binpick.spec.hardware import CameraConfig
 
 
 def intrinsics(cfg: CameraConfig) -> Intrinsics:

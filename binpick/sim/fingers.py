@@ -90,3 +90,10 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
         tmp.write_text(text)
         tmp.replace(out)  # atomic: a parallel worker never reads half a file
     return out
+
+
+def robot_urdf(robot) -> Path:
+    """The robot description a RobotConfig names, with the long fingertips written out when it asks for them."""
+    if robot.gripper.fingers == "long":
+        return long_fingers_urdf(robot.stock_urdf, robot.gripper.fingertip_m)
+    return robot.stock_urdf

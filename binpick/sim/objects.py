@@ -19,10 +19,12 @@ import pybullet as p
 import pybullet_data
 import trimesh
 
-from binpick.config import ROOT, PhysicsConfig, SceneConfig
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
+from binpick.core.paths import ROOT
 from binpick.sim.mesh_check import check_mesh_file
+from binpick.spec.hardware import PhysicsConfig
+from binpick.spec.scene import SceneConfig
 
 MESH_SUFFIXES = (".obj", ".stl")
 CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
-from binpick.config import RobotConfig
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
+from binpick.sim.fingers import robot_urdf
 from binpick.sim.world import World
+from binpick.spec.hardware import RobotConfig
 
 # Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a
 # jerk-limited trajectory to within a few milliradians without chattering at 240 Hz.
@@ -25,7 +26,7 @@ class Panda:
         self.world = world
         self.cfg = cfg
         c = world.client
-        urdf = cfg.urdf_path
+        self.urdf = urdf = robot_urdf(cfg)
         try:
             self.body = c.loadURDF(str(urdf), cfg.base_m, useFixedBase=True)
         except p.error:

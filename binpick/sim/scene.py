@@ -7,11 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.config import PhysicsConfig, SceneConfig
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
 from binpick.sim import objects as obj
 from binpick.sim.world import SOURCE_SLACK_M, Tote, World
+from binpick.spec.hardware import PhysicsConfig
+from binpick.spec.scene import SceneConfig
 
 BATCH = 5
 REDROP_ROUNDS = 6

@@ -9,8 +9,8 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
-from binpick.config import PhysicsConfig, ToteConfig
 from binpick.sim.quiet import quiet_stdout
+from binpick.spec.hardware import PhysicsConfig, ToteConfig
 from binpick.spec.tote import ToteShape
 
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz

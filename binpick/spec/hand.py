@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from binpick.config import GripperConfig
+    from binpick.spec.hardware import GripperConfig
 
 
 @dataclass(frozen=True)

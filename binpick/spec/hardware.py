@@ -163,13 +163,9 @@ class RobotConfig(Strict):
     gripper: GripperConfig = GripperConfig()
 
     @property
-    def urdf_path(self) -> Path:
-        path = ROOT / self.urdf  # an absolute urdf replaces ROOT
-        if self.gripper.fingers == "long":
-            from binpick.sim.fingers import long_fingers_urdf
-
-            return long_fingers_urdf(path, self.gripper.fingertip_m)
-        return path
+    def stock_urdf(self) -> Path:
+        """The description as configured, before any finger extension (sim.fingers.robot_urdf writes that)."""
+        return ROOT / self.urdf  # an absolute urdf replaces ROOT
 
     @model_validator(mode="after")
     def _lengths(self) -> RobotConfig:

@@ -21,7 +21,7 @@ import torch
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
-from binpick.perception.grasp import PerceptionRequest, Proposal, register
+from binpick.perception.grasp import PerceptionRequest, Proposal
 from binpick.perception.graspvdn import checkpoint, decode
 from binpick.perception.graspvdn.grasps import vertical_grasp
 from binpick.perception.graspvdn.inputs import normalise, warp
@@ -131,7 +131,6 @@ class GraspVDNProposer:
         return out
 
 
-@register("graspvdn")
 def make_graspvdn(
     checkpoint=None,
     modality="rgbd",

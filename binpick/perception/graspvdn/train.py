@@ -16,7 +16,6 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.core.errors import BinpickError
-from binpick.perception.configs import MODALITIES
 from binpick.perception.graspvdn import checkpoint, curve, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import (
@@ -30,6 +29,7 @@ from binpick.perception.graspvdn.labels import (
     targets,
 )
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
+from binpick.perception.proposers import MODALITIES
 from binpick.perception.trial_rows import COL, SHAPES
 
 FORMAT = "binpick-graspvdn-1"

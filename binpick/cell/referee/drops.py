@@ -85,7 +85,7 @@ class Drops:
         """Each part outside both totes now, with why it left (`unseen`: between two samples)."""
         out = []
         for o in self.wc.objects:
-            if self.wc.where(o.body) != "dropped":
+            if self.cell.referee.where(o.body) != "dropped":
                 continue
             at = self.wc.world.body_position(o.body)
             note = self.leaving.get(o.body) or {"cause": self._never_left(at), "pick": None, "at_s": None}

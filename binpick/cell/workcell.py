@@ -1,5 +1,6 @@
-"""The work cell as built: world, totes, arm, its kinematic chain and the pile, with the questions the
-pick cycle, the dataset generator and the benchmarks ask of it. Nothing outside `sim/` calls pybullet.
+"""The work cell as built: world, totes, arm, its kinematic chain and the pile, and what the cell may sense
+of it (the wrist camera, the arm's joints, the gripper width) and solve on it (IK). What is really where is
+the referee's to say (cell/referee/).
 
 Three random streams, so that a change in planning does not change the pile: the pile's, planning's (IK
 restarts) and the camera's (depth noise).
@@ -8,7 +9,6 @@ restarts) and the camera's (depth noise).
 from __future__ import annotations
 
 import time
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +20,7 @@ from binpick.planning.kinematics import Chain, solve_ik
 from binpick.sim import camera
 from binpick.sim.robot import Panda
 from binpick.sim.scene import SceneObject, build_pile
-from binpick.sim.world import SOURCE_SLACK_M, World
+from binpick.sim.world import World
 
 PILE_ABOVE_RIM_M = 0.10  # a delivered object may rest on the destination pile above the rim
 HELD_MIN_WIDTH_M = 0.002
@@ -81,7 +81,7 @@ class Workcell:
         self.source = self.world.add_tote(cfg.source, rgba=TOTE_RGBA["source"])
         self.destination = self.world.add_tote(cfg.destination, rgba=TOTE_RGBA["destination"])
         self.robot = Panda(self.world, cfg.robot)
-        self.chain = Chain.from_urdf(cfg.robot.urdf_path, cfg.robot.tcp_link, cfg.robot.arm_joints)
+        self.chain = Chain.from_urdf(self.robot.urdf, cfg.robot.tcp_link, cfg.robot.arm_joints)
         self.base_from_world = np.linalg.inv(pose_matrix(*self.robot.base_pose()))
         self.home_q = np.asarray(cfg.robot.home_q, dtype=float)
         self.cam_in_tcp = self.camera_in_tcp()
@@ -178,107 +178,6 @@ class Workcell:
     def reset_arm(self, q, width_m: float | None = None) -> None:
         """Put the arm at q with no motion: dataset generation and benchmarks only, never in a run."""
         self.robot.reset_state(q, self.cfg.robot.gripper.max_width_m if width_m is None else width_m)
-
-    # ---- judging (ground truth: for outcomes and bookkeeping, never for the cell's decisions) ----------
-    def in_source(self) -> list[SceneObject]:
-        return [o for o in self.objects if self.source.contains(self.world.body_position(o.body), SOURCE_SLACK_M)]
-
-    def delivered(self, body: int) -> bool:
-        return self.destination.contains(self.world.body_position(body), above_rim_m=PILE_ABOVE_RIM_M)
-
-    def where_left(self) -> list[dict]:
-        """Each object still in the source: where it lies, how close it comes to the walls (its bounding
-        box's gap to the foot of the nearest wall along x and along y) and to a corner insert, and whether it
-        lies flat, for the review of why it was left."""
-        shape = self.source.shape
-        floor = np.asarray(shape.floor)
-        out = []
-        for o in sorted(self.in_source(), key=lambda o: o.name):
-            lo, hi = self._bounds(o)
-            rel_lo, rel_hi = lo - self.source.center, hi - self.source.center
-            gaps = np.minimum(floor - rel_hi[:2], rel_lo[:2] + floor)
-            near = int(np.count_nonzero(gaps < WALL_NEAR_M))
-            if shape.corner_m > 0 and float(np.sum(gaps)) < shape.corner_m + WALL_NEAR_M:
-                near = 2  # against a corner insert
-            entry = {
-                "name": o.name,
-                "position_m": [round(float(x), 3) for x in self.world.body_position(o.body) - self.source.center],
-                "wall_gaps_m": [round(float(max(g, 0.0)), 3) for g in gaps],
-                "top_m": round(float(rel_hi[2]), 3),
-                "place": ("open", "wall", "corner")[near],
-            }
-            if rel_hi[2] < FLAT_M:
-                entry["reach"] = FLAT_REASON
-            out.append(entry)
-        return out
-
-    def _bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
-        """The world box around an object's mesh where it lies now. Bullet's own box for a body of several
-        convex parts can stand 4 cm proud of the part."""
-        if o.mesh is None:
-            lo, hi = self.world.client.getAABB(o.body)
-            return np.asarray(lo), np.asarray(hi)
-        pos, orn = self.world.client.getBasePositionAndOrientation(o.body)
-        R = np.reshape(self.world.client.getMatrixFromQuaternion(orn), (3, 3))
-        v = np.asarray(o.mesh.vertices) @ R.T + pos
-        return v.min(axis=0), v.max(axis=0)
-
-    def where(self, body: int) -> str:
-        """Where an object lies: in the source tote, in the destination tote, or dropped outside both."""
-        pos = self.world.body_position(body)
-        if self.destination.contains(pos, margin_m=SOURCE_SLACK_M, above_rim_m=PILE_ABOVE_RIM_M):
-            return "destination"
-        if self.source.contains(pos, margin_m=SOURCE_SLACK_M):
-            return "source"
-        return "dropped"
-
-    def accounting(self) -> dict[str, int]:
-        """Where every spawned object is: source tote, destination tote, or dropped outside both."""
-        counts = Counter(self.where(o.body) for o in self.objects)
-        return {k: counts.get(k, 0) for k in ("source", "destination", "dropped")}
-
-    def object_at(self, point) -> SceneObject | None:
-        """The object whose surface is nearest a point, within 3 cm."""
-        best, best_d = None, 0.03
-        for o in self.objects:
-            d = self.world.distance_to(o.body, point, best_d)
-            if d < best_d:
-                best, best_d = o, d
-        return best
-
-    def held_object(self) -> SceneObject | None:
-        if self.robot.gripper_width() < HELD_MIN_WIDTH_M:
-            return None
-        for o in self.objects:
-            if self.robot.fingers_touching(o.body):
-                return o
-        return None
-
-    def arm_hits_tote(self) -> bool:
-        return self.robot.touching(self.source.body) or self.robot.touching(self.destination.body)
-
-    def body_position(self, body: int) -> np.ndarray:
-        return self.world.body_position(body)
-
-    # ---- for observers ---------------------------------------------------------------------------
-    def describe(self) -> SceneInfo:
-        c = self.world.client
-        objects = [
-            ObjectInfo(o.body, o.name, o.extents_m, o.mesh, tuple(c.getVisualShapeData(o.body)[0][7]))
-            for o in self.objects
-        ]
-        totes = {"source": self.source, "destination": self.destination}
-        totes = {name: (t.center, t.shape, TOTE_RGBA[name]) for name, t in totes.items()}
-        from binpick.spec.hand import HandGeometry
-
-        hand = HandGeometry.of(self.cfg.robot.gripper)
-        return SceneInfo(totes, self.cfg.robot.urdf_path, dict(self.robot.links), objects, hand)
-
-    def poses(self, links: list[int]) -> tuple[dict[int, Pose], dict[int, Pose]]:
-        """World poses of the given robot links and of every object."""
-        link_poses = {i: Pose(*self.robot.link_pose(i)) for i in links}
-        object_poses = {o.body: Pose(*self.world.body_pose(o.body)) for o in self.objects}
-        return link_poses, object_poses
 
     def close(self) -> None:
         self.world.close()

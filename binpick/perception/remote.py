@@ -1,14 +1,44 @@
-"""The simulator's side of a served policy: one REQ socket to the server, and the proposer that uses it."""
+"""A proposer whose grasps come from a policy server (`binpick serve`, or `binpick.remote.serve`): its config, the
+REQ socket to the server, and the proposer that uses it. The round trip is the proposer's compute."""
 
 from __future__ import annotations
 
+import re
 import time
+from typing import ClassVar, Literal
 
 import zmq
+from pydantic import Field, field_validator
 
 from binpick.core.errors import BinpickError
 from binpick.core.wire import DEFAULT_SLOT_S, PROTOCOL, RemoteError, decode_grasps, encode_request, pack, unpack
 from binpick.perception.grasp import Grasp
+from binpick.perception.proposers import UNKNOWN_COST_S, ProposerConfig, register_proposer
+
+
+@register_proposer("remote", factory="binpick.perception.remote:make_remote", slot_known=False)
+class RemoteConfig(ProposerConfig):
+    """A policy served by another process or machine (`binpick serve`, or `binpick.remote.serve`). The round
+    trip is measured and charged to perception; the slot is the server's own unless `compute_s` is set."""
+
+    charges_overrun: ClassVar[bool] = True
+
+    proposer: Literal["remote"] = "remote"
+    url: str = Field(description="Where the policy server listens: tcp://HOST:PORT.")
+    timeout_s: float = Field(30.0, gt=0, le=3600, description="How long to wait for one answer before giving up.")
+    compute_s: float | None = Field(None, ge=0, le=60.0, description="Compute slot per call; unset: the server's.")
+
+    @field_validator("url")
+    @classmethod
+    def _tcp(cls, url: str) -> str:
+        if not re.fullmatch(r"tcp://[^:/\s]+:\d{1,5}", url):
+            raise ValueError(f"expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:5555, got '{url}'")
+        return url
+
+    def slot_s(self, proposer=None) -> float:
+        if self.compute_s is not None:
+            return self.compute_s
+        return float(getattr(proposer, "slot_s", UNKNOWN_COST_S))  # the server's, from its hello
 
 
 class Client:
@@ -17,6 +47,8 @@ class Client:
     def __init__(self, url: str, timeout_s: float = 30.0):
         self.url = url
         self.timeout_s = timeout_s
+        import zmq  # only a cell that asks a server needs it
+
         self._context = zmq.Context.instance()
         self._sock = None
         self.hello = self._request({"op": "hello"}, "hello")
@@ -92,3 +124,7 @@ class RemoteProposer:
         except RemoteError as exc:
             raise BinpickError(f"{exc} (after {time.perf_counter() - t0:.1f} s)") from None
         return [Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in grasps]
+
+
+def make_remote(url: str, timeout_s: float = 30.0, **_) -> RemoteProposer:
+    return RemoteProposer(url, timeout_s)

@@ -90,7 +90,7 @@ class Judge:
 
     def _judge(self, p: Pending) -> None:
         ev = p.event
-        failure = transfer_failure(p.held_at_release, self.cell.wc.delivered(p.body))
+        failure = transfer_failure(p.held_at_release, self.cell.referee.delivered(p.body))
         if failure is None:
             ev.outcome, ev.reason = "success", None
         else:

@@ -1,0 +1,99 @@
+"""Proposers by name: the registered ones (perception/proposers.py's table), `MODULE:FACTORY`, or a name an installed
+package registers in the entry-point group `binpick.proposers`; and the proposer a config section describes."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+
+from binpick.core.errors import BinpickError, one_line
+from binpick.perception.grasp import Proposer
+from binpick.perception.guard import Guarded
+from binpick.perception.proposers import PROPOSERS, UNKNOWN_COST_S
+
+ENTRY_POINTS = "binpick.proposers"
+
+
+def build_proposer(section) -> Proposer:
+    """The proposer a `perception` config section (or a fallback's) describes, built with its own fields."""
+    proposer = make_proposer(section.proposer, **section.factory_options())
+    if getattr(section, "guarded", False):
+        return Guarded(proposer, section.proposer, section.timeout_s)
+    return proposer
+
+
+def make_proposer(name: str, **options) -> Proposer:
+    """A proposer by name, its factory called with the options; what it returns must be a callable from
+    PerceptionRequest to a list of Grasp."""
+    factory = resolve_factory(name)
+    try:
+        proposer = factory(**options)
+    except BinpickError:
+        raise
+    except TypeError as exc:
+        raise BinpickError(f"proposer '{name}' does not take these options {sorted(options)}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001  (the plugin's own code failed: name it, in one line)
+        raise BinpickError(f"proposer '{name}': its factory raised {one_line(exc)}") from None
+    if not callable(proposer):
+        raise BinpickError(f"proposer '{name}': its factory returned {type(proposer).__name__}, not a callable")
+    return proposer
+
+
+def resolve_factory(name: str) -> Callable[..., Proposer]:
+    if name in PROPOSERS:
+        module, _, attr = PROPOSERS[name].factory.partition(":")
+        return getattr(importlib.import_module(module), attr)
+    if ":" in name:
+        return _import_factory(name)
+    points = {ep.name: ep for ep in _entry_points()}
+    if name in points:
+        try:
+            return points[name].load()
+        except Exception as exc:  # noqa: BLE001  (someone else's package: say which, in one line)
+            raise BinpickError(f"proposer '{name}' ({points[name].value}) failed to load: {one_line(exc)}") from None
+    known = sorted({*PROPOSERS, *points})
+    raise BinpickError(
+        f"unknown proposer '{name}'; choose one of: {', '.join(known)}, or give MODULE:FACTORY for your own"
+    )
+
+
+def known_plugin(name: str) -> bool:
+    """Whether a name could be a plugin, without importing it: MODULE:FACTORY or an entry-point name."""
+    return ":" in name or name in PROPOSERS or name in {ep.name for ep in _entry_points()}
+
+
+def slot_of(name: str) -> float:
+    """The compute slot the cell charges for this proposer in-process, so that served picks match."""
+    entry = PROPOSERS.get(name)
+    return entry.config.budget_s if entry is not None and entry.slot_known else UNKNOWN_COST_S
+
+
+def _import_factory(spec: str):
+    import os
+    import sys
+
+    module_name, _, attr = spec.partition(":")
+    if not module_name or not attr.isidentifier():
+        raise BinpickError(f"proposer '{spec}': expected MODULE:FACTORY, e.g. myprop:make")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())  # a module beside the user, as `python -m` would find it
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and module_name.startswith(exc.name):
+            raise BinpickError(
+                f"proposer '{spec}': no module '{module_name}' in {os.getcwd()} or on the Python path"
+            ) from None
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {one_line(exc)}") from None
+    except Exception as exc:  # noqa: BLE001  (the user's module: one line, not our traceback)
+        raise BinpickError(f"proposer '{spec}': importing {module_name} failed: {one_line(exc)}") from None
+    factory = getattr(module, attr, None)
+    if not callable(factory):
+        raise BinpickError(f"proposer '{spec}': {module_name} has no callable '{attr}'")
+    return factory
+
+
+def _entry_points():
+    from importlib.metadata import entry_points
+
+    return entry_points(group=ENTRY_POINTS)

@@ -1,0 +1,27 @@
+"""The scene: which objects go into the source tote, how many, and how they are dropped."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from binpick.core.strict import Strict
+
+
+class SceneConfig(Strict):
+    objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
+    object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
+    mass_kg: float = Field(0.1, gt=0, le=10.0)
+    friction: float = Field(0.8, gt=0, le=10.0)
+    scale: float = Field(1.0, gt=0, le=10.0, description="Extra scale on every object mesh.")
+    drop_height_m: float = Field(
+        0.05, ge=0, le=1.0, description="Gap above the pile at which each new object is released."
+    )
+    settle_s: float = Field(1.0, gt=0, le=60.0)
+    fill_limit: float = Field(0.6, gt=0, le=1, description="Largest share of the tote volume the objects may take.")
+    layout: Literal["pile", "packed"] = Field(
+        "pile",
+        description="pile: dropped at random poses into a heap; packed: stood upright, longest side vertical, side by "
+        "side on the tote floor at random yaws, as in GIGA's packed scenes.",
+    )
