@@ -1,5 +1,5 @@
 """Every failed attempt explained: run episodes for one or more cells side by side and tabulate each failed
-grasp's cause (from the judge's notes, cell/forensics.py), with the same features on the delivered grasps
+grasp's cause (from the judge's notes, cell/referee/forensics.py), with the same features on the delivered grasps
 beside them, since a cause must separate failures from successes. Three recordings per cause are listed as a
 file and a time.
 

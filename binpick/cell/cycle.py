@@ -66,8 +66,27 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
 
 
 def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
-    wc, ex, clock = cell.wc, cell.executor, cell.clock
-    gripper = cell.cfg.robot.gripper
+    """A chosen grasp carried out: approach and close, lift, then carry and release, or give up empty."""
+    chosen = _approach_and_close(cell, ev, chosen)
+    state = _lift(cell, ev, chosen)
+    # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
+    if not holding(cell.wc.robot.gripper_width()):
+        return _empty_handed(cell, ev, state)
+    held_m = _carry_and_release(cell, chosen, state)
+    ev.felt_at_release = holding(held_m)
+    if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
+        cell.views.forget()
+    cell.planner.releases += 1
+    following = cell.views.next
+    with cell.clock.phase("motion"):
+        cell.executor.move(following.q_pre if following is not None else cell.wc.q_observe, cell.fast)
+    return cell.finish(ev, released=True)  # judged by the referee; the cell goes on
+
+
+def _approach_and_close(cell, ev: PickEvent, chosen):
+    """Down to the grasp (with the looks on the way, which may refine it) and close; returns the plan as
+    carried out."""
+    ex = cell.executor
     ev.grasp = chosen.grasp.to_dict()
     ev.check = chosen.grasp.info.get("check")
     cell.views.tried_at(chosen.grasp.position)
@@ -83,12 +102,18 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         ev.grasp = chosen.grasp.to_dict()
     ev.collision = not ok
     cell.referee.touched_tote(ev)
-    with clock.phase("gripper"):
+    with cell.clock.phase("gripper"):
         ex.grip(0.0)
-    ev.closed_width_m = round(wc.robot.gripper_width(), 4)
+    ev.closed_width_m = round(cell.wc.robot.gripper_width(), 4)
     cell.referee.closed(ev)
-    state = None
-    with clock.phase("motion"):
+    return chosen
+
+
+def _lift(cell, ev: PickEvent, chosen):
+    """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else
+    None."""
+    ex, state = cell.executor, None
+    with cell.clock.phase("motion"):
         if chosen.blends:
             state = ex.through(lift_legs(cell, chosen))
         elif chosen.lift:
@@ -96,18 +121,27 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         else:
             hold.lift(cell, chosen, ev)
     cell.referee.lifted(ev)
-    # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
-    if not holding(wc.robot.gripper_width()):
-        cell.referee.lost(ev)
-        if state is None:
-            with clock.phase("gripper"):
-                ex.grip(gripper.max_width_m)
-        else:  # the arm is moving on from the lift: the fingers open on the way back
-            ex.preopen(gripper.max_width_m)
-        with clock.phase("motion"):
-            ex.move(wc.q_observe, cell.fast)
-        return cell.finish(ev)
-    robot = wc.robot
+    return state
+
+
+def _empty_handed(cell, ev: PickEvent, state) -> PickEvent:
+    """Nothing felt in the fingers after the lift: open, and back to the observation pose."""
+    ex, clock, wide = cell.executor, cell.clock, cell.cfg.robot.gripper.max_width_m
+    cell.referee.lost(ev)
+    if state is None:
+        with clock.phase("gripper"):
+            ex.grip(wide)
+    else:  # the arm is moving on from the lift: the fingers open on the way back
+        ex.preopen(wide)
+    with clock.phase("motion"):
+        ex.move(cell.wc.q_observe, cell.fast)
+    return cell.finish(ev)
+
+
+def _carry_and_release(cell, chosen, state) -> float:
+    """To the release pose and open, planning the next pick during the carry; returns the width the fingers
+    held at the release."""
+    ex, clock, robot, wide = cell.executor, cell.clock, cell.wc.robot, cell.cfg.robot.gripper.max_width_m
     if state is None:
         seg = plan(robot.q(), chosen.q_release, cell.carry, dq0=robot.dq())
         k = cell.views.plan_during(seg)
@@ -116,24 +150,19 @@ def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
         held_m = robot.gripper_width()
         cell.referee.releasing()
         with clock.phase("gripper"):
-            ex.grip(gripper.max_width_m, release_from_m=held_m)
-    else:  # on from the lift without a stop; the fingers start opening just before the arm stops
-        q, dq, ddq = state
-        seg = plan(q, chosen.q_release, cell.carry, dq0=dq, ddq0=ddq)
-        k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
-        k = cell.views.plan_during(seg)
-        with clock.phase("motion"):
-            k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
-            cell.referee.releasing()
-            opened = ex.open_moving(seg, k, gripper.max_width_m, held_m := robot.gripper_width())
-        if not opened:
-            with clock.phase("gripper"):
-                ex.grip(gripper.max_width_m, release_from_m=held_m)
-    ev.felt_at_release = holding(held_m)
-    if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
-        cell.views.forget()
-    cell.planner.releases += 1
-    following = cell.views.next
+            ex.grip(wide, release_from_m=held_m)
+        return held_m
+    # On from the lift without a stop; the fingers start opening just before the arm stops.
+    q, dq, ddq = state
+    seg = plan(q, chosen.q_release, cell.carry, dq0=dq, ddq0=ddq)
+    k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
+    k = cell.views.plan_during(seg)
     with clock.phase("motion"):
-        ex.move(following.q_pre if following is not None else wc.q_observe, cell.fast)
-    return cell.finish(ev, released=True)  # judged by the referee; the cell goes on
+        k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
+        cell.referee.releasing()
+        held_m = robot.gripper_width()
+        opened = ex.open_moving(seg, k, wide, held_m)
+    if not opened:
+        with clock.phase("gripper"):
+            ex.grip(wide, release_from_m=held_m)
+    return held_m

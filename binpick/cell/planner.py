@@ -13,8 +13,8 @@ import numpy as np
 
 from binpick.core.geometry import snap
 from binpick.perception import Grasp
-from binpick.perception.analytic import GRID_M
 from binpick.perception.grasp import HALF_TURN, turn_nearer
+from binpick.perception.heightmap import GRID_M
 from binpick.planning.motion import Limits, plan
 from binpick.sim.scene import SceneObject
 

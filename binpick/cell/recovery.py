@@ -25,9 +25,9 @@ from binpick.core.geometry import snap, top_down_camera
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
 from binpick.perception import pile, tilted
-from binpick.perception.analytic import MIN_OBJECT_M, _inner, height_map, tote_bed
 from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
+from binpick.perception.heightmap import MIN_OBJECT_M, height_map, inner_heights, tote_bed
 from binpick.perception.tilted import propose_tilted
 from binpick.spec.hand import HandGeometry
 
@@ -186,7 +186,7 @@ class Ladder:
         wc = c.wc
         hmap, seen, lo = height_map(request)
         floor, rim = float(request.roi_min[2]), float(request.roi_max[2])
-        inner = _inner(hmap, seen, floor, tote_bed(request, hmap.shape))  # as pile.heights, from one height map
+        inner = inner_heights(hmap, seen, floor, tote_bed(request, hmap.shape))  # as pile.heights, from one height map
         x, y = pile.centres(inner, lo)
         hi = request.roi_max[:2]
         gx = np.broadcast_to(np.minimum(x - lo[0], hi[0] - x)[:, None], inner.shape)  # gaps to the walls

@@ -37,8 +37,9 @@ def add(sub) -> None:
 
 
 def train(args) -> int:
+    from binpick.config import load_train_config
     from binpick.data.scenes import load_scenes
-    from binpick.perception.graspvdn.train import export_fp16, load_train_config
+    from binpick.perception.graspvdn.train import export_fp16
     from binpick.perception.graspvdn.train import train as fit
 
     fields = {"model.modality": args.modality, "epochs": args.epochs}

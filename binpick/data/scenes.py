@@ -41,7 +41,7 @@ def scene_path(out: Path, index: int) -> Path:
     return out / f"scene_{index:05d}.npz"
 
 
-def _random_light(rng: np.random.Generator) -> dict:
+def random_light(rng: np.random.Generator) -> dict:
     d = rng.normal(size=3)
     d[2] = abs(d[2]) + 1.0
     return dict(
@@ -84,7 +84,7 @@ def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.nda
     return np.asarray(rows, np.float32).reshape(-1, len(LABEL_COLUMNS))
 
 
-def _context_rows(wc) -> np.ndarray:
+def context_rows(wc) -> np.ndarray:
     """The context of every object in the source (CONTEXT_COLUMNS after the view), for evaluate's breakdown."""
     from binpick.perception.trial_rows import SHAPES
     from binpick.cell.referee import Referee, contexts
@@ -94,7 +94,7 @@ def _context_rows(wc) -> np.ndarray:
     return np.asarray(rows, np.float32).reshape(-1, len(CONTEXT_COLUMNS) - 1)
 
 
-def _label_source(wc, labeller, rng: np.random.Generator):
+def label_source(wc, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
     from binpick.cell.referee import Referee
 
@@ -145,8 +145,8 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
         for stage in range(STAGES):
             if stage > 0:
                 thin(wc, rng)
-            grasps = _label_source(wc, labeller, rng)
-            where = _context_rows(wc)
+            grasps = label_source(wc, labeller, rng)
+            where = context_rows(wc)
             wc.recolour(rng)
             for v in range(VIEWS_PER_STAGE):
                 T_cam = _view_pose(wc, rng, nominal=(v == 0))
@@ -155,7 +155,7 @@ def generate_scene(cfg: Config, spec: DatasetSpec, index: int) -> dict[str, np.n
                     continue
                 wc.reset_arm(q)
                 T_cam = wc.camera_pose()
-                views.add(wc, wc.render(T_cam, rng, light=_random_light(rng)), T_cam, grasps, where)
+                views.add(wc, wc.render(T_cam, rng, light=random_light(rng)), T_cam, grasps, where)
     finally:
         wc.close()
     return views.arrays(objects=np.int32(cfg.scene.objects))
@@ -255,10 +255,10 @@ def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: in
 
     tasks = [(str(i), payload(i)) for i in todo]
     if ray and tasks:
-        from binpick.experiments.sweep import _connect_ray, _run_ray
+        from binpick.experiments import ray_backend
 
-        _connect_ray(ray)
-        _run_ray(ray, tasks, tick, task)
+        ray_backend.connect(ray)
+        ray_backend.run_tasks(ray, tasks, tick, task)
     else:
         run_tasks(task, tasks, workers, tick)
     if failed:
@@ -302,7 +302,7 @@ class LabelOracle:
         from binpick.cell.referee import labeller
 
         wc = self.wc
-        truth = _label_source(wc, labeller(wc), np.random.default_rng(0))
+        truth = label_source(wc, labeller(wc), np.random.default_rng(0))
         truth.sort(key=lambda g: -g.score)
         return true_grasps(truth)
 

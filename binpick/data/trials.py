@@ -55,11 +55,11 @@ def cause_names() -> tuple[str, ...]:
 
 
 def _truth_grasps(wc, rng):
-    from binpick.data.scenes import _label_source, true_grasps
+    from binpick.data.scenes import label_source, true_grasps
     from binpick.cell.referee import labeller as make_labeller
 
     labeller = make_labeller(wc)
-    truth = _label_source(wc, labeller, rng)
+    truth = label_source(wc, labeller, rng)
     return truth, true_grasps(truth)
 
 
@@ -137,7 +137,7 @@ def run_trial(cell, plan) -> dict:
 
 
 def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, spec: TrialSpec) -> list[list[float]]:
-    """Trials of each source's sampled candidates; `where` holds each object's context (dataset._context_rows)."""
+    """Trials of each source's sampled candidates; `where` holds each object's context (dataset.context_rows)."""
     from binpick.core.geometry import project, transform
 
     wc = cell.wc
@@ -173,7 +173,7 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.data.scenes import SceneViews, _context_rows, _random_light, fitting, thin
+    from binpick.data.scenes import SceneViews, context_rows, random_light, fitting, thin
     from binpick.observe.metrics import PickEvent
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
@@ -194,11 +194,11 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
             if not cell.referee.in_source():
                 break
             truth, truth_grasps = _truth_grasps(wc, rng)
-            where = _context_rows(wc)
+            where = context_rows(wc)
             wc.recolour(rng)
             wc.reset_arm(wc.q_observe)
             T_cam = wc.camera_pose()
-            frame = wc.render(T_cam, rng, light=_random_light(rng))
+            frame = wc.render(T_cam, rng, light=random_light(rng))
             view = views.add(wc, frame, T_cam, truth, where)
             with cell.clock.attempt(PickEvent(view, "failure", "no_grasp", 0.0, 0.0)):  # a scratch ledger
                 sources = {

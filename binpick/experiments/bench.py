@@ -203,15 +203,7 @@ def compare_table(a: dict, b: dict) -> tuple[list[str], list[list[str]]]:
 
 def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
     """compare.md and a self-contained compare.html, with one plot per metric, under `out`."""
-    import base64
     import html
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -221,27 +213,7 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
     if a.get("seeds") != b.get("seeds"):
         notes.append(f"seeds differ ({a.get('seeds')} vs {b.get('seeds')})")
     head, rows = compare_table(a, b)
-    names = [r[0] for r in rows]
-    fig, axes = plt.subplots(1, len(METRICS), figsize=(4.2 * len(METRICS), 3.6))
-    x = np.arange(len(names))
-    for ax, (key, title) in zip(axes, METRICS):
-        for k, bench in enumerate((a, b)):
-            stats = [bench["scenarios"].get(n, {}).get(key, {}) for n in names]
-            mean = np.array([s.get("mean", np.nan) for s in stats], dtype=float)
-            lo = np.array([s.get("lo", np.nan) for s in stats], dtype=float)
-            hi = np.array([s.get("hi", np.nan) for s in stats], dtype=float)
-            err = np.nan_to_num(np.stack([mean - lo, hi - mean]), nan=0.0)
-            ax.bar(x + (k - 0.5) * 0.38, mean, 0.38, yerr=err, capsize=3, label=bench["proposer"])
-        ax.set_title(title)
-        ax.set_xticks(x, names, rotation=30, ha="right")
-        if key != "mpph":
-            ax.set_ylim(0, 1.05)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "compare.png", dpi=110)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
+    png = _compare_plot(a, b, [r[0] for r in rows], out / "compare.png")
     title = f"binpick bench: {a['proposer']} vs {b['proposer']}"
     md = [f"# {title}", "", f"A: `{a['path']}`; B: `{b['path']}`.", ""]
     md += [f"- {n}" for n in notes] + ([""] if notes else [])
@@ -260,7 +232,41 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
         + "<table><tr>"
         + "".join(f"<th>{html.escape(h)}</th>" for h in head)
         + f"</tr>{cells}</table>"
-        f"<p><img src='data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}'></p>"
+        f"<p><img src='data:image/png;base64,{png}'></p>"
     )
     (out / "compare.html").write_text(page)
     return {"markdown": out / "compare.md", "html": out / "compare.html"}
+
+
+def _compare_plot(a: dict, b: dict, names: list[str], path: Path) -> str:
+    """Both benches' scenarios side by side, one panel per metric, saved to `path`; returns it as base64 PNG."""
+    import base64
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(4.2 * len(METRICS), 3.6))
+    x = np.arange(len(names))
+    for ax, (key, title) in zip(axes, METRICS):
+        for k, bench in enumerate((a, b)):
+            stats = [bench["scenarios"].get(n, {}).get(key, {}) for n in names]
+            mean = np.array([s.get("mean", np.nan) for s in stats], dtype=float)
+            lo = np.array([s.get("lo", np.nan) for s in stats], dtype=float)
+            hi = np.array([s.get("hi", np.nan) for s in stats], dtype=float)
+            err = np.nan_to_num(np.stack([mean - lo, hi - mean]), nan=0.0)
+            ax.bar(x + (k - 0.5) * 0.38, mean, 0.38, yerr=err, capsize=3, label=bench["proposer"])
+        ax.set_title(title)
+        ax.set_xticks(x, names, rotation=30, ha="right")
+        if key != "mpph":
+            ax.set_ylim(0, 1.05)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode()

@@ -29,7 +29,7 @@ class Outcome:
     error: str | None = None  # one line when not ok
 
 
-def _resolve(path: str) -> Callable:
+def resolve(path: str) -> Callable:
     module, _, name = path.partition(":")
     return getattr(importlib.import_module(module), name)
 
@@ -43,7 +43,7 @@ def _worker(fn_path: str, tasks, results, threads: int) -> None:
         torch.set_num_threads(threads)
     except ImportError:
         pass
-    fn = _resolve(fn_path)
+    fn = resolve(fn_path)
     while True:
         item = tasks.get()
         if item is None:

@@ -66,58 +66,83 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     import matplotlib.pyplot as plt
 
     names = list(aggs)
-    x = range(len(names))
-    figs = {}
+    figs = {
+        "mpph_success": _headline_bars(plt, aggs, names),
+        "cycle_breakdown": _breakdown(plt, aggs, names),
+        "failures": _failure_bars(plt, aggs, names),
+        "ideal": _against_ideal(plt, aggs, names),
+        "pile_size": _by_pile_size(plt, names, picks),
+    }
+    for f in figs.values():
+        f.tight_layout()
+    return figs
+
+
+def _ticks(ax, names: list[str]) -> None:
     short = [n if len(n) <= 28 else n[:27] + "…" for n in names]
+    ax.set_xticks(list(range(len(names))), short, rotation=20, ha="right", fontsize=8)
 
-    def label(ax, title: str, ylabel: str, outside: bool = False) -> None:
-        ax.set_ylabel(ylabel)
+
+def _label(ax, names: list[str], title: str, ylabel: str, outside: bool = False) -> None:
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    _ticks(ax, names)
+    if outside:
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
+    else:
+        ax.legend(fontsize=8)
+
+
+def _err(aggs: dict, names: list[str], key: str) -> list[float]:
+    return [0 if math.isnan(aggs[n][key]["ci95"]) else aggs[n][key]["ci95"] for n in names]
+
+
+def _headline_bars(plt, aggs: dict, names: list[str]):
+    x = range(len(names))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
+    bars = (("mpph", "MPPH (mean, 95% CI)", "#4c72b0"), ("success_rate", "Success per attempt (mean, 95% CI)",
+            "#55a868"), ("clearance", "Clearance (mean, 95% CI)", "#c44e52"))  # fmt: skip
+    for ax, (key, title, colour) in zip(axes, bars):
+        ax.bar(x, [aggs[n][key]["mean"] for n in names], yerr=_err(aggs, names, key), capsize=4, color=colour)
         ax.set_title(title)
-        ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
-        if outside:
-            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1, 1))
-        else:
-            ax.legend(fontsize=8)
-
-    def err(key):
-        return [0 if math.isnan(aggs[n][key]["ci95"]) else aggs[n][key]["ci95"] for n in names]
-
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(14, 3.6))
-    a.bar(x, [aggs[n]["mpph"]["mean"] for n in names], yerr=err("mpph"), capsize=4, color="#4c72b0")
-    a.set_title("MPPH (mean, 95% CI)")
-    b.bar(x, [aggs[n]["success_rate"]["mean"] for n in names], yerr=err("success_rate"), capsize=4, color="#55a868")
-    b.set_title("Success per attempt (mean, 95% CI)")
-    c.bar(x, [aggs[n]["clearance"]["mean"] for n in names], yerr=err("clearance"), capsize=4, color="#c44e52")
-    c.set_title("Clearance (mean, 95% CI)")
-    for ax in (b, c):
+        _ticks(ax, names)
+    for ax in axes[1:]:
         ax.set_ylim(0, 1.05)
-    for ax in (a, b, c):
-        ax.set_xticks(list(x), short, rotation=20, ha="right", fontsize=8)
-    figs["mpph_success"] = fig
+    return fig
 
+
+def _breakdown(plt, aggs: dict, names: list[str]):
     fig, ax = plt.subplots(figsize=(7, 3.6))
     bottom = [0.0] * len(names)
     for phase in PHASES:
         vals = [aggs[n]["cycle_s_per_attempt"][phase] for n in names]
-        ax.bar(x, vals, bottom=bottom, label=phase)
+        ax.bar(range(len(names)), vals, bottom=bottom, label=phase)
         bottom = [b_ + v for b_, v in zip(bottom, vals)]
-    label(ax, "Where the cycle time goes", "seconds per attempt", outside=True)
-    figs["cycle_breakdown"] = fig
+    _label(ax, names, "Where the cycle time goes", "seconds per attempt", outside=True)
+    return fig
 
+
+def _failure_bars(plt, aggs: dict, names: list[str]):
     fig, ax = plt.subplots(figsize=(7, 3.6))
     width = 0.8 / len(FAILURES)
     for i, reason in enumerate(FAILURES):
-        ax.bar([k + (i - len(FAILURES) / 2) * width for k in x], [aggs[n]["failures"][reason] for n in names],
-               width=width, label=reason)  # fmt: skip
-    label(ax, "Failure reasons", "failed attempts", outside=True)
-    figs["failures"] = fig
+        ax.bar([k + (i - len(FAILURES) / 2) * width for k in range(len(names))],
+               [aggs[n]["failures"][reason] for n in names], width=width, label=reason)  # fmt: skip
+    _label(ax, names, "Failure reasons", "failed attempts", outside=True)
+    return fig
 
+
+def _against_ideal(plt, aggs: dict, names: list[str]):
+    x = range(len(names))
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.bar(x, [aggs[n]["ideal_mpph"] for n in names], color="#dddddd", label="ideal-cycle limit")
-    ax.bar(x, [aggs[n]["mpph"]["mean"] for n in names], width=0.5, yerr=err("mpph"), capsize=4, label="measured")
-    label(ax, "MPPH against the ideal-cycle limit", "MPPH")
-    figs["ideal"] = fig
+    ax.bar(x, [aggs[n]["mpph"]["mean"] for n in names], width=0.5, yerr=_err(aggs, names, "mpph"), capsize=4,
+           label="measured")  # fmt: skip
+    _label(ax, names, "MPPH against the ideal-cycle limit", "MPPH")
+    return fig
 
+
+def _by_pile_size(plt, names: list[str], picks: list[dict]):
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for n in names:
         tally: dict[int, list[int]] = {}
@@ -132,10 +157,7 @@ def _figures(aggs: dict[str, dict], picks: list[dict]) -> dict[str, object]:
     ax.set_ylim(-0.05, 1.05)
     ax.set_title("Success against the pile's object count")
     ax.legend(fontsize=7)
-    figs["pile_size"] = fig
-    for f in figs.values():
-        f.tight_layout()
-    return figs
+    return fig
 
 
 # ---- text -------------------------------------------------------------------------------------

@@ -13,9 +13,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from binpick.core.paths import ROOT
 from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES
 
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "report.schema.json"
+SCHEMA_PATH = ROOT / "docs" / "report.schema.json"
 STOP_REASONS = (
     "source_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable", "stuck",
     "interrupted", "terminated", "error",
@@ -106,7 +107,7 @@ class Pick(Record):
         None, description="The shared grasp checks' verdict on the executed grasp: pass, or the check it failed."
     )
     cause: str | None = Field(
-        None, description="Why an executed grasp failed, from the simulator's state (cell/forensics.py CAUSES)."
+        None, description="Why an executed grasp failed, from the simulator's state (cell/referee/forensics.py CAUSES)."
     )
     forensics: dict | None = Field(
         None,
@@ -171,7 +172,7 @@ class LeftObject(Record):
 
 class Drop(Record):
     name: str
-    cause: str = Field(description="What the cell was doing when the object left both totes (cell/drops.py).")
+    cause: str = Field(description="What the cell was doing when the object left both totes (cell/referee/drops.py).")
     pick: int | None = Field(description="The attempt under way then, if any.")
     at_s: float | None = Field(description="Cell time when it left; null when it left unseen between samples.")
     position_m: list[float] = Field([], description="Where it lies at the end, in the world frame.")
@@ -204,7 +205,7 @@ class EpisodeReport(Record):
     wall_time_s: float = Field(ge=0)
     failures: dict[Failure, int] = Field(description="Failed attempts by reason; looks are in empty_looks_by.")
     causes: dict[str, int] = Field(
-        {}, description="Failed grasps by cause, from the simulator's state (cell/forensics.py CAUSES)."
+        {}, description="Failed grasps by cause, from the simulator's state (cell/referee/forensics.py CAUSES)."
     )
     regrasps: int = Field(0, ge=0, description="Grasps made again after the cell felt the part slip in the lift.")
     cycle_breakdown_s: dict[Phase, float]
@@ -227,7 +228,7 @@ class EpisodeReport(Record):
         [], description="Where each object left lies (as judged): against a wall, in a corner, or in the open."
     )
     drops: list[Drop] = Field([], description="Each object outside both totes, and when and why it left them.")
-    dropped_by: dict[str, int] = Field({}, description="Dropped objects by cause (cell/drops.py DROP_CAUSES).")
+    dropped_by: dict[str, int] = Field({}, description="Dropped objects by cause (cell/referee/drops.py DROP_CAUSES).")
     ideal_cycle_s: float | None
     bound_mpph: float | None = Field(
         None,

@@ -11,7 +11,6 @@ episode with an "ok" line; episodes that errored run again, and their newest lin
 
 from __future__ import annotations
 
-import importlib
 import itertools
 import json
 import re
@@ -21,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from binpick.core.errors import BinpickError
-from binpick.experiments import outdir
+from binpick.experiments import outdir, ray_backend
 
 EPISODES = "episodes.jsonl"
 SPEC = "sweep.json"
@@ -278,7 +277,7 @@ def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dic
     finished = len(episodes) - len(todo)
     counts = {"skipped": finished, "ok": 0, "error": 0}
     if ray and todo:
-        _connect_ray(ray)  # before the progress bar, so a bad address is one clear line
+        ray_backend.connect(ray)  # before the progress bar, so a bad address is one clear line
     if progress is not None:
         progress(finished, len(episodes), counts)
     tasks = [
@@ -310,81 +309,9 @@ def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dic
                 progress(finished, len(episodes), counts)
 
         if ray:
-            _run_ray(ray, tasks, on_outcome, task)
+            ray_backend.run_tasks(ray, tasks, on_outcome, task)
         else:
             from binpick.experiments.parallel import run_tasks
 
             run_tasks(task, tasks, workers, on_outcome)
     return counts
-
-
-def _run_ray(address: str, tasks, on_outcome, task: str) -> None:
-    """The same episodes as Ray tasks: `local` starts a Ray instance here, `auto` or an address joins a
-    running cluster (every node needs binpick installed and the sweep directory on a shared path)."""
-    import ray
-
-    from binpick.experiments.parallel import Outcome, _resolve
-
-    _connect_ray(address)
-    remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-    fn = _resolve(task)
-    if not fn.__module__.startswith("binpick."):
-        # A task from outside the package (a user's, or a test's) travels by value: the nodes have binpick,
-        # not necessarily the module it came from.
-        from ray import cloudpickle
-
-        cloudpickle.register_pickle_by_value(importlib.import_module(fn.__module__))
-    refs = {remote.remote(fn, payload): key for key, payload in tasks}
-    try:
-        while refs:
-            ready, _ = ray.wait(list(refs), num_returns=1)
-            for ref in ready:
-                key = refs.pop(ref)
-                try:
-                    on_outcome(Outcome(key, True, ray.get(ref)))
-                except ray.exceptions.RayError as exc:
-                    on_outcome(Outcome(key, False, error=_ray_error(exc)))
-    finally:
-        for ref in refs:
-            ray.cancel(ref, force=True)
-        if address == "local":
-            ray.shutdown()
-
-
-def _connect_ray(address: str) -> None:
-    import logging
-    import os
-
-    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")
-    try:
-        import ray
-    except ImportError:
-        raise BinpickError("--ray needs Ray: pip install 'binpick[ray]'") from None
-    if ray.is_initialized():
-        return
-    from binpick.sim.quiet import quiet_stdout
-
-    try:
-        with quiet_stdout():  # Ray's C++ core logs every retry of a failing connection on stderr
-            ray.init(
-                address=None if address == "local" else address,
-                include_dashboard=False,
-                log_to_driver=False,
-                logging_level=logging.ERROR,
-            )
-    except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise BinpickError(f"cannot reach a Ray cluster at '{address}': {str(exc).splitlines()[0]}") from None
-
-
-def _ray_task(fn, payload: dict) -> dict:
-    import torch
-
-    torch.set_num_threads(1)
-    return fn(payload)
-
-
-def _ray_error(exc) -> str:
-    from binpick.core.errors import one_line
-
-    cause = getattr(exc, "cause", None)
-    return one_line(cause if cause is not None else exc)

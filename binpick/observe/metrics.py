@@ -58,7 +58,7 @@ class PickEvent:
     felt_at_release: bool = False  # the fingers still held something when they opened: the cell's own view
     regrasp: dict | None = None  # the width fell in the lift: where, by how much, and what the re-grasp felt
     check: str | None = None  # the shared checks' verdict on the executed grasp (perception/checks.py)
-    cause: str | None = None  # why an executed grasp failed, from the judge's notes (cell/forensics.py)
+    cause: str | None = None  # why an executed grasp failed, from the judge's notes (cell/referee/forensics.py)
     forensics: dict | None = None  # the judge's notes on an executed grasp: judging only, never the cell's
 
     def __post_init__(self):

@@ -15,12 +15,20 @@ from typing import ClassVar, Literal
 import cv2
 import numpy as np
 
-from binpick.core.geometry import deproject, project, snap, transform
+from binpick.core.geometry import project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
+from binpick.perception.heightmap import (
+    GRID_M,
+    box_max,
+    grasp_centres,
+    height_map,
+    heights_at,
+    inner_heights,
+    tote_bed,
+)
 from binpick.perception.proposers import ProposerConfig, register_proposer
 from binpick.spec.hand import FRANKA_HAND
 
-GRID_M = 0.003
 ANGLES = 16
 # The hand, with 2 mm more margin on the pads and 5 mm on the palm: a height map at GRID_M cells blurs edges.
 FINGER_THICK_M = FRANKA_HAND.finger_thick_m + 0.002
@@ -29,12 +37,8 @@ FINGER_BELOW_TCP_M = FRANKA_HAND.finger_below_tcp_m
 HAND_ABOVE_TCP_M = FRANKA_HAND.palm_above_tcp_m
 HAND_SIZE_M = tuple(s + 0.005 for s in FRANKA_HAND.palm_size_m)
 OPEN_MARGINS_M = (0.012, 0.02, 0.03, 0.045)  # openings beyond the object's measured extent
-MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
-CANDIDATE_STRIDE_M = 0.012
 MAX_CANDIDATES = 500
 NMS_M = 0.02
-WALL_BORDER_CELLS = int(0.015 / GRID_M)
-ABOVE_RIM_M = 0.1  # a pile may heap this far above the rim
 BURIED_RADIUS_M = 0.05
 MIN_DEPTH_M = FRANKA_HAND.min_depth_m
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
@@ -42,94 +46,12 @@ PALM_SAMPLES = 22
 SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
 
 
-def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Max height per cell over the ROI, the cells seen, and the ROI corner.
-
-    Cells the camera did not see (occluded, or between samples) are treated as full height.
-    """
-    f = req.frame
-    h, w = f.depth_m.shape
-    v, u = np.mgrid[0:h, 0:w]
-    # Snapped: a BLAS kernel's rounding must not move a point across a cell boundary.
-    pts = snap(transform(f.cam_to_world, deproject(u, v, f.depth_m, f.intrinsics).reshape(-1, 3)))
-    lo, hi = req.roi_min, req.roi_max
-    shape = np.ceil((hi[:2] - lo[:2]) / GRID_M).astype(int)
-    idx = np.floor((pts[:, :2] - lo[:2]) / GRID_M).astype(int)
-    # Points more than a pile's heap above the rim are not in the tote: the hand's own fingertips, in view
-    # from a wrist camera when they are long.
-    ok = np.all((idx >= 0) & (idx < shape), axis=1) & np.isfinite(pts[:, 2]) & (pts[:, 2] < hi[2] + ABOVE_RIM_M)
-    hmap = np.full(shape, -np.inf, dtype=np.float32)
-    np.maximum.at(hmap, (idx[ok, 0], idx[ok, 1]), pts[ok, 2].astype(np.float32))
-    seen = np.isfinite(hmap)
-    filled = np.where(seen, hmap, -1e3).astype(np.float32)
-    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8))
-    hmap = np.where(seen, hmap, grown)
-    seen = hmap > -100
-    hmap = np.where(seen, hmap, hi[2])  # never seen: assume an obstacle
-    return np.maximum(hmap, lo[2]), seen, lo
-
-
-def tote_bed(req: PerceptionRequest, shape: tuple[int, int]) -> np.ndarray | None:
-    """The empty tote's own surface (floor, sloped walls, inserts) on the height map's grid, as the cell
-    knows it by design; None for a straight tote, whose interior is all floor."""
-    if req.tote is None or req.tote.straight:
-        return None
-    lo, hi = req.roi_min, req.roi_max
-    # A cell holds the highest point seen in it, and a steep wall rises a centimetre across one: the
-    # surface's highest point over the cell and its neighbours (unseen cells take their neighbours' height).
-    x = lo[0] + np.arange(-1, shape[0] + 2) * GRID_M - (lo[0] + hi[0]) / 2
-    y = lo[1] + np.arange(-1, shape[1] + 2) * GRID_M - (lo[1] + hi[1]) / 2
-    z = req.tote.surface_z(np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1))
-    corners = np.maximum(np.maximum(z[:-1, :-1], z[1:, :-1]), np.maximum(z[:-1, 1:], z[1:, 1:]))
-    grown = cv2.dilate(corners.astype(np.float32), np.ones((3, 3), np.uint8))[1:-1, 1:-1]
-    return snap(lo[2] + grown).astype(np.float32)
-
-
-def _inner(hmap: np.ndarray, seen: np.ndarray, floor: float, bed: np.ndarray | None = None) -> np.ndarray:
-    """Heights the camera saw, with unseen cells, the band along the walls and the tote's own sloped
-    surfaces at floor height: the walls' inner faces are neither objects nor lying on any."""
-    inner = np.where(seen, hmap, floor).astype(np.float32)
-    b = WALL_BORDER_CELLS
-    inner[:b], inner[-b:], inner[:, :b], inner[:, -b:] = floor, floor, floor, floor
-    if bed is not None:
-        inner = np.where((bed > floor) & (inner <= bed + MIN_OBJECT_M), np.float32(floor), inner)
-    return inner
-
-
-def _candidates(hmap, seen, floor: float, max_candidates: int, bed: np.ndarray | None = None) -> np.ndarray:
-    """Grasp centres on a coarse grid over everything above the floor, highest first."""
-    stride = int(round(CANDIDATE_STRIDE_M / GRID_M))
-    border = WALL_BORDER_CELLS
-    sub = _inner(hmap, seen, floor, bed)[border:-border:stride, border:-border:stride]
-    cells = np.argwhere(sub > floor + MIN_OBJECT_M) * stride + border
-    order = np.argsort(-hmap[cells[:, 0], cells[:, 1]], kind="stable")
-    return cells[order[:max_candidates]].astype(float)
-
-
-def _lookup(hmap: np.ndarray, cells: np.ndarray, wall: float) -> np.ndarray:
-    i = np.clip(np.floor(cells[..., 0]).astype(int), 0, hmap.shape[0] - 1)
-    j = np.clip(np.floor(cells[..., 1]).astype(int), 0, hmap.shape[1] - 1)
-    inside = (cells[..., 0] >= 0) & (cells[..., 0] < hmap.shape[0]) & (cells[..., 1] >= 0)
-    inside &= cells[..., 1] < hmap.shape[1]
-    return np.where(inside, hmap[i, j], wall)  # outside the ROI stands the tote wall
-
-
-def _box_max(hmap, wall, centers, along, across, s0, s1, half_across, n_s: int = 5, n_t: int = 3) -> np.ndarray:
-    """Max height in boxes spanning [s0, s1] along `along` and +-half_across across, per candidate, sampled on
-    an n_s x n_t grid."""
-    s = s0[..., None, None] + (s1 - s0)[..., None, None] * np.linspace(0, 1, n_s)[:, None]
-    t = np.linspace(-1, 1, n_t)[None, :] * half_across
-    pts = centers[..., None, None, :] + s[..., None] * along[..., None, None, :]
-    pts = pts + t[..., None] * across[..., None, None, :]
-    return _lookup(hmap, pts / GRID_M, wall).max(axis=(-1, -2))
-
-
 def propose_analytic(req: PerceptionRequest) -> list[Grasp]:
     with np.errstate(invalid="ignore"):  # inf - inf where a box leaves the bin: rejected below
         return _propose(req)
 
 
-class _Candidates:
+class Candidates:
     """Candidate centres x opening directions, with the height profile along each direction."""
 
     def __init__(self, hmap: np.ndarray, cells: np.ndarray, req: PerceptionRequest):
@@ -151,7 +73,7 @@ class _Candidates:
             + offsets[None, None, :, None, None] * perp[None, :, None, None, :]
             + self.s[None, None, None, :, None] * self.dirs[None, :, None, None, :]
         )
-        self.prof = _lookup(hmap, line / GRID_M, self.wall)  # (C, A, L, S)
+        self.prof = heights_at(hmap, line / GRID_M, self.wall)  # (C, A, L, S)
         self.top = hmap[cells[:, 0].astype(int), cells[:, 1].astype(int)][:, None]  # (C, 1)
         centres = np.broadcast_to(self.centers[:, None, :], shape)
         half = np.full(shape[:2], HAND_SIZE_M[1] / 2)
@@ -160,7 +82,7 @@ class _Candidates:
         self.palm = self.box(centres, -half, half, HAND_SIZE_M[0] / 2, n_s=PALM_SAMPLES, n_t=5)
 
     def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3):
-        return _box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
+        return box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
 
     def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Extent [a, b] of the material above height z that contains the centre, whether it ends, and how
@@ -235,10 +157,10 @@ def _merge(first: dict, second: dict) -> dict:
 def _propose(req: PerceptionRequest) -> list[Grasp]:
     hmap, seen, origin = height_map(req)
     bed = tote_bed(req, hmap.shape)
-    cand_cells = _candidates(hmap, seen, float(req.roi_min[2]), MAX_CANDIDATES, bed)
+    cand_cells = grasp_centres(hmap, seen, float(req.roi_min[2]), MAX_CANDIDATES, bed)
     if len(cand_cells) == 0:
         return []
-    c = _Candidates(hmap, cand_cells, req)
+    c = Candidates(hmap, cand_cells, req)
     below = np.clip(c.prof[:, :, 1].min(axis=-1), c.floor, None)
     depth = np.clip(0.7 * (c.top - below), 0.015, 0.04)
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
@@ -251,7 +173,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
     # Something higher close by may lie on the object and pin it as the hand lifts.
     k = int(2 * BURIED_RADIUS_M / GRID_M) | 1
-    inner = _inner(hmap, seen, c.floor, bed)
+    inner = inner_heights(hmap, seen, c.floor, bed)
     local_max = cv2.dilate(inner, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     buried = np.clip((local_max[cand_cells[:, 0].astype(int), cand_cells[:, 1].astype(int)][:, None] - c.top), 0, None)
     score = (

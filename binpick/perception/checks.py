@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from binpick.perception.analytic import GRID_M, _lookup, height_map, tote_bed
 from binpick.perception.grasp import Grasp, PerceptionRequest
+from binpick.perception.heightmap import GRID_M, height_map, heights_at, tote_bed
 
 TOP_DOWN_COS = math.cos(math.radians(25))  # steeper approaches are checked; tilted ones pass unchecked
 LINES = np.array([-0.4, 0.0, 0.4])  # lines under the pad's width, as shares of it
@@ -48,7 +48,7 @@ def _box_max(hmap, wall: float, centres, d, q, across: tuple[float, float], half
     s = np.arange(-half_along, half_along + 1e-9, GRID_M)
     t = np.linspace(across[0], across[1], PALM_LINES)
     xy = centres[:, None, None] + t[None, :, None, None] * q[:, None, None] + s[None, None, :, None] * d[:, None, None]
-    return _lookup(hmap, xy / GRID_M, wall).max(axis=(1, 2))
+    return heights_at(hmap, xy / GRID_M, wall).max(axis=(1, 2))
 
 
 def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
@@ -56,26 +56,48 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     own x on which the camera would meet something."""
     if not grasps:
         return [], []
-    hand = req.hand
     hmap, _, lo = height_map(req)
     wall = float(req.roi_max[2])
+    pose = _poses(grasps, req.hand)
+    jaw = _jaw(req, pose, hmap, lo, wall)
+    room = _room(req, pose, hmap, lo, wall)
     limit = math.tan(max(math.atan(friction) - math.radians(margin_deg), 0.0))
+    reasons = [_failed(k, req.hand, pose, jaw, room, limit, clearance_m) for k in range(len(grasps))]
+    # Which way the hand may face: the side (of the grasp's own x) on which the camera would meet something.
+    blocked = []
+    for k in range(len(grasps)):
+        top_k = pose["pos"][k, 2] + req.hand.camera_above_tcp_m - clearance_m
+        sides = [side * pose["q_sign"][k] for side, c in zip((1.0, -1.0), room["camera"]) if c[k] > top_k]
+        blocked.append(sorted(int(round(x)) for x in sides))
+    return reasons, blocked
+
+
+def _poses(grasps: list[Grasp], hand) -> dict:
+    """Each grasp's centre, how far it points down, its opening direction d and the direction q across it."""
     pos = np.array([g.position for g in grasps])
-    down = np.array([-g.rotation[2, 2] for g in grasps])
     d = np.array([g.rotation[:2, 1] for g in grasps])
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     q = np.stack([-d[:, 1], d[:, 0]], axis=1)
     half_jaw = np.array([g.width_m for g in grasps]) / 2
-    half_open = np.minimum(half_jaw + hand.open_margin_m / 2, hand.max_width_m / 2)  # as the fingers descend
+    return dict(
+        pos=pos, d=d, q=q, half_jaw=half_jaw, down=np.array([-g.rotation[2, 2] for g in grasps]),
+        half_open=np.minimum(half_jaw + hand.open_margin_m / 2, hand.max_width_m / 2),  # as the fingers descend
+        q_sign=np.array([g.rotation[:2, 0] @ qq for g, qq in zip(grasps, q)]),  # +1: q is the grasp's own x
+    )  # fmt: skip
+
+
+def _jaw(req: PerceptionRequest, pose: dict, hmap, lo, wall: float) -> dict:
+    """The depth profile along each grasp's closing line (three lines across the pads): what lies between the
+    pads, how its sides lean and turn under them, and the highest point under either finger's path."""
+    hand, pos, d, q, half_jaw = req.hand, pose["pos"], pose["d"], pose["q"], pose["half_jaw"]
     reach = req.max_width_m / 2 + hand.finger_thick_m + GRID_M
     s = np.arange(-reach, reach + 1e-9, GRID_M)
     s = s - s[len(s) // 2]  # the middle sample on the centre
     offsets = LINES * hand.finger_width_m
     xy = (pos[:, None, None, :2] - lo[:2] + offsets[None, :, None, None] * q[:, None, None]
           + s[None, None, :, None] * d[:, None, None])  # fmt: skip
-    prof = _lookup(hmap, xy / GRID_M, wall)  # (G, L, S)
+    prof = heights_at(hmap, xy / GRID_M, wall)  # (G, L, S)
     tip = pos[:, 2] - hand.finger_below_tcp_m
-    centre = prof[:, 1, len(s) // 2]
     top = np.max(np.where(np.abs(s) <= half_jaw[:, None, None], prof, -np.inf), axis=(1, 2))
     z0 = tip + BAND_ABOVE_TIP_M
     z1 = np.maximum(np.minimum(tip + BAND_M, top - 0.001), z0 + GRID_M)
@@ -85,20 +107,28 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     lean = np.maximum((a1 - a0) / dz, (b0 - b1) / dz)  # (G, L): how far a side leans back per unit height
     lean = np.where(filled, lean, 0.0).max(axis=1)
     step = (LINES[1] - LINES[0]) * hand.finger_width_m
-    turn = np.zeros(len(grasps))
+    turn = np.zeros(len(pos))
     for i, j in ((0, 1), (1, 2)):
         both = filled[:, i] & filled[:, j]
         spread = np.maximum(np.abs(a0[:, i] - a0[:, j]), np.abs(b0[:, i] - b0[:, j])) / step
         turn = np.maximum(turn, np.where(both, spread, 0.0))
-    # Fingers: their footprints at the opening, prism down to the tips; the palm's down to its underside.
-    finger = np.full(len(grasps), -np.inf)
+    # Fingers: their footprints at the opening, prism down to the tips.
+    finger = np.full(len(pos), -np.inf)
     for sign in (-1.0, 1.0):
-        band = (np.abs(s)[None, :] >= half_open[:, None]) & (np.abs(s)[None, :] <= half_open[:, None] +
-                                                            hand.finger_thick_m)  # fmt: skip
+        band = (np.abs(s)[None, :] >= pose["half_open"][:, None]) & (np.abs(s)[None, :] <= pose["half_open"][:, None] +
+                                                                    hand.finger_thick_m)  # fmt: skip
         side = (np.sign(s)[None, :] == sign) & band
         finger = np.maximum(finger, np.max(np.where(side[:, None, :], prof, -np.inf), axis=(1, 2)))
+    centre = prof[:, 1, len(s) // 2]
+    return dict(tip=tip, top=top, centre=centre, filled=filled, lean=lean, turn=turn, finger=finger)
+
+
+def _room(req: PerceptionRequest, pose: dict, hmap, lo, wall: float) -> dict:
+    """The highest point under the palm (the pile's and the tote's own surface) and under the camera's box on
+    either side of the hand."""
+    hand, d, q = req.hand, pose["d"], pose["q"]
     # The palm is 20 cm long: near a wall it meets the wall's top before the fingers reach the part.
-    centres = pos[:, :2] - lo[:2]
+    centres = pose["pos"][:, :2] - lo[:2]
     across, along = hand.palm_size_m
     palm = _box_max(hmap, wall, centres, d, q, (-across / 2, across / 2), along / 2)
     bed = tote_bed(req, hmap.shape)
@@ -107,36 +137,31 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
     # The camera hangs off one side (the hand's +x, the grasp's -x when the planner turns the hand half a turn).
     camera = [_box_max(hmap, wall, centres, d, q, tuple(sign * a for a in hand.camera_across_m),
                        hand.camera_half_along_m) for sign in (1.0, -1.0)]  # fmt: skip
-    q_sign = np.array([g.rotation[:2, 0] @ qq for g, qq in zip(grasps, q)])  # +1: q is the grasp's own x
-    reasons = []
-    for k in range(len(grasps)):
-        failed = []
-        if down[k] < TOP_DOWN_COS:
-            pass
-        elif not filled[k, 1] or centre[k] <= tip[k]:
-            failed.append("nothing between the pads")
-        elif top[k] - tip[k] < hand.min_depth_m:
-            failed.append("too shallow")
-        else:
-            if finger[k] > tip[k] - clearance_m:
-                failed.append("fingers blocked on the way down")
-            palm_z = pos[k, 2] + hand.palm_above_tcp_m - clearance_m
-            if walls[k] > palm_z:
-                failed.append("palm meets a wall on the way down")
-            if palm[k] > palm_z:
-                failed.append("palm blocked on the way down")
-            if min(camera[0][k], camera[1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
-                failed.append("camera blocked on the way down")
-            if math.hypot(lean[k], turn[k]) > limit:
-                failed.append("outside the friction cone")
-        reasons.append(failed)
-    # Which way the hand may face: the side (of the grasp's own x) on which the camera would meet something.
-    blocked = []
-    for k in range(len(grasps)):
-        top_k = pos[k, 2] + hand.camera_above_tcp_m - clearance_m
-        sides = [side * q_sign[k] for side, c in zip((1.0, -1.0), camera) if c[k] > top_k]
-        blocked.append(sorted(int(round(x)) for x in sides))
-    return reasons, blocked
+    return dict(palm=palm, walls=walls, camera=camera)
+
+
+def _failed(k: int, hand, pose: dict, jaw: dict, room: dict, limit: float, clearance_m: float) -> list[str]:
+    """The checks grasp k fails, in the order above."""
+    pos, tip = pose["pos"], jaw["tip"]
+    if pose["down"][k] < TOP_DOWN_COS:
+        return []
+    if not jaw["filled"][k, 1] or jaw["centre"][k] <= tip[k]:
+        return ["nothing between the pads"]
+    if jaw["top"][k] - tip[k] < hand.min_depth_m:
+        return ["too shallow"]
+    failed = []
+    if jaw["finger"][k] > tip[k] - clearance_m:
+        failed.append("fingers blocked on the way down")
+    palm_z = pos[k, 2] + hand.palm_above_tcp_m - clearance_m
+    if room["walls"][k] > palm_z:
+        failed.append("palm meets a wall on the way down")
+    if room["palm"][k] > palm_z:
+        failed.append("palm blocked on the way down")
+    if min(room["camera"][0][k], room["camera"][1][k]) > pos[k, 2] + hand.camera_above_tcp_m - clearance_m:
+        failed.append("camera blocked on the way down")
+    if math.hypot(jaw["lean"][k], jaw["turn"][k]) > limit:
+        failed.append("outside the friction cone")
+    return failed
 
 
 CHECKS = {  # config name: the verdict of a grasp that fails it

@@ -8,8 +8,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from binpick.perception.analytic import GRID_M, MIN_OBJECT_M, _inner, height_map, tote_bed
 from binpick.perception.grasp import PerceptionRequest
+from binpick.perception.heightmap import GRID_M, MIN_OBJECT_M, height_map, inner_heights, tote_bed
 
 TOP_BAND_M = 0.01  # cells this close below the highest one belong to the top surface
 
@@ -17,7 +17,7 @@ TOP_BAND_M = 0.01  # cells this close below the highest one belong to the top su
 def heights(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray]:
     """Heights over the tote's interior (walls and unseen cells at floor height), and the ROI corner."""
     hmap, seen, lo = height_map(req)
-    return _inner(hmap, seen, float(req.roi_min[2]), tote_bed(req, hmap.shape)), lo
+    return inner_heights(hmap, seen, float(req.roi_min[2]), tote_bed(req, hmap.shape)), lo
 
 
 def centres(h: np.ndarray, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

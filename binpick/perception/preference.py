@@ -15,8 +15,8 @@ import numpy as np
 
 from binpick.core.geometry import snap
 from binpick.perception import pile
-from binpick.perception.analytic import GRID_M, MIN_OBJECT_M
 from binpick.perception.grasp import Grasp, PerceptionRequest
+from binpick.perception.heightmap import GRID_M, MIN_OBJECT_M
 
 EDGE_M = 0.006  # a height step this large between neighbouring cells parts two objects
 LEVER_FULL_M = 0.03  # a lever arm this long takes the whole weight off the score

@@ -24,19 +24,15 @@ from binpick.perception.analytic import (
     FINGER_BELOW_TCP_M,
     FINGER_THICK_M,
     FINGER_WIDTH_M,
-    GRID_M,
     HAND_ABOVE_TCP_M,
     HAND_SIZE_M,
     MAX_CANDIDATES,
     MIN_DEPTH_M,
     NMS_M,
-    _Candidates,
-    _candidates,
-    _lookup,
-    height_map,
-    tote_bed,
+    Candidates,
 )
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
+from binpick.perception.heightmap import GRID_M, grasp_centres, height_map, heights_at, tote_bed
 from binpick.perception.proposers import ProposerConfig, register_proposer
 
 LEANS_RAD = tuple(np.deg2rad(d) for d in (30.0, 50.0))
@@ -97,14 +93,14 @@ def propose_tilted(req: PerceptionRequest) -> list[Grasp]:
 def _propose(req: PerceptionRequest) -> list[Grasp]:
     hmap, seen, origin = height_map(req)
     floor, wall = float(req.roi_min[2]), float(req.roi_max[2])
-    cells = _candidates(hmap, seen, floor, MAX_CANDIDATES, tote_bed(req, hmap.shape))
+    cells = grasp_centres(hmap, seen, floor, MAX_CANDIDATES, tote_bed(req, hmap.shape))
     if len(cells) == 0:
         return []
-    c = _Candidates(hmap, cells, req)
+    c = Candidates(hmap, cells, req)
     # The same profiles with the walls' faces and beyond as floor: a part flush with a wall ends there.
     open_walls = hmap.copy()
     open_walls[[0, -1], :], open_walls[:, [0, -1]] = floor, floor
-    flush = _Candidates(open_walls, cells, replace(req, roi_max=np.append(req.roi_max[:2], floor)))
+    flush = Candidates(open_walls, cells, replace(req, roi_max=np.append(req.roi_max[:2], floor)))
     exposure = (c.top[:, 0] - floor) / max(wall - floor, 1e-6)
     best: dict[int, tuple[float, tuple]] = {}
     for depth in DEPTHS_M:
@@ -152,7 +148,7 @@ def _clearance(hmap, wall, origin, tcp, kk, opening) -> np.ndarray:
         world = np.einsum("nlij,npj->nlpi", R, pts) + tcp[sl, None, None, :]
         approach = R[..., 2][:, :, None, :]  # (N, L, 1, 3)
         world = np.concatenate([world] + [world - approach * d for d in DESCENT_M], axis=2)
-        ground = _lookup(hmap, (world[..., :2] - origin[:2]) / GRID_M, wall)
+        ground = heights_at(hmap, (world[..., :2] - origin[:2]) / GRID_M, wall)
         out[sl] = snap(np.min(world[..., 2] - ground, axis=2))  # a SIMD path's last bit must not flip a test
     return out
 
@@ -167,7 +163,7 @@ def hand_gap(hmap, wall, origin, tcp, R, opening: float, offsets=(), fingers: bo
         pts = pts[HAND_SIDES == 0]
     world = pts @ np.asarray(R).T + tcp
     world = np.concatenate([world, *(world + np.asarray(o) for o in offsets)])
-    return float(snap(np.min(world[:, 2] - _lookup(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall))))
+    return float(snap(np.min(world[:, 2] - heights_at(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall))))
 
 
 def _select(req: PerceptionRequest, best: dict) -> list[Grasp]:

@@ -1,6 +1,6 @@
 """What the simulator knows about a grasp, for judging only: the pad contacts once the fingers have closed,
 where the part sits in the jaw, what the fingers hold, how the part moves in the hand, and what the hand met
-on its way down. The cell never reads any of this; `cell/forensics.py` turns it into each failed pick's cause.
+on its way down. The cell never reads any of this; `cell/referee/forensics.py` turns it into each failed pick's cause.
 """
 
 from __future__ import annotations

@@ -161,7 +161,7 @@ class World:
                 self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
-        """A tote built from boxes (binpick/tote.py): exact, convex, and cheap to collide with. A shape array
+        """A tote built from boxes (binpick/spec/tote.py): exact, convex, and cheap to collide with. A shape array
         holds at most 16 boxes (pybullet drops the rest, and overruns past 16 colours), so a tote of more is a
         base and fixed links of up to 16 each."""
         c = self.client

@@ -39,7 +39,7 @@ class PhysicsConfig(Strict):
 
 
 class ToteConfig(Strict):
-    """A tote's place and shape; the shape itself is binpick/tote.py."""
+    """A tote's place and shape; the shape itself is binpick/spec/tote.py."""
 
     center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
     inner_size_m: Vec3 = Field(description="Inner length and width at the rim, and the wall height.")

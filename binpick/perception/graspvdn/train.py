@@ -295,44 +295,14 @@ def train(
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     steps = [int(f * cfg.epochs) for f in cfg.lr_steps]
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=steps, gamma=0.1)
-    history, start, best = [], 0, -1.0
     last = out / "last.pt"
-    if last.exists():
-        ck = checkpoint.read(last)
-        if ck.get("model_config") != cfg.model.model_dump():
-            raise BinpickError(f"{last} was trained with another model config; use a new --out")
-        try:
-            model.load_state_dict(ck["state_dict"])
-            opt.load_state_dict(checkpoint.section(ck, "optimizer", last))
-            sched.load_state_dict(checkpoint.section(ck, "scheduler", last))
-            follow_schedule(opt, sched, steps, cfg.lr)
-        except (RuntimeError, ValueError, KeyError) as exc:
-            raise BinpickError(
-                f"{last} does not fit this training run ({type(exc).__name__}); use a new --out"
-            ) from None
-        history = checkpoint.section(ck, "history", last, list)
-        start, best = checkpoint.section(ck, "epoch", last, int) + 1, ck.get("best_accuracy", -1.0)
-        log(f"resumed from {last} at epoch {start}")
+    history, start, best = _resume(last, model, opt, sched, steps, cfg, log) if last.exists() else ([], 0, -1.0)
     per_epoch = (len(data) + cfg.batch_size - 1) // cfg.batch_size
     for epoch in range(start, cfg.epochs):
         t_ep = time.perf_counter()
-        rng = np.random.default_rng([cfg.seed, epoch])  # per epoch, so a resumed run draws what an unbroken one does
-        order = rng.permutation(len(data))
-        total = 0.0
-        for k in range(per_epoch):
-            x, h, s, _ = _batch(data, order[k * cfg.batch_size : (k + 1) * cfg.batch_size], cfg, rng)
-            hh, ss = model(x)
-            loss = loss_fn(hh, ss, h, s, epoch, cfg)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach())
-            if progress is not None:
-                progress(
-                    epoch * per_epoch + k + 1, cfg.epochs * per_epoch, f"epoch {epoch + 1} loss {total / (k + 1):.4f}"
-                )
-            if should_stop is not None and should_stop():
-                return history
+        total = _epoch(model, opt, data, cfg, epoch, per_epoch, progress, should_stop)
+        if total is None:
+            return history
         sched.step()
         metrics = evaluate(model, val, cfg)
         row = dict(epoch=epoch, train_loss=total / per_epoch, seconds=time.perf_counter() - t_ep, **metrics)
@@ -358,13 +328,42 @@ def train(
     return history
 
 
-DEFAULT_TRAIN_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "train_cpu.yaml"
+def _resume(last: Path, model, opt, sched, steps, cfg: TrainConfig, log) -> tuple[list, int, float]:
+    """The model, optimiser and schedule as out/last.pt left them; returns (history, next epoch, best A)."""
+    ck = checkpoint.read(last)
+    if ck.get("model_config") != cfg.model.model_dump():
+        raise BinpickError(f"{last} was trained with another model config; use a new --out")
+    try:
+        model.load_state_dict(ck["state_dict"])
+        opt.load_state_dict(checkpoint.section(ck, "optimizer", last))
+        sched.load_state_dict(checkpoint.section(ck, "scheduler", last))
+        follow_schedule(opt, sched, steps, cfg.lr)
+    except (RuntimeError, ValueError, KeyError) as exc:
+        raise BinpickError(f"{last} does not fit this training run ({type(exc).__name__}); use a new --out") from None
+    history = checkpoint.section(ck, "history", last, list)
+    start, best = checkpoint.section(ck, "epoch", last, int) + 1, ck.get("best_accuracy", -1.0)
+    log(f"resumed from {last} at epoch {start}")
+    return history, start, best
 
 
-def load_train_config(path=None, overrides=(), fields=None) -> TrainConfig:
-    from binpick.config import load_yaml_model
-
-    return load_yaml_model(TrainConfig, Path(path) if path else DEFAULT_TRAIN_CONFIG, overrides, fields)
+def _epoch(model, opt, data, cfg: TrainConfig, epoch: int, per_epoch: int, progress, should_stop) -> float | None:
+    """One pass over the training images; returns the summed loss, or None when asked to stop."""
+    rng = np.random.default_rng([cfg.seed, epoch])  # per epoch, so a resumed run draws what an unbroken one does
+    order = rng.permutation(len(data))
+    total = 0.0
+    for k in range(per_epoch):
+        x, h, s, _ = _batch(data, order[k * cfg.batch_size : (k + 1) * cfg.batch_size], cfg, rng)
+        hh, ss = model(x)
+        loss = loss_fn(hh, ss, h, s, epoch, cfg)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        total += float(loss.detach())
+        if progress is not None:
+            progress(epoch * per_epoch + k + 1, cfg.epochs * per_epoch, f"epoch {epoch + 1} loss {total / (k + 1):.4f}")
+        if should_stop is not None and should_stop():
+            return None
+    return total
 
 
 def evaluate_checkpoint(checkpoint, modality: str, files: list[Path], peak_threshold: float | None = None) -> dict:
