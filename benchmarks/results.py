@@ -15,7 +15,7 @@ how long the set took.
 
 It writes docs/results.md (its head gives the command as run), the result files behind it under docs/results/
 (the episode rows, both bench.json and the speed runs), and the README's headline table between its markers.
-tests/test_results.py checks that the README's figures are those of docs/results/headline.json.
+tests/unit/test_results.py checks that the README's figures are those of docs/results/headline.json.
 """
 
 from __future__ import annotations

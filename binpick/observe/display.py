@@ -11,16 +11,18 @@ from rich.table import Table
 from binpick.observe.events import EpisodeStarted, PickDone, RecoveryDone
 from binpick.observe.metrics import PHASES, EpisodeMetrics
 
+NOTE_CHARS = 20  # the last pick's outcome, or the recovery running
+
 
 class LiveProgress:
     """Picks delivered out of objects spawned, with success rate and MPPH so far."""
 
     def __init__(self, console: Console | None = None):
         self.console = console or Console(stderr=True)
+        # Fits an 80-column terminal whole: 10 + 5 + 51 + 7 columns and the gaps between them.
         self.progress = Progress(
-            TextColumn("[bold]episode"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total} picked"),
+            BarColumn(bar_width=10),
+            TextColumn("{task.completed}/{task.total}"),
             TextColumn("{task.fields[stats]}"),
             TimeElapsedColumn(),
             console=self.console,
@@ -43,14 +45,12 @@ class LiveProgress:
                 what = "a look found nothing"
             else:
                 what = "ok" if ev.outcome == "success" else ev.reason
-            self.progress.update(self.task, completed=self.metrics.successes, stats=self._stats(f"last: {what}"))
+            self.progress.update(self.task, completed=self.metrics.successes, stats=self._stats(what))
 
     def _stats(self, note: str) -> str:
         m = self.metrics
-        return (
-            f"attempts {m.attempts}  success {m.success_rate:.2f}  MPPH {m.mpph:.0f}  "
-            f"cell {m.cell_time_s:.0f} s  {note}"
-        )
+        note = note if len(note) <= NOTE_CHARS else note[: NOTE_CHARS - 1] + "…"
+        return f"{m.attempts:>3} tries  ok {m.success_rate:.2f}  MPPH {m.mpph:<4.0f}  {note:<{NOTE_CHARS}}"
 
     def stop(self) -> None:
         self.progress.stop()

@@ -35,7 +35,7 @@ HULL_VERTICES = 24
 # through the part; smaller than a finger pad, nothing holds it.
 MIN_THICKNESS_M = 0.002
 MIN_SIZE_M = 0.01
-# random_urdfs meshes that load_mesh rejects (tests/test_objects.py checks the list): never drawn into a pile.
+# random_urdfs meshes that load_mesh rejects (tests/sim/test_objects.py checks the list): never drawn into a pile.
 UNSIMULATABLE_RANDOM = frozenset({"168", "295", "297", "602", "824"})
 SHIPPED_PARTS = Path(__file__).resolve().parent / "convex_parts.npz"  # objects/make_convex_parts.py writes it
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-BINPICK = Path(__file__).resolve().parents[1] / "binpick"
+BINPICK = Path(__file__).resolve().parents[2] / "binpick"
 CELL = BINPICK / "cell"
 DOOR = CELL / "referee"
 BUILDER = CELL / "workcell.py"  # builds the pile and keeps its roster; asks it nothing

@@ -12,7 +12,7 @@ import pytest
 import binpick
 from binpick.core.errors import BinpickError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _cli(*args, cwd, env=None, timeout=300):

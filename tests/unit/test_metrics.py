@@ -94,6 +94,26 @@ def test_the_live_line_shows_the_running_mpph_through_recovery():
     live.stop()
 
 
+def test_the_live_line_fits_an_80_column_terminal():
+    from types import SimpleNamespace
+
+    from rich.console import Console
+
+    from binpick.observe.display import LiveProgress
+    from binpick.observe.events import EpisodeStarted, PickDone
+
+    live = LiveProgress(Console(file=open("/dev/null", "w")))
+    live.notify(EpisodeStarted(0.0, SimpleNamespace(objects=list(range(30)))))
+    for k in range(130):  # three-digit attempts, a four-digit MPPH, the longest reason
+        live.notify(PickDone(k + 1.0, _event(k, "failure", "empty_grasp", k, k + 0.1, motion=0.1)))
+    live.notify(PickDone(131.0, _event(130, "success", None, 130.0, 130.1, motion=0.1)))
+    live.stop()
+    terminal = Console(width=80, record=True, file=open("/dev/null", "w"))
+    terminal.print(live.progress.make_tasks_table(live.progress.tasks))
+    (line,) = terminal.export_text().splitlines()
+    assert "…" not in line and "131 tries" in line and "empty" not in line and line.rstrip().endswith("0:00:00"), line
+
+
 def test_unknown_reason_is_rejected():
     with pytest.raises(ValueError):
         PickEvent(0, "failure", "bad luck", 0.0, 1.0)

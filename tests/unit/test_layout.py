@@ -5,7 +5,7 @@ import-linter contract in pyproject.toml, which the test command runs."""
 import ast
 from pathlib import Path
 
-BINPICK = Path(__file__).resolve().parents[1] / "binpick"
+BINPICK = Path(__file__).resolve().parents[2] / "binpick"
 MAX_LINES = 60
 
 

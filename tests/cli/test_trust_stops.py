@@ -26,7 +26,7 @@ from binpick.remote import server
 from binpick.sim import objects
 
 RERUN = Path(sys.executable).with_name("rerun")
-WEIGHTS = Path(__file__).resolve().parent.parent / "binpick" / "perception" / "graspvdn" / "weights"
+WEIGHTS = Path(__file__).resolve().parents[2] / "binpick" / "perception" / "graspvdn" / "weights"
 FAKE = "_sweep_tasks:fake_episode"
 
 

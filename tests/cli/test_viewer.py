@@ -35,6 +35,18 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
+def _listening(port: int, timeout_s: float) -> None:
+    """Wait until the viewer's web server accepts connections."""
+    t0 = time.monotonic()
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return
+        except OSError:
+            assert time.monotonic() - t0 < timeout_s, f"the viewer never listened on {port}"
+            time.sleep(0.1)  # polling the port, not waiting out a guess
+
+
 def _pixels(img: np.ndarray, rgb, tol: int = 40) -> int:
     return int((np.abs(img.astype(int) - np.array(rgb)).max(axis=-1) < tol).sum())
 
@@ -71,11 +83,10 @@ def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1600, "height": 900})
-            time.sleep(1.0)
+            _listening(web, 30)
             page.goto(url)
-            found = {}
-            for _ in range(30):  # the wasm viewer loads and renders in software: seconds to tens of seconds
-                time.sleep(3.0)
+            found, t0 = {}, time.monotonic()
+            while time.monotonic() - t0 < 240:  # the wasm viewer loads and renders in software: tens of seconds
                 page.screenshot(path=str(shot), timeout=120_000)  # one frame of the software-rendered wasm viewer
                 found = _looks_right(cv2.imread(str(shot))[..., ::-1])
                 if all(found.values()):

@@ -22,7 +22,7 @@ from binpick.experiments import outdir
 from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
 from binpick.sim import objects
 
-TESTS = Path(__file__).parent
+TESTS = Path(__file__).resolve().parents[1]  # the helpers beside the layers
 RERUN = Path(sys.executable).with_name("rerun")
 
 
@@ -99,7 +99,8 @@ def test_sigterm_mid_run_saves_the_report_and_a_valid_recording(tmp_path):
     )
     rrd = out / "run.rrd"
     _wait_for(lambda: rrd.is_file() and rrd.stat().st_size > 400_000, 150)  # the geometry is written
-    time.sleep(3.0)  # into the episode: the geometry is flushed while the cell is still being built
+    built = rrd.stat().st_size
+    _wait_for(lambda: rrd.stat().st_size > built + 100_000, 150)  # into the episode: its state ticks are flowing
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
@@ -132,8 +133,7 @@ def test_sigterm_to_a_sweep_stops_its_workers_and_keeps_finished_rows(tmp_path):
     assert workers
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 143
-    time.sleep(0.5)
-    assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    _wait_for(lambda: not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE], 30)
     assert sorted(r["seed"] for r in load_rows(out).values()) == [0, 1]
 
 
