@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from binpick import files  # noqa: E402
+from binpick.experiments import outdir  # noqa: E402
 from binpick.experiments.aggregate import by_config, wilson  # noqa: E402
 from binpick.experiments.bench import SEEDS as BENCH_SEEDS  # noqa: E402
 from binpick.experiments.bench import (  # noqa: E402  # noqa: E402
@@ -165,7 +165,7 @@ def run_benches(runs: Path, workers: int, seeds: int) -> tuple[dict, float]:
         run_sweep(SweepSpec(base=spec.base, seeds=list(BENCH_SEEDS[:seeds]), variants=spec.variants, record=False),
                   out, workers)  # fmt: skip
         bench = summarise(out, p, False) | {"seeds": list(BENCH_SEEDS[:seeds]), "quick": f"{seeds} of 5 seeds"}
-        files.write_json(out / "bench.json", bench)
+        outdir.write_json(out / "bench.json", bench)
         benches[p] = bench
     for p in benches:
         wall += episodes_wall_s(load_rows(runs / f"bench_{p}").values())

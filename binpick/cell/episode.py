@@ -84,11 +84,11 @@ class Cell:
         self.planner = Planner(self.wc, self.referee)
         self.looks = Looks(self)
         self.ladder = Ladder(self)
-        self.views = Views(self)
-        self.judge = Judge(self)
-        self.forensics = Forensics(self)
+        self.views = Views(cfg, self.clock, self.executor, self.planner)
+        self.judge = Judge(self.clock, self.wc.world, self.referee.delivered, self.tally, cfg.episode.rest_timeout_s)
+        self.forensics = Forensics(self.wc, self.clock)
         self.referee.forensics, self.referee.judge = self.forensics, self.judge
-        self.drops = Drops(self)
+        self.drops = Drops(self.wc, self.clock, self.forensics, self.referee)
         self.last_frame = None
         self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor

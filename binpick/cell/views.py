@@ -18,9 +18,9 @@ from binpick.perception.refine import still_there, surface_offset
 
 
 class Views:
-    def __init__(self, cell):
-        self.cell = cell
-        self.m = cell.cfg.motion
+    def __init__(self, cfg, clock, executor, planner):
+        self.cfg, self.clock, self.executor, self.planner = cfg, clock, executor, planner
+        self.m = cfg.motion
         self.grasps: list = []
         self.tried: list[np.ndarray] = []
         self.left = 0  # picks still to plan from this view
@@ -44,30 +44,28 @@ class Views:
     def plan_during(self, seg) -> int:
         """Plan the next pick from this view while the arm tracks seg (the transfer); returns the step of
         seg reached. Nothing to plan: 0, and the arm has not moved."""
-        c = self.cell
         if self.left <= 0 or not self.grasps:
             return 0
         t0 = time.perf_counter()
         far = [g for g in self.grasps if all(_apart(g.position, p) >= self.m.reuse_clearance_m for p in self.tried)]
-        tries = c.planner.candidates(far)[: self.m.max_plan_grasps]
-        self.next = c.planner.plan(tries) if tries else None
+        tries = self.planner.candidates(far)[: self.m.max_plan_grasps]
+        self.next = self.planner.plan(tries) if tries else None
         measured = time.perf_counter() - t0
         if self.next is not None:
             self.left -= 1
-        c.clock.ledger.planning_measured_s += measured
-        with c.clock.phase("planning"):
-            return c.executor.charge_moving(seg, 0, measured, c.cfg.compute.planning_budget_s)
+        self.clock.ledger.planning_measured_s += measured
+        with self.clock.phase("planning"):
+            return self.executor.charge_moving(seg, 0, measured, self.cfg.compute.planning_budget_s)
 
     def check(self, plan):
         """At the pre-grasp, at rest: a frame, and whether the depth at the target says it is still there."""
-        c = self.cell
-        with c.clock.phase("perception"):
-            frame = c.executor.capture()
+        with self.clock.phase("perception"):
+            frame = self.executor.capture()
             t0 = time.perf_counter()
             there = still_there(surface_offset(plan.grasp, frame))
             measured = time.perf_counter() - t0
-            c.clock.ledger.perception_measured_s += measured
-            c.executor.charge(measured, 0.0)  # a median over a few pixels: its measured time, no slot
+            self.clock.ledger.perception_measured_s += measured
+            self.executor.charge(measured, 0.0)  # a median over a few pixels: its measured time, no slot
         return there, frame
 
 

@@ -34,7 +34,7 @@ def pick(index, outcome="failure", reason="no_grasp"):
 
 def test_a_released_part_is_judged_once_it_rests_and_later_picks_wait_their_turn():
     cell = FakeCell()
-    judge = Judge(cell)
+    judge = Judge(cell.clock, cell.wc.world, cell.wc.delivered, cell.tally, 1.5)
     released, empty = pick(0), pick(1, reason="empty_grasp")
     judge.later(released, 7, held_at_release=True)
     judge.done(empty)
@@ -51,7 +51,7 @@ def test_a_released_part_is_judged_once_it_rests_and_later_picks_wait_their_turn
 def test_a_part_that_rests_outside_the_destination_was_missed_and_settle_lets_it_rest():
     cell = FakeCell()
     cell.inside[7] = False
-    judge = Judge(cell)
+    judge = Judge(cell.clock, cell.wc.world, cell.wc.delivered, cell.tally, 1.5)
     ev = pick(0)
     judge.later(ev, 7, held_at_release=True)
     judge.settle()  # the episode is over: physics runs, billed to no pick, until the part rests
@@ -61,7 +61,7 @@ def test_a_part_that_rests_outside_the_destination_was_missed_and_settle_lets_it
 
 def test_a_part_still_moving_after_the_rest_timeout_is_judged_where_it_is():
     cell = FakeCell()
-    judge = Judge(cell)
+    judge = Judge(cell.clock, cell.wc.world, cell.wc.delivered, cell.tally, 1.5)
     ev = pick(0)
     judge.later(ev, 7, held_at_release=False)
     cell.inside[7] = False

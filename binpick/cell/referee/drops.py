@@ -28,8 +28,8 @@ DROP_CAUSES = (
 
 
 class Drops:
-    def __init__(self, cell):
-        self.cell, self.wc, self.forensics = cell, cell.wc, cell.forensics
+    def __init__(self, wc, clock, forensics, referee):
+        self.wc, self.clock, self.forensics, self.referee = wc, clock, forensics, referee
         self.came_from = {o.body: "source" for o in self.wc.objects}
         self.leaving: dict[int, dict] = {}
         self._count = 0
@@ -54,7 +54,7 @@ class Drops:
                 self.leaving[o.body] = self._why(o.body)
 
     def _why(self, body: int) -> dict:
-        f, clock = self.forensics, self.cell.clock
+        f, clock = self.forensics, self.clock
         ledger = clock.ledger
         came, stage = self.came_from[body], f.stage
         rung = getattr(ledger, "kind", None) if clock.current == "recovery" else None
@@ -85,7 +85,7 @@ class Drops:
         """Each part outside both totes now, with why it left (`unseen`: between two samples)."""
         out = []
         for o in self.wc.objects:
-            if self.cell.referee.where(o.body) != "dropped":
+            if self.referee.where(o.body) != "dropped":
                 continue
             at = self.wc.world.body_position(o.body)
             note = self.leaving.get(o.body) or {"cause": self._never_left(at), "pick": None, "at_s": None}

@@ -34,11 +34,11 @@ CAUSES = (
 
 
 class Forensics:
-    def __init__(self, cell):
-        self.cell = cell
-        self.wc = cell.wc
-        self.cone_deg = math.degrees(math.atan(cell.cfg.robot.gripper.finger_friction * cell.cfg.scene.friction))
-        self.force_n = cell.cfg.robot.gripper.force_n
+    def __init__(self, wc, clock):
+        self.wc, self.clock = wc, clock
+        cfg = wc.cfg
+        self.cone_deg = math.degrees(math.atan(cfg.robot.gripper.finger_friction * cfg.scene.friction))
+        self.force_n = cfg.robot.gripper.force_n
         self.stage: str | None = None
         self.released: int | None = None  # the body last let go over the destination
         self.notes: dict | None = None
@@ -63,7 +63,7 @@ class Forensics:
             self.notes["aimed_at_neighbour"] = self.target is not None
             self.target = held.body
         n = self.notes
-        n["closed_s"] = round(self.cell.clock.now_s, 4)
+        n["closed_s"] = round(self.clock.now_s, 4)
         n.update(sim.closed(self.wc, self.target))
         if self.start_pose is not None:
             n["target_pushed_mm"] = round(float(np.linalg.norm(self.wc.world.body_position(self.target) -

@@ -36,12 +36,14 @@ class Pending:
 class Judge:
     """Picks in the order they ended: each is tallied once it and every earlier one are judged."""
 
-    def __init__(self, cell):
-        self.cell = cell
+    def __init__(self, clock, world, delivered, tally, rest_timeout_s: float):
+        """`delivered(body)`: the referee's verdict on where a part rests; `tally(ev)`: count a judged pick."""
+        self.clock, self.world, self.delivered, self.tally = clock, world, delivered, tally
+        self.rest_timeout_s = rest_timeout_s
         self.queue: list[Pending] = []
 
     def later(self, ev: PickEvent, body: int, held_at_release: bool) -> None:
-        self.queue.append(Pending(ev, body, held_at_release, self.cell.clock.now_s))
+        self.queue.append(Pending(ev, body, held_at_release, self.clock.now_s))
 
     def done(self, ev: PickEvent) -> None:
         """A pick whose outcome the attempt itself settled."""
@@ -66,23 +68,23 @@ class Judge:
 
     def ready(self, force: bool = False) -> None:
         """Judge and tally, in order, every pick whose part rests or has had its time; with `force`, all."""
-        world, timeout = self.cell.wc.world, self.cell.cfg.episode.rest_timeout_s
+        world, timeout = self.world, self.rest_timeout_s
         while self.queue:
             p = self.queue[0]
             if p.body is not None:
-                waited = self.cell.clock.now_s - p.released_s
+                waited = self.clock.now_s - p.released_s
                 if not (force or waited >= timeout or world.body_speed(p.body) < RESTING_MPS):
                     return
                 self._judge(p)
             self.queue.pop(0)
             for record in p.records:
                 record.next_pick = p.event.outcome
-            self.cell.tally(p.event)
+            self.tally(p.event)
 
     def settle(self) -> None:
         """No more picks: let the released parts come to rest (physics steps, billed to no pick), then judge."""
-        clock, world = self.cell.clock, self.cell.wc.world
-        for _ in range(int(self.cell.cfg.episode.rest_timeout_s / clock.dt / SETTLE_POLL_STEPS)):
+        clock, world = self.clock, self.world
+        for _ in range(int(self.rest_timeout_s / clock.dt / SETTLE_POLL_STEPS)):
             if all(p.body is None or world.body_speed(p.body) < RESTING_MPS for p in self.queue):
                 break
             clock.step(SETTLE_POLL_STEPS)
@@ -90,7 +92,7 @@ class Judge:
 
     def _judge(self, p: Pending) -> None:
         ev = p.event
-        failure = transfer_failure(p.held_at_release, self.cell.referee.delivered(p.body))
+        failure = transfer_failure(p.held_at_release, self.delivered(p.body))
         if failure is None:
             ev.outcome, ev.reason = "success", None
         else:
