@@ -121,9 +121,7 @@ class GraspCheckConfig(Strict):
         description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "
         "the pads), depth (overlap), walls (the palm's footprint against the tote's walls), camera (the wrist "
         "camera's side, or the hand turns), fingers and palm (their footprints against the pile), cone (sides "
-        "inside the friction cone). Chosen on seeds 400-406 in mode note: of the executed grasps each flagged, "
-        "walls 20 (45% delivered), palm 87 (80%), fingers 59 (93%), cone 125 (90%), against 86% over all "
-        "(docs/forensics.md).",
+        "inside the friction cone). Why these four: docs/tuning.md.",
     )
 
 

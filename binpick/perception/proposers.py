@@ -110,13 +110,12 @@ class ProposerConfig(Strict):
         ge=0,
         le=1,
         description="With rerank quality: the least predicted chance of holding worth trying (the shipped network "
-        "predicts 0.85-0.97; chosen on seeds 400-407).",
+        "predicts 0.85-0.97).",
     )
     quality_top: int = Field(
         50,
         ge=1,
-        description="With rerank quality: only the proposer's best this many are scored and kept (the trials drew "
-        "from each proposer's ten best; keeping ten did worse on seeds 400-407, 0.913 against 0.963).",
+        description="With rerank quality: only the proposer's best this many are scored and kept.",
     )
     quality_weights: str | None = Field(None, description="Grasp-quality weights of your own instead of the shipped.")
     fallback: list[str] = Field(

@@ -64,15 +64,12 @@ class MotionConfig(Strict):
     blend: bool = Field(
         False,
         description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
-        "only within contact_m of the grasp. Off by default: on seeds 300-304 (with release_turn and a 0.1 s planning "
-        "slot) it raised MPPH from 383 to 449 and success from 0.790 to 0.862 but cleared 0.880 of the parts, against "
-        "0.927 for the default cycle (benchmarks/cycle.py).",
+        "only within contact_m of the grasp: a quicker cycle that clears fewer parts (docs/tuning.md).",
     )
     release_turn: bool = Field(
         False,
         description="Let the hand turn with the base joint on the way to the release when that makes the transfer and "
-        "return quicker (a part lets go the same at any yaw). Off by default: on seeds 300-304, with a 0.1 s planning "
-        "slot, it gave 0.750 success and 0.900 clearance at 378 MPPH against the default's 0.790, 0.927 and 383.",
+        "return quicker (a part lets go the same at any yaw); docs/tuning.md has its measurements.",
     )
     picks_per_view: int = Field(
         2,
@@ -81,10 +78,7 @@ class MotionConfig(Strict):
         description="Picks planned from one top view. Above 1, while the arm carries a part to the destination it "
         "plans the next pick from the same view, among grasps at least reuse_clearance_m from every grasp tried "
         "since, and returns straight to that pre-grasp, where a frame checks that the target is still there "
-        "(else it looks from the observation pose as usual). On the tuning seeds 400-404, while the cell still waited "
-        "for released parts, 1 gave success 0.761, clearance 0.920, 380 MPPH; 2 gave 0.835, 0.947, 441; 3 gave 0.770, "
-        "0.913, 464. Without the wait, 1 gave 0.787, 0.913, 400 and 2 gave 0.778, 0.913, 371: five seeds do not "
-        "separate them; the ideal cycle is 14% quicker with 2.",
+        "(else it looks from the observation pose as usual). Why 2: docs/tuning.md.",
     )
     reuse_clearance_m: float = Field(
         0.12,
@@ -98,8 +92,8 @@ class MotionConfig(Strict):
         0.08,
         gt=0,
         le=0.15,
-        description="Distance above the grasp below which the hand moves at the gentle limits, both ways (blend). "
-        "On the tuning seeds 400-404, 3 cm cleared 0.887 of the parts and 8 cm 0.900 (no blend: 0.907).",
+        description="Distance above the grasp below which the hand moves at the gentle limits, both ways (blend); "
+        "shorter is quicker and disturbs more parts.",
     )
     contact_speed_mps: float = Field(
         0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
@@ -108,8 +102,8 @@ class MotionConfig(Strict):
         0.0,
         ge=0,
         le=0.5,
-        description="Start opening the fingers this long before the arm stops over the destination (blend). 0.08 s "
-        "let 13 of 160 parts on seeds 300-304 land outside the destination, against none at 0.",
+        description="Start opening the fingers this long before the arm stops over the destination (blend): quicker, "
+        "and parts let go on the move can land outside it.",
     )
     ik_position_tol_m: float = 0.002
     ik_orientation_tol_rad: float = 0.02
