@@ -68,14 +68,16 @@ def test_every_object_is_accounted_for(small_run):
 
 
 def test_parts_are_measured_by_their_meshes_where_they_lie():
+    from binpick.cell.referee import Referee
     from binpick.cell.workcell import Workcell
 
     wc = Workcell(load_config(overrides=["scene.objects=6", "scene.object_set=random", "seed=3"]))
+    referee = Referee(wc)
     try:
         floor = wc.source.center[2]
         lows = []
         for o in wc.objects:
-            lo, hi = wc._bounds(o)
+            lo, hi = referee.bounds(o)
             box_lo, box_hi = (np.asarray(v) for v in wc.world.client.getAABB(o.body))
             assert np.all(box_lo <= lo + 1e-3) and np.all(hi <= box_hi + 1e-3)  # Bullet's box holds the mesh
             lows.append(lo[2] - floor)

@@ -114,7 +114,7 @@ class Referee:
         floor = np.asarray(shape.floor)
         out = []
         for o in sorted(self.in_source(), key=lambda o: o.name):
-            lo, hi = self._bounds(o)
+            lo, hi = self.bounds(o)
             rel_lo, rel_hi = lo - self.wc.source.center, hi - self.wc.source.center
             gaps = np.minimum(floor - rel_hi[:2], rel_lo[:2] + floor)
             near = int(np.count_nonzero(gaps < WALL_NEAR_M))
@@ -132,7 +132,7 @@ class Referee:
             out.append(entry)
         return out
 
-    def _bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
         """The world box around an object's mesh where it lies now. Bullet's own box for a body of several
         convex parts can stand 4 cm proud of the part."""
         if o.mesh is None:
