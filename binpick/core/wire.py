@@ -81,20 +81,33 @@ def plain(record) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(record).items()}
 
 
-def decode_request(fields: dict) -> SimpleNamespace:
-    """The request as the same attribute names a PerceptionRequest has (frame.rgb, roi_min, hand, ...)."""
-    frame = SimpleNamespace(
-        rgb=fields["rgb"],
-        depth_m=fields["depth_m"],
-        intrinsics=SimpleNamespace(**fields["intrinsics"]),
-        cam_to_world=fields["cam_to_world"],
+def decode_request(fields: dict, records: tuple | None = None):
+    """The request from the wire. With `records` (Frame, Intrinsics, HandGeometry, ToteShape, PerceptionRequest),
+    binpick's own: the PerceptionRequest the proposer would get in-process, byte for byte. Without, the same
+    attribute names (frame.rgb, roi_min, hand, ...) on namespaces, for a server without binpick's stack."""
+    if records is None:
+        frame_t = intrinsics_t = hand_t = tote_t = SimpleNamespace
+    else:
+        frame_t, intrinsics_t, hand_t, tote_t, request_t = records
+    frame = frame_t(
+        rgb=np.array(fields["rgb"]),
+        depth_m=np.array(fields["depth_m"]),
+        intrinsics=intrinsics_t(**fields["intrinsics"]),
+        cam_to_world=np.array(fields["cam_to_world"]),
         time_s=fields["time_s"],
     )
-    rest = {k: v for k, v in fields.items() if k not in ("rgb", "depth_m", "intrinsics", "cam_to_world", "time_s")}
-    rest["hand"] = SimpleNamespace(**rest["hand"])
-    if rest.get("tote") is not None:
-        rest["tote"] = SimpleNamespace(**rest["tote"])
-    return SimpleNamespace(frame=frame, rgb=frame.rgb, depth_m=frame.depth_m, **rest)
+    hand = _record(hand_t, fields["hand"])
+    tote = None if fields.get("tote") is None else _record(tote_t, fields["tote"])
+    rest = dict(roi_min=np.array(fields["roi_min"]), roi_max=np.array(fields["roi_max"]),
+                max_width_m=fields["max_width_m"], max_grasps=fields["max_grasps"], hand=hand, tote=tote)  # fmt: skip
+    if records is None:
+        return SimpleNamespace(frame=frame, rgb=frame.rgb, depth_m=frame.depth_m, **rest)
+    return request_t(frame=frame, **rest)
+
+
+def _record(cls, fields: dict):
+    """A record from the wire's fields (plain), lists as tuples."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
 def _field(g, name: str, default=None):
