@@ -6,7 +6,7 @@ import os
 import signal
 import sys
 
-from binpick.core.errors import BinpickError, Terminated, on_sigterm
+from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line
 
 
 def build_parser():
@@ -49,8 +49,8 @@ def _main(argv: list[str] | None) -> int:
         print(f"binpick: terminated{f' {exc}' if str(exc) else ''}", file=sys.stderr)
         return 143
     except Exception as exc:  # noqa: BLE001  (a bug: one line; the report of any episode is already saved)
-        print(f"binpick: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
-              "(please report it; rerun with BINPICK_DEBUG=1 for the traceback)", file=sys.stderr)  # fmt: skip
+        print(f"binpick: internal error: {one_line(exc)} (please report it; rerun with BINPICK_DEBUG=1 for the "
+              "traceback)", file=sys.stderr)  # fmt: skip
         if os.environ.get("BINPICK_DEBUG"):
             raise
         return 1

@@ -12,7 +12,7 @@ from pathlib import Path
 from binpick.cell import Cell
 from binpick.cell.referee.drops import by_cause
 from binpick.config import ROOT, Config
-from binpick.core.errors import BinpickError, Terminated, on_sigterm
+from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line
 from binpick.experiments import outdir
 from binpick.experiments.schema import EpisodeReport
 from binpick.observe.metrics import mpph
@@ -164,7 +164,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
         except Terminated:
             stop_reason = "terminated"
         except Exception as exc:  # noqa: BLE001  (recorded as what it is, then re-raised)
-            stop_reason, error, crash = "error", f"{type(exc).__name__}: {exc}".splitlines()[0], exc
+            stop_reason, error, crash = "error", one_line(exc), exc
         finally:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)  # saving what was done is not interrupted again
             if show is not None:
