@@ -8,9 +8,9 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, Field, ValidationError
 
+from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR, ROOT
-from binpick.core.strict import Strict
 from binpick.perception import PROPOSERS
 from binpick.perception.graspvdn.config import GraspVDNConfig
 from binpick.perception.plugin import PluginConfig

@@ -6,7 +6,7 @@ destination tote.
 from __future__ import annotations
 
 from binpick.cell import hold
-from binpick.cell.looks import lift_legs
+from binpick.cell.reperceive import lift_legs
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.observe.metrics import PickEvent
 from binpick.perception import pile

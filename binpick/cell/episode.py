@@ -14,14 +14,14 @@ from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
-from binpick.cell.looks import Looks
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
 from binpick.cell.referee.drops import Drops
 from binpick.cell.referee.forensics import Forensics, cause
 from binpick.cell.referee.judge import Judge
 from binpick.cell.referee.truth import Referee
-from binpick.cell.views import Views
+from binpick.cell.reperceive import Looks
+from binpick.cell.view_reuse import Views
 from binpick.cell.workcell import Workcell
 from binpick.config import Config, perception_budget_s
 from binpick.core.errors import BinpickError

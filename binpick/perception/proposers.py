@@ -13,7 +13,7 @@ from typing import Annotated, ClassVar, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from binpick.core.strict import Strict
+from binpick.core.base_config import Strict
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
 RERANK_SLOT_S = 0.05  # the quality re-ranking of 50 candidates: 0.21x the analytic proposer (perception_latency.py)

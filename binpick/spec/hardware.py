@@ -8,8 +8,8 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from binpick.core.base_config import Strict
 from binpick.core.paths import ROOT
-from binpick.core.strict import Strict
 
 Vec3 = tuple[float, float, float]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from binpick.core.strict import Strict
+from binpick.core.base_config import Strict
 
 
 class MotionConfig(Strict):

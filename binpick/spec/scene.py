@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from binpick.core.strict import Strict
+from binpick.core.base_config import Strict
 
 
 class SceneConfig(Strict):

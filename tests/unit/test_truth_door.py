@@ -17,7 +17,7 @@ TRUTH = {
     "describe", "poses", "objects", "body_position", "body_pose", "body_speed", "distance_to", "fingers_touching",
     "getBasePositionAndOrientation", "getContactPoints", "getClosestPoints", "getAABB", "target",
 }  # fmt: skip
-TRUTH_MODULES = ("binpick.sim.grasp_truth", "binpick.sim.forensics")
+TRUTH_MODULES = ("binpick.sim.grasp_truth", "binpick.sim.contacts")
 
 
 def _cell_modules():

@@ -1,7 +1,7 @@
 """Why a pick failed, from the simulator's state: the judge's notes on each executed grasp.
 
 While the hand descends, closes, lifts and carries the part, this samples what the simulator knows (see
-`sim/forensics.py`): what the hand hit on the way down, the pad contacts at the close, where the part sits in
+`sim/contacts.py`): what the hand hit on the way down, the pad contacts at the close, where the part sits in
 the jaw, how it moves in the hand, the pads' force and the finger width. When the pick is judged, `cause`
 names why it failed. Judging only: the cell's decisions never read any of it.
 """
@@ -13,7 +13,7 @@ import statistics
 
 import numpy as np
 
-from binpick.sim import forensics as sim
+from binpick.sim import contacts as sim
 
 SAMPLE_STEPS = 4  # 60 Hz at the default 240 Hz step
 WIDTH_EVERY = 3  # width trace at one sample in three (20 Hz)
