@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from binpick.cli.common import positive_int
+from binpick.cli.common import port
 from binpick.core.errors import BinpickError
 
 
@@ -17,7 +17,7 @@ def add(sub) -> None:
         "binpick.remote.serve(callable, port) instead. Ctrl-C stops it.",
     )
     sv.add_argument("--proposer", required=True, metavar="NAME|MODULE:FACTORY", help="the policy to serve")
-    sv.add_argument("--port", type=positive_int, required=True, help="TCP port to listen on")
+    sv.add_argument("--port", type=port, required=True, help="TCP port to listen on (1-65535)")
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; 0.0.0.0 for all)")
     sv.add_argument(
         "--option", action="append", default=[], metavar="KEY=VALUE", help="a keyword option for the factory"

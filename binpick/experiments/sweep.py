@@ -101,14 +101,21 @@ def parse_variants(items: list[str]) -> dict[str, list[str]]:
     return out
 
 
+MAX_SEEDS = 100_000  # a grid of episodes that would take years is a typo, and its rows would fill the memory
+
+
 def parse_seeds(text: str) -> list[int]:
     """ "0:50" (50 seeds, 0..49), "3,5,8", or "7"."""
     try:
         if ":" in text:
             lo, hi = (int(x) for x in text.split(":", 1))
+            if hi - lo > MAX_SEEDS:
+                raise BinpickError(f"--seeds '{text}' names {hi - lo:,} seeds; at most {MAX_SEEDS:,} in one sweep")
             seeds = list(range(lo, hi))
         else:
-            seeds = [int(x) for x in text.split(",") if x.strip()]
+            seeds = [int(x) for x in text.split(",") if x.strip()][: MAX_SEEDS + 1]
+            if len(seeds) > MAX_SEEDS:
+                raise BinpickError(f"--seeds names over {MAX_SEEDS:,} seeds; at most {MAX_SEEDS:,} in one sweep")
     except ValueError:
         raise BinpickError(f"--seeds '{text}': expected A:B (A up to B-1), a comma list, or one seed") from None
     if not seeds:

@@ -32,13 +32,18 @@ class RemoteConfig(ProposerConfig):
     @classmethod
     def _tcp(cls, url: str) -> str:
         if not re.fullmatch(r"tcp://[^:/\s]+:\d{1,5}", url):
-            raise ValueError(f"expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:5555, got '{url}'")
+            raise ValueError(f"expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:5555, got '{url[:80]}'")
+        if not 1 <= int(url.rsplit(":", 1)[1]) <= 65535:
+            raise ValueError(f"a TCP port is 1 to 65535, got {url.rsplit(':', 1)[1]}")
         return url
 
     def slot_s(self, proposer=None) -> float:
         if self.compute_s is not None:
             return self.compute_s
         return float(getattr(proposer, "slot_s", UNKNOWN_COST_S))  # the server's, from its hello
+
+
+MAX_SLOT_S = 60.0  # as perception.compute_s: the longest compute slot a cell charges per call
 
 
 class Client:
@@ -52,8 +57,12 @@ class Client:
         self._context = zmq.Context.instance()
         self._sock = None
         self.hello = self._request({"op": "hello"}, "hello")
-        if not isinstance(self.hello.get("slot_s", DEFAULT_SLOT_S), (int, float)):
-            raise RemoteError(f"policy server at {url} sent a malformed hello")
+        slot = self.hello.get("slot_s", DEFAULT_SLOT_S)
+        # A slot the clock cannot step through (inf, nan, negative, or hours a call) is not a compute slot.
+        if isinstance(slot, bool) or not isinstance(slot, (int, float)) or not 0.0 <= slot <= MAX_SLOT_S:
+            raise RemoteError(
+                f"policy server at {url} sent a malformed hello (slot_s {slot!r}; expected 0 to {MAX_SLOT_S:g} s)"
+            )
 
     def _connect(self):
         sock = self._context.socket(zmq.REQ)
