@@ -221,6 +221,8 @@ def _parse_value(text: str, source: str = "--set"):
         value = yaml.safe_load(text)
     except yaml.YAMLError:
         return text
+    except RecursionError:
+        raise BinpickError(f"{source} {text[:40]!r}...: nested too deep to be a config value") from None
     return _bounded(value, f"{source} {text[:40]!r}")
 
 
@@ -281,12 +283,7 @@ def _config_defaults() -> dict:
 
 def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict | None = None):
     """A typed config from defaults <- YAML <- `--set key=value` <- dotted CLI fields; one-line errors."""
-    if not path.is_file():
-        raise BinpickError(f"config file not found: {path}")
-    try:
-        data = _bounded(yaml.safe_load(path.read_text()) or {}, str(path))
-    except yaml.YAMLError as exc:
-        raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = _bounded(_read_yaml(path), str(path))
     if not isinstance(data, dict):
         raise BinpickError(f"{path}: expected a mapping of config sections at the top level")
     defaults = _config_defaults() if cls is Config else cls().model_dump(mode="json")
@@ -299,5 +296,29 @@ def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict
     try:
         return cls.model_validate(data)
     except ValidationError as exc:
-        source = f"{path} with --set overrides" if overrides else str(path)
+        loc = ".".join(str(p) for p in exc.errors()[0]["loc"] if p not in tags())
+        if loc in (fields or {}):  # a flag's value, not the file's
+            source = f"the command line ({loc} = {str(fields[loc])[:40]})"
+        else:
+            source = f"{path} with --set overrides" if overrides else str(path)
         raise BinpickError(_format_error(exc, source)) from None
+
+
+def _read_yaml(path: Path):
+    """A config file's YAML, from a file, a pipe or a device (/dev/null, <(...)); one line for what is wrong."""
+    if path.is_dir():
+        raise BinpickError(f"config {path} is a directory; give a YAML file")
+    if not path.exists():
+        raise BinpickError(f"config file not found: {path}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise BinpickError(f"{path}: not UTF-8 text (byte {exc.start}); save the config as UTF-8") from None
+    except OSError as exc:
+        raise BinpickError(f"cannot read config {path}: {exc.strerror or exc}") from None
+    try:
+        return yaml.safe_load(text) or {}
+    except RecursionError:
+        raise BinpickError(f"{path}: nested too deep to be a config") from None
+    except yaml.YAMLError as exc:
+        raise BinpickError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None

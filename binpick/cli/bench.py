@@ -14,7 +14,7 @@ def add(sub) -> None:
         description="Run the fixed, versioned binpick suite (clutter, the held-out test split, small objects at the "
         "far view, packed upright primitives, a pile of primitives, the straight-walled tote of the cell before) over "
         "fixed seeds, and write <out>/bench.json "
-        "(success, clearance and MPPH with 95%% intervals per scenario, the suite and binpick versions, this "
+        "(success, clearance and MPPH with 95% intervals per scenario, the suite and binpick versions, this "
         "machine's CPU) and the HTML report. Resumable: rerun the same command to finish.",
         epilog="Compare two runs with: binpick report --compare A/bench.json B/bench.json",
     )

@@ -13,7 +13,9 @@ from binpick.core.errors import BinpickError, Terminated
 
 class Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, no usage dump
-        self.exit(2, f"binpick: error: {message} (see binpick {self.prog.split()[-1]} --help)\n")
+        command = self.prog.split()[-1]
+        where = "binpick --help" if command == "binpick" else f"binpick {command} --help"
+        self.exit(2, f"binpick: error: {message} (see {where})\n")
 
 
 def positive_int(text: str) -> int:

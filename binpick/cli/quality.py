@@ -14,7 +14,7 @@ def add(sub) -> None:
         "train-quality",
         help="train the grasp-quality network on grasp trials (for perception.rerank=quality)",
         description="Crop every trial's depth image around its grasp, train the small network on the outcomes "
-        "(the last 15%% of the trial scenes validate, the best epoch by AUC is kept), report accuracy and AUC on "
+        "(the last 15% of the trial scenes validate, the best epoch by AUC is kept), report accuracy and AUC on "
         "held-out trials and write fp16 weights.",
         epilog="Example: binpick train-quality --trials data/trials --test data/trials_test "
         "--out binpick/perception/weights/quality.pt",

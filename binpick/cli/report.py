@@ -12,7 +12,7 @@ def add(sub) -> None:
     rp = sub.add_parser(
         "report",
         help="write Markdown and HTML reports with plots for a sweep directory",
-        description="Aggregate a sweep per configuration (means with 95%% confidence intervals of success rate "
+        description="Aggregate a sweep per configuration (means with 95% confidence intervals of success rate "
         "and MPPH, clearance, cycle breakdown, failure reasons, GSR and DR) and write <dir>/report.md and a "
         "self-contained <dir>/report.html with plots, listing every failed pick with the command that opens "
         "its recording there.",

@@ -32,3 +32,55 @@ def test_a_port_outside_1_to_65535_is_refused_on_both_sides(tmp_path):
     run = cli("run", "--policy-url", "tcp://127.0.0.1:99999", "--objects", "2", "--no-record",
               "--out", str(tmp_path / "o"), timeout=60)  # fmt: skip
     assert run.returncode == 2 and "a TCP port is 1 to 65535" in one_line(run)
+
+
+def test_a_config_from_a_pipe_or_dev_null_is_read(tmp_path):
+    import os
+
+    from binpick.config import load_config
+
+    assert load_config("/dev/null").scene.objects == 30  # empty: the defaults
+    r, w = os.pipe()
+    os.write(w, b"scene:\n  objects: 4\n")
+    os.close(w)
+    assert load_config(f"/dev/fd/{r}").scene.objects == 4  # what `--config <(...)` passes
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [(b"scene: \xff\xfe\n", "not UTF-8 text"), (b"a: " + b"[" * 5000 + b"]" * 5000, "nested too deep")],
+)
+def test_a_config_that_is_not_text_or_nests_without_end_is_one_line(tmp_path, content, message):
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(content)
+    run = cli("run", "--config", str(bad), "--objects", "2", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    assert run.returncode == 2 and message in one_line(run)
+
+
+@pytest.mark.parametrize("flag", ["--set", "--option"])
+def test_a_value_nested_5000_deep_is_one_line(tmp_path, flag):
+    deep = "x=" + "[" * 5000 + "]" * 5000
+    if flag == "--set":
+        run = cli("run", "--set", "scene." + deep, "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    else:
+        run = cli("serve", "--proposer", "analytic", "--port", "5999", "--option", deep, timeout=60)
+    assert run.returncode == 2 and "nested too deep" in one_line(run)
+
+
+def test_a_flag_out_of_range_is_blamed_on_the_flag_not_the_config_file(tmp_path):
+    run = cli("run", "--objects", "10000", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    line = one_line(run)
+    assert run.returncode == 2 and "the command line (scene.objects = 10000)" in line and "cell_default" not in line
+
+
+def test_help_texts_say_percent_once_and_errors_name_the_command_once():
+    from binpick.cli import build_parser
+
+    parser = build_parser()
+    commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001  (argparse keeps them only here)
+    for name, sub in commands.items():
+        assert "%%" not in sub.format_help(), name
+    top = cli("--no-such-flag", timeout=60)
+    assert top.returncode == 2 and "(see binpick --help)" in one_line(top)
+    run = cli("run", "--objects", "zero", timeout=60)
+    assert run.returncode == 2 and "(see binpick run --help)" in one_line(run)
