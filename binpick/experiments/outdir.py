@@ -26,11 +26,27 @@ def _alive(pid: int) -> bool:
     return True
 
 
+NAME_MAX, PATH_MAX = 255, 4000  # Linux's limits on one name and (less some room for our files) a path
+
+
+def shorten(text: str, keep: int = 80) -> str:
+    """A path fit for one line of an error: its start and its end."""
+    return text if len(text) <= keep else f"{text[: keep // 2]}...{text[-keep // 2 :]}"
+
+
 def check_out_dir(text: str | Path, what: str = "--out") -> Path:
     """An output directory the user named: not empty, and not the filesystem's root."""
     if not str(text).strip():
         raise BinpickError(f"{what} is empty; give the directory to write into, e.g. {what} logs/run1")
     path = Path(text).expanduser()
+    shown = shorten(str(text))
+    long = next((part for part in path.parts if len(part.encode()) > NAME_MAX), None)
+    if long is not None:
+        raise BinpickError(f"{what} {shown}: a folder name of {len(long.encode())} bytes; at most {NAME_MAX} each")
+    if len(str(path).encode()) > PATH_MAX:
+        raise BinpickError(f"{what} {shown}: {len(str(path).encode())} bytes long; at most {PATH_MAX}")
+    if path.exists() and not path.is_dir():
+        raise BinpickError(f"{what} {shown} is a file, not a directory; give a directory to write into")
     if path.resolve() == Path(path.resolve().anchor):
         raise BinpickError(f"{what} {text} is the filesystem's root; give a directory of its own, e.g. logs/run1")
     return path
@@ -50,7 +66,7 @@ def claim(out_dir: Path, what: str = "--out"):
         with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".write-test-"):
             pass
     except OSError as exc:
-        raise BinpickError(f"cannot write to {what} {out_dir}: {exc.strerror or exc}") from None
+        raise BinpickError(f"cannot write to {what} {shorten(str(out_dir))}: {exc.strerror or exc}") from None
     lock = out_dir / LOCK
     fd = None
     try:

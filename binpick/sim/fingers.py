@@ -18,6 +18,8 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from binpick.core.errors import BinpickError, one_line
+
 BAR_ACROSS_M = 0.020
 BAR_THICK_M = 0.010
 BAR_OVERLAP_M = 0.010
@@ -50,7 +52,12 @@ def _box(parent, tag: str, xyz, size) -> None:
 
 def long_fingers_urdf(stock: Path, length_m: float) -> Path:
     """The robot description `stock` with fingertips `length_m` longer (see the module's docstring)."""
-    tree = ET.parse(stock)
+    try:
+        tree = ET.parse(stock)
+    except FileNotFoundError:
+        raise BinpickError(f"robot description {stock} not found (robot.urdf)") from None
+    except (OSError, ET.ParseError) as exc:
+        raise BinpickError(f"robot description {stock} is not a URDF ({one_line(exc)})") from None
     root = tree.getroot()
     for mesh in root.iter("mesh"):
         name = mesh.get("filename")

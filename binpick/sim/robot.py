@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pybullet as p
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
 from binpick.sim.fingers import robot_urdf
+from binpick.sim.quiet import quiet_stdout
 from binpick.sim.world import World
 from binpick.spec.hardware import RobotConfig
 
@@ -27,8 +30,11 @@ class Panda:
         self.cfg = cfg
         c = world.client
         self.urdf = urdf = robot_urdf(cfg)
+        if not Path(urdf).is_file():
+            raise BinpickError(f"robot description {urdf} not found (robot.urdf)")
         try:
-            self.body = c.loadURDF(str(urdf), cfg.base_m, useFixedBase=True)
+            with quiet_stdout():  # pybullet prints its XML errors from C
+                self.body = c.loadURDF(str(urdf), cfg.base_m, useFixedBase=True)
         except p.error:
             raise BinpickError(f"cannot load robot description {urdf}") from None
         names = {}

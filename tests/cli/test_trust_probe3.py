@@ -84,3 +84,24 @@ def test_help_texts_say_percent_once_and_errors_name_the_command_once():
     assert top.returncode == 2 and "(see binpick --help)" in one_line(top)
     run = cli("run", "--objects", "zero", timeout=60)
     assert run.returncode == 2 and "(see binpick run --help)" in one_line(run)
+
+
+@pytest.mark.parametrize(
+    "urdf, message", [("/etc/passwd", "is not a URDF"), ("/no/such.urdf", "not found (robot.urdf)")]
+)
+def test_a_robot_description_that_is_not_one_is_one_line(tmp_path, urdf, message):
+    run = cli("run", "--set", f"robot.urdf={urdf}", "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
+    assert run.returncode == 2 and message in one_line(run)
+
+
+def test_out_paths_the_filesystem_refuses_are_one_short_line(tmp_path):
+    name = cli("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("a" * 300)), timeout=60)
+    assert name.returncode == 2 and "a folder name of 300 bytes; at most 255" in one_line(name)
+    deep = cli("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("b/" * 2500)), timeout=60)
+    line = one_line(deep)
+    assert deep.returncode == 2 and "at most 4000" in line and len(line) < 300
+    for command in (["train", "--data", str(tmp_path), "--val", str(tmp_path)], ["dataset", "--scenes", "1"]):
+        a_file = tmp_path / "a_file"
+        a_file.write_text("x")
+        run = cli(*command, "--out", str(a_file), timeout=60)
+        assert run.returncode == 2 and "is a file, not a directory" in one_line(run), command
