@@ -10,6 +10,7 @@ import functools
 import hashlib
 import os
 import re
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -230,19 +231,29 @@ def _parts_obj(parts: list[np.ndarray]) -> Path:
     """pybullet builds a compound of convex hulls from a multi-object .obj file, so write one (once: the file is
     named after the parts, so the hulls are built only when it is missing)."""
     digest = hashlib.sha1(b"".join(np.ascontiguousarray(v).tobytes() for v in parts)).hexdigest()[:16]
-    path = cache_dir() / "parts" / f"{digest}.obj"
-    if not path.is_file():
-        lines, offset = [], 1
-        for i, h in enumerate(trimesh.convex.convex_hull(v) for v in parts):
-            lines.append(f"o part{i}")
-            lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in h.vertices]
-            lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in h.faces]
-            offset += len(h.vertices)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text("\n".join(lines) + "\n")
-        tmp.replace(path)
-    return path
+    for folder in (cache_dir() / "parts", Path(tempfile.gettempdir()) / f"binpick-parts-{os.getuid()}"):
+        path = folder / f"{digest}.obj"
+        if path.is_file():
+            return path
+        try:
+            _write_parts(parts, path)
+            return path
+        except OSError:
+            continue  # a cache that cannot be written (read-only, or a read-only HOME) costs time, not results
+    raise BinpickError(f"cannot write the collision shape of a part to {cache_dir()} or the temporary directory")
+
+
+def _write_parts(parts: list[np.ndarray], path: Path) -> None:
+    lines, offset = [], 1
+    for i, h in enumerate(trimesh.convex.convex_hull(v) for v in parts):
+        lines.append(f"o part{i}")
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in h.vertices]
+        lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in h.faces]
+        offset += len(h.vertices)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
 
 
 def spawn_mesh_body(client, shape: ObjectShape, physics: PhysicsConfig, scene: SceneConfig, pos, orn, rgba):

@@ -105,3 +105,16 @@ def test_out_paths_the_filesystem_refuses_are_one_short_line(tmp_path):
         a_file.write_text("x")
         run = cli(*command, "--out", str(a_file), timeout=60)
         assert run.returncode == 2 and "is a file, not a directory" in one_line(run), command
+
+
+@pytest.mark.parametrize("where", ["BINPICK_CACHE", "HOME"])
+def test_a_cache_or_home_that_cannot_be_written_costs_time_not_the_run(tmp_path, where):
+    import os
+
+    blocked = tmp_path / "a_file"
+    blocked.write_text("x")  # nothing can be created under a file, not even by root
+    env = {k: v for k, v in os.environ.items() if k != "BINPICK_CACHE"} | {where: str(blocked / "cache")}
+    out = tmp_path / "o"
+    run = cli("run", "--objects", "4", "--seed", "5", "--no-record", "--quiet", "--out", str(out), env=env)
+    assert run.returncode == 0, run.stderr
+    assert (out / "report.json").is_file()
