@@ -90,6 +90,8 @@ def build_report(
 ) -> dict:
     cell.wrap_up()
     where = cell.referee.accounting()
+    if stop_reason == "source_empty" and where["source"]:
+        stop_reason = "looked_empty"  # the cell saw an empty bin; the referee counts parts still in it
     m = cell.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
     ideal, bound = cell.ideal_and_bound_s()

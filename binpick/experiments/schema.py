@@ -18,7 +18,7 @@ from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, 
 
 SCHEMA_PATH = ROOT / "docs" / "report.schema.json"
 STOP_REASONS = (
-    "source_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable", "stuck",
+    "source_empty", "looked_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable", "stuck",
     "interrupted", "terminated", "error",
 )  # fmt: skip
 

@@ -97,6 +97,9 @@ def list_object_set(name: str) -> list[ObjectSpec]:
     return _directory(path)
 
 
+MAX_FACES = 100_000  # 327k and 343k faces failed in createCollisionShape; the built-in sets have at most 2,746
+
+
 def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
     check_mesh_file(path)
     try:
@@ -105,6 +108,11 @@ def load_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
         raise BinpickError(f"cannot read mesh {path}: {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < 4 or not np.isfinite(mesh.vertices).all():
         raise BinpickError(f"mesh {path} is empty or corrupt (needs at least 4 faces of finite vertices)")
+    if len(mesh.faces) > MAX_FACES:
+        raise BinpickError(
+            f"mesh {path} has {len(mesh.faces):,} faces; binpick takes at most {MAX_FACES:,} (Bullet's shape buffers): "
+            "decimate it, e.g. trimesh's simplify_quadric_decimation"
+        )
     mesh.apply_scale(scale)
     size = mesh.extents
     if size.max() > 1.0:

@@ -118,3 +118,28 @@ def test_a_cache_or_home_that_cannot_be_written_costs_time_not_the_run(tmp_path,
     run = cli("run", "--objects", "4", "--seed", "5", "--no-record", "--quiet", "--out", str(out), env=env)
     assert run.returncode == 0, run.stderr
     assert (out / "report.json").is_file()
+
+
+def test_a_mesh_too_large_for_bullet_is_refused_with_the_limit(tmp_path):
+    import trimesh
+
+    sets = tmp_path / "set"
+    sets.mkdir()
+    trimesh.creation.icosphere(subdivisions=7, radius=0.03).export(sets / "ball.obj")  # 327,680 faces
+    run = cli("run", "--object-set", str(sets), "--objects", "1", "--no-record", "--out", str(tmp_path / "o"))
+    assert run.returncode == 2 and "327,680 faces; binpick takes at most 100,000" in one_line(run)
+
+
+def test_a_depth_noise_of_a_megametre_is_refused(tmp_path):
+    run = cli("run", "--set", "camera.depth_noise_m=1e6", "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
+    assert run.returncode == 2 and "camera.depth_noise_m" in one_line(run)
+
+
+def test_a_bin_that_only_looked_empty_is_named_so(tmp_path, monkeypatch):
+    from binpick.config import load_config
+    from binpick.experiments.runner import run_episode
+    from binpick.perception import pile
+
+    monkeypatch.setattr(pile, "empty", lambda *args: True)  # a camera that sees no parts
+    report = run_episode(load_config(overrides=["scene.objects=3", "seed=1"]), tmp_path / "o", record=False)
+    assert report["stop_reason"] == "looked_empty" and report["remaining"] >= 1 and report["attempts"] == 0
