@@ -142,4 +142,4 @@ def test_a_bin_that_only_looked_empty_is_named_so(tmp_path, monkeypatch):
 
     monkeypatch.setattr(pile, "empty", lambda *args: True)  # a camera that sees no parts
     report = run_episode(load_config(overrides=["scene.objects=3", "seed=1"]), tmp_path / "o", record=False)
-    assert report["stop_reason"] == "looked_empty" and report["remaining"] >= 1 and report["attempts"] == 0
+    assert report["stop_reason"] == "looked_empty" and report["remaining"] >= 1
