@@ -41,6 +41,12 @@ def report(args) -> int:
         return 0
     if args.dir is None:
         raise BinpickError("give a sweep or bench directory, or --compare A B")
+    if args.dir.name == "episodes.jsonl" and args.dir.is_file():
+        args.dir = args.dir.parent  # the sweep's table named instead of its directory
+    if not args.dir.exists():
+        raise BinpickError(f"{args.dir}: no such directory; give the --out of a binpick sweep or bench")
+    if not args.dir.is_dir():
+        raise BinpickError(f"{args.dir} is a file; give the directory a binpick sweep or bench wrote into")
     from binpick.experiments.report import write
 
     paths = write(args.dir)

@@ -17,7 +17,7 @@ from pathlib import Path
 from binpick.core.errors import BinpickError
 from binpick.experiments.aggregate import by_config
 from binpick.experiments.schema import EpisodeReport, executed
-from binpick.experiments.sweep import load_rows
+from binpick.experiments.sweep import load_rows, unlisted_rows
 from binpick.observe.metrics import FAILURES, PHASES
 
 MAX_FAILED_LISTED = 200
@@ -41,7 +41,7 @@ def _pm(stat: dict, digits: int = 1) -> str:
 
 def load(out: Path) -> tuple[list[dict], dict[str, dict], list[dict]]:
     """Rows, per-config aggregates, and every pick of every finished episode (with its episode's row)."""
-    rows = list(load_rows(out).values())
+    rows = list((load_rows(out) | unlisted_rows(out)).values())
     if not rows:
         raise BinpickError(f"no episodes in {out}; run one with: binpick sweep --out {out} ...")
     picks = []

@@ -180,6 +180,7 @@ def summary_row(report: dict) -> dict:
 # ---- the sweep ------------------------------------------------------------------------------------
 OK_ROW_KEYS = ("objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "failures",
                "cycle_breakdown_s")  # what the report reads of a finished episode  # fmt: skip
+ROW_TYPES = {"failures": dict, "cycle_breakdown_s": dict}  # the rest are numbers
 _WARNED: set = set()
 
 
@@ -216,6 +217,26 @@ def load_rows(out: Path) -> dict[str, dict]:
     return rows
 
 
+def unlisted_rows(out: Path) -> dict[str, dict]:
+    """Rows for the finished episodes the table does not list (a torn line, say), from their own report.json: a
+    report lists every episode whose report is intact. Resuming still runs them again (load_rows alone)."""
+    from binpick.experiments.schema import EpisodeReport
+
+    listed, found = load_rows(out), {}
+    for path in sorted(Path(out).glob("*/seed_*/report.json")):
+        config, seed = path.parent.parent.name, path.parent.name.removeprefix("seed_")
+        key = f"{config}/seed_{seed}"
+        if key in listed or not seed.isdigit():
+            continue
+        try:
+            report = EpisodeReport.model_validate_json(path.read_text()).to_json()
+        except (OSError, ValueError):
+            continue
+        row = {"key": key, "config": config, "overrides": [], "seed": int(seed), "dir": f"{config}/seed_{seed}"}
+        found[key] = row | {"status": "ok", **summary_row(report)}
+    return found
+
+
 def _not_a_row(row, out: Path) -> str | None:
     """Why a parsed line is not an episode row, or None."""
     if not isinstance(row, dict):
@@ -230,6 +251,10 @@ def _not_a_row(row, out: Path) -> str | None:
         missing = [k for k in ("dir", *OK_ROW_KEYS) if row.get(k) is None]
         if missing:
             return f"an ok row without {', '.join(missing)}"
+        wrong = [k for k in OK_ROW_KEYS if not isinstance(row[k], ROW_TYPES.get(k, (int, float))) or row[k] is True
+                 or row[k] is False]  # fmt: skip
+        if wrong:
+            return f"{', '.join(wrong)} of the wrong type"
     return None
 
 

@@ -143,3 +143,53 @@ def test_a_bin_that_only_looked_empty_is_named_so(tmp_path, monkeypatch):
     monkeypatch.setattr(pile, "empty", lambda *args: True)  # a camera that sees no parts
     report = run_episode(load_config(overrides=["scene.objects=3", "seed=1"]), tmp_path / "o", record=False)
     assert report["stop_reason"] == "looked_empty" and report["remaining"] >= 1
+
+
+def test_report_on_a_missing_directory_or_a_file_says_so(tmp_path):
+    missing = cli("report", str(tmp_path / "nope"), timeout=60)
+    assert missing.returncode == 2 and "no such directory" in one_line(missing)
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("x")
+    file = cli("report", str(a_file), timeout=60)
+    assert file.returncode == 2 and "is a file" in one_line(file)
+
+
+@pytest.fixture(scope="module")
+def two_episodes(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "s"
+    run = cli("sweep", "--seeds", "0:2", "--objects", "2", "--set", "perception.proposer=analytic", "--workers", "2",
+              "--no-record", "--out", str(out), timeout=600)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    return out
+
+
+def _episodes_in(out) -> str:
+    return (out / "report.md").read_text().splitlines()[2]
+
+
+def test_a_torn_first_line_does_not_hide_its_finished_episode(two_episodes, tmp_path):
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(two_episodes, out)
+    table = out / "episodes.jsonl"
+    first, second = table.read_text().splitlines()
+    table.write_text(first[: len(first) // 2] + "\n" + second + "\n")  # a torn first line
+    run = cli("report", str(out), timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert _episodes_in(out).startswith("2 episodes")
+
+
+def test_a_row_with_a_wrongly_typed_value_is_skipped_with_a_warning(two_episodes, tmp_path):
+    import json
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(two_episodes, out)
+    table = out / "episodes.jsonl"
+    rows = [json.loads(line) for line in table.read_text().splitlines()]
+    rows[1]["successes"] = "three"
+    table.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    run = cli("report", str(out), timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "successes of the wrong type" in run.stderr and "internal error" not in run.stderr
