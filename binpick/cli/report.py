@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from binpick.cli.common import out_dir, print_table
@@ -36,6 +37,8 @@ def report(args) -> int:
         a, b = (load_bench(p) for p in args.compare)
         out = args.out or Path(a["path"]).parent / "compare"
         paths = write_compare(a, b, out)
+        for note in paths["notes"]:
+            print(f"binpick: warning: {note}", file=sys.stderr)
         print_table(*compare_table(a, b))
         print(f"wrote {paths['markdown']} and {paths['html']}")
         return 0

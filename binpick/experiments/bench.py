@@ -210,6 +210,10 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
     notes = []
     if a.get("suite_version") != b.get("suite_version"):
         notes.append(f"suite versions differ ({a.get('suite_version')} vs {b.get('suite_version')}): not the same test")
+    if bool(a.get("quick")) != bool(b.get("quick")):
+        kind = {True: f"quick ({QUICK_SEEDS} seeds)", False: f"full ({len(SEEDS)} seeds)"}
+        notes.append(f"A is a {kind[bool(a.get('quick'))]} bench and B a {kind[bool(b.get('quick'))]} one: their "
+                     "intervals and means are not comparable")  # fmt: skip
     if a.get("seeds") != b.get("seeds"):
         notes.append(f"seeds differ ({a.get('seeds')} vs {b.get('seeds')})")
     head, rows = compare_table(a, b)
@@ -235,7 +239,7 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
         f"<p><img src='data:image/png;base64,{png}'></p>"
     )
     (out / "compare.html").write_text(page)
-    return {"markdown": out / "compare.md", "html": out / "compare.html"}
+    return {"markdown": out / "compare.md", "html": out / "compare.html", "notes": notes}
 
 
 def _compare_plot(a: dict, b: dict, names: list[str], path: Path) -> str:

@@ -10,6 +10,7 @@ proposer's candidates, drops those the network expects to fail, and orders the r
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
@@ -87,7 +88,9 @@ def load_net(path: Path) -> QualityNet:
     if not path.is_file():
         raise BinpickError(f"no grasp-quality weights at {path}; train them with binpick train-quality")
     try:
-        ck = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about a file it then refuses: the error below says it all
+            warnings.simplefilter("ignore")
+            ck = torch.load(path, map_location="cpu", weights_only=True)
         net = QualityNet(int(ck["width"]))
         net.load_state_dict({k: v.float() for k, v in ck["state_dict"].items()})
     except Exception as exc:  # noqa: BLE001  (any unreadable file: one line that says which)

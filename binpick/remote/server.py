@@ -72,7 +72,11 @@ def _answer(data: bytes, policy, name: str, slot_s: float, decode) -> dict:
     if message.get("op") != "propose":
         return {"v": PROTOCOL, "ok": False, "error": f"unknown op {message.get('op')!r}"}
     try:
-        grasps = encode_grasps(policy(decode(message["request"])))
+        request = decode(message["request"])
+    except Exception as exc:  # noqa: BLE001  (a malformed request: the client's fault, not the policy's)
+        return {"v": PROTOCOL, "ok": False, "error": f"malformed request ({type(exc).__name__}: {str(exc)[:80]})"}
+    try:
+        grasps = encode_grasps(policy(request))
     except Exception as exc:  # noqa: BLE001  (the policy's failure is the client's to report)
         text = str(exc).splitlines()
         said = f": {text[0]}" if text and text[0] else " (with no message)"

@@ -62,3 +62,17 @@ def test_a_file_that_is_not_a_bench_is_one_clear_error(tmp_path):
         load_bench(tmp_path)
     with pytest.raises(BinpickError, match="no bench.json"):
         load_bench(tmp_path / "nowhere")
+
+
+def test_compare_flags_a_quick_bench_against_a_full_one(tmp_path, capsys):
+    stat = {"mean": 0.8, "lo": 0.7, "hi": 0.9}
+    for name, quick, seeds in (("q", True, [1000, 1001]), ("f", False, [1000, 1001, 1002, 1003, 1004])):
+        scen = {"clutter": {"success": stat, "clearance": stat, "mpph": stat}}
+        bench = {"suite": "binpick-bench", "suite_version": "1", "proposer": name, "seeds": seeds, "quick": quick,
+                 "scenarios": scen}  # fmt: skip
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "bench.json").write_text(json.dumps(bench))
+    assert main(["report", "--compare", str(tmp_path / "q"), str(tmp_path / "f"), "--out", str(tmp_path / "c")]) == 0
+    warned = capsys.readouterr().err
+    assert "A is a quick (2 seeds) bench and B a full (5 seeds) one" in warned
+    assert "not comparable" in (tmp_path / "c" / "compare.md").read_text()

@@ -193,3 +193,13 @@ def test_a_row_with_a_wrongly_typed_value_is_skipped_with_a_warning(two_episodes
     run = cli("report", str(out), timeout=120)
     assert run.returncode == 0, run.stderr
     assert "successes of the wrong type" in run.stderr and "internal error" not in run.stderr
+
+
+def test_a_malformed_request_is_not_blamed_on_the_policy():
+    from binpick.core.wire import pack
+    from binpick.remote import proposer_server, server
+
+    seen = []
+    reply = server._answer(pack({"v": PROTOCOL, "op": "propose", "request": {"rgb": 1}}), seen.append, "x", 0.1,
+                           proposer_server.decode)  # fmt: skip
+    assert reply["ok"] is False and reply["error"].startswith("malformed request (KeyError") and seen == []

@@ -8,6 +8,7 @@ containers (weights_only=True) and checks the shape of what came back.
 from __future__ import annotations
 
 import pickle
+import warnings
 from pathlib import Path
 
 import torch
@@ -21,7 +22,9 @@ def read(path: str | Path) -> dict:
     if not path.is_file():
         raise BinpickError(f"checkpoint {path} does not exist")
     try:
-        ck = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about a file it then refuses: the error below says it all
+            warnings.simplefilter("ignore")
+            ck = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         if "GLOBAL" not in str(exc):  # torn or foreign bytes, not a pickle that names a callable
             raise BinpickError(f"checkpoint {path} is not a readable torch file (UnpicklingError)") from None
