@@ -25,5 +25,24 @@ class Terminated(BaseException):
     """
 
 
-def on_sigterm(*_):
+RETRY_S = 0.05  # how soon a SIGTERM held through an import is delivered again
+
+
+def on_sigterm(signum=None, frame=None):
+    """Raise Terminated where the program is; but not inside an import, whose own `except BaseException` (trimesh
+    has one) would swallow it, or which would leave a half-made module behind: then again once it is done."""
+    import signal
+
+    if _importing(frame):
+        signal.signal(signal.SIGALRM, on_sigterm)
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+        return
     raise Terminated
+
+
+def _importing(frame) -> bool:
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False

@@ -203,3 +203,22 @@ def test_a_malformed_request_is_not_blamed_on_the_policy():
     reply = server._answer(pack({"v": PROTOCOL, "op": "propose", "request": {"rgb": 1}}), seen.append, "x", 0.1,
                            proposer_server.decode)  # fmt: skip
     assert reply["ok"] is False and reply["error"].startswith("malformed request (KeyError") and seen == []
+
+
+def test_sigterm_during_start_up_always_ends_the_run_with_143(tmp_path):
+    """At any moment of the start-up, the imports included (trimesh's import guard swallowed it, a half-imported
+    scipy broke): the probe's delays, and around them, since machines differ in speed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    ended = []
+    for k, delay in enumerate((0.4, 0.7, 0.95, 1.0, 1.1, 1.2, 1.5, 2.0)):
+        run = subprocess.Popen([sys.executable, "-m", "binpick.cli", "run", "--objects", "2", "--no-record", "--quiet",
+                                "--out", str(tmp_path / f"o{k}")], stderr=subprocess.PIPE, text=True)  # fmt: skip
+        time.sleep(delay)
+        run.send_signal(signal.SIGTERM)
+        _, err = run.communicate(timeout=120)
+        ended.append((delay, run.returncode, err.strip().splitlines()[-1][:60] if err.strip() else ""))
+    assert all(code == 143 and line.startswith("binpick: terminated") for _, code, line in ended), ended
