@@ -35,6 +35,7 @@ class _StopFlag:
 
     def __init__(self):
         self.requested = False
+        self.saving = False
         self._previous = None
         self._previous_term = None
 
@@ -44,9 +45,14 @@ class _StopFlag:
         return self
 
     def _handle(self, *_):
-        if self.requested:
+        if self.requested and not self.saving:
             raise KeyboardInterrupt
         self.requested = True
+
+    def hold(self) -> None:
+        """The episode has stopped: until the report is saved, a Ctrl-C is noted, never raised (the wrap-up that
+        settles the last parts takes seconds, and a third Ctrl-C there lost the whole report)."""
+        self.saving = True
 
     def __exit__(self, *exc):
         signal.signal(signal.SIGINT, self._previous)
@@ -169,6 +175,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
             stop_reason, error, crash = "error", one_line(exc), exc
         finally:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)  # saving what was done is not interrupted again
+            stop.hold()
             if show is not None:
                 show.stop()
         report = build_report(

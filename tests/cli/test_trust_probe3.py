@@ -222,3 +222,25 @@ def test_sigterm_during_start_up_always_ends_the_run_with_143(tmp_path):
         _, err = run.communicate(timeout=120)
         ended.append((delay, run.returncode, err.strip().splitlines()[-1][:60] if err.strip() else ""))
     assert all(code == 143 and line.startswith("binpick: terminated") for _, code, line in ended), ended
+
+
+def test_ctrl_c_while_the_report_is_made_is_held_until_it_is_saved(tmp_path, monkeypatch):
+    import os
+    import signal
+
+    from binpick.cell.episode import Cell
+    from binpick.config import load_config
+    from binpick.experiments.runner import run_episode
+
+    settle = Cell.wrap_up
+
+    def impatient(self):  # three Ctrl-C while the last parts settle, as the probe pressed them
+        for _ in range(3):
+            os.kill(os.getpid(), signal.SIGINT)
+        settle(self)
+
+    monkeypatch.setattr(Cell, "wrap_up", impatient)
+    out = tmp_path / "o"
+    report = run_episode(load_config(overrides=["scene.objects=2", "seed=1", "perception.proposer=analytic"]), out,
+                         record=False)  # fmt: skip
+    assert (out / "report.json").is_file() and report["picks"]
