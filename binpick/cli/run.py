@@ -76,6 +76,11 @@ def episode(args) -> int:
             raise BinpickError("give --proposer or --policy-url, not both: the server names its own proposer")
         fields.update({"perception.proposer": "remote", "perception.url": args.policy_url})
     cfg = load_config(args.config, args.set, fields)
+    if args.out is not None and (args.out / "report.json").exists():
+        raise BinpickError(
+            f"--out {args.out} holds a finished run (its report.json); give a new directory, or delete that one "
+            "first: a run never replaces results it did not write"
+        )
     show = None
     if not args.quiet:
         from binpick.observe.display import LiveProgress

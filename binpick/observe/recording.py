@@ -101,8 +101,11 @@ class RerunRecorder:
 
         self.rr = rr
         self.path = Path(path)
+        # Written under another name and moved into place when complete: a run that fails or is stopped while
+        # setting up never truncates a recording an earlier run left at `path`.
+        self.partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
         self.rec = rr.RecordingStream("binpick", recording_id=f"binpick-{self.path.parent.name}")
-        self.rec.save(str(self.path))
+        self.rec.save(str(self.partial))
         self._layout = {"points": [[0.0, 0.0, 0.0]], "looks": False, "maps": False}
         self.links: dict[str, int] = {}
         self.hand: HandGeometry = FRANKA_HAND  # the configured hand, once the episode says
@@ -350,19 +353,24 @@ class RerunRecorder:
             self._send_poses()
         if self._flush():
             self.rec.disconnect()
-            if not self.path.is_file() or self.path.stat().st_size == 0:
+            if not self.partial.is_file() or self.partial.stat().st_size == 0:
                 self.problem = f"could not write the recording {self.path}"
         if self.problem is not None:
             # A file without its footer fails `rerun rrd verify`: none is left where a user would open it.
-            self.path.unlink(missing_ok=True)
+            self.partial.unlink(missing_ok=True)
             self.problem += "; the unreadable part was removed"
+            return self.problem
+        try:
+            self.partial.replace(self.path)
+        except OSError as exc:
+            self.problem = f"could not move the recording into place at {self.path} ({exc.strerror or exc})"
         return self.problem
 
     def discard(self) -> None:
         """For a run that never started: close without a trace."""
         if self._flush():
             self.rec.disconnect()
-        self.path.unlink(missing_ok=True)
+        self.partial.unlink(missing_ok=True)
 
     def _abandon(self) -> None:
         # Nothing more is sent to rerun: its file writer is stuck, and every call that touches the sink

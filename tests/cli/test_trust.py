@@ -97,10 +97,10 @@ def test_sigterm_mid_run_saves_the_report_and_a_valid_recording(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    rrd = out / "run.rrd"
-    _wait_for(lambda: rrd.is_file() and rrd.stat().st_size > 400_000, 150)  # the geometry is written
-    built = rrd.stat().st_size
-    _wait_for(lambda: rrd.stat().st_size > built + 100_000, 150)  # into the episode: its state ticks are flowing
+    rrd, writing = out / "run.rrd", out / "run.partial.rrd"  # moved into place once complete
+    _wait_for(lambda: writing.is_file() and writing.stat().st_size > 400_000, 150)  # the geometry is written
+    built = writing.stat().st_size
+    _wait_for(lambda: writing.stat().st_size > built + 100_000, 150)  # into the episode: its state ticks flow
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err

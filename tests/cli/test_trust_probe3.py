@@ -244,3 +244,26 @@ def test_ctrl_c_while_the_report_is_made_is_held_until_it_is_saved(tmp_path, mon
     report = run_episode(load_config(overrides=["scene.objects=2", "seed=1", "perception.proposer=analytic"]), out,
                          record=False)  # fmt: skip
     assert (out / "report.json").is_file() and report["picks"]
+
+
+def test_a_second_run_into_a_finished_out_is_refused_and_keeps_its_results(tmp_path):
+    out = tmp_path / "d"
+    first = cli("run", "--objects", "2", "--seed", "1", "--proposer", "analytic", "--quiet", "--out", str(out))
+    assert first.returncode == 0, first.stderr
+    before = {p.name: p.read_bytes() for p in (out / "report.json", out / "run.rrd")}
+    again = cli("run", "--objects", "2", "--quiet", "--out", str(out), timeout=60)
+    assert again.returncode == 2 and "holds a finished run" in one_line(again)
+    assert {p.name: p.read_bytes() for p in (out / "report.json", out / "run.rrd")} == before
+
+
+def test_a_run_that_fails_while_setting_up_leaves_an_earlier_recording_alone(tmp_path):
+    out = tmp_path / "d"
+    out.mkdir()
+    (out / "run.rrd").write_bytes(b"an earlier run's recording")
+    broken = tmp_path / "set"
+    broken.mkdir()
+    (broken / "empty.obj").write_text("")
+    run = cli("run", "--object-set", str(broken), "--objects", "1", "--quiet", "--out", str(out), timeout=120)
+    assert run.returncode == 2
+    assert (out / "run.rrd").read_bytes() == b"an earlier run's recording"
+    assert not (out / "run.partial.rrd").exists()
