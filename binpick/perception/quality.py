@@ -10,7 +10,6 @@ proposer's candidates, drops those the network expects to fail, and orders the r
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
@@ -22,6 +21,7 @@ from torch import nn
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import project, snap, transform
+from binpick.perception.graspvdn.checkpoint import load_tensors
 from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 CROP_PX = 32
@@ -88,9 +88,7 @@ def load_net(path: Path) -> QualityNet:
     if not path.is_file():
         raise BinpickError(f"no grasp-quality weights at {path}; train them with binpick train-quality")
     try:
-        with warnings.catch_warnings():  # torch warns about a file it then refuses: the error below says it all
-            warnings.simplefilter("ignore")
-            ck = torch.load(path, map_location="cpu", weights_only=True)
+        ck = load_tensors(path)
         net = QualityNet(int(ck["width"]))
         net.load_state_dict({k: v.float() for k, v in ck["state_dict"].items()})
     except Exception as exc:  # noqa: BLE001  (any unreadable file: one line that says which)

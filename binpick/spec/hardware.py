@@ -93,9 +93,7 @@ class CameraConfig(Strict):
     hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
     near_m: float = Field(0.07, gt=0)
     far_m: float = Field(2.0, gt=0, le=100.0)
-    depth_noise_m: float = Field(
-        0.0, ge=0, le=0.05, description="Std of Gaussian depth noise, per pixel."
-    )
+    depth_noise_m: float = Field(0.0, ge=0, le=0.05, description="Std of Gaussian depth noise, per pixel.")
     frame_latency_s: float = Field(
         1 / 30, ge=0, le=1.0, description="Exposure + transfer of one frame, paid as a wait."
     )

@@ -16,15 +16,21 @@ import torch
 from binpick.core.errors import BinpickError
 
 
+def load_tensors(path: Path):
+    """torch.load of tensors and plain data only (a pickle naming anything else could run code). torch warns about
+    a file it then refuses; the caller's one-line error says it all, so the warnings stay quiet."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+
 def read(path: str | Path) -> dict:
     """The checkpoint's dict, with a model_config mapping and a state_dict of named tensors."""
     path = Path(path)
     if not path.is_file():
         raise BinpickError(f"checkpoint {path} does not exist")
     try:
-        with warnings.catch_warnings():  # torch warns about a file it then refuses: the error below says it all
-            warnings.simplefilter("ignore")
-            ck = torch.load(path, map_location="cpu", weights_only=True)
+        ck = load_tensors(path)
     except pickle.UnpicklingError as exc:
         if "GLOBAL" not in str(exc):  # torn or foreign bytes, not a pickle that names a callable
             raise BinpickError(f"checkpoint {path} is not a readable torch file (UnpicklingError)") from None
