@@ -42,6 +42,11 @@ def _main(argv: list[str] | None) -> int:
     except BinpickError as exc:
         print(f"binpick: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the environment's: a path, a permission, a full disk; one line with what was refused
+        from binpick.experiments.outdir import shorten
+
+        print(f"binpick: error: {shorten(one_line(exc), 200)}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # before the episode's own handler is in place, e.g. during imports
         print("binpick: interrupted", file=sys.stderr)
         return 130

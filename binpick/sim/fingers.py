@@ -92,10 +92,14 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     out = Path(tempfile.gettempdir()) / "binpick" / f"{stock.stem}_long_{digest}.urdf"
     if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        tmp.replace(out)  # atomic: a parallel worker never reads half a file
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = out.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            tmp.replace(out)  # atomic: a parallel worker never reads half a file
+        except OSError as exc:
+            raise BinpickError(f"cannot write the long fingers' description to {out.parent} ({exc.strerror or exc}); "
+                               "set TMPDIR to a writable directory") from None  # fmt: skip
     return out
 
 

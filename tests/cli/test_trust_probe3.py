@@ -267,3 +267,16 @@ def test_a_run_that_fails_while_setting_up_leaves_an_earlier_recording_alone(tmp
     assert run.returncode == 2
     assert (out / "run.rrd").read_bytes() == b"an earlier run's recording"
     assert not (out / "run.partial.rrd").exists()
+
+
+def test_an_error_of_the_environment_is_one_line_not_an_internal_error(two_episodes, tmp_path):
+    """The search for paths where an OSError escapes on user input: report's plots folder, for one. The CLI
+    names any OSError in one line with exit 2."""
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(two_episodes, out)
+    (out / "plots").write_text("a file where the report puts its plots folder")
+    run = cli("report", str(out), timeout=120)
+    line = one_line(run)
+    assert run.returncode == 2 and "internal error" not in line and "plots" in line
