@@ -49,7 +49,7 @@ def _run(*args, timeout=120):
         (["sweep", "--seeds", "x", "--out", "OUT"], "expected A:B"),
         (["sweep", "--seeds", "0:2", "--set", "motion.speed_frac=0.5,9", "--out", "OUT"], "motion.speed_frac"),
         (["sweep", "--seeds", "0:2", "--set", "nokey", "--out", "OUT"], "expected KEY=VALUE"),
-        (["report", "/no/such/dir"], "no episodes in"),
+        (["report", "/no/such/dir"], "no such directory"),
         (["evaluate", "--data", "OUT", "--checkpoint", "JUNK"], "not a readable torch file"),
         (["trials", "--trials", "0", "--out", "OUT"], "must be at least 1"),
         (["trials", "--trials", "5", "--out", "OUT", "--object-set", "/no/such/dir"], "neither a built-in set"),
