@@ -297,7 +297,7 @@ def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict
         return cls.model_validate(data)
     except ValidationError as exc:
         loc = ".".join(str(p) for p in exc.errors()[0]["loc"] if p not in tags())
-        if loc in (fields or {}):  # a flag's value, not the file's
+        if (fields or {}).get(loc) is not None:  # a flag's value, not the file's
             source = f"the command line ({loc} = {str(fields[loc])[:40]})"
         else:
             source = f"{path} with --set overrides" if overrides else str(path)

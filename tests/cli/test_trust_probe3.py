@@ -280,3 +280,9 @@ def test_an_error_of_the_environment_is_one_line_not_an_internal_error(two_episo
     run = cli("report", str(out), timeout=120)
     line = one_line(run)
     assert run.returncode == 2 and "internal error" not in line and "plots" in line
+
+
+def test_a_bad_set_value_is_blamed_on_the_set_when_no_flag_gave_the_key(tmp_path):
+    run = cli("run", "--set", "scene.objects=abc", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    line = one_line(run)
+    assert run.returncode == 2 and "with --set overrides: scene.objects" in line and "command line" not in line
