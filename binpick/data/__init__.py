@@ -1,0 +1,1 @@
+"""Data for learning: training scenes (scenes) and grasp trials (trials), built in resumable stages."""
