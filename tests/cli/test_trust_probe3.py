@@ -286,3 +286,12 @@ def test_a_bad_set_value_is_blamed_on_the_set_when_no_flag_gave_the_key(tmp_path
     run = cli("run", "--set", "scene.objects=abc", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
     line = one_line(run)
     assert run.returncode == 2 and "with --set overrides: scene.objects" in line and "command line" not in line
+
+
+def test_a_torchscript_file_as_checkpoint_is_one_line_without_torchs_warning(tmp_path):
+    import torch
+
+    scripted = tmp_path / "scripted.pt"
+    torch.jit.save(torch.jit.script(torch.nn.Linear(2, 2)), str(scripted))  # torch.load warns on these
+    run = cli("run", "--checkpoint", str(scripted), "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
+    assert run.returncode == 2 and "is not a readable torch file" in one_line(run)  # one line: no UserWarning
