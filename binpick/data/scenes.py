@@ -86,8 +86,8 @@ def _labels_in_view(grasps, cam_to_world: np.ndarray, intr, view: int) -> np.nda
 
 def context_rows(wc) -> np.ndarray:
     """The context of every object in the source (CONTEXT_COLUMNS after the view), for evaluate's breakdown."""
-    from binpick.perception.trial_rows import SHAPES
     from binpick.cell.referee import Referee, contexts
+    from binpick.perception.trial_rows import SHAPES
 
     rows = [[c.body, c.pinned, c.touching, c.walled, SHAPES.index(c.shape)]
             for c in contexts(wc.world.client, [o.body for o in Referee(wc).in_source()], wc.source.body)]  # fmt: skip

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from binpick.config import Config
-from binpick.data.scenes import DatasetSpec
 from binpick.core.errors import BinpickError
+from binpick.data.scenes import DatasetSpec
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
 # "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
@@ -55,8 +55,8 @@ def cause_names() -> tuple[str, ...]:
 
 
 def _truth_grasps(wc, rng):
-    from binpick.data.scenes import label_source, true_grasps
     from binpick.cell.referee import labeller as make_labeller
+    from binpick.data.scenes import label_source, true_grasps
 
     labeller = make_labeller(wc)
     truth = label_source(wc, labeller, rng)
@@ -173,7 +173,7 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.data.scenes import SceneViews, context_rows, random_light, fitting, thin
+    from binpick.data.scenes import SceneViews, context_rows, fitting, random_light, thin
     from binpick.observe.metrics import PickEvent
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
