@@ -10,8 +10,27 @@ from binpick.core.errors import BinpickError
 from binpick.core.wire import PROTOCOL
 
 
+def here(*args, timeout=None, **_):
+    """`binpick ARGS` in this process (no interpreter start-up per case): its exit status and what it printed to
+    stderr, as `cli` returns them. The cases that need a process of their own (signals, environment, warnings)
+    use `cli`."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from binpick.cli import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's own exit, after its one line
+            code = exc.code
+    return SimpleNamespace(returncode=code, stderr=err.getvalue())
+
+
 def test_a_seed_range_without_bound_is_refused_before_anything_is_built(tmp_path):
-    run = cli("sweep", "--seeds", "0:1000000000", "--objects", "2", "--workers", "1", "--no-record",
+    run = here("sweep", "--seeds", "0:1000000000", "--objects", "2", "--workers", "1", "--no-record",
               "--out", str(tmp_path / "x"), timeout=60)  # fmt: skip
     assert run.returncode == 2 and "names 1,000,000,000 seeds; at most 100,000" in one_line(run)
     assert not (tmp_path / "x" / "episodes.jsonl").exists()
@@ -27,9 +46,9 @@ def test_a_policy_servers_hello_with_an_impossible_slot_is_refused(slot):
 
 
 def test_a_port_outside_1_to_65535_is_refused_on_both_sides(tmp_path):
-    serve = cli("serve", "--proposer", "analytic", "--port", "99999", timeout=60)
+    serve = here("serve", "--proposer", "analytic", "--port", "99999", timeout=60)
     assert serve.returncode == 2 and "a TCP port is 1 to 65535, got 99999" in one_line(serve)
-    run = cli("run", "--policy-url", "tcp://127.0.0.1:99999", "--objects", "2", "--no-record",
+    run = here("run", "--policy-url", "tcp://127.0.0.1:99999", "--objects", "2", "--no-record",
               "--out", str(tmp_path / "o"), timeout=60)  # fmt: skip
     assert run.returncode == 2 and "a TCP port is 1 to 65535" in one_line(run)
 
@@ -53,7 +72,7 @@ def test_a_config_from_a_pipe_or_dev_null_is_read(tmp_path):
 def test_a_config_that_is_not_text_or_nests_without_end_is_one_line(tmp_path, content, message):
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(content)
-    run = cli("run", "--config", str(bad), "--objects", "2", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    run = here("run", "--config", str(bad), "--objects", "2", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
     assert run.returncode == 2 and message in one_line(run)
 
 
@@ -61,14 +80,14 @@ def test_a_config_that_is_not_text_or_nests_without_end_is_one_line(tmp_path, co
 def test_a_value_nested_5000_deep_is_one_line(tmp_path, flag):
     deep = "x=" + "[" * 5000 + "]" * 5000
     if flag == "--set":
-        run = cli("run", "--set", "scene." + deep, "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+        run = here("run", "--set", "scene." + deep, "--no-record", "--out", str(tmp_path / "o"), timeout=60)
     else:
-        run = cli("serve", "--proposer", "analytic", "--port", "5999", "--option", deep, timeout=60)
+        run = here("serve", "--proposer", "analytic", "--port", "5999", "--option", deep, timeout=60)
     assert run.returncode == 2 and "nested too deep" in one_line(run)
 
 
 def test_a_flag_out_of_range_is_blamed_on_the_flag_not_the_config_file(tmp_path):
-    run = cli("run", "--objects", "10000", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    run = here("run", "--objects", "10000", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
     line = one_line(run)
     assert run.returncode == 2 and "the command line (scene.objects = 10000)" in line and "cell_default" not in line
 
@@ -80,9 +99,9 @@ def test_help_texts_say_percent_once_and_errors_name_the_command_once():
     commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001  (argparse keeps them only here)
     for name, sub in commands.items():
         assert "%%" not in sub.format_help(), name
-    top = cli("--no-such-flag", timeout=60)
+    top = here("--no-such-flag", timeout=60)
     assert top.returncode == 2 and "(see binpick --help)" in one_line(top)
-    run = cli("run", "--objects", "zero", timeout=60)
+    run = here("run", "--objects", "zero", timeout=60)
     assert run.returncode == 2 and "(see binpick run --help)" in one_line(run)
 
 
@@ -90,20 +109,20 @@ def test_help_texts_say_percent_once_and_errors_name_the_command_once():
     "urdf, message", [("/etc/passwd", "is not a URDF"), ("/no/such.urdf", "not found (robot.urdf)")]
 )
 def test_a_robot_description_that_is_not_one_is_one_line(tmp_path, urdf, message):
-    run = cli("run", "--set", f"robot.urdf={urdf}", "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
+    run = here("run", "--set", f"robot.urdf={urdf}", "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
     assert run.returncode == 2 and message in one_line(run)
 
 
 def test_out_paths_the_filesystem_refuses_are_one_short_line(tmp_path):
-    name = cli("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("a" * 300)), timeout=60)
+    name = here("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("a" * 300)), timeout=60)
     assert name.returncode == 2 and "a folder name of 300 bytes; at most 255" in one_line(name)
-    deep = cli("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("b/" * 2500)), timeout=60)
+    deep = here("run", "--objects", "2", "--no-record", "--out", str(tmp_path / ("b/" * 2500)), timeout=60)
     line = one_line(deep)
     assert deep.returncode == 2 and "at most 4000" in line and len(line) < 300
     for command in (["train", "--data", str(tmp_path), "--val", str(tmp_path)], ["dataset", "--scenes", "1"]):
         a_file = tmp_path / "a_file"
         a_file.write_text("x")
-        run = cli(*command, "--out", str(a_file), timeout=60)
+        run = here(*command, "--out", str(a_file), timeout=60)
         assert run.returncode == 2 and "is a file, not a directory" in one_line(run), command
 
 
@@ -126,12 +145,12 @@ def test_a_mesh_too_large_for_bullet_is_refused_with_the_limit(tmp_path):
     sets = tmp_path / "set"
     sets.mkdir()
     trimesh.creation.icosphere(subdivisions=7, radius=0.03).export(sets / "ball.obj")  # 327,680 faces
-    run = cli("run", "--object-set", str(sets), "--objects", "1", "--no-record", "--out", str(tmp_path / "o"))
+    run = here("run", "--object-set", str(sets), "--objects", "1", "--no-record", "--out", str(tmp_path / "o"))
     assert run.returncode == 2 and "327,680 faces; binpick takes at most 100,000" in one_line(run)
 
 
 def test_a_depth_noise_of_a_megametre_is_refused(tmp_path):
-    run = cli("run", "--set", "camera.depth_noise_m=1e6", "--objects", "2", "--no-record", "--out", str(tmp_path / "o"))
+    run = here("run", "--set", "camera.depth_noise_m=1e6", "--no-record", "--out", str(tmp_path / "o"))
     assert run.returncode == 2 and "camera.depth_noise_m" in one_line(run)
 
 
@@ -146,11 +165,11 @@ def test_a_bin_that_only_looked_empty_is_named_so(tmp_path, monkeypatch):
 
 
 def test_report_on_a_missing_directory_or_a_file_says_so(tmp_path):
-    missing = cli("report", str(tmp_path / "nope"), timeout=60)
+    missing = here("report", str(tmp_path / "nope"), timeout=60)
     assert missing.returncode == 2 and "no such directory" in one_line(missing)
     a_file = tmp_path / "notes.txt"
     a_file.write_text("x")
-    file = cli("report", str(a_file), timeout=60)
+    file = here("report", str(a_file), timeout=60)
     assert file.returncode == 2 and "is a file" in one_line(file)
 
 
@@ -175,7 +194,7 @@ def test_a_torn_first_line_does_not_hide_its_finished_episode(two_episodes, tmp_
     table = out / "episodes.jsonl"
     first, second = table.read_text().splitlines()
     table.write_text(first[: len(first) // 2] + "\n" + second + "\n")  # a torn first line
-    run = cli("report", str(out), timeout=120)
+    run = here("report", str(out), timeout=120)
     assert run.returncode == 0, run.stderr
     assert _episodes_in(out).startswith("2 episodes")
 
@@ -190,7 +209,7 @@ def test_a_row_with_a_wrongly_typed_value_is_skipped_with_a_warning(two_episodes
     rows = [json.loads(line) for line in table.read_text().splitlines()]
     rows[1]["successes"] = "three"
     table.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    run = cli("report", str(out), timeout=120)
+    run = here("report", str(out), timeout=120)
     assert run.returncode == 0, run.stderr
     assert "successes of the wrong type" in run.stderr and "internal error" not in run.stderr
 
@@ -277,13 +296,13 @@ def test_an_error_of_the_environment_is_one_line_not_an_internal_error(two_episo
     out = tmp_path / "s"
     shutil.copytree(two_episodes, out)
     (out / "plots").write_text("a file where the report puts its plots folder")
-    run = cli("report", str(out), timeout=120)
+    run = here("report", str(out), timeout=120)
     line = one_line(run)
     assert run.returncode == 2 and "internal error" not in line and "plots" in line
 
 
 def test_a_bad_set_value_is_blamed_on_the_set_when_no_flag_gave_the_key(tmp_path):
-    run = cli("run", "--set", "scene.objects=abc", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
+    run = here("run", "--set", "scene.objects=abc", "--no-record", "--out", str(tmp_path / "o"), timeout=60)
     line = one_line(run)
     assert run.returncode == 2 and "with --set overrides: scene.objects" in line and "command line" not in line
 
