@@ -74,6 +74,5 @@ def _ray_task(fn, payload: dict) -> dict:
 
 
 def _ray_error(exc) -> str:
-
     cause = getattr(exc, "cause", None)
     return one_line(cause if cause is not None else exc)

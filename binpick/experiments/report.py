@@ -41,7 +41,8 @@ def _pm(stat: dict, digits: int = 1) -> str:
 
 def load(out: Path) -> tuple[list[dict], dict[str, dict], list[dict]]:
     """Rows, per-config aggregates, and every pick of every finished episode (with its episode's row)."""
-    rows = list((load_rows(out) | unlisted_rows(out)).values())
+    listed = load_rows(out)
+    rows = list((listed | unlisted_rows(out, listed)).values())
     if not rows:
         raise BinpickError(f"no episodes in {out}; run one with: binpick sweep --out {out} ...")
     picks = []

@@ -217,12 +217,12 @@ def load_rows(out: Path) -> dict[str, dict]:
     return rows
 
 
-def unlisted_rows(out: Path) -> dict[str, dict]:
-    """Rows for the finished episodes the table does not list (a torn line, say), from their own report.json: a
-    report lists every episode whose report is intact. Resuming still runs them again (load_rows alone)."""
+def unlisted_rows(out: Path, listed: dict[str, dict]) -> dict[str, dict]:
+    """Rows for the finished episodes the table (`listed`, load_rows') lacks (a torn line, say), from their own
+    report.json: a report lists every episode whose report is intact. Resuming still runs them again."""
     from binpick.experiments.schema import EpisodeReport
 
-    listed, found = load_rows(out), {}
+    found = {}
     for path in sorted(Path(out).glob("*/seed_*/report.json")):
         config, seed = path.parent.parent.name, path.parent.name.removeprefix("seed_")
         key = f"{config}/seed_{seed}"

@@ -17,7 +17,7 @@ ENTRY_POINTS = "binpick.proposers"
 def build_proposer(section) -> Proposer:
     """The proposer a `perception` config section (or a fallback's) describes, built with its own fields."""
     proposer = make_proposer(section.proposer, **section.factory_options())
-    if getattr(section, "guarded", False):
+    if section.guarded:
         return Guarded(proposer, section.proposer, section.timeout_s)
     return proposer
 

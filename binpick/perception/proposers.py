@@ -82,6 +82,7 @@ class ProposerConfig(Strict):
 
     budget_s: ClassVar[float] = 0.3  # compute slot per call in clock=budget mode, unless compute sets one
     charges_overrun: ClassVar[bool] = False  # binpick's own proposers have a known cost: their slot
+    guarded: ClassVar[bool] = False  # each call under a time limit, its errors named as the proposer's (plugins)
 
     max_grasps: int = Field(50, ge=1, description="Ranked grasps a proposer returns per image.")
     centre_weight: float = Field(

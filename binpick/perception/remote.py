@@ -52,8 +52,6 @@ class Client:
     def __init__(self, url: str, timeout_s: float = 30.0):
         self.url = url
         self.timeout_s = timeout_s
-        import zmq  # only a cell that asks a server needs it
-
         self._context = zmq.Context.instance()
         self._sock = None
         self.hello = self._request({"op": "hello"}, "hello")
@@ -63,6 +61,7 @@ class Client:
             raise RemoteError(
                 f"policy server at {url} sent a malformed hello (slot_s {slot!r}; expected 0 to {MAX_SLOT_S:g} s)"
             )
+        self.slot_s = float(slot)
 
     def _connect(self):
         sock = self._context.socket(zmq.REQ)
@@ -124,7 +123,7 @@ class RemoteProposer:
         except RemoteError as exc:
             raise BinpickError(str(exc)) from None
         self.name = str(self.client.hello.get("name", "remote"))
-        self.slot_s = float(self.client.hello.get("slot_s", DEFAULT_SLOT_S))
+        self.slot_s = self.client.slot_s
 
     def __call__(self, request):
         t0 = time.perf_counter()
