@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
 from binpick.sim import objects as obj
-from binpick.sim.world import SOURCE_SLACK_M, Tote, World
+from binpick.sim.world import Tote, World
 from binpick.spec.hardware import PhysicsConfig
 from binpick.spec.scene import SceneConfig
 
@@ -19,6 +19,7 @@ REDROP_ROUNDS = 6
 LOW_SPOT_TRIES = 16
 PACKED_GAP_M = 0.004  # between standing objects' footprint circles
 PACKED_TRIES = 400
+HEAPED_M = 0.03  # a new pile may heap this far over the rim; a part that settles higher is dropped again
 
 
 @dataclass
@@ -108,7 +109,7 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
                 on_spawn(placed[-1])
             world.step(int(0.6 / world.dt))
         world.step(int(scene.settle_s / world.dt))
-        outside = [o for o in placed if not tote.contains(world.body_position(o.body), margin_m=SOURCE_SLACK_M)]
+        outside = [o for o in placed if not tote.contains(world.body_position(o.body), above_rim_m=HEAPED_M)]
         if not outside:
             return placed
         for o in outside:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pybullet as p
@@ -17,7 +18,7 @@ REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
 SHAPES_PER_ARRAY = 16
-SOURCE_SLACK_M = 0.03  # an object resting on a tote wall still counts as in it
+NEAR_TOTE_M = 0.03  # the forensics: a part this close outside a tote's walls lies against or on them
 
 
 @dataclass
@@ -38,16 +39,24 @@ class Tote:
         """Half the opening at the rim."""
         return np.asarray(self.cfg.inner_size_m[:2], dtype=float) / 2
 
-    def contains(self, position, margin_m: float = 0.0, above_rim_m: float | None = None) -> bool:
-        """True when a point lies between the walls (plus a margin), above the floor and below the rim
-        plus `above_rim_m` (default: the margin), e.g. an object resting on a pile that tops the rim."""
+    @cached_property
+    def _walls(self) -> tuple[float, float, float, float, float, float, float]:
+        (cx, cy, cz), h = self.cfg.center_m, self.cfg.inner_size_m[2]
+        shape = self.shape
+        return cx, cy, cz, shape.floor[0], shape.floor[1], shape.lean, h
+
+    def contains(self, position, above_rim_m: float = 0.0, margin_m: float = 0.0) -> bool:
+        """True when a point lies inside the tote: between its walls at the point's height (the walls lean out
+        from the floor), above the floor and at most `above_rim_m` over the rim (e.g. a part resting on a pile
+        that tops it). `margin_m` widens the walls, for the forensics' "near a tote" only: what counts as in a
+        tote has no margin."""
         # Plain floats: the judges ask this of every part many times a second, and numpy's call overhead on
         # three numbers was 2 % of an episode. The same IEEE operations, so the same answers.
-        (cx, cy, cz), (sx, sy, sz) = self.cfg.center_m, self.cfg.inner_size_m
+        cx, cy, cz, fx, fy, lean, h = self._walls
         x, y, z = (float(v) for v in position)
-        above = margin_m if above_rim_m is None else above_rim_m
-        inside_xy = abs(x - cx) <= sx / 2 + margin_m and abs(y - cy) <= sy / 2 + margin_m
-        return inside_xy and -0.02 <= z - cz <= sz + above
+        up = min(max(z - cz, 0.0), h) * lean + margin_m
+        inside_xy = abs(x - cx) <= fx + up and abs(y - cy) <= fy + up
+        return inside_xy and -0.02 <= z - cz <= h + above_rim_m
 
 
 class _Client(BulletClient):

@@ -65,7 +65,7 @@ def test_pile_is_inside_the_tote_and_seeded():
         tote = world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15)))
         pile = build_pile(world, tote, SceneConfig(objects=6, object_set="procedural"), np.random.default_rng(seed))
         out = np.array([world.body_position(o.body) for o in pile])
-        assert all(tote.contains(p, margin_m=0.03) for p in out)
+        assert all(tote.contains(p) for p in out)
         world.close()
         return out
 

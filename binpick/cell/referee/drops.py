@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from binpick.sim.world import SOURCE_SLACK_M
+from binpick.sim.world import NEAR_TOTE_M
 
 SAMPLE_STEPS = 12  # 20 Hz at the default 240 Hz step
 COLUMN_M = 1.0  # how far above the rim a tote's column reaches
@@ -95,7 +95,7 @@ class Drops:
 
 def _column(wc, at) -> str | None:
     for name, tote in (("source", wc.source), ("destination", wc.destination)):
-        if tote.contains(at, SOURCE_SLACK_M, above_rim_m=COLUMN_M):
+        if tote.contains(at, above_rim_m=COLUMN_M, margin_m=NEAR_TOTE_M):
             return name
     return None
 

@@ -25,7 +25,6 @@ from binpick.cell.workcell import (
     SceneInfo,
 )
 from binpick.sim.scene import SceneObject
-from binpick.sim.world import SOURCE_SLACK_M
 
 DETAILS = {
     "collision": "approach blocked, nothing between the fingers",
@@ -99,9 +98,8 @@ class Referee:
 
     # ---- where things are -------------------------------------------------------------------------
     def in_source(self) -> list[SceneObject]:
-        return [
-            o for o in self.wc.objects if self.wc.source.contains(self.wc.world.body_position(o.body), SOURCE_SLACK_M)
-        ]
+        source, world = self.wc.source, self.wc.world
+        return [o for o in self.wc.objects if source.contains(world.body_position(o.body), above_rim_m=PILE_ABOVE_RIM_M)]
 
     def delivered(self, body: int) -> bool:
         return self.wc.destination.contains(self.wc.world.body_position(body), above_rim_m=PILE_ABOVE_RIM_M)
@@ -144,11 +142,13 @@ class Referee:
         return v.min(axis=0), v.max(axis=0)
 
     def where(self, body: int) -> str:
-        """Where an object lies: in the source tote, in the destination tote, or dropped outside both."""
+        """Where an object lies: inside the source tote, inside the destination tote, or dropped (on a rim, or
+        outside both). Inside has no margin: a part on a wall's top is not in the tote. A part on a pile that
+        tops the rim is in its tote."""
         pos = self.wc.world.body_position(body)
-        if self.wc.destination.contains(pos, margin_m=SOURCE_SLACK_M, above_rim_m=PILE_ABOVE_RIM_M):
+        if self.delivered(body):
             return "destination"
-        if self.wc.source.contains(pos, margin_m=SOURCE_SLACK_M):
+        if self.wc.source.contains(pos, above_rim_m=PILE_ABOVE_RIM_M):
             return "source"
         return "dropped"
 
