@@ -10,6 +10,7 @@ import numpy as np
 
 from binpick.planning.motion import Limits, Segment, plan, plan_legs
 from binpick.sim import camera
+from binpick.sim.depth_sensor import sense
 
 SETTLE_MAX_S = 0.3
 GUARD_HOLD_S = 0.02  # a guarded move stops on a press that lasts this long
@@ -182,7 +183,7 @@ class Executor:
             renders.append(self.wc.render(time_s=self.clock.now_s))
             if i < n:
                 k, _ = self.follow(seg, k, steps=1)
-        frame = camera.add_noise(camera.expose(renders), cam, self.wc.camera_rng)
+        frame = sense(camera.expose(renders), cam, self.wc.camera_rng)
         rest = int(round(max(0.0, cam.frame_latency_s - n * dt) / dt))
         k, _ = self.follow(seg, k, steps=rest)
         return frame, k

@@ -18,6 +18,7 @@ from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame, pose_matrix, top_down_camera
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.sim import camera
+from binpick.sim.depth_sensor import calibration_error
 from binpick.sim.robot import Panda
 from binpick.sim.scene import SceneObject, build_pile
 from binpick.sim.world import World
@@ -75,7 +76,8 @@ def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
 class Workcell:
     def __init__(self, cfg: Config, gui: bool = False):
         self.cfg = cfg
-        scene_rng, self.rng, self.camera_rng = (np.random.default_rng([cfg.seed, k]) for k in range(3))
+        scene_rng, self.rng, self.camera_rng, calibration_rng = (np.random.default_rng([cfg.seed, k]) for k in range(4))
+        self.camera_error = calibration_error(cfg.camera.sensor, calibration_rng)
         self.world = World(cfg.physics, gui=gui)
         self.render_wall_s = 0.0  # wall time spent rendering, for the report's timing
         self.source = self.world.add_tote(cfg.source, rgba=TOTE_RGBA["source"])
@@ -162,8 +164,11 @@ class Workcell:
     def render(self, T_cam=None, rng=None, time_s: float = 0.0, light: dict | None = None) -> Frame:
         """One frame from T_cam (default: where the wrist camera is), noise drawn from rng if given."""
         t0 = time.perf_counter()
+        # The cell's own camera sits where its hand-eye calibration says, give or take the calibration's error;
+        # a pose given (datasets, benchmarks) is exact.
+        error = self.camera_error if T_cam is None else None
         T_cam = self.camera_pose() if T_cam is None else T_cam
-        frame = camera.render(self.world.client, self.cfg.camera, T_cam, rng, time_s, light=light)
+        frame = camera.render(self.world.client, self.cfg.camera, T_cam, rng, time_s, light=light, error=error)
         self.render_wall_s += time.perf_counter() - t0
         return frame
 

@@ -48,6 +48,11 @@ def add(sub) -> None:
         help="camera height above the grasp at the first extra look (default 0.35)",
     )
     run.add_argument("--looks", type=positive_int, help="extra looks per approach (default 1)")
+    run.add_argument(
+        "--ideal-sensing",
+        action="store_true",
+        help="exact depth and a perfectly calibrated camera, instead of the RealSense D435 model (docs/fidelity.md)",
+    )
     add_config_options(run)
     run.add_argument("--out", type=out_dir, help="output directory (default logs/<timestamp>/)")
     run.add_argument("--no-record", action="store_true", help="do not write the rerun recording")
@@ -70,6 +75,7 @@ def episode(args) -> int:
         "perception.reperceive.enabled": args.reperceive,
         "perception.reperceive.height_m": args.look_height,
         "perception.reperceive.looks": args.looks,
+        "camera.sensor.model": "ideal" if args.ideal_sensing else None,
     }
     if args.policy_url:
         if args.proposer:

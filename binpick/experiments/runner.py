@@ -17,6 +17,7 @@ from binpick.experiments import outdir
 from binpick.experiments.schema import EpisodeReport
 from binpick.observe.metrics import mpph
 from binpick.perception.factory import build_proposer
+from binpick.sim.depth_sensor import describe_error
 
 REPORT_KEYS = tuple(EpisodeReport.model_fields)
 
@@ -127,6 +128,7 @@ def build_report(
         drops=(drops := cell.drops.report()),
         dropped_by=by_cause(drops),
         config=cfg.model_dump(mode="json"),
+        sensor={"model": cfg.camera.sensor.model, "calibration": describe_error(cell.wc.camera_error)},
     )
     return EpisodeReport(**report).to_json()
 

@@ -191,6 +191,18 @@ class Timing(Record):
     first_attempt_unix: float = Field(description="Unix time of the first attempt, to time a command's start-up.")
 
 
+class Calibration(Record):
+    offset_mm: list[float] = Field(description="The camera's true offset from where the cell believes it, x y z.")
+    tilt_deg: list[float] = Field(description="Its true tilt from the believed one, as a rotation vector.")
+
+
+class Sensor(Record):
+    """The depth sensor the cell saw through (spec/hardware.py DepthSensorConfig; docs/fidelity.md)."""
+
+    model: Literal["d435", "ideal"]
+    calibration: Calibration = Field(description="This episode's hand-eye calibration error, drawn from its seed.")
+
+
 class EpisodeReport(Record):
     """report.json: one episode. Success rate, MPPH and clearance always come together."""
 
@@ -198,7 +210,10 @@ class EpisodeReport(Record):
     attempts: int = Field(ge=0, description="Executed grasps: the fingers closed in the bin.")
     successes: int = Field(ge=0)
     success_rate: float = Field(ge=0, le=1, description="Successes per attempt (executed grasp).")
-    clearance: float = Field(ge=0, le=1, description="Share of the spawned objects in the destination tote.")
+    clearance: float = Field(
+        ge=0, le=1, description="Share of the spawned objects inside the destination tote (no margin: a part on a "
+        "rim is dropped)."
+    )
     mpph: float = Field(ge=0, description="Successful picks per hour of cell time.")
     ideal_mpph: float | None = Field(description="3600 / the ideal cycle; null when no ideal grasp was reachable.")
     sim_time_s: float = Field(ge=0, description="Cell time: the sum of the attempts' cycles.")
@@ -247,6 +262,7 @@ class EpisodeReport(Record):
     mpph_with_overrun: float = Field(ge=0)
     config: dict = Field(description="The full config the episode ran with.")
     timing: Timing | None = Field(None, description="Where the wall time went (null in reports of older versions).")
+    sensor: Sensor | None = Field(None, description="The depth sensor and its calibration (null before issue 37).")
 
     def to_json(self) -> dict:
         return self.model_dump(mode="json")

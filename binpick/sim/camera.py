@@ -6,6 +6,7 @@ import numpy as np
 import pybullet as p
 
 from binpick.core.geometry import Frame, Intrinsics, snap
+from binpick.sim.depth_sensor import sense
 from binpick.spec.hardware import CameraConfig
 
 
@@ -32,15 +33,25 @@ def _gl_matrices(intr: Intrinsics, cam_to_world: np.ndarray, near: float, far: f
 
 
 def render(
-    client, cfg: CameraConfig, cam_to_world: np.ndarray, rng: np.random.Generator | None = None, time_s=0.0, light=None
+    client,
+    cfg: CameraConfig,
+    cam_to_world: np.ndarray,
+    rng: np.random.Generator | None = None,
+    time_s=0.0,
+    light=None,
+    error: np.ndarray | None = None,
 ):
-    """Render RGB and metric depth from a camera pose with pybullet's software renderer.
+    """Render RGB and metric depth from a camera pose with pybullet's software renderer, as the depth sensor
+    delivers them when an rng draws its noise.
 
-    `light` passes lighting keywords (lightDirection, lightColor, lightAmbientCoeff, ...) to the renderer.
+    `error`: the camera's true pose in `cam_to_world` (a calibration error); the frame says `cam_to_world`,
+    which is where the cell believes the camera was. `light` passes lighting keywords (lightDirection,
+    lightColor, lightAmbientCoeff, ...) to the renderer.
     """
     intr = intrinsics(cfg)
     cam_to_world = snap(cam_to_world)  # what the images and the proposers see
-    view, proj = _gl_matrices(intr, cam_to_world, cfg.near_m, cfg.far_m)
+    true_pose = cam_to_world if error is None else snap(cam_to_world @ error)
+    view, proj = _gl_matrices(intr, true_pose, cfg.near_m, cfg.far_m)
     _, _, rgba, zbuf, _ = client.getCameraImage(
         intr.width,
         intr.height,
@@ -54,7 +65,7 @@ def render(
     zbuf = np.reshape(np.asarray(zbuf, dtype=np.float64), (intr.height, intr.width))
     n, f = cfg.near_m, cfg.far_m
     depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
-    return add_noise(Frame(rgb, depth, intr, cam_to_world.copy(), time_s), cfg, rng)
+    return sense(Frame(rgb, depth, intr, cam_to_world.copy(), time_s), cfg, rng)
 
 
 def body_mask(client, cfg: CameraConfig, cam_to_world: np.ndarray) -> np.ndarray:
@@ -65,12 +76,6 @@ def body_mask(client, cfg: CameraConfig, cam_to_world: np.ndarray) -> np.ndarray
                                 renderer=p.ER_TINY_RENDERER)[4]  # fmt: skip
     seg = np.reshape(np.asarray(seg, dtype=np.int64), (intr.height, intr.width))
     return np.where(seg >= 0, seg & ((1 << 24) - 1), -1).astype(np.int16)
-
-
-def add_noise(frame: Frame, cfg: CameraConfig, rng: np.random.Generator | None) -> Frame:
-    if cfg.depth_noise_m > 0 and rng is not None:
-        frame.depth_m = frame.depth_m + rng.normal(0.0, cfg.depth_noise_m, frame.depth_m.shape).astype(np.float32)
-    return frame
 
 
 def expose(frames: list[Frame]) -> Frame:

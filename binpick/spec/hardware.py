@@ -87,13 +87,76 @@ class ToteConfig(Strict):
         return self
 
 
+class DepthSensorConfig(Strict):
+    """The depth sensor behind the wrist camera's depth image. d435: an Intel RealSense D435 (active IR stereo)
+    as its datasheet and Intel's tuning white paper give it (docs/fidelity.md): axial noise that grows with
+    distance squared, holes where one imager cannot see what the other sees and on grazing or dark surfaces,
+    millimetre depth units, and a hand-eye calibration error drawn per episode. ideal: exact depth."""
+
+    model: Literal["d435", "ideal"] = Field("d435", description="d435: the modelled sensor; ideal: exact depth.")
+    baseline_m: float = Field(0.050, gt=0, le=0.2, description="Stereo baseline: D435 datasheet, 50 mm.")
+    depth_width_px: int = Field(
+        848, ge=64, le=1280, description="Depth stream width (848x480: Intel's best-depth mode)."
+    )
+    depth_hfov_deg: float = Field(87.0, gt=10, lt=120, description="Depth field of view, horizontal: 87 degrees.")
+    subpixel: float = Field(
+        0.08,
+        ge=0,
+        le=1.0,
+        description="Disparity RMS error in pixels: Intel's tuning paper gives 0.08 typical (0.05-0.1). "
+        "Depth RMS = distance^2 x subpixel / (focal px x baseline).",
+    )
+    max_disparity_px: int = Field(
+        126, ge=16, le=512, description="Disparity search range: sets the minimum range (about 18 cm at 848 px)."
+    )
+    depth_unit_m: float = Field(0.001, ge=0, le=0.01, description="Depth quantum: the SDK's default 1 mm units.")
+    grazing_deg: float = Field(
+        80.0, gt=45, le=90, description="No depth where the surface is seen at more than this angle from its normal."
+    )
+    dark_below: float = Field(
+        0.06,
+        ge=0,
+        le=0.5,
+        description="No depth on surfaces darker than this (linear grey 0-1): too little of the IR pattern returns.",
+    )
+    fill_holes: bool = Field(
+        True,
+        description="The SDK's hole-filling post-process, farthest-of-neighbours: holes take the farther valid "
+        "depth beside them along the row, then the column. Off: holes stay NaN.",
+    )
+    calibration_mm: float = Field(
+        1.0, ge=0, le=20, description="Hand-eye calibration error: std per axis of the camera's offset, per episode."
+    )
+    calibration_deg: float = Field(
+        0.2, ge=0, le=5, description="Hand-eye calibration error: std per axis of the camera's tilt, per episode."
+    )
+
+    @property
+    def focal_px(self) -> float:
+        return self.depth_width_px / (2 * math.tan(math.radians(self.depth_hfov_deg) / 2))
+
+    @property
+    def min_range_m(self) -> float:
+        return self.focal_px * self.baseline_m / self.max_disparity_px
+
+
 class CameraConfig(Strict):
     width_px: int = Field(320, ge=32, le=1920)
     height_px: int = Field(240, ge=24, le=1080)
-    hfov_deg: float = Field(55.0, gt=10, lt=120, description="RealSense D415 colour: about 55 x 43 degrees at 4:3.")
+    hfov_deg: float = Field(
+        55.0,
+        gt=10,
+        lt=120,
+        description="The image's field of view: the D435's depth aligned to its colour stream, cropped to 55 x 43 "
+        "degrees "
+        "at 4:3 around the tote.",
+    )
     near_m: float = Field(0.07, gt=0)
     far_m: float = Field(2.0, gt=0, le=100.0)
-    depth_noise_m: float = Field(0.0, ge=0, le=0.05, description="Std of Gaussian depth noise, per pixel.")
+    depth_noise_m: float = Field(
+        0.0, ge=0, le=0.05, description="Extra Gaussian depth noise per pixel, on top of the sensor model's."
+    )
+    sensor: DepthSensorConfig = Field(default_factory=DepthSensorConfig)
     frame_latency_s: float = Field(
         1 / 30, ge=0, le=1.0, description="Exposure + transfer of one frame, paid as a wait."
     )
