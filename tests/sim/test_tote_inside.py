@@ -44,3 +44,11 @@ def test_a_part_resting_on_a_leaning_wall_counts_as_inside():
         assert tote.contains(pos)
     finally:
         world.close()
+
+
+def test_a_part_on_a_pile_that_tops_the_rim_is_in_its_tote():
+    from binpick.cell.workcell import PILE_ABOVE_RIM_M
+
+    tote = Tote(-1, SLOPED)
+    assert not tote.contains((0.5, 0.0, 0.17))
+    assert tote.contains((0.5, 0.0, 0.17), above_rim_m=PILE_ABOVE_RIM_M)

@@ -99,7 +99,9 @@ class Referee:
     # ---- where things are -------------------------------------------------------------------------
     def in_source(self) -> list[SceneObject]:
         source, world = self.wc.source, self.wc.world
-        return [o for o in self.wc.objects if source.contains(world.body_position(o.body), above_rim_m=PILE_ABOVE_RIM_M)]
+        return [
+            o for o in self.wc.objects if source.contains(world.body_position(o.body), above_rim_m=PILE_ABOVE_RIM_M)
+        ]
 
     def delivered(self, body: int) -> bool:
         return self.wc.destination.contains(self.wc.world.body_position(body), above_rim_m=PILE_ABOVE_RIM_M)
