@@ -2,10 +2,13 @@
 same wrist-camera frames of 30-object piles, in one run; and the grasp-quality re-ranking of the analytic
 proposer's candidates, where its weights are shipped.
 
-    .venv/bin/python benchmarks/perception_latency.py [--scenes 3] [--repeats 5] [--threads 2] [--device cpu]
+    .venv/bin/python benchmarks/perception_latency.py [--scenes 3] [--repeats 5] [--threads 2] [--device cpu] [--write]
 
 Each proposer sees every frame `repeats` times after one warm-up call; the median time per call is
 reported, with its ratio to the analytic baseline. `--device cuda` times the network alone on a GPU.
+`--write` saves the medians of the default proposers (GraspVDN on its shipped modality, the analytic one) to
+binpick/perception/latency.json, which sets their compute slots in clock=budget mode (issue 37: the slot is a
+measurement, and the report says whose).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ def frames(n: int, objects: int):
     for seed in range(n):
         wc = Workcell(load_config(overrides=[f"seed={seed}", f"scene.objects={objects}"]))
         wc.reset_arm(wc.q_observe)
-        out.append(perception_request(wc, wc.render(), wc.cfg.perception.max_grasps))
+        out.append(perception_request(wc, wc.render(rng=wc.camera_rng), wc.cfg.perception.max_grasps))  # as sensed
         wc.close()
     return out
 
@@ -53,6 +56,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--device", default="cpu", help="cpu, or cuda to time the network on a GPU")
+    ap.add_argument("--write", action="store_true", help="save the medians as the proposers' compute slots")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     requests = frames(args.scenes, args.objects)
@@ -84,6 +88,34 @@ def main() -> None:
     print(f"{'proposer':38s} {'ms/image':>9s} {'vs analytic':>12s}")
     for name, t in rows:
         print(f"{name:38s} {t * 1e3:9.1f} {base / t:11.2f}x")
+    if args.write and args.device == "cpu":
+        write_slots(dict(rows), args, len(requests))
+
+
+def write_slots(medians: dict[str, float], args, frames_n: int) -> None:
+    import json
+    import platform
+    import subprocess
+
+    from binpick.experiments.bench import machine
+    from binpick.perception.graspvdn.config import GraspVDNConfig
+    from binpick.perception.slots import LATENCY
+
+    at = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    m = machine()
+    source = (f"median of {frames_n * args.repeats} calls on {frames_n} frames of {args.objects}-object piles, "
+              f"benchmarks/perception_latency.py --write at {at} on {m['cpu']} ({m['cores']} cores), "
+              f"{args.threads} torch threads, torch {torch.__version__}")  # fmt: skip
+    table = {
+        "source": source,
+        "python": platform.python_version(),
+        "median_s": {
+            "graspvdn": round(medians[f"graspvdn-{GraspVDNConfig().modality}"], 4),
+            "analytic": round(medians["analytic"], 4),
+        },  # fmt: skip
+    }
+    LATENCY.write_text(json.dumps(table, indent=1) + "\n")
+    print(f"wrote {LATENCY}")
 
 
 if __name__ == "__main__":

@@ -94,6 +94,15 @@ def perception_budget_s(cfg: Config, proposer=None) -> float:
     return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
 
 
+def compute_slot_source(cfg: Config) -> str:
+    """Where the perception slot comes from, for the report."""
+    if cfg.compute.perception_budget_s is not None:
+        return "compute.perception_budget_s, as configured"
+    from binpick.perception.slots import slot_source
+
+    return slot_source(cfg.perception.proposer)
+
+
 class GraspCheckConfig(Strict):
     """The checks every proposer's candidates pass before the cell plans them (perception/checks.py): what the
     depth image tells of a top-down grasp. Their compute is part of perception's."""

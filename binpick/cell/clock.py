@@ -18,6 +18,7 @@ class Clock:
         self.mode = clock_mode  # "budget" or "measured", see config.ComputeConfig
         self.on_tick = on_tick  # called every LOG_EVERY_S of physics time
         self.unstepped_s = 0.0
+        self.unused_s = 0.0  # clock=budget: slot time the measured compute did not need while the arm waited
         self.current: str | None = None
         self.ledger = None  # the PickEvent being billed
         self._next_tick = 0.0

@@ -161,6 +161,8 @@ class Executor:
         stepped, extra = self.clock.split(measured_s, budget_s)
         self.hold(stepped)
         self.clock.charge_unstepped(extra, always=overrun)
+        if extra < 0:  # the arm waited the whole slot though this machine finished early: for the report only
+            self.clock.unused_s -= extra
 
     def charge_moving(self, seg: Segment, k: int, measured_s: float, budget_s: float) -> int:
         """Compute on the move: the arm keeps tracking seg through the slot."""

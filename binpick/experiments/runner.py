@@ -11,7 +11,7 @@ from pathlib import Path
 
 from binpick.cell import Cell
 from binpick.cell.referee.drops import by_cause
-from binpick.config import ROOT, Config
+from binpick.config import ROOT, Config, compute_slot_source, perception_budget_s
 from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line
 from binpick.experiments import outdir
 from binpick.experiments.schema import EpisodeReport
@@ -121,6 +121,9 @@ def build_report(
         planning_measured_s=round(sum(e.planning_measured_s for e in [*m.events, *m.recoveries]), 4),
         compute_overrun_s=round(overrun, 4),
         mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
+        mpph_measured_compute=round(mpph(m.successes, m.cell_time_s + overrun - cell.clock.unused_s), 2),
+        compute_slot_s=round(perception_budget_s(cfg, cell.proposer), 4),
+        compute_slot_source=compute_slot_source(cfg),
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
         objects_left=sorted(o.name for o in cell.referee.in_source()),

@@ -211,8 +211,9 @@ class EpisodeReport(Record):
     successes: int = Field(ge=0)
     success_rate: float = Field(ge=0, le=1, description="Successes per attempt (executed grasp).")
     clearance: float = Field(
-        ge=0, le=1, description="Share of the spawned objects inside the destination tote (no margin: a part on a "
-        "rim is dropped)."
+        ge=0,
+        le=1,
+        description="Share of the spawned objects inside the destination tote (no margin: a part on a rim is dropped).",
     )
     mpph: float = Field(ge=0, description="Successful picks per hour of cell time.")
     ideal_mpph: float | None = Field(description="3600 / the ideal cycle; null when no ideal grasp was reachable.")
@@ -260,6 +261,16 @@ class EpisodeReport(Record):
     planning_measured_s: float = Field(ge=0)
     compute_overrun_s: float = Field(ge=0)
     mpph_with_overrun: float = Field(ge=0)
+    mpph_measured_compute: float | None = Field(
+        None,
+        ge=0,
+        description="MPPH had each perception and planning call at rest cost its measured time on this "
+        "machine instead of its slot (overruns charged, unused slot time given back); the physics ran the slots.",
+    )
+    compute_slot_s: float | None = Field(
+        None, ge=0, description="The perception slot charged per call in clock=budget."
+    )
+    compute_slot_source: str | None = Field(None, description="Where that slot comes from: a measurement, or declared.")
     config: dict = Field(description="The full config the episode ran with.")
     timing: Timing | None = Field(None, description="Where the wall time went (null in reports of older versions).")
     sensor: Sensor | None = Field(None, description="The depth sensor and its calibration (null before issue 37).")

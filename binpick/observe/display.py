@@ -56,6 +56,14 @@ class LiveProgress:
         self.progress.stop()
 
 
+def _slot(report: dict) -> str:
+    """Beside MPPH: the slot it charged per look, and MPPH at this machine's measured compute."""
+    if report.get("compute_clock") != "budget" or report.get("mpph_measured_compute") is None:
+        return ""
+    return (f"  (perception slot {report['compute_slot_s'] * 1e3:.0f} ms; at this machine's measured compute "
+            f"{report['mpph_measured_compute']:.1f})")  # fmt: skip
+
+
 def summary_table(report: dict) -> Table:
     t = Table(title=f"binpick: {report['proposer']}, seed {report['seed']}, {report['objects']} objects")
     t.add_column("metric")
@@ -64,7 +72,7 @@ def summary_table(report: dict) -> Table:
         ("successes / attempts", f"{report['successes']} / {report['attempts']}"),
         ("success rate", f"{report['success_rate']:.3f}"),
         ("clearance", f"{report['clearance']:.3f}  (dropped {report['dropped']}, left {report['remaining']})"),
-        ("MPPH", f"{report['mpph']:.1f}"),
+        ("MPPH", f"{report['mpph']:.1f}" + _slot(report)),
         ("ideal-cycle MPPH", f"{report['ideal_mpph']:.1f}" if report["ideal_mpph"] else "n/a"),
         ("physical bound", f"{report['bound_mpph']:.1f} MPPH" if report.get("bound_mpph") else "n/a"),
         ("cell time", f"{report['sim_time_s']:.1f} s  (mean cycle {report['mean_cycle_s']:.2f} s)"),

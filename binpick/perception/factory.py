@@ -65,7 +65,9 @@ def known_plugin(name: str) -> bool:
 def slot_of(name: str) -> float:
     """The compute slot the cell charges for this proposer in-process, so that served picks match."""
     entry = PROPOSERS.get(name)
-    return entry.config.budget_s if entry is not None and entry.slot_known else UNKNOWN_COST_S
+    if entry is None or not entry.slot_known:
+        return UNKNOWN_COST_S
+    return entry.config().slot_s()
 
 
 def _import_factory(spec: str):

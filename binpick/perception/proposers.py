@@ -134,8 +134,12 @@ class ProposerConfig(Strict):
         return self
 
     def slot_s(self, proposer=None) -> float:
-        """Compute slot charged per call in clock=budget mode (unless compute.perception_budget_s is set)."""
-        return self.budget_s
+        """Compute slot charged per call in clock=budget mode (unless compute.perception_budget_s is set): the
+        measured median where binpick/perception/latency.json has one, else the declared budget_s."""
+        from binpick.perception.slots import measured_slot
+
+        measured = measured_slot(self.proposer)
+        return self.budget_s if measured is None else measured
 
     def rerank_slot_s(self) -> float:
         """The slot the re-ranking adds to every call it scores."""
