@@ -135,6 +135,7 @@ def _comparable(report):
     # What the machine's speed may change: wall time and measured compute, hence overruns of the budget.
     measured = {"perception_measured_s", "planning_measured_s", "overrun_s"}
     skip = {"wall_time_s", "sim_per_wall", "recording", "report_path", "compute_overrun_s", "mpph_with_overrun"}
+    skip |= {"mpph_measured_compute"}
     skip |= {"timing"}  # where the wall time went
     out = {k: v for k, v in report.items() if k not in skip | measured}
     for key in ("picks", "recovery_actions"):

@@ -13,9 +13,10 @@ def test_defaults_load():
 
 def test_perception_budget_follows_the_proposer():
     from binpick.config import perception_budget_s
+    from binpick.perception.slots import measured_slot
 
-    assert perception_budget_s(load_config()) == 0.1
-    assert perception_budget_s(load_config(overrides=["perception.proposer=analytic"])) == 0.3
+    assert perception_budget_s(load_config()) == measured_slot("graspvdn")
+    assert perception_budget_s(load_config(overrides=["perception.proposer=analytic"])) == measured_slot("analytic")
     assert perception_budget_s(load_config(overrides=["compute.perception_budget_s=0.5"])) == 0.5
 
 

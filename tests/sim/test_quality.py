@@ -112,6 +112,8 @@ def test_the_cell_reranks_every_proposers_candidates_on_the_clock(tmp_path):
             proposal, measured = cell.propose(cell.wc.render())
         assert proposal.grasps and all("quality" in g.info for g in proposal.grasps)
         assert measured > 0 and ev.perception_measured_s == measured
-        assert cell.perception_budget_s == pytest.approx(0.3 + 0.05)
+        from binpick.perception.slots import measured_slot
+
+        assert cell.perception_budget_s == pytest.approx(measured_slot("analytic") + 0.05)
     finally:
         cell.close()

@@ -21,7 +21,7 @@ def test_the_config_chooses_each_registered_proposer(name):
 @pytest.mark.parametrize("name", sorted(set(PROPOSERS) - {"remote"}))
 def test_each_registered_proposer_builds_and_serves_its_own_slot(name):
     assert callable(make_proposer(name))
-    assert slot_of(name) == PROPOSERS[name].config.budget_s
+    assert slot_of(name) == PROPOSERS[name].config().slot_s()  # the measured median where latency.json has one
     others = [n for n in PROPOSERS if n not in (name, "remote")]
     cfg = load_config(overrides=[f"perception.proposer={name}", f"perception.fallback=[{others[0]}]"])
     assert [c.proposer for c in cfg.perception.fallbacks()] == [others[0]]
