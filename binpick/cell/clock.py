@@ -18,6 +18,7 @@ class Clock:
         self.mode = clock_mode  # "budget" or "measured", see config.ComputeConfig
         self.on_tick = on_tick  # called every LOG_EVERY_S of physics time
         self.unstepped_s = 0.0
+        self.after_step = None  # called after every physics step (the reflex monitor)
         self.unused_s = 0.0  # clock=budget: slot time the measured compute did not need while the arm waited
         self.current: str | None = None
         self.ledger = None  # the PickEvent being billed
@@ -54,6 +55,8 @@ class Clock:
     def step(self, n: int = 1) -> None:
         for _ in range(n):
             self.world.step()
+            if self.after_step is not None:
+                self.after_step()
             if self.ledger is not None and self.current is not None:
                 ph = self.ledger.phases_s
                 ph[self.current] = ph.get(self.current, 0.0) + self.world.dt

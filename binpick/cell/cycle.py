@@ -6,6 +6,7 @@ destination tote.
 from __future__ import annotations
 
 from binpick.cell import hold
+from binpick.cell.reflex import Reflex
 from binpick.cell.reperceive import lift_legs
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.observe.metrics import PickEvent
@@ -66,13 +67,48 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
 
 
 def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
-    """A chosen grasp carried out: approach and close, lift, then carry and release, or give up empty."""
+    """A chosen grasp carried out, watched by the collision reflex from the approach to the release."""
+    cell.reflex.start()
+    try:
+        return _carry_out(cell, ev, chosen)
+    except Reflex as stop:
+        return _after_reflex(cell, ev, chosen, stop)
+    finally:
+        ev.peak_force_n, ev.pressed_n = round(cell.reflex.peak_n, 1), round(cell.reflex.pressed_n, 1)
+        cell.reflex.stop()
+
+
+def _after_reflex(cell, ev: PickEvent, chosen, stop: Reflex) -> PickEvent:
+    """The arm stopped itself: it holds while the error is cleared, opens, and backs away to its pre-grasp
+    pose and on to the observation pose. The attempt failed."""
+    ex, clock, robot = cell.executor, cell.clock, cell.wc.robot
+    cell.reflex.disarm()
+    ev.reflex_n = round(stop.force_n, 1)
+    ev.detail = f"the collision reflex stopped the arm during the {stop.stage}"
+    ex.q_target = robot.q()
+    robot.grip(robot.gripper_width())  # the cell stops the hand too: it would squeeze on through the recovery
+    with clock.phase("recovery"):
+        ex.hold(cell.cfg.robot.reflex.recovery_s)
+    cell.referee.reflexed(ev)
+    with clock.phase("gripper"):
+        ex.grip(cell.cfg.robot.gripper.max_width_m)
+    cell.views.forget()  # the press may have moved the pile
+    with clock.phase("motion"):
+        ex.move(chosen.q_pre, cell.slow)
+        ex.move(cell.wc.q_observe, cell.fast)
+    return cell.finish(ev)
+
+
+def _carry_out(cell, ev: PickEvent, chosen) -> PickEvent:
+    """Approach and close, lift, then carry and release, or give up empty."""
     chosen = _approach_and_close(cell, ev, chosen)
     state = _lift(cell, ev, chosen)
     # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
     if not holding(cell.wc.robot.gripper_width()):
         return _empty_handed(cell, ev, state)
+    cell.reflex.stage = "carry"
     held_m = _carry_and_release(cell, chosen, state)
+    cell.reflex.stop()  # let go over the destination: the attempt's contact is over
     ev.felt_at_release = holding(held_m)
     if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
         cell.views.forget()
@@ -102,6 +138,7 @@ def _approach_and_close(cell, ev: PickEvent, chosen):
         ev.grasp = chosen.grasp.to_dict()
     ev.collision = not ok
     cell.referee.touched_tote(ev)
+    cell.reflex.stage = "close"
     with cell.clock.phase("gripper"):
         ex.grip(0.0)
     ev.closed_width_m = round(cell.wc.robot.gripper_width(), 4)
@@ -113,6 +150,7 @@ def _lift(cell, ev: PickEvent, chosen):
     """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else
     None."""
     ex, state = cell.executor, None
+    cell.reflex.stage = "lift"
     with cell.clock.phase("motion"):
         if chosen.blends:
             state = ex.through(lift_legs(cell, chosen))

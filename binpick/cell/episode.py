@@ -20,6 +20,7 @@ from binpick.cell.referee.drops import Drops
 from binpick.cell.referee.forensics import Forensics, cause
 from binpick.cell.referee.judge import Judge
 from binpick.cell.referee.truth import Referee
+from binpick.cell.reflex import Monitor
 from binpick.cell.reperceive import Looks
 from binpick.cell.view_reuse import Views
 from binpick.cell.workcell import Workcell
@@ -81,6 +82,8 @@ class Cell:
         self._links = sorted(set(self.wc.robot.links.values()))
         self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._tick if self.observers.wants_ticks else None)
         self.executor = Executor(self.wc, self.clock)
+        self.reflex = Monitor(self.wc.robot, cfg.robot.reflex, self.wc.world.dt)
+        self.clock.after_step = self.reflex
         self.planner = Planner(self.wc, self.referee)
         self.looks = Looks(self)
         self.ladder = Ladder(self)

@@ -13,7 +13,7 @@ from binpick.sim import camera
 from binpick.sim.depth_sensor import sense
 
 SETTLE_MAX_S = 0.3
-GUARD_HOLD_S = 0.02  # a guarded move stops on a press that lasts this long
+GUARD_HOLD_S = 0.004  # a guarded move stops on a press that lasts this long: one step, ahead of the reflex
 GRIP_STALL_WINDOW = 6  # steps over which a finger width that no longer changes has stalled on an object
 RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far past the held width
 
@@ -75,13 +75,18 @@ class Executor:
         self.through([(q, dq, limits) for q, dq in waypoints])
         return self.settle(waypoints[-1][0])
 
-    def through(self, legs, start=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def through(self, legs, start=None, until=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Through (position, velocity, limits) targets in turn without stopping at any (`plan_legs`), from
-        `start` or the arm's state. Returns the state reached; the caller settles where the last is at rest."""
+        `start` or the arm's state. Returns the state reached; the caller settles where the last is at rest.
+        `until` guards the last leg: where it fires the arm stops and holds, and the state is None."""
         q, dq, ddq = start if start is not None else (self.robot.q(), self.robot.dq(), None)
         segments, state = plan_legs(q, legs, dq, ddq)
-        for seg in segments:
-            self.follow(seg)
+        for i, seg in enumerate(segments):
+            _, stopped = self.follow(seg, until=until if i == len(segments) - 1 else None)
+            if stopped:
+                self.q_target = self.robot.q()
+                self.robot.command(self.q_target, np.zeros(self.robot.n))
+                return None
         return state
 
     def open_moving(self, seg: Segment, k: int, width_m: float, held_m: float) -> bool:
@@ -106,22 +111,30 @@ class Executor:
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
 
-    def descend(self, q_goal, limits: Limits, approach: np.ndarray) -> bool:
-        """A guarded move down to the grasp: where the hand presses along its approach harder than
-        motion.guard_force_n for GUARD_HOLD_S on end (the Panda's contact reflex, from its joint torques; a rigid
-        contact's one-step spike as a finger brushes a part is not a press) it stops and holds where it is. True
-        when it arrived."""
+    def press_guard(self, approach: np.ndarray):
+        """A check to call after each step that fires once the hand has pressed along `approach` harder than
+        motion.guard_force_n for GUARD_HOLD_S; None without a guard."""
         guard_n = self.cfg.motion.guard_force_n
         if guard_n is None:
-            return self.move(q_goal, limits)
+            return None
         need = max(1, round(GUARD_HOLD_S / self.clock.dt))
         above = 0
 
         def pressing() -> bool:
             nonlocal above
-            above = above + 1 if -self.robot.contact_force() @ approach > guard_n else 0
+            above = above + 1 if -self.robot.external_force() @ approach > guard_n else 0
             return above >= need
 
+        return pressing
+
+    def descend(self, q_goal, limits: Limits, approach: np.ndarray) -> bool:
+        """A guarded move down to the grasp: where the hand presses along its approach harder than
+        motion.guard_force_n for GUARD_HOLD_S on end (the external force the Panda estimates, as its reflex reads
+        it; a rigid contact's one-step spike as a finger brushes a part is not a press) it stops and holds where
+        it is. True when it arrived."""
+        pressing = self.press_guard(approach)
+        if pressing is None:
+            return self.move(q_goal, limits)
         _, stopped = self.follow(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()), until=pressing)
         if not stopped and self.settle(q_goal, until=pressing):
             return True

@@ -54,10 +54,13 @@ class Looks:
         return ok, chosen
 
     def _descend(self, chosen, state) -> bool:
-        """Through the pre-grasp at speed, fast down to contact_m above the grasp, slowly the rest."""
+        """Through the pre-grasp at speed, fast down to contact_m above the grasp, slowly the rest: that last
+        leg guarded, so that a press stops the arm before its collision reflex would."""
         ex = self.cell.executor
-        ex.through(descent_legs(self.cell, chosen), start=state)
-        return ex.settle(chosen.q_grasp)
+        guard = ex.press_guard(chosen.rotation[:, 2])
+        if ex.through(descent_legs(self.cell, chosen), start=state, until=guard) is None:
+            return False
+        return ex.settle(chosen.q_grasp, until=guard)
 
     def waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Joint position and velocity that put the camera `height` above the target, looking straight

@@ -116,6 +116,15 @@ class Pick(Record):
         "fingers held, its motion in the hand, the width trace, and what the hand hit on the way down. The cell "
         "never reads them.",
     )
+    peak_force_n: float | None = Field(
+        None, ge=0, description="The largest external force on the arm and hand during the attempt (contact normals)."
+    )
+    pressed_n: float | None = Field(
+        None, ge=0, description="The largest force held for the reflex's filter time, on any axis: what it bounds."
+    )
+    reflex_n: float | None = Field(
+        None, ge=0, description="Where the collision reflex stopped the arm: the force that tripped it."
+    )
     cycle_s: float
 
     @property
@@ -224,6 +233,11 @@ class EpisodeReport(Record):
         {}, description="Failed grasps by cause, from the simulator's state (cell/referee/forensics.py CAUSES)."
     )
     regrasps: int = Field(0, ge=0, description="Grasps made again after the cell felt the part slip in the lift.")
+    reflexes: int = Field(0, ge=0, description="Attempts the arm's collision reflex stopped (robot.reflex).")
+    peak_force_n: float = Field(0.0, ge=0, description="The largest external force on the arm in any attempt.")
+    pressed_n: float = Field(
+        0.0, ge=0, description="The largest force any attempt held for the reflex's filter time, on any axis."
+    )
     cycle_breakdown_s: dict[Phase, float]
     proposer: str
     seed: int

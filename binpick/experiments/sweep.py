@@ -32,6 +32,7 @@ PROTOCOLS = {
 ROW_KEYS = (
     "objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "ideal_mpph", "bound_mpph",
     "sim_time_s", "wall_time_s", "failures", "causes", "regrasps", "cycle_breakdown_s", "stop_reason",
+    "reflexes", "peak_force_n", "pressed_n", "mpph_measured_compute", "empty_looks",
 )  # fmt: skip
 
 

@@ -13,7 +13,7 @@ from binpick.observe.events import PickDone, RecoveryDone
 PHASES = ("perception", "planning", "motion", "gripper", "wait", "recovery")
 RECOVERIES = ("fallback", "tilted", "drag", "closer_look", "disturb")
 LOOKS = ("no_grasp", "unreachable")  # what a look that found nothing to pick found: no grasp, none reachable
-FAILURES = ("empty_grasp", "slipped", "missed_destination", "collision")  # why an executed grasp failed
+FAILURES = ("empty_grasp", "slipped", "missed_destination", "collision", "reflex")  # why an executed grasp failed
 REASONS = (*LOOKS, *FAILURES)
 OUTCOMES = ("success", "failure")
 
@@ -60,6 +60,9 @@ class PickEvent:
     check: str | None = None  # the shared checks' verdict on the executed grasp (perception/checks.py)
     cause: str | None = None  # why an executed grasp failed, from the judge's notes (cell/referee/forensics.py)
     forensics: dict | None = None  # the judge's notes on an executed grasp: judging only, never the cell's
+    peak_force_n: float | None = None  # the largest external force on the arm during the attempt
+    pressed_n: float | None = None  # the largest held for the reflex's filter time (per axis)
+    reflex_n: float | None = None  # the force at which the collision reflex stopped the arm
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:
@@ -201,6 +204,9 @@ class EpisodeMetrics:
             "failures": self.failures(),
             "causes": dict(Counter(e.cause for e in self.events if e.cause).most_common()),
             "regrasps": sum(e.regrasp is not None for e in self.events),
+            "reflexes": sum(e.reflex_n is not None for e in self.events),
+            "peak_force_n": max((e.peak_force_n or 0.0 for e in self.events), default=0.0),
+            "pressed_n": max((e.pressed_n or 0.0 for e in self.events), default=0.0),
             "cycle_breakdown_s": self.breakdown(),
             "mean_cycle_s": round(self.cell_time_s / self.attempts, 4) if self.attempts else 0.0,
             "empty_looks": self.empty_looks,

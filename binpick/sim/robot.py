@@ -70,6 +70,7 @@ class Panda:
         )
         c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
         self.pressing = False
+        self._force_at, self._force, self._dq_prev = -2, np.zeros(3), np.zeros(len(self._movable))
         self._squeeze = [-cfg.gripper.force_n] * len(self.fingers)
         world.before_step.append(self._press)
         self.reset_state(cfg.home_q, cfg.gripper.max_width_m)
@@ -93,20 +94,6 @@ class Panda:
 
     def dq(self) -> np.ndarray:
         return np.array([s[1] for s in self.world.client.getJointStates(self.body, self.arm)])
-
-    def contact_force(self) -> np.ndarray:
-        """The external force on the hand at the TCP (N, world frame) as the Panda estimates it from its joint
-        torque sensors: the torque the motors apply less the model's (inverse dynamics at the sensed state,
-        zero acceleration: guarded moves are slow), through the TCP's Jacobian (force and moment, least squares)."""
-        c = self.world.client
-        states = c.getJointStates(self.body, self._movable)
-        q, dq, zero = [s[0] for s in states], [s[1] for s in states], [0.0] * len(states)
-        model = np.array(c.calculateInverseDynamics(self.body, q, dq, zero))
-        applied = np.array([s[3] for s in states])
-        lin, ang = c.calculateJacobian(self.body, self.tcp_link, [0.0, 0.0, 0.0], q, dq, zero)
-        J = np.vstack([np.asarray(lin), np.asarray(ang)])[:, self._arm_dof]
-        wrench = np.linalg.lstsq(J.T, (model - applied)[self._arm_dof], rcond=None)[0]
-        return snap(wrench[:3])  # a kernel's last bit must not decide when a guarded move stops
 
     def command(self, q, dq) -> None:
         """Joint position + velocity targets for the motors; torques bounded by the Panda's ratings."""
@@ -184,6 +171,29 @@ class Panda:
         """Both fingers are in contact with the body."""
         c = self.world.client
         return all(len(c.getContactPoints(self.body, body, linkIndexA=f)) > 0 for f in self.fingers)
+
+    def external_force(self) -> np.ndarray:
+        """The external force on the hand at the TCP (N, world frame) as the Panda estimates it from its joint
+        torque sensors: the torque the motors apply less the model's (inverse dynamics at the sensed state and
+        the acceleration over the last step), through the TCP's Jacobian (force and moment, least squares). It
+        reads under 1 N in free motion and about 2 N as the fingers close on a part (a squeeze is internal to
+        the hand); the sum of contact normals read 30 N on a held part whose pad contacts tilt. Once per step."""
+        steps = self.world.steps
+        if self._force_at == steps:
+            return self._force
+        c = self.world.client
+        states = c.getJointStates(self.body, self._movable)
+        q, dq = [s[0] for s in states], np.array([s[1] for s in states])
+        fresh = self._force_at == steps - 1  # a gap of more steps: no acceleration to take
+        ddq = (dq - self._dq_prev) / self.world.dt if fresh else np.zeros_like(dq)
+        model = np.array(c.calculateInverseDynamics(self.body, q, dq.tolist(), ddq.tolist()))
+        applied = np.array([s[3] for s in states])
+        lin, ang = c.calculateJacobian(self.body, self.tcp_link, [0.0, 0.0, 0.0], q, dq.tolist(), [0.0] * len(q))
+        J = np.vstack([np.asarray(lin), np.asarray(ang)])[:, self._arm_dof]
+        wrench = np.linalg.lstsq(J.T, (model - applied)[self._arm_dof], rcond=None)[0]
+        self._force = snap(wrench[:3])  # a kernel's last bit must not decide when the arm stops
+        self._force_at, self._dq_prev = steps, dq
+        return self._force
 
     def touching(self, body: int) -> bool:
         return len(self.world.client.getContactPoints(self.body, body)) > 0

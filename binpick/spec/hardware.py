@@ -207,6 +207,33 @@ class GripperConfig(Strict):
         return self.fingertip_m if self.fingers == "long" else 0.0
 
 
+class ReflexConfig(Strict):
+    """The Panda's collision reflex: it stops itself where the external force on the hand passes a threshold
+    (libfranka's setCollisionBehavior), and the cell must clear the error before it moves again."""
+
+    enabled: bool = Field(True, description="Model the reflex during pick attempts; off: the motors push on.")
+    force_n: float = Field(
+        20.0,
+        gt=0,
+        le=500,
+        description="Upper Cartesian force threshold, per axis: libfranka's examples set 20 N (x, y, z).",
+    )
+    hold_s: float = Field(
+        0.008,
+        ge=0,
+        le=0.1,
+        description="The force must stay above the threshold this long: a rigid contact's one-step spike is not a "
+        "collision (the Panda filters its estimate too).",
+    )
+    recovery_s: float = Field(
+        1.5,
+        ge=0,
+        le=30,
+        description="Clearing the reflex (libfranka's automaticErrorRecovery) and restarting the control loop, "
+        "charged as recovery: a model figure, no datasheet gives one.",
+    )
+
+
 class RobotConfig(Strict):
     urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
     base_m: Vec3 = (0.0, 0.0, 0.0)
@@ -224,6 +251,7 @@ class RobotConfig(Strict):
         0.01, gt=0, le=0.5, description="Tracking error accepted at the end of a motion."
     )
     gripper: GripperConfig = GripperConfig()
+    reflex: ReflexConfig = Field(default_factory=ReflexConfig)
 
     @property
     def stock_urdf(self) -> Path:

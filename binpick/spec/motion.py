@@ -13,12 +13,12 @@ class MotionConfig(Strict):
         0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
     )
     guard_force_n: float | None = Field(
-        40.0,
+        10.0,
         gt=0,
         le=500,
         description="The descent to the grasp is a guarded move: it stops and holds where the hand presses along its "
-        "approach harder than this, as the Panda's contact reflex does (sensed through its joint torques; the "
-        "estimate reads up to about 20 N in free descents). null: no guard, the motors push on.",
+        "approach harder than this, read from the external force the Panda estimates (the signal its collision "
+        "reflex reads). Half the reflex's 20 N, so that a press stops before the reflex trips. null: no guard.",
     )
     observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
     pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")

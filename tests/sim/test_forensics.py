@@ -65,6 +65,7 @@ def analytic_run(tmp_path_factory):
     # at an angle, and the normal squeeze along the closing line reads less than the 70 N (a median 56 N on this
     # seed; friction carries the rest).
     overrides = ["scene.objects=6", "seed=402", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
+                 "robot.reflex.enabled=false",  # the pads' notes at every close, where no reflex cut one short
                  *STRAIGHT_TOTE]  # fmt: skip
     return run_episode(load_config(overrides=overrides), tmp_path_factory.mktemp("run"), record=True)
 
@@ -119,7 +120,8 @@ def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
 
 
 def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
-    """The guarded descent's sensing: the external force at the TCP, from the motors' torques less the model's."""
+    """The guard's and the reflex's sensing: the external force at the TCP, from the motors' torques less the
+    model's."""
     import pybullet as p
 
     from binpick.cell.workcell import Workcell
@@ -128,12 +130,12 @@ def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
     robot, c = wc.robot, wc.world.client
     for _ in range(100):
         robot.command(wc.q_observe, np.zeros(7))
-        c.stepSimulation()
-    assert np.linalg.norm(robot.contact_force()) < 1.0
+        wc.world.step()
+    assert np.linalg.norm(robot.external_force()) < 1.0
     for force in ([0.0, 0.0, 30.0], [20.0, 0.0, 0.0]):
         for _ in range(240):
             pos = c.getLinkState(robot.body, robot.tcp_link)[0]
             c.applyExternalForce(robot.body, robot.tcp_link, force, pos, p.WORLD_FRAME)
             robot.command(wc.q_observe, np.zeros(7))
-            c.stepSimulation()
-        assert robot.contact_force() == pytest.approx(force, abs=1.0)
+            wc.world.step()
+        assert robot.external_force() == pytest.approx(force, abs=1.0)

@@ -29,7 +29,7 @@ CAUSES = (
     "part embedded in the tote", "closed on a neighbour", "two parts at once", "one pad on the part",
     "pinned under a neighbour", "outside the friction cone", "weak grip", "off the centre of mass",
     "slid out in the lift", "lost in the transfer",
-    "released outside the destination", "bounced out of the destination",
+    "released outside the destination", "bounced out of the destination", "collision reflex",
 )  # fmt: skip
 
 
@@ -146,6 +146,8 @@ def cause(reason: str | None, notes: dict | None, cone_deg: float, force_n: floa
     if reason is None or notes is None:
         return None
     hit = notes.get("hit")
+    if reason == "reflex":
+        return "collision reflex"
     if reason == "collision":
         what = {"tote": "the tote", "neighbour": "a neighbour", "target": "the target"}
         return f"approach hit {what[hit['what']]}" if hit else "approach blocked"

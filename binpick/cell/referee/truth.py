@@ -83,6 +83,13 @@ class Referee:
         ev.reason = self.reason or "empty_grasp"
         ev.detail = DETAILS[ev.reason] if self.reason else "the fingers closed on nothing the cell could feel"
 
+    def reflexed(self, ev) -> None:
+        """The arm's collision reflex ended the attempt: what it had closed on, for the record."""
+        ev.reason = "reflex"
+        held = self.held_object()
+        if held is not None:
+            ev.object = held.name
+
     def releasing(self) -> None:
         self.still_held = self.held is not None and self.held_object() is self.held
         self.forensics.releasing()

@@ -1,0 +1,58 @@
+"""The Panda's collision reflex during a pick attempt (issue 37): the robot stops itself where the external
+force on the hand passes libfranka's threshold, and the cell pays to clear the error before it moves again.
+
+The monitor watches every physics step of an attempt, records the attempt's peak force, and raises Reflex
+the step the force has stayed above the threshold for `hold_s`. The cycle catches it (cycle.py): the arm
+holds, the error is cleared (recovery time), the fingers open and the arm backs away; the attempt fails.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Reflex(Exception):  # noqa: N818 (what the robot does, as libfranka names it)
+    """The robot stopped itself: the external force passed the collision threshold."""
+
+    def __init__(self, force_n: float, stage: str):
+        super().__init__(f"collision reflex at {force_n:.0f} N during the {stage}")
+        self.force_n, self.stage = force_n, stage
+
+
+class Monitor:
+    def __init__(self, robot, cfg, dt: float):
+        self.robot, self.cfg = robot, cfg
+        self.need = max(1, int(round(cfg.hold_s / dt)))
+        self.active = self.armed = False
+        self.stage = "approach"  # the cycle names the part of the attempt it is in, for the record
+        self.above = 0
+        self.peak_n = 0.0  # the largest force of any step (a rigid contact's first step spikes)
+        self.pressed_n = 0.0  # the largest force held for hold_s: what the reflex bounds
+        self._recent: list[float] = []
+
+    def start(self) -> None:
+        self.active, self.above, self.peak_n, self.pressed_n, self.stage = True, 0, 0.0, 0.0, "approach"
+        self._recent = []
+        self.armed = self.cfg.enabled
+
+    def disarm(self) -> None:
+        """The robot is in its reflex, or backing away after it: the force is still recorded."""
+        self.armed = False
+
+    def stop(self) -> None:
+        self.active = False
+
+    def __call__(self) -> None:
+        """After each physics step."""
+        if not self.active:
+            return
+        f = self.robot.external_force()
+        axis = float(np.max(np.abs(f)))  # libfranka's thresholds are per axis
+        self.peak_n = max(self.peak_n, float(np.linalg.norm(f)))
+        self._recent = [*self._recent[1 - self.need :], axis] if self.need > 1 else [axis]
+        if len(self._recent) == self.need:
+            self.pressed_n = max(self.pressed_n, min(self._recent))
+        self.above = self.above + 1 if axis > self.cfg.force_n else 0
+        if self.armed and self.above >= self.need:
+            self.armed = False
+            raise Reflex(axis, self.stage)
