@@ -152,6 +152,8 @@ def _lift(cell, ev: PickEvent, chosen):
     ex, state = cell.executor, None
     cell.reflex.stage = "lift"
     with cell.clock.phase("motion"):
+        if chosen.blends or chosen.lift:
+            hold.out_straight(cell, hold.OUT_M, None)
         if chosen.blends:
             state = ex.through(lift_legs(cell, chosen))
         elif chosen.lift:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
+from binpick.core.geometry import pose_matrix
 from binpick.planning.motion import plan
 from binpick.spec.hand import HandGeometry
 
@@ -32,8 +33,9 @@ def lift(cell, chosen, ev) -> None:
         near = float(robot.tcp_pose()[0][2]) - grasp_z <= hc.sense_m
         return near and robot.gripper_width() < closed_m - hc.slip_width_m
 
-    seg = plan(robot.q(), chosen.q_lift, cell.slow, dq0=robot.dq())
-    _, felt = ex.follow(seg, until=slipping)
+    felt = out_straight(cell, OUT_M, slipping)
+    if not felt:
+        _, felt = ex.follow(plan(robot.q(), chosen.q_lift, cell.slow, dq0=robot.dq()), until=slipping)
     if not felt:
         ex.settle(chosen.q_lift)
         return
@@ -55,6 +57,26 @@ def lift(cell, chosen, ev) -> None:
     ev.closed_width_m = round(robot.gripper_width(), 4)
     with cell.clock.phase("motion"):
         ex.move(chosen.q_lift, cell.slow)
+
+
+OUT_M = 0.005  # the first lift leg: along the joint-space line to a pose this far straight up
+
+
+def out_straight(cell, up_m: float, until) -> bool:
+    """Up out of the grasp by up_m along the straight line in joint space, watched by `until`; True where it
+    fired. The lift to the lift pose, a time-synchronised joint move, starts by dipping the hand 0.2 mm: into a
+    part squeezed against the floor that is a press of 38 N on rigid pads, where no real cell's Cartesian move
+    out of a pile presses at all. Over 5 mm the joint line bows by microns (over 3 cm by 0.06 mm: 23 N)."""
+    ex, robot = cell.executor, cell.wc.robot
+    pos, quat = robot.tcp_pose()
+    T0 = pose_matrix(pos, quat)
+    T1 = T0.copy()
+    T1[2, 3] += up_m
+    q_up = cell.wc.ik(T1, robot.q())
+    if q_up is None:
+        return False
+    _, fired = ex.follow(plan(robot.q(), q_up, cell.slow, dq0=robot.dq(), straight=True), until=until)
+    return fired
 
 
 def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
+from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
@@ -61,9 +61,13 @@ def plan(
     dq0=None,
     ddq0=None,
     dq1=None,
+    straight: bool = False,
 ) -> Segment:
-    """Time-optimal motion from a (possibly moving) state to a target, within velocity/accel/jerk limits."""
-    return _solve(q0, q1, limits, dq0, ddq0, dq1)
+    """Time-optimal motion from a (possibly moving) state to a target, within velocity/accel/jerk limits.
+    `straight`: every joint's profile a scaled copy of the others' (ruckig's phase synchronisation), so that
+    from rest to rest the arm moves along the straight line in joint space; time-synchronised profiles of
+    different shapes start some joints first, which dips the hand at the start of a lift."""
+    return _solve(q0, q1, limits, dq0, ddq0, dq1, phase=straight)
 
 
 def plan_legs(q0, legs, dq0=None, ddq0=None) -> tuple[list[Segment], tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -85,7 +89,7 @@ def brake(q0, dq0, ddq0, limits: Limits) -> Segment:
     return _solve(q0, q0, limits, dq0, ddq0, None, ControlInterface.Velocity)
 
 
-def _solve(q0, q1, limits, dq0, ddq0, dq1, interface=ControlInterface.Position) -> Segment:
+def _solve(q0, q1, limits, dq0, ddq0, dq1, interface=ControlInterface.Position, phase=False) -> Segment:
     n = len(q0)
     zeros = np.zeros(n)
     inp = InputParameter(n)
@@ -101,6 +105,8 @@ def _solve(q0, q1, limits, dq0, ddq0, dq1, interface=ControlInterface.Position) 
     inp.max_acceleration = list(limits.acceleration)
     inp.max_jerk = list(limits.jerk)
     inp.control_interface = interface
+    if phase:
+        inp.synchronization = Synchronization.Phase
     traj = Trajectory(n)
     result = Ruckig(n).calculate(inp, traj)
     if result not in (Result.Working, Result.Finished):

@@ -20,9 +20,7 @@ def test_the_environment_passes_the_gymnasium_checker():
 
 
 def test_a_good_grasp_delivers_an_object_and_reset_is_deterministic():
-    # Without the collision reflex: with it, this grasp's lift trips it on a 38 N transient the force estimate
-    # reads as the part leaves the floor (docs/fidelity.md, an open question); the test is of the environment.
-    env = gymnasium.make("binpick/BinPick-v0", objects=3, overrides=["robot.reflex.enabled=false"])
+    env = gymnasium.make("binpick/BinPick-v0", objects=3)
     obs, info = env.reset(seed=0)
     again, _ = env.reset(seed=0)
     assert np.array_equal(obs["depth"], again["depth"]) and np.array_equal(obs["rgb"], again["rgb"])
