@@ -23,6 +23,9 @@ from binpick.experiments.sweep import SweepSpec, parse_seeds
 STRAIGHT = list(STRAIGHT_TOTE)  # the cell before issue 23, as the bench's deep_straight
 CELLS = {
     "default": [],
+    # Issue 37: the stock draft of a moulded tote beside the 15 degrees of issue 23, both with the corner inserts.
+    "draft3": ["source.wall_slope_deg=3", "source.corner_m=0.06"],
+    "draft15": ["source.wall_slope_deg=15", "source.corner_m=0.06"],
     # The default cell lifting straight up, as before the lift leaned toward the tote's centre.
     "vertical_lift": ["motion.lift_inward_m=0"],
     "straight": STRAIGHT,

@@ -167,13 +167,13 @@ class Config(Strict):
     physics: PhysicsConfig = PhysicsConfig()
     robot: RobotConfig = RobotConfig()
     camera: CameraConfig = CameraConfig()
-    # The cell an integrator would build for a parallel gripper (issue 23; chosen on seeds 400-411, README):
-    # walls sloping 15 degrees from a 0.40 x 0.30 m floor to a 0.48 x 0.38 m rim (it holds the 30 parts of
-    # every seed 0-499 that the straight 0.44 x 0.34 m tote holds), 6 cm corner inserts, and a destination as
-    # large as the straight tote, since a 30-part pile tops a 0.40 x 0.28 m one. The cell before is
-    # `benchmarks/tote_shapes.py`'s "straight".
+    # The cell an integrator would build for a parallel gripper (issue 23, README): a stock tote, whose walls
+    # have the 3 degree draft of a moulded tote (stock totes have 2-5; issue 37: the 15 degrees chosen on seeds
+    # 400-411 is no tote one can buy, `benchmarks/tote_shapes.py`'s "draft15"), 0.48 x 0.38 m at the rim and
+    # 0.15 m deep, with 6 cm corner inserts, and a destination as large as the straight tote, since a 30-part
+    # pile tops a 0.40 x 0.28 m one. The cell before issue 23 is `benchmarks/tote_shapes.py`'s "straight".
     source: ToteConfig = ToteConfig(
-        center_m=(0.52, 0.0, 0.0), inner_size_m=(0.48, 0.38, 0.15), wall_slope_deg=15, corner_m=0.06
+        center_m=(0.52, 0.0, 0.0), inner_size_m=(0.48, 0.38, 0.15), wall_slope_deg=3, corner_m=0.06
     )
     destination: ToteConfig = ToteConfig(center_m=(0.30, 0.45, 0.0), inner_size_m=(0.44, 0.34, 0.15))
     scene: SceneConfig = SceneConfig()

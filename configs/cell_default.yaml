@@ -1,4 +1,4 @@
-# The default cell: a Panda between a source tote (walls sloping 15 degrees, 45-degree corner inserts) and a
+# The default cell: a Panda between a source tote (a stock tote's 3-degree wall draft, 45-degree corner inserts) and a
 # destination tote, long fingertips, 30 random objects (README: The cell an integrator would build).
 # Every key here is optional; see binpick/config.py for all fields and what they mean.
 seed: 0
