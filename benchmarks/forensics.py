@@ -21,7 +21,7 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
-from binpick.cell.referee.forensics import CAUSES, WEAK_FRAC, grip_force_n, worst_cone_deg
+from binpick.cell.referee.forensics import CAUSES, WEAK_FRAC, grip_force_n, pad_friction, worst_cone_deg
 from binpick.config import load_config
 from binpick.experiments.aggregate import mean_ci, wilson
 from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
@@ -168,7 +168,7 @@ def main() -> None:
     run_sweep(spec, out, args.workers)
     rows = [r for r in load_rows(out).values() if r["seed"] in spec.seeds]
     cfg = load_config(None, spec.base)
-    cone = math.degrees(math.atan(cfg.robot.gripper.finger_friction * cfg.scene.friction))
+    cone = math.degrees(math.atan(pad_friction(cfg)))
     lines = [f"## Forensics: {args.proposer}, seeds {args.seeds}, {args.objects} objects", ""]
     for name in args.cells:
         episodes = [r for r in rows if r["config"] == name and r["status"] == "ok"]

@@ -48,9 +48,9 @@ def squeeze_n(contacts, closing: np.ndarray) -> float:
 
 def pad_forces(wc, body: int) -> list[float]:
     """Each finger's squeeze on the body (N), along the closing line."""
-    c, robot = wc.world.client, wc.robot
+    robot = wc.robot
     closing = tcp_matrix(wc)[:3, 1]
-    return [squeeze_n(c.getContactPoints(robot.body, body, linkIndexA=f), closing) for f in robot.fingers]
+    return [squeeze_n(robot.finger_contacts(i, body), closing) for i in range(len(robot.fingers))]
 
 
 def embedded_m(wc, body: int) -> float:
@@ -65,15 +65,15 @@ def objects_by_body(wc) -> dict[int, str]:
 
 def closed(wc, target: int | None) -> dict:
     """The grasp as the fingers closed on it, from the simulator's state."""
-    c, robot = wc.world.client, wc.robot
+    robot = wc.robot
     names = objects_by_body(wc)
     T = tcp_matrix(wc)
     closing = T[:3, 1]
     touched: list[set[int]] = []
     fingers = []
     points = []
-    for f in robot.fingers:
-        cps = [cp for cp in c.getContactPoints(bodyA=robot.body, linkIndexA=f) if cp[2] in names]
+    for i in range(len(robot.fingers)):
+        cps = [cp for cp in robot.finger_contacts(i) if cp[2] in names]
         touched.append({cp[2] for cp in cps})
         on = [cp for cp in cps if cp[2] == target]
         points += [[*(round(float(x), 4) for x in (*cp[6], *cp[7])), round(float(cp[9]), 1)] for cp in on]
@@ -127,7 +127,8 @@ def first_hit(wc, target: int | None, grasp_z: float) -> dict | None:
     tcp_z = float(robot.tcp_pose()[0][2])
     for cp in c.getContactPoints(bodyA=robot.body):
         other, link = cp[2], cp[3]
-        if other == target and link in robot.fingers and abs(float(np.dot(cp[7], tcp_matrix(wc)[:3, 1]))) > 0.5:
+        on_pad = link in (*robot.fingers, *robot.pads)
+        if other == target and on_pad and abs(float(np.dot(cp[7], tcp_matrix(wc)[:3, 1]))) > 0.5:
             continue  # a pad on the target: the grasp itself
         if other in (wc.source.body, wc.destination.body):
             what = "tote"

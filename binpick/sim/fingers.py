@@ -50,8 +50,36 @@ def _box(parent, tag: str, xyz, size) -> None:
         ET.SubElement(el, "material", name="panda_white")
 
 
+PAD_SUFFIX = "_pad"
+
+
+def split_pads(root) -> None:
+    """Each finger's rubber pad as a link of its own, fixed to the finger: Bullet gives friction per link, and
+    the pad is rubber where the finger and its bar are not (spec/materials.py)."""
+    for link in list(root.iter("link")):
+        name = link.get("name")
+        if name not in FINGERS:
+            continue
+        pads = [c for c in link.findall("collision") if c.get("name") == "pad"]
+        if not pads:
+            continue
+        pad = ET.SubElement(root, "link", name=name + PAD_SUFFIX)
+        inertial = ET.SubElement(pad, "inertial")
+        ET.SubElement(inertial, "origin", rpy="0 0 0", xyz=pads[0].find("origin").get("xyz"))
+        ET.SubElement(inertial, "mass", value="0.001")  # 18 x 20 x 2 mm of rubber: under a gram
+        ET.SubElement(inertial, "inertia", ixx="6e-8", ixy="0", ixz="0", iyy="6e-8", iyz="0", izz="6e-8")
+        for c in pads:
+            link.remove(c)
+            pad.append(c)
+        joint = ET.SubElement(root, "joint", name=name + PAD_SUFFIX + "_joint", type="fixed")
+        ET.SubElement(joint, "parent", link=name)
+        ET.SubElement(joint, "child", link=name + PAD_SUFFIX)
+        ET.SubElement(joint, "origin", rpy="0 0 0", xyz="0 0 0")
+
+
 def long_fingers_urdf(stock: Path, length_m: float) -> Path:
-    """The robot description `stock` with fingertips `length_m` longer (see the module's docstring)."""
+    """The robot description `stock` with fingertips `length_m` longer (see the module's docstring), its pads
+    links of their own; length 0: the stock fingers."""
     try:
         tree = ET.parse(stock)
     except FileNotFoundError:
@@ -62,7 +90,7 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
     for mesh in root.iter("mesh"):
         name = mesh.get("filename")
         mesh.set("filename", str((stock.parent / name.replace("package://", "")).resolve()))
-    for link in root.iter("link"):
+    for link in root.iter("link") if length_m > 0 else ():
         side = FINGERS.get(link.get("name"))
         if side is None:
             continue
@@ -83,7 +111,8 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
         com = [(m0 * a + m1 * b) / (m0 + m1) for a, b in zip(_xyz(origin), centre)]
         _set_xyz(origin, com)
         mass.set("value", f"{m0 + m1:.6g}")
-    for joint in root.iter("joint"):
+    split_pads(root)
+    for joint in root.iter("joint") if length_m > 0 else ():
         if joint.get("name") == TCP_JOINT:
             origin = joint.find("origin")
             x, y, z = _xyz(origin)
@@ -105,6 +134,4 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
 
 def robot_urdf(robot) -> Path:
     """The robot description a RobotConfig names, with the long fingertips written out when it asks for them."""
-    if robot.gripper.fingers == "long":
-        return long_fingers_urdf(robot.stock_urdf, robot.gripper.fingertip_m)
-    return robot.stock_urdf
+    return long_fingers_urdf(robot.stock_urdf, robot.gripper.fingertip_m if robot.gripper.fingers == "long" else 0.0)

@@ -25,6 +25,7 @@ from binpick.core.geometry import snap
 from binpick.core.paths import ROOT
 from binpick.sim.mesh_check import check_mesh_file
 from binpick.spec.hardware import PhysicsConfig
+from binpick.spec.materials import material
 from binpick.spec.scene import SceneConfig
 
 MESH_SUFFIXES = (".obj", ".stl")
@@ -223,6 +224,32 @@ class ObjectShape:
     parts: list[np.ndarray]
     mesh: trimesh.Trimesh
     extents: np.ndarray
+    volume_m3: float = 0.0  # the solid's (its hull's where the mesh is not closed)
+    inertia_per_kg: tuple[float, float, float] = (0.0, 0.0, 0.0)  # about the centre's axes, per kg of mass
+
+    def mass_kg(self, density_kg_m3: float) -> float:
+        return float(snap(density_kg_m3 * self.volume_m3))
+
+
+def mass_properties(mesh: trimesh.Trimesh) -> tuple[float, tuple[float, float, float]]:
+    """Volume, and the inertia diagonal per kilogram about the body frame's axes (its origin at the box centre,
+    where the body's frame and its inertial frame both sit): trimesh's tensor, moved there by the parallel-axis
+    rule. The products of inertia are left out (Bullet takes a diagonal, and an eigen-decomposition's axes
+    could differ in sign between LAPACK kernels)."""
+    solid = mesh if mesh.is_watertight and mesh.volume > 0 else mesh.convex_hull
+    volume = float(solid.volume)
+    unit = solid.copy()
+    unit.density = 1.0 / volume  # a body of 1 kg
+    d = np.asarray(unit.center_mass)
+    tensor = np.asarray(unit.moment_inertia) + (d @ d * np.eye(3) - np.outer(d, d))
+    diag = np.maximum(np.diag(tensor), 1e-12)
+    return _digits(volume), (_digits(diag[0]), _digits(diag[1]), _digits(diag[2]))
+
+
+def _digits(x: float) -> float:
+    """Six significant digits: sums over a mesh's faces differ in the last bits between SIMD kernels, and the
+    SNAP grid is too coarse for a volume of cm^3 or an inertia of g cm^2."""
+    return float(f"{float(x):.6g}")
 
 
 def prepare_shape(spec: ObjectSpec, scene: SceneConfig, mesh: trimesh.Trimesh | None = None) -> ObjectShape:
@@ -232,7 +259,8 @@ def prepare_shape(spec: ObjectSpec, scene: SceneConfig, mesh: trimesh.Trimesh | 
     center = mesh.bounds.mean(axis=0)
     mesh.apply_translation(-center)
     parts = convex_parts(mesh, spec.name)
-    return ObjectShape(parts, mesh, mesh.extents.copy())
+    volume, inertia = mass_properties(mesh)
+    return ObjectShape(parts, mesh, mesh.extents.copy(), volume, inertia)
 
 
 def _parts_obj(parts: list[np.ndarray]) -> Path:
@@ -278,7 +306,10 @@ def spawn_mesh_body(client, shape: ObjectShape, physics: PhysicsConfig, scene: S
         indices=shape.mesh.faces.reshape(-1).tolist(),
         rgbaColor=list(rgba),
     )
-    body = client.createMultiBody(scene.mass_kg, col, vis, basePosition=list(pos), baseOrientation=list(orn))
+    stuff = material(scene.material)
+    mass = scene.mass_kg if scene.mass_kg is not None else shape.mass_kg(stuff.density_kg_m3)
+    body = client.createMultiBody(mass, col, vis, basePosition=list(pos), baseOrientation=list(orn))
+    client.changeDynamics(body, -1, localInertiaDiagonal=[mass * i for i in shape.inertia_per_kg])
     return body
 
 
@@ -301,9 +332,13 @@ def spawn_urdf_body(client, spec: ObjectSpec, scene: SceneConfig, pos, orn):
 def set_contact_properties(client, body: int, scene: SceneConfig, physics: PhysicsConfig) -> None:
     # Bullet multiplies the two bodies' spinning-friction coefficients; with the finger's this gives
     # the torsional friction of a pad contact patch of a few millimetres (see robot.PAD_SPINNING_FRICTION).
+    stuff = material(scene.material)
+    friction = stuff.friction if scene.friction is None else scene.friction
     client.changeDynamics(
-        body, -1, mass=scene.mass_kg, lateralFriction=scene.friction, spinningFriction=OBJECT_SPINNING_FRICTION
+        body, -1, lateralFriction=friction, spinningFriction=OBJECT_SPINNING_FRICTION, restitution=stuff.restitution
     )
+    if scene.mass_kg is not None:
+        client.changeDynamics(body, -1, mass=scene.mass_kg)
     if physics.sleeping:
         client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING)
     else:

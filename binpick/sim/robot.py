@@ -9,10 +9,11 @@ import pybullet as p
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
-from binpick.sim.fingers import robot_urdf
+from binpick.sim.fingers import PAD_SUFFIX, robot_urdf
 from binpick.sim.quiet import quiet_stdout
 from binpick.sim.world import World
 from binpick.spec.hardware import RobotConfig
+from binpick.spec.materials import material
 
 # Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a
 # jerk-limited trajectory to within a few milliradians without chattering at 240 Hz.
@@ -60,10 +61,14 @@ class Panda:
         self._velocity_gains = [VELOCITY_GAIN] * len(self.arm)
         for j in range(c.getNumJoints(self.body)):
             c.changeDynamics(self.body, j, linearDamping=0, angularDamping=0)
-        for f in self.fingers:
-            c.changeDynamics(
-                self.body, f, lateralFriction=cfg.gripper.finger_friction, spinningFriction=PAD_SPINNING_FRICTION
-            )
+        finger_names = [c.getJointInfo(self.body, f)[12].decode() for f in self.fingers]
+        # A description without pads of their own: the finger link is its pad.
+        self.pads = [links.get(name + PAD_SUFFIX, f) for name, f in zip(finger_names, self.fingers)]
+        pad, finger = material(cfg.gripper.pad_material), material(cfg.gripper.finger_material)
+        for f, pad_link in zip(self.fingers, self.pads):
+            c.changeDynamics(self.body, f, lateralFriction=finger.friction, restitution=finger.restitution)
+            c.changeDynamics(self.body, pad_link, lateralFriction=pad.friction, spinningFriction=PAD_SPINNING_FRICTION,
+                             restitution=pad.restitution)  # fmt: skip
         # Gear coupling keeps the two fingers symmetric, like the hand's rack and pinion.
         gear = c.createConstraint(
             self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
@@ -169,8 +174,17 @@ class Panda:
 
     def fingers_touching(self, body: int) -> bool:
         """Both fingers are in contact with the body."""
-        c = self.world.client
-        return all(len(c.getContactPoints(self.body, body, linkIndexA=f)) > 0 for f in self.fingers)
+        return all(self.finger_contacts(i, body) for i in range(len(self.fingers)))
+
+    def finger_contacts(self, side: int, body: int | None = None) -> list:
+        """Contact points of one finger (its link and its pad's), with `body` or with anything."""
+        c, out = self.world.client, []
+        for link in dict.fromkeys((self.fingers[side], self.pads[side])):
+            if body is None:
+                out += c.getContactPoints(bodyA=self.body, linkIndexA=link)
+            else:
+                out += c.getContactPoints(self.body, body, linkIndexA=link)
+        return out
 
     def external_force(self) -> np.ndarray:
         """The external force on the hand at the TCP (N, world frame) as the Panda estimates it from its joint

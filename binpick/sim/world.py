@@ -12,6 +12,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from binpick.sim.quiet import quiet_stdout
 from binpick.spec.hardware import PhysicsConfig, ToteConfig
+from binpick.spec.materials import material
 from binpick.spec.tote import ToteShape
 
 REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
@@ -98,7 +99,8 @@ class World:
         ground_visual = c.createVisualShape(p.GEOM_BOX, halfExtents=[3, 3, 0.001], rgbaColor=[0.55, 0.55, 0.52, 1])
         # The floor sits below the totes' bases so the two never z-fight in renders.
         self.ground = c.createMultiBody(0, ground, ground_visual, basePosition=[0, 0, -0.03])
-        c.changeDynamics(self.ground, -1, lateralFriction=0.8)
+        floor = material("concrete")
+        c.changeDynamics(self.ground, -1, lateralFriction=floor.friction, restitution=floor.restitution)
 
     @property
     def dt(self) -> float:
@@ -203,8 +205,9 @@ class World:
             )  # fmt: skip
         body = c.createMultiBody(0, cols[0], viss[0], basePosition=cfg.center_m, **links)
         self.colour(body, rgba)
+        pp = material("polypropylene")  # a moulded tote
         for link in range(-1, k):
-            c.changeDynamics(body, link, lateralFriction=0.6)
+            c.changeDynamics(body, link, lateralFriction=pp.friction, restitution=pp.restitution)
         return Tote(body, cfg)
 
     def colour(self, body: int, rgba) -> None:

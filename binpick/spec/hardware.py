@@ -10,6 +10,7 @@ from pydantic import Field, field_validator, model_validator
 
 from binpick.core.base_config import Strict
 from binpick.core.paths import ROOT
+from binpick.spec.materials import known_material
 
 Vec3 = tuple[float, float, float]
 
@@ -182,13 +183,17 @@ class GripperConfig(Strict):
     max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
     speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
     force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
-    finger_friction: float = Field(
-        1.5,
-        gt=0,
-        description="Pad friction. Bullet multiplies coefficients: with objects at 0.8 the pad contact has mu = 1.2, "
-        "in the range of rubber pads on plastic and cardboard.",
+    pad_material: str = Field("rubber_pad", description="The fingertip pads' material (spec/materials.py).")
+    finger_material: str = Field(
+        "aluminium", description="The fingers' and their bars' material, where a part meets them off the pads."
     )
     settle_s: float = Field(0.1, ge=0, le=5.0, description="Dwell after the fingers stop before lifting or leaving.")
+
+    @field_validator("pad_material", "finger_material")
+    @classmethod
+    def _material(cls, v: str) -> str:
+        return known_material(v)
+
     grasp: Literal["force", "position"] = Field(
         "force",
         description="force: once the closing fingers stall on a part they press it with force_n and keep pressing "

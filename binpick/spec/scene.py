@@ -4,16 +4,30 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from binpick.core.base_config import Strict
+from binpick.spec.materials import known_material
 
 
 class SceneConfig(Strict):
     objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
     object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
-    mass_kg: float = Field(0.1, gt=0, le=10.0)
-    friction: float = Field(0.8, gt=0, le=10.0)
+    material: str = Field(
+        "abs", description="The parts' material (spec/materials.py): friction, restitution and density."
+    )
+    mass_kg: float | None = Field(
+        None, gt=0, le=10.0, description="Every part's mass; unset: the material's density times the mesh's volume."
+    )
+    friction: float | None = Field(
+        None, gt=0, le=10.0, description="Bullet's friction factor for every part; unset: the material's."
+    )
+
+    @field_validator("material")
+    @classmethod
+    def _material(cls, v: str) -> str:
+        return known_material(v)
+
     scale: float = Field(1.0, gt=0, le=10.0, description="Extra scale on every object mesh.")
     drop_height_m: float = Field(
         0.05, ge=0, le=1.0, description="Gap above the pile at which each new object is released."

@@ -58,7 +58,7 @@ def test_sloped_walls_and_inserts_take_volume_and_floor():
     [
         ({"wall_slope_deg": 40}, "less than or equal to 30"),
         ({"inner_size_m": (0.2, 0.2, 0.3), "wall_slope_deg": 20}, "leave a floor"),
-        ({"corner_m": 0.12, "fillet_m": 0.06}, "corner_m plus fillet_m"),
+        ({"corner_m": 0.12, "fillet_m": 0.06, "wall_slope_deg": 15}, "corner_m plus fillet_m"),
     ],
 )
 def test_a_tote_that_cannot_be_built_is_refused_in_one_line(settings, message):

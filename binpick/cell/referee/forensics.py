@@ -33,11 +33,19 @@ CAUSES = (
 )  # fmt: skip
 
 
+def pad_friction(cfg) -> float:
+    """The pad-on-part friction coefficient (Bullet's product of the two factors)."""
+    from binpick.spec.materials import material
+
+    part = cfg.scene.friction if cfg.scene.friction is not None else material(cfg.scene.material).friction
+    return material(cfg.robot.gripper.pad_material).friction * part
+
+
 class Forensics:
     def __init__(self, wc, clock):
         self.wc, self.clock = wc, clock
         cfg = wc.cfg
-        self.cone_deg = math.degrees(math.atan(cfg.robot.gripper.finger_friction * cfg.scene.friction))
+        self.cone_deg = math.degrees(math.atan(pad_friction(cfg)))
         self.force_n = cfg.robot.gripper.force_n
         self.stage: str | None = None
         self.released: int | None = None  # the body last let go over the destination
