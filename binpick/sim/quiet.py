@@ -19,15 +19,17 @@ def quiet_stdout():
         except (AttributeError, OSError, ValueError):  # no real file descriptor (e.g. captured): leave it
             pass
     saved = []
-    with open(os.devnull, "w") as null:
+    null = open(os.devnull, "w")  # noqa: SIM115 (closed below, once the descriptors are back)
+    try:  # entered before any redirect: a signal between two of them still restores what was redirected
         for stream, fd in streams:
             stream.flush()
-            saved.append((fd, os.dup(fd)))
+            copy = os.dup(fd)
+            saved.append((fd, copy))
             os.dup2(null.fileno(), fd)
-        try:
-            yield
-        finally:
-            _libc.fflush(None)  # C stdio may still hold what it printed: send it to /dev/null too
-            for fd, copy in saved:
-                os.dup2(copy, fd)
-                os.close(copy)
+        yield
+    finally:
+        _libc.fflush(None)  # C stdio may still hold what it printed: send it to /dev/null too
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+        null.close()

@@ -64,6 +64,10 @@ class _Client(BulletClient):
     """BulletClient builds a new partial on every attribute lookup; a cell makes hundreds of thousands of
     calls, so keep each one after the first."""
 
+    # A SIGTERM during the connect leaves the object without these, and BulletClient.__del__ reads them.
+    _client = -1
+    _pid = None
+
     def __getattr__(self, name):
         attribute = super().__getattr__(name)
         if name != "disconnect":

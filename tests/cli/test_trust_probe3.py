@@ -1,5 +1,6 @@
 """The third reliability probe (issue 36): each case as the probe ran it, and what a user gets now."""
 
+import json
 import math
 
 import msgpack
@@ -239,8 +240,13 @@ def test_sigterm_during_start_up_always_ends_the_run_with_143(tmp_path):
         time.sleep(delay)
         run.send_signal(signal.SIGTERM)
         _, err = run.communicate(timeout=120)
-        ended.append((delay, run.returncode, err.strip().splitlines()[-1][:60] if err.strip() else ""))
-    assert all(code == 143 and line.startswith("binpick: terminated") for _, code, line in ended), ended
+        report = tmp_path / f"o{k}" / "report.json"
+        # A fast machine is past the set-up by 2 s: then the run is terminated and reports, quietly (--quiet).
+        ran = report.is_file() and json.loads(report.read_text())["stop_reason"] == "terminated"
+        last = err.strip().splitlines()[-1][:60] if err.strip() else ""
+        ended.append((delay, run.returncode, last, ran, "Traceback" in err or "Exception ignored" in err))
+    assert all(code == 143 and (line.startswith("binpick: terminated") or ran) and not noise
+               for _, code, line, ran, noise in ended), ended  # fmt: skip
 
 
 def test_ctrl_c_while_the_report_is_made_is_held_until_it_is_saved(tmp_path, monkeypatch):
