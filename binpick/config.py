@@ -15,6 +15,7 @@ from binpick.perception import PROPOSERS
 from binpick.perception.graspvdn.config import GraspVDNConfig
 from binpick.perception.plugin import PluginConfig
 from binpick.perception.proposers import common_keys, perception_union, tags
+from binpick.perception.slots import slot_source
 from binpick.spec.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
 from binpick.spec.motion import MotionConfig
 from binpick.spec.scene import SceneConfig
@@ -98,8 +99,6 @@ def compute_slot_source(cfg: Config) -> str:
     """Where the perception slot comes from, for the report."""
     if cfg.compute.perception_budget_s is not None:
         return "compute.perception_budget_s, as configured"
-    from binpick.perception.slots import slot_source
-
     return slot_source(cfg.perception.proposer)
 
 

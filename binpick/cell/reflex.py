@@ -8,6 +8,8 @@ holds, the error is cleared (recovery time), the fingers open and the arm backs 
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 
@@ -23,17 +25,18 @@ class Monitor:
     def __init__(self, robot, cfg, dt: float):
         self.robot, self.cfg = robot, cfg
         self.need = max(1, int(round(cfg.hold_s / dt)))
-        self.active = self.armed = False
+        self._reset()
+        self.active = False
+
+    def _reset(self) -> None:
+        self.active, self.armed = True, self.cfg.enabled
         self.stage = "approach"  # the cycle names the part of the attempt it is in, for the record
-        self.above = 0
         self.peak_n = 0.0  # the largest force of any step (a rigid contact's first step spikes)
         self.pressed_n = 0.0  # the largest force held for hold_s: what the reflex bounds
-        self._recent: list[float] = []
+        self._recent: deque[float] = deque(maxlen=self.need)  # the last hold_s of per-axis forces
 
     def start(self) -> None:
-        self.active, self.above, self.peak_n, self.pressed_n, self.stage = True, 0, 0.0, 0.0, "approach"
-        self._recent = []
-        self.armed = self.cfg.enabled
+        self._reset()
 
     def disarm(self) -> None:
         """The robot is in its reflex, or backing away after it: the force is still recorded."""
@@ -47,12 +50,12 @@ class Monitor:
         if not self.active:
             return
         f = self.robot.external_force()
-        axis = float(np.max(np.abs(f)))  # libfranka's thresholds are per axis
         self.peak_n = max(self.peak_n, float(np.linalg.norm(f)))
-        self._recent = [*self._recent[1 - self.need :], axis] if self.need > 1 else [axis]
-        if len(self._recent) == self.need:
-            self.pressed_n = max(self.pressed_n, min(self._recent))
-        self.above = self.above + 1 if axis > self.cfg.force_n else 0
-        if self.armed and self.above >= self.need:
+        self._recent.append(float(np.max(np.abs(f))))  # libfranka's thresholds are per axis
+        if len(self._recent) < self.need:
+            return
+        held = min(self._recent)
+        self.pressed_n = max(self.pressed_n, held)
+        if self.armed and held > self.cfg.force_n:
             self.armed = False
-            raise Reflex(axis, self.stage)
+            raise Reflex(self._recent[-1], self.stage)

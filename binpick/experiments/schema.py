@@ -117,7 +117,7 @@ class Pick(Record):
         "never reads them.",
     )
     peak_force_n: float | None = Field(
-        None, ge=0, description="The largest external force on the arm and hand during the attempt (contact normals)."
+        None, ge=0, description="The largest external force on the hand during the attempt, as the arm estimates it."
     )
     pressed_n: float | None = Field(
         None, ge=0, description="The largest force held for the reflex's filter time, on any axis: what it bounds."

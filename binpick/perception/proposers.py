@@ -14,6 +14,7 @@ from typing import Annotated, ClassVar, Literal, Union
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from binpick.core.base_config import Strict
+from binpick.perception.slots import measured_slot
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
 RERANK_SLOT_S = 0.05  # the quality re-ranking of 50 candidates: 0.21x the analytic proposer (perception_latency.py)
@@ -136,8 +137,6 @@ class ProposerConfig(Strict):
     def slot_s(self, proposer=None) -> float:
         """Compute slot charged per call in clock=budget mode (unless compute.perception_budget_s is set): the
         measured median where binpick/perception/latency.json has one, else the declared budget_s."""
-        from binpick.perception.slots import measured_slot
-
         measured = measured_slot(self.proposer)
         return self.budget_s if measured is None else measured
 

@@ -332,10 +332,12 @@ def spawn_urdf_body(client, spec: ObjectSpec, scene: SceneConfig, pos, orn):
 def set_contact_properties(client, body: int, scene: SceneConfig, physics: PhysicsConfig) -> None:
     # Bullet multiplies the two bodies' spinning-friction coefficients; with the finger's this gives
     # the torsional friction of a pad contact patch of a few millimetres (see robot.PAD_SPINNING_FRICTION).
-    stuff = material(scene.material)
-    friction = stuff.friction if scene.friction is None else scene.friction
     client.changeDynamics(
-        body, -1, lateralFriction=friction, spinningFriction=OBJECT_SPINNING_FRICTION, restitution=stuff.restitution
+        body,
+        -1,
+        lateralFriction=scene.part_friction(),
+        spinningFriction=OBJECT_SPINNING_FRICTION,
+        restitution=material(scene.material).restitution,
     )
     if scene.mass_kg is not None:
         client.changeDynamics(body, -1, mass=scene.mass_kg)

@@ -39,7 +39,6 @@ MATERIALS = {
         Material("wood", 0.40, 600.0, 0.5),  # dry wood 0.30-0.50
     )
 }
-PART_MATERIALS = ("abs", "polypropylene", "polystyrene", "wood")
 
 
 def known_material(name: str) -> str:

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, field_validator
 
 from binpick.core.base_config import Strict
-from binpick.spec.materials import known_material
+from binpick.spec.materials import known_material, material
 
 
 class SceneConfig(Strict):
@@ -22,6 +22,10 @@ class SceneConfig(Strict):
     friction: float | None = Field(
         None, gt=0, le=10.0, description="Bullet's friction factor for every part; unset: the material's."
     )
+
+    def part_friction(self) -> float:
+        """Bullet's friction factor for every part: `friction` where set, else the material's."""
+        return material(self.material).friction if self.friction is None else self.friction
 
     @field_validator("material")
     @classmethod

@@ -14,6 +14,7 @@ import statistics
 import numpy as np
 
 from binpick.sim import contacts as sim
+from binpick.spec.materials import material
 
 SAMPLE_STEPS = 4  # 60 Hz at the default 240 Hz step
 WIDTH_EVERY = 3  # width trace at one sample in three (20 Hz)
@@ -35,10 +36,7 @@ CAUSES = (
 
 def pad_friction(cfg) -> float:
     """The pad-on-part friction coefficient (Bullet's product of the two factors)."""
-    from binpick.spec.materials import material
-
-    part = cfg.scene.friction if cfg.scene.friction is not None else material(cfg.scene.material).friction
-    return material(cfg.robot.gripper.pad_material).friction * part
+    return material(cfg.robot.gripper.pad_material).friction * cfg.scene.part_friction()
 
 
 class Forensics:
