@@ -312,6 +312,15 @@ def load_yaml_model(cls: type[BaseModel], path: Path, overrides=(), fields: dict
         raise BinpickError(_format_error(exc, source)) from None
 
 
+def load_model_file(cls: type[BaseModel], path: Path):
+    """A typed config with required keys of its own (no defaults to merge), from YAML; one-line errors."""
+    data = _bounded(_read_yaml(Path(path)), str(path))
+    try:
+        return cls.model_validate(data)
+    except ValidationError as exc:
+        raise BinpickError(_format_error(exc, str(path))) from None
+
+
 def _read_yaml(path: Path):
     """A config file's YAML, from a file, a pipe or a device (/dev/null, <(...)); one line for what is wrong."""
     if path.is_dir():

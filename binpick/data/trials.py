@@ -33,14 +33,24 @@ SOURCES = ("graspvdn", "analytic", "truth", "unlabelled")
 SHAKE_RAD = 0.5  # wrist turn each way after the lift
 
 
+VISIBLE_PX = 30  # a part counts as seen with this many pixels in the view (as evaluate counts them)
+VISIBLE_COLUMNS = ("view", "body", "pixels", "label")  # label: 0 none, 1 a clear grasp, 2 only grasps that nudge
+PER_PART_SOURCES = ("truth", "graspvdn", "analytic")  # per_part: each part's best label and each proposer's best
+
+
 @dataclass(frozen=True)
 class TrialSpec(DatasetSpec):
     per_source: int = 3  # trials per source per view
     top_k: int = 10  # drawn from each source's best top_k, the best always among them
     stages: int = 2  # pile states per scene
+    # Per part instead (issue 38's coverage check): on every part in view, its best label and the best grasp
+    # each proposer aims at it; a part is feasible where any of them holds.
+    per_part: bool = False
 
     @property
     def per_scene(self) -> int:
+        if self.per_part:
+            return 14 * len(PER_PART_SOURCES) * self.stages  # about 14 parts in view on average, 4-30 in a pile
         return self.per_source * len(SOURCES) * self.stages
 
 
@@ -51,7 +61,7 @@ def trial_path(out: Path, index: int) -> Path:
 def cause_names() -> tuple[str, ...]:
     from binpick.cell.referee.forensics import CAUSES
 
-    return (*CAUSES, "other")
+    return (*CAUSES, "other", "reflex")  # reflex last: older trial files keep their indices
 
 
 def _truth_grasps(wc, rng):
@@ -97,7 +107,22 @@ def _screened(cell, frame, grasps):
 
 
 def run_trial(cell, plan) -> dict:
-    """One grasp from its pre-grasp: descend, close, lift, shake; judged from the simulator."""
+    """One grasp from its pre-grasp: descend, close, lift, shake, under the cell's collision reflex (a trip
+    fails the trial with cause "reflex"); judged from the simulator."""
+    from binpick.cell.reflex import Reflex
+
+    cell.reflex.start()
+    try:
+        return _attempt(cell, plan)
+    except Reflex:
+        cell.forensics.end()
+        return dict(success=False, cause="reflex", held=-1)
+    finally:
+        cell.reflex.stop()
+
+
+def _attempt(cell, plan) -> dict:
+    from binpick.cell import hold
     from binpick.cell.cycle import holding
     from binpick.cell.referee import lift_failure
     from binpick.cell.referee.forensics import cause
@@ -111,16 +136,20 @@ def run_trial(cell, plan) -> dict:
     ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
     referee = cell.referee
     collision = not ok or referee.arm_hits_tote()
+    cell.reflex.stage = "close"
     ex.grip(0.0)
     held = referee.held_object()
     cell.forensics.closed(held)
     still = None
     if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
+        cell.reflex.stage = "lift"
+        hold.out_straight(cell, hold.OUT_M, None)  # as the cell's lifts start
         if plan.lift:
             ex.track(plan.lift, cell.slow)
         else:
             ex.move(plan.q_lift, cell.slow)
         cell.forensics.lifted()
+        cell.reflex.stop()  # the shake is the trial's own test, harder than the cell's carry, not the cell's motion
         for turn in (SHAKE_RAD, -SHAKE_RAD, 0.0):
             q = np.array(plan.q_lift, dtype=float)
             q[-1] += turn
@@ -136,8 +165,26 @@ def run_trial(cell, plan) -> dict:
     return dict(success=success, cause=why, held=-1 if still is None else still.body)
 
 
-def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, spec: TrialSpec) -> list[list[float]]:
-    """Trials of each source's sampled candidates; `where` holds each object's context (dataset.context_rows)."""
+def _candidates(cell, sources: dict, rng, spec: TrialSpec, visible: list[int]) -> list[tuple[int, int, object, object]]:
+    """(source index, rank, grasp, target) to try. Per source: each one's sampled best. Per part: on each part in
+    view, the best of each of PER_PART_SOURCES that aims at it."""
+    referee = cell.referee
+    if not spec.per_part:
+        picks = [(s, _sample(sources[name], spec.per_source, rng, spec.top_k)) for s, name in enumerate(SOURCES)]
+        return [(s, r, g, referee.object_at(g.position)) for s, sampled in picks for r, g in sampled]
+    out = []
+    for name in PER_PART_SOURCES:
+        first: dict[int, tuple[int, object, object]] = {}
+        for r, g in enumerate(sources[name]):
+            target = referee.object_at(g.position)
+            if target is not None and target.body in visible and target.body not in first:
+                first[target.body] = (r, g, target)
+        out += [(SOURCES.index(name), *first[b]) for b in visible if b in first]
+    return out
+
+
+def _trial_rows(cell, view: int, frame, candidates, where: np.ndarray) -> list[list[float]]:
+    """A trial of each candidate; `where` holds each object's context (dataset.context_rows)."""
     from binpick.core.geometry import project, transform
 
     wc = cell.wc
@@ -146,28 +193,36 @@ def _trial_rows(cell, view: int, frame, sources: dict, where: np.ndarray, rng, s
     context = {int(r[0]): [float(x) for x in r[1:]] for r in where}
     cam_from_world = np.linalg.inv(frame.cam_to_world)
     rows = []
-    for s, name in enumerate(SOURCES):
-        for rank_, g in _sample(sources[name], spec.per_source, rng, spec.top_k):
-            target = cell.referee.object_at(g.position)
-            plan = cell.planner.plan([(g, target)])
-            if plan is None:
-                continue
-            state = client.saveState()
-            t0 = time.perf_counter()
-            try:
-                out = run_trial(cell, plan)
-            finally:
-                client.restoreState(state)
-                client.removeState(state)
-                wc.reset_arm(wc.q_observe)  # the motors' targets are not part of the saved state
-            uv = project(transform(cam_from_world, g.position), frame.intrinsics)
-            R = plan.rotation
-            rows.append([
-                view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
-                -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
-                out["held"], time.perf_counter() - t0, *context.get(-1 if target is None else target.body, [-1.0] * 4),
-            ])  # fmt: skip
+    for s, rank_, g, target in candidates:
+        plan = cell.planner.plan([(g, target)])
+        if plan is None:
+            continue
+        state = client.saveState()
+        t0 = time.perf_counter()
+        try:
+            out = run_trial(cell, plan)
+        finally:
+            client.restoreState(state)
+            client.removeState(state)
+            wc.reset_arm(wc.q_observe)  # the motors' targets are not part of the saved state
+        uv = project(transform(cam_from_world, g.position), frame.intrinsics)
+        R = plan.rotation
+        rows.append([
+            view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
+            -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
+            out["held"], time.perf_counter() - t0, *context.get(-1 if target is None else target.body, [-1.0] * 4),
+        ])  # fmt: skip
     return rows
+
+
+def visible_rows(view: int, mask: np.ndarray, objects: list[int], truth) -> list[list[float]]:
+    """VISIBLE_COLUMNS for each object with VISIBLE_PX or more pixels in the view, and its labels' kind."""
+    ids, counts = np.unique(mask[mask >= 0], return_counts=True)
+    px = dict(zip(ids.tolist(), counts.tolist()))
+    kind = {}
+    for g in truth:
+        kind[g.body] = 1 if not g.nudges or kind.get(g.body) == 1 else 2
+    return [[view, b, px[b], kind.get(b, 0)] for b in objects if px.get(b, 0) >= VISIBLE_PX]
 
 
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
@@ -186,7 +241,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
     proposers = proposers or {"graspvdn": build_proposer(cfg.perception), "analytic": build_proposer(AnalyticConfig())}
     cell = fitting(lambda c: Cell(c, proposers["graspvdn"]), cfg, spec.min_objects)
     wc = cell.wc
-    views, trials = SceneViews(cfg), []
+    views, trials, seen = SceneViews(cfg), [], []
     try:
         for stage in range(spec.stages):
             if stage > 0:
@@ -207,11 +262,15 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                     "truth": _screened(cell, frame, truth_grasps),
                 }
                 sources["unlabelled"] = _on_unlabelled(cell.referee, sources, {g.body for g in truth})
-                trials += _trial_rows(cell, view, frame, sources, where, rng, spec)
+                in_view = visible_rows(view, views.masks[view], [o.body for o in cell.referee.in_source()], truth)
+                seen += in_view
+                chosen = _candidates(cell, sources, rng, spec, [int(r[1]) for r in in_view])
+                trials += _trial_rows(cell, view, frame, chosen, where)
     finally:
         cell.close()
     rows = np.asarray(trials, np.float32).reshape(-1, len(TRIAL_COLUMNS))
-    return views.arrays(trials=rows, objects=np.int32(cfg.scene.objects))
+    visible = np.asarray(seen, np.float32).reshape(-1, len(VISIBLE_COLUMNS))
+    return views.arrays(trials=rows, visible=visible, objects=np.int32(cfg.scene.objects))
 
 
 _PROPOSERS: dict = {}

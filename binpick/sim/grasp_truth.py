@@ -27,6 +27,10 @@ POINTS_PER_OBJECT = 24
 RAY_BATCH = 8000
 CLEARANCE_M = 0.002
 TOUCH_M = 0.001
+# A grasp whose fingers land against a neighbour (never the part itself or the tote) pushes it aside as it
+# descends: a real hand takes such parts (issue 38: 0.44 of the visible parts in 30-part piles had no other
+# label), so they are labelled, ranked below every grasp that lands clear.
+NUDGE_PENALTY = 1.0
 
 
 @dataclass(frozen=True)
@@ -76,8 +80,9 @@ class TrueGrasp:
     opening: np.ndarray  # unit, horizontal
     width_m: float  # distance between the two contacts
     opening_m: float  # how far the fingers open before closing
-    score: float  # 1.1 - mu
+    score: float  # 1.1 - mu; NUDGE_PENALTY less where a finger lands against a neighbour
     mu: float
+    nudges: bool = False  # a finger lands against a neighbour and must push it aside
 
 
 class GraspLabeller:
@@ -93,6 +98,7 @@ class GraspLabeller:
     def label(self, objects: list[int], obstacles: list[int], rng: np.random.Generator) -> list[TrueGrasp]:
         """Valid grasps on every object, best first per object."""
         bodies = list(objects) + list(obstacles)
+        self._objects = set(objects)
         aabbs = {b: np.array(self.c.getAABB(b)) for b in bodies}
         self._bounds = np.stack([aabbs[b][0] for b in bodies]), np.stack([aabbs[b][1] for b in bodies])
         # Rays start just above the pile, below anything else in the world (the arm above the tote).
@@ -169,10 +175,15 @@ class GraspLabeller:
                 continue
             mu = float(ok[0])
             centre = (p1 + p2) / 2
-            # The narrowest opening whose fingers descend clear of everything, this object included.
-            opening = next((o for o in self._openings(width) if self._free(centre, d[i], o, aabbs, bodies)), None)
-            if opening is not None:
-                out[-1] = TrueGrasp(body, centre, d[i].copy(), width, opening, round(1.1 - mu, 2), mu)
+            # The narrowest opening whose fingers descend clear of everything; failing that, the narrowest whose
+            # fingers meet only neighbours (the palm clear, nothing on the part itself or the tote).
+            clash = {o: self._clash(body, centre, d[i], o, bodies) for o in self._openings(width)}
+            clear = [o for o, hit in clash.items() if not hit]
+            nudge = [o for o, hit in clash.items() if hit == {"finger_other"}]
+            if clear or nudge:
+                score = round(1.1 - mu, 2) - (0.0 if clear else NUDGE_PENALTY)
+                opening = (clear or nudge)[0]
+                out[-1] = TrueGrasp(body, centre, d[i].copy(), width, opening, score, mu, nudges=not clear)
         return out
 
     def _palm_floor(self, tops: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -196,25 +207,29 @@ class GraspLabeller:
         limit = self.hand.max_width_m
         return sorted({min(width + m, limit) for m in OPEN_MARGINS_M if width + OPEN_MARGINS_M[0] <= limit})
 
-    def _free(self, centre, direction, opening_m, aabbs, bodies) -> bool:
-        """The open hand at this grasp touches nothing: fingers, palm and the column above it."""
+    def _clash(self, body, centre, direction, opening_m, bodies) -> set[str]:
+        """What the open hand at this grasp touches: finger_self, finger_other, finger_tote, palm_... (empty:
+        nothing). The palm box includes the column above it for the descent."""
         h = self.hand
         o = opening_m / 2 + h.finger_thick_m / 2
-        opening = direction
-        yaw = float(np.arctan2(opening[1], opening[0]))
+        yaw = float(np.arctan2(direction[1], direction[0]))
         quat = p.getQuaternionFromEuler([0, 0, yaw])
         z_finger = centre[2] - h.finger_below_tcp_m + self.finger_half[2]
         boxes = [
-            (self.finger_shape, centre + o * opening, z_finger, self.finger_half),
-            (self.finger_shape, centre - o * opening, z_finger, self.finger_half),
-            (self.palm_shape, centre, centre[2] + h.palm_above_tcp_m + self.palm_half[2], self.palm_half),
+            ("finger", self.finger_shape, centre + o * direction, z_finger, self.finger_half),
+            ("finger", self.finger_shape, centre - o * direction, z_finger, self.finger_half),
+            ("palm", self.palm_shape, centre, centre[2] + h.palm_above_tcp_m + self.palm_half[2], self.palm_half),
         ]
         lo, hi = self._bounds
-        for shape, pos, z, half in boxes:
+        found: set[str] = set()
+        for part, shape, pos, z, half in boxes:
             where = np.array([pos[0], pos[1], z])
             r = float(np.linalg.norm(half)) + CLEARANCE_M
             near = np.flatnonzero(np.all((where + r >= lo) & (where - r <= hi), axis=1))
             for other in (bodies[k] for k in near):
+                who = "self" if other == body else "other" if other in self._objects else "tote"
+                if f"{part}_{who}" in found:
+                    continue
                 hits = self.c.getClosestPoints(
                     bodyA=other,
                     bodyB=-1,
@@ -224,5 +239,7 @@ class GraspLabeller:
                     collisionShapeOrientationB=quat,
                 )
                 if hits:
-                    return False
-        return True
+                    found.add(f"{part}_{who}")
+                    if who != "other" or part == "palm":
+                        return found  # neither clear nor a nudge: no need to look further
+        return found

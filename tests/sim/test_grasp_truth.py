@@ -42,7 +42,9 @@ def test_a_lone_box_is_grasped_across_its_narrow_side(world):
         assert 0.03 < g.center[2] < 0.06 - 0.005  # below the top, pads overlapping it
 
 
-def test_a_neighbour_in_the_fingers_path_removes_those_grasps(world):
+def test_a_neighbour_in_the_fingers_path_makes_those_grasps_nudges(world):
+    """A finger landing on a neighbour (a loose part, here a thin plate) must push it aside: the grasp is kept as a
+    nudge, ranked below every clear one; the tote is never nudged."""
     w, tote = world
     body = _box(w, [0.02, 0.02, 0.03], [0.52, 0.0, 0.03])
     free = GraspLabeller(w.client).label([body], [tote.body], np.random.default_rng(0))
@@ -50,8 +52,13 @@ def test_a_neighbour_in_the_fingers_path_removes_those_grasps(world):
     assert along_x
     wall = _box(w, [0.005, 0.05, 0.04], [0.52 + 0.02 + 0.012, 0.0, 0.04])  # 7 mm from the +x face
     blocked = GraspLabeller(w.client).label([body, wall], [tote.body], np.random.default_rng(0))
-    assert not [g for g in blocked if g.body == body and abs(g.opening[0]) > 0.95]
-    assert [g for g in blocked if g.body == body and abs(g.opening[1]) > 0.95]  # across y is still free
+    along = [g for g in blocked if g.body == body and abs(g.opening[0]) > 0.95]
+    assert along and all(g.nudges and g.score < 0 for g in along)
+    across = [g for g in blocked if g.body == body and abs(g.opening[1]) > 0.95 and not g.nudges]
+    assert across  # across y is still free
+    assert min(g.score for g in across) > max(g.score for g in along)
+    fixed = GraspLabeller(w.client).label([body], [tote.body, wall], np.random.default_rng(0))
+    assert not [g for g in fixed if abs(g.opening[0]) > 0.95]  # the same plate as part of the tote: no nudge
 
 
 def test_an_object_with_another_resting_on_it_is_labelled_where_the_hand_fits(world):

@@ -1,0 +1,400 @@
+"""GraspVDN's learning round in resumable stages: dataset, trials, labels, train, evaluate (issue 38).
+
+    .venv/bin/python benchmarks/round.py next [--round configs/round38.yaml]     # the first unfinished stage
+    .venv/bin/python benchmarks/round.py STAGE [--round ...]                     # one stage
+    .venv/bin/python benchmarks/round.py status [--round ...]
+
+Each stage writes its compact output to the round's `out` (committed: <stage>.json, trials.npz, graspvdn_rgbd.pt,
+card.md) and its bulk to `work` (ignored: scene files, checkpoints). A stage whose <stage>.json exists is done
+and is skipped; one that stopped resumes from its work files (scenes are written one by one, training resumes
+from its last epoch). A later stage that finds a scene missing (a new session has no data/) regenerates it from
+its seed and checks it against the manifest's hash. Commit `out` after each stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from results import commit, headline_stats  # noqa: E402
+
+from binpick.core.errors import BinpickError  # noqa: E402
+from binpick.data import round as rnd  # noqa: E402
+from binpick.experiments import outdir  # noqa: E402
+from binpick.experiments.bench import format_interval, machine  # noqa: E402
+
+DEFAULT_ROUND = ROOT / "configs" / "round38.yaml"
+SPLITS = ("train", "val", "test")
+
+
+def _paths(rc: rnd.RoundConfig) -> tuple[Path, Path]:
+    return ROOT / rc.out, ROOT / rc.work
+
+
+def _done(rc, stage: str) -> bool:
+    return (_paths(rc)[0] / f"{stage}.json").exists()
+
+
+def _write(rc, stage: str, doc: dict, started: float) -> None:
+    out = _paths(rc)[0]
+    out.mkdir(parents=True, exist_ok=True)
+    head = dict(stage=stage, round=rc.name, commit=commit(), machine=machine(),
+                finished=datetime.now(UTC).isoformat(timespec="seconds"),
+                seconds=round(time.perf_counter() - started, 1))  # fmt: skip
+    outdir.write_json(out / f"{stage}.json", head | doc)
+    print(f"{stage}: done in {head['seconds'] / 60:.1f} min; commit {out}")
+
+
+def _read(rc, stage: str) -> dict:
+    path = _paths(rc)[0] / f"{stage}.json"
+    if not path.exists():
+        raise BinpickError(f"stage {stage} of round {rc.name} has not run: run `benchmarks/round.py {stage}` first")
+    return json.loads(path.read_text())
+
+
+def _bar(label: str):
+    def tick(done: int, total: int) -> None:
+        print(f"\r{label}: {done}/{total}", end="" if done < total else "\n", flush=True)
+
+    return tick
+
+
+def _cell_config():
+    from binpick.config import load_config
+
+    return load_config()
+
+
+def _scene_spec(split: rnd.Split):
+    from binpick.data.scenes import DatasetSpec
+
+    return DatasetSpec(split.object_set, split.min_objects, split.max_objects, split.seed_offset)
+
+
+def _scenes(rc, split: str) -> list[Path]:
+    from binpick.data.scenes import scene_path
+
+    work = _paths(rc)[1] / split
+    return [scene_path(work, i) for i in range(getattr(rc, split).scenes)]
+
+
+def make_scenes(rc, split: str) -> None:
+    """The split's scenes that are not on disk yet (resumable, one file per scene)."""
+    from binpick.data.scenes import build_dataset
+
+    s = getattr(rc, split)
+    build_dataset(_cell_config(), _scene_spec(s), _paths(rc)[1] / split, s.scenes, rc.workers, _bar(f"{split} scenes"))
+
+
+def stage_dataset(rc) -> None:
+    from binpick.data.scenes import summarize
+
+    t0 = time.perf_counter()
+    splits = {}
+    for split in SPLITS:
+        make_scenes(rc, split)
+        files = _scenes(rc, split)
+        splits[split] = getattr(rc, split).model_dump() | summarize(files[0].parent)
+        splits[split]["labelled_parts"] = label_kinds(files)
+        splits[split]["hashes"] = [rnd.file_hash(f) for f in files]
+    _write(rc, "dataset", dict(splits=splits), t0)
+
+
+def label_kinds(files: list[Path]) -> dict:
+    """Per image: the parts with a clear label, with only labels that nudge a neighbour (score below zero)."""
+    import numpy as np
+
+    images = clear = nudge = 0
+    for f in files:
+        with np.load(f) as d:
+            lab, views = d["labels"], len(d["rgb"])
+        images += views
+        for v in range(views):
+            rows = lab[lab[:, 0] == v]
+            best: dict[int, float] = {}
+            for body, score in zip(rows[:, 6].astype(int).tolist(), rows[:, 5].tolist()):
+                best[body] = max(best.get(body, -9.0), score)
+            clear += sum(s >= 0 for s in best.values())
+            nudge += sum(s < 0 for s in best.values())
+    return dict(images=images, clear_per_image=round(clear / max(images, 1), 2),
+                nudge_only_per_image=round(nudge / max(images, 1), 2))  # fmt: skip
+
+
+def ensure_scenes(rc, split: str) -> list[Path]:
+    """The split's scenes as the dataset stage made them: regenerated where missing, checked by hash."""
+    manifest = _read(rc, "dataset")["splits"][split]["hashes"]
+    files = _scenes(rc, split)
+    if not all(f.exists() for f in files):
+        make_scenes(rc, split)
+    rnd.check_hashes(files, manifest)
+    return files
+
+
+def _trial_spec(rc):
+    from binpick.data.trials import TrialSpec
+
+    s = rc.trials
+    return TrialSpec(s.object_set, s.min_objects, s.max_objects, s.seed_offset, per_part=True)
+
+
+def _trial_files(rc) -> list[Path]:
+    from binpick.data.trials import trial_path
+
+    return [trial_path(_paths(rc)[1] / "trials", i) for i in range(rc.trials.scenes)]
+
+
+def make_trials(rc) -> None:
+    from binpick.data.trials import build_trials
+
+    spec = _trial_spec(rc)
+    build_trials(_cell_config(), spec, _paths(rc)[1] / "trials", rc.trials.scenes * spec.per_scene, rc.workers,
+                 _bar("trial scenes"))  # fmt: skip
+
+
+def stage_trials(rc) -> None:
+    import numpy as np
+
+    from binpick.data.trials import cause_names, summarize_trials
+
+    t0 = time.perf_counter()
+    make_trials(rc)
+    files = _trial_files(rc)
+    table = rnd.trial_table(files)
+    out = _paths(rc)[0]
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / ".trials.tmp.npz"
+    np.savez_compressed(tmp, **table)
+    tmp.replace(out / "trials.npz")
+    summary = summarize_trials(files[0].parent)
+    doc = dict(split=rc.trials.model_dump(), per_part=True, summary=summary,
+               causes=rnd.causes(table, cause_names()), hashes=[rnd.file_hash(f) for f in files],
+               table="trials.npz: one column per trial field (binpick/perception/trial_rows.py) and per visible "
+                     "part (binpick/data/trials.py VISIBLE_COLUMNS), each with its scene")  # fmt: skip
+    _write(rc, "trials", doc, t0)
+
+
+def ensure_trials(rc) -> list[Path]:
+    files = _trial_files(rc)
+    if not all(f.exists() for f in files):
+        make_trials(rc)
+    rnd.check_hashes(files, _read(rc, "trials")["hashes"])
+    return files
+
+
+def stage_labels(rc) -> None:
+    import numpy as np
+
+    _read(rc, "trials")
+    t0 = time.perf_counter()
+    with np.load(_paths(rc)[0] / "trials.npz") as d:
+        table = {k: d[k] for k in d.files}
+    cov = rnd.coverage(table)
+    kinds = {split: _read(rc, "dataset")["splits"][split]["labelled_parts"] for split in SPLITS}
+    lo = cov["coverage"][1]
+    verdict = "met" if cov["coverage"][0] >= rc.coverage_bar else "not met"
+    doc = dict(coverage=cov, bar=rc.coverage_bar, verdict=verdict, dataset_label_kinds=kinds,
+               rule="a part in view (30 px or more) is feasible where any trial on it held: its own best label, "
+                    "or GraspVDN's or the analytic baseline's best grasp aimed at it; coverage is the share of "
+                    "feasible parts the labeller labels (clear, or nudging a neighbour)")  # fmt: skip
+    print(f"coverage {cov['coverage'][0]:.3f} [{lo:.3f}, {cov['coverage'][2]:.3f}] of {cov['feasible']} feasible "
+          f"parts ({cov['visible']} in view); bar {rc.coverage_bar}: {verdict}")  # fmt: skip
+    _write(rc, "labels", doc, t0)
+
+
+def _init(rc) -> Path:
+    from binpick.perception.graspvdn.proposer import shipped_checkpoint
+
+    return shipped_checkpoint("rgbd") if rc.training.init == "shipped" else ROOT / rc.training.init
+
+
+def stage_train(rc) -> None:
+    import torch
+
+    from binpick.config import load_train_config
+    from binpick.perception.graspvdn.proposer import load_model
+    from binpick.perception.graspvdn.train import SceneImages, calibrate_threshold, export_fp16, train
+
+    _read(rc, "labels")
+    t0 = time.perf_counter()
+    train_files = ensure_scenes(rc, "train") + ensure_trials(rc)
+    val_files = ensure_scenes(rc, "val")
+    regen_s = time.perf_counter() - t0
+    cfg = load_train_config(ROOT / rc.training.config, rc.training.set, {"epochs": rc.training.epochs})
+    work = _paths(rc)[1] / "train"
+    t1 = time.perf_counter()
+    history = train(train_files, val_files, work, cfg, log=print, init=_init(rc))
+    if len(history) < cfg.epochs:
+        raise BinpickError("training stopped before its last epoch; rerun the stage to resume")
+    train_s = time.perf_counter() - t1
+    weights = _paths(rc)[0] / "graspvdn_rgbd.pt"
+    threshold, acc = calibrate_threshold(load_model(work / "last.pt"), SceneImages(val_files, cfg.model.modality), cfg)
+    size = export_fp16(work / "last.pt", weights, threshold)
+    hardware = torch.cuda.get_device_name(0) if torch.cuda.is_available() else f"CPU, {torch.get_num_threads()} threads"
+    doc = dict(init=str(_init(rc).relative_to(ROOT)), train_config=cfg.model_dump(mode="json"), hardware=hardware,
+               train_images=sum(1 for _ in train_files), regenerate_s=round(regen_s, 1), train_s=round(train_s, 1),
+               history=history, exported=dict(path=str(weights.relative_to(ROOT)), bytes=size,
+                                              peak_threshold=threshold, val_accuracy=round(acc, 4)))  # fmt: skip
+    _write(rc, "train", doc, t0)
+
+
+def _checkpoint_figures(checkpoint: Path | None, files: list[Path], thresholds: list[float | None]) -> list[dict]:
+    from binpick.perception.graspvdn.train import evaluate_checkpoint
+
+    out = []
+    for t in thresholds:
+        r = evaluate_checkpoint(checkpoint, "rgbd", files, t)
+        out.append({k: r[k] for k in ("peak_threshold", "accuracy", "mean_error", "recall", "images", "by_class")})
+    return out
+
+
+def _sweep(rc, name: str, overrides: list[str]) -> dict:
+    from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
+
+    out = _paths(rc)[1] / "evaluate" / name
+    spec = SweepSpec(objects=rc.evaluation.objects, seeds=rc.evaluation.seeds, variants={name: overrides},
+                     record=False)  # fmt: skip
+    run_sweep(spec, out, rc.workers)
+    rows = sorted(load_rows(out).values(), key=lambda r: r["seed"])
+    return dict(overrides=overrides, stats=cell_figures(rows), rows=rows)
+
+
+def cell_figures(rows: list[dict]) -> dict:
+    """The headline's figures, and the issue's two shares: looks that found nothing (of all looks that ended
+    in an attempt or in nothing) and recovery (of the summed cell time)."""
+    s = headline_stats(rows)
+    ok = [r for r in rows if r["status"] == "ok"]
+    cell_s = sum(r["sim_time_s"] for r in ok)
+    s["empty_look_share"] = round(s["empty_looks"] / max(s["attempts"] + s["empty_looks"], 1), 3)
+    s["recovery_share"] = round(sum(r["cycle_breakdown_s"].get("recovery", 0.0) for r in ok) / max(cell_s, 1e-9), 3)
+    s["reflexes"] = sum(r.get("reflexes") or 0 for r in ok)
+    return s
+
+
+def stage_evaluate(rc) -> None:
+    t0 = time.perf_counter()
+    trained = _read(rc, "train")
+    weights = ROOT / trained["exported"]["path"]
+    test = ensure_scenes(rc, "test")
+    cell_t = _cell_config().perception.peak_threshold
+    figures = {"trained": _checkpoint_figures(weights, test, [cell_t, None]),
+               "shipped": _checkpoint_figures(None, test, [cell_t, None])}  # fmt: skip
+    cells = {}
+    for object_set in rc.evaluation.object_sets:
+        for who, extra in (("shipped", []), ("trained", [f"perception.checkpoint={weights}"])):
+            cells[f"{who}_{object_set}"] = _sweep(rc, f"{who}_{object_set}", [f"scene.object_set={object_set}", *extra])
+    _write(rc, "evaluate", dict(test_split=figures, cell_threshold=cell_t, cells=cells), t0)
+    write_card(rc)
+
+
+def write_card(rc) -> None:
+    """card.md: the round's data, seeds, commit, settings and metrics, from the stage files."""
+    out = _paths(rc)[0]
+    stages = {s: json.loads((out / f"{s}.json").read_text()) for s in rnd.STAGES if (out / f"{s}.json").exists()}
+    lines = [f"# GraspVDN round {rc.name}: model card", "",
+             "Written by `benchmarks/round.py` from the stage files beside it; every figure was measured by the "
+             "stage named, at the commit given.", "",
+             "| stage | commit | machine | minutes |", "|---|---|---|---|"]  # fmt: skip
+    for s, doc in stages.items():
+        cpu = doc["machine"].get("cpu", "?")
+        lines.append(f"| {s} | `{doc['commit']}` | {cpu} | {doc['seconds'] / 60:.1f} |")
+    if "dataset" in stages:
+        lines += ["", "## Data", "", "| split | objects | seed offset | scenes | images | labels | clear / nudge-only "
+                  "parts per image |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for split, d in stages["dataset"]["splits"].items():
+            k = d["labelled_parts"]
+            lines.append(f"| {split} | {d['object_set']} | {d['seed_offset']} | {d['scenes']} | {d['images']} | "
+                         f"{d['labels']} | {k['clear_per_image']} / {k['nudge_only_per_image']} |")  # fmt: skip
+    if "trials" in stages:
+        t = stages["trials"]
+        lines += ["", "## Trials (per part, under the cell's collision reflex)", "",
+                  f"{t['summary']['trials']} trials in {t['split']['scenes']} scenes "
+                  f"({t['split']['object_set']}, seed offset {t['split']['seed_offset']}); held: "
+                  + ", ".join(f"{s} {v['success']} of {v['trials']}" for s, v in t["summary"]["by_source"].items()
+                              if v["trials"]) + ".", "",
+                  "Failures by cause: " + ", ".join(f"{k} {v}" for k, v in t["causes"].items()) + "."]  # fmt: skip
+    if "labels" in stages:
+        c = stages["labels"]["coverage"]
+        lines += ["", "## Label coverage, checked by the trials", "", stages["labels"]["rule"] + ".", "",
+                  f"Parts in view {c['visible']}, labelled {c['labelled']} ({c['nudge_only']} by a nudging grasp "
+                  f"only), tried {c['tried']}, feasible {c['feasible']}, covered {c['covered']}: **coverage "
+                  f"{c['coverage'][0]:.3f} [{c['coverage'][1]:.3f}, {c['coverage'][2]:.3f}]** (bar "
+                  f"{stages['labels']['bar']}: {stages['labels']['verdict']}). Labels held: clear "
+                  f"{c['label_hold']['clear']['held'][0]} ({c['label_hold']['clear']['trials']}), nudging "
+                  f"{c['label_hold']['nudge']['held'][0]} ({c['label_hold']['nudge']['trials']})."]  # fmt: skip
+    if "train" in stages:
+        tr = stages["train"]
+        last = tr["history"][-1]
+        lines += ["", "## Training", "",
+                  f"Warm start from `{tr['init']}`; {len(tr['history'])} epochs on {tr['hardware']} in "
+                  f"{tr['train_s'] / 60:.1f} min (scenes regenerated and checked in "
+                  f"{tr['regenerate_s'] / 60:.1f} min); "
+                  f"settings {', '.join(rc.training.set) or 'the config'} over `{rc.training.config}`. Last epoch: "
+                  f"val loss {last['loss']:.4f}, A {last['accuracy']:.3f}. Exported `{tr['exported']['path']}` "
+                  f"({tr['exported']['bytes'] / 1e6:.1f} MB), peak threshold {tr['exported']['peak_threshold']} "
+                  f"(val A {tr['exported']['val_accuracy']:.3f})."]  # fmt: skip
+    if "evaluate" in stages:
+        ev = stages["evaluate"]
+        lines += ["", "## Test split (held-out objects)", "", "| weights | peak threshold | A | mean E | recall |",
+                  "|---|---|---|---|---|"]  # fmt: skip
+        for who, rows in ev["test_split"].items():
+            for r in rows:
+                lines.append(f"| {who} | {r['peak_threshold']} | {r['accuracy']:.3f} | {r['mean_error']:.3f} | "
+                             f"{r['recall']:.3f} |")  # fmt: skip
+        lines += ["", f"## The cell, seeds {rc.evaluation.seeds}, {rc.evaluation.objects} objects", "",
+                  "| weights, object set | success | clearance | MPPH | looks finding nothing | recovery share | "
+                  "reflexes |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for name, c in ev["cells"].items():
+            s = c["stats"]
+            lines.append(f"| {name} | {format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} | "
+                         f"{format_interval(s['mpph'], 0)} | {s['empty_look_share']} | {s['recovery_share']} | "
+                         f"{s['reflexes']} of {s['attempts']} |")  # fmt: skip
+    (out / "card.md").write_text("\n".join(lines) + "\n")
+
+
+RUN = {"dataset": stage_dataset, "trials": stage_trials, "labels": stage_labels, "train": stage_train,
+       "evaluate": stage_evaluate}  # fmt: skip
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("stage", choices=[*rnd.STAGES, "next", "status", "card"])
+    ap.add_argument("--round", type=Path, default=DEFAULT_ROUND, help="the round's YAML (default configs/round38.yaml)")
+    args = ap.parse_args()
+    try:
+        rc = rnd.load_round(args.round)
+        if args.stage == "status":
+            for s in rnd.STAGES:
+                print(f"{s}: {'done' if _done(rc, s) else 'to do'}")
+            return 0
+        if args.stage == "card":
+            write_card(rc)
+            return 0
+        todo = [s for s in rnd.STAGES if not _done(rc, s)] if args.stage == "next" else [args.stage]
+        if not todo:
+            print(f"round {rc.name}: every stage is done")
+            return 0
+        if _done(rc, todo[0]):
+            print(f"{todo[0]}: done already ({rc.out}/{todo[0]}.json); delete that file to run it again")
+            return 0
+        RUN[todo[0]](rc)
+        write_card(rc)
+        subprocess.run(["git", "status", "--short", rc.out], cwd=ROOT)
+        return 0
+    except BinpickError as exc:
+        print(f"round.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("round.py: interrupted; what was finished is on disk, rerun the same stage to go on", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,176 @@
+"""A learning round's parts that outlive a session (issue 38): what the round is (RoundConfig), the hashes that
+check a regenerated scene against the one the round made, the trial table as columns, and the coverage check.
+
+The round's stages (benchmarks/round.py) keep bulk files (scenes, checkpoints) in an ignored work directory and
+commit compact ones (manifests, the trial table, weights, the card). A scene is regenerated from its seed when a
+later stage needs it and a new session lacks it; its hash must match the manifest's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+
+import numpy as np
+from pydantic import Field
+
+from binpick.core.base_config import Strict
+from binpick.core.errors import BinpickError
+from binpick.data.trials import PER_PART_SOURCES, SOURCES, VISIBLE_COLUMNS
+from binpick.perception.trial_rows import TRIAL_COLUMNS
+
+HASHED = ("rgb", "depth", "labels", "cam_to_world", "trials", "visible")  # what a scene's hash covers
+STAGES = ("dataset", "trials", "labels", "train", "evaluate")
+
+
+class Split(Strict):
+    scenes: int = Field(ge=1)
+    object_set: str = "random_train"
+    seed_offset: int = Field(ge=0, description="the scenes' stream: each split its own")
+    min_objects: int = Field(4, ge=1)
+    max_objects: int = Field(30, ge=1)
+
+
+class Training(Strict):
+    config: str = "configs/train_cpu.yaml"
+    epochs: int = Field(ge=1)
+    set: list[str] = Field(default_factory=list, description="TrainConfig overrides, KEY=VALUE")
+    init: str = Field("shipped", description="warm start: 'shipped' (the package's weights) or a checkpoint path")
+
+
+class Evaluation(Strict):
+    seeds: list[int] = Field(default_factory=lambda: list(range(300, 305)))
+    objects: int = 30
+    object_sets: list[str] = Field(default_factory=lambda: ["random", "random_test"])
+
+
+class RoundConfig(Strict):
+    name: str
+    out: str = Field(description="committed outputs (manifests, trial table, weights, card)")
+    work: str = Field(description="bulk files, not committed: scene files, checkpoints")
+    workers: int = Field(2, ge=1)
+    train: Split
+    val: Split
+    test: Split
+    trials: Split
+    training: Training
+    evaluation: Evaluation = Evaluation()
+    coverage_bar: float = 0.95
+
+
+def load_round(path: Path) -> RoundConfig:
+    """The round's YAML, validated; one line naming what is wrong."""
+    from binpick.config import load_model_file
+
+    return load_model_file(RoundConfig, path)
+
+
+def array_hash(data: dict[str, np.ndarray]) -> str:
+    """sha256 over the HASHED arrays a scene has, with their dtypes and shapes: the same scene, bit for bit."""
+    h = hashlib.sha256()
+    for key in HASHED:
+        if key in data:
+            a = np.ascontiguousarray(data[key])
+            h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
+            h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def file_hash(path: Path) -> str:
+    try:
+        with np.load(path) as d:
+            return array_hash({k: d[k] for k in HASHED if k in d.files})
+    except Exception as exc:
+        raise BinpickError(f"cannot read {path} ({type(exc).__name__}); delete it and rerun to regenerate it") from None
+
+
+def check_hashes(files: list[Path], want: list[str]) -> None:
+    """Every file as the manifest recorded it; one line naming the first that is not."""
+    for f, h in zip(files, want):
+        got = file_hash(f)
+        if got != h:
+            raise BinpickError(
+                f"{f} regenerated differently from the round's manifest (hash {got[:12]}, manifest {h[:12]}): "
+                "the code or the platform changed since the round made it; rerun the round's stages from the start"
+            )
+
+
+def trial_table(files: list[Path]) -> dict[str, np.ndarray]:
+    """All trials and visible parts of the trial scenes, as columns with a scene column: compact, no images."""
+    cols: dict[str, list] = {"scene": [], **{c: [] for c in TRIAL_COLUMNS}}
+    vis: dict[str, list] = {"visible_scene": [], **{f"visible_{c}": [] for c in VISIBLE_COLUMNS}}
+    for f in files:
+        scene = int(f.stem.split("_")[-1])
+        with np.load(f) as d:
+            t = d["trials"]
+            v = d["visible"] if "visible" in d.files else np.zeros((0, len(VISIBLE_COLUMNS)), np.float32)
+        cols["scene"].append(np.full(len(t), scene, np.int32))
+        for i, c in enumerate(TRIAL_COLUMNS):
+            cols[c].append(t[:, i])
+        vis["visible_scene"].append(np.full(len(v), scene, np.int32))
+        for i, c in enumerate(VISIBLE_COLUMNS):
+            vis[f"visible_{c}"].append(v[:, i])
+    return {k: np.concatenate(v) if v else np.zeros(0, np.float32) for k, v in (cols | vis).items()}
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
+    if n == 0:
+        return [math.nan, math.nan, math.nan]
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return [round(p, 4), round(c - h, 4), round(c + h, 4)]
+
+
+def coverage(table: dict[str, np.ndarray]) -> dict:
+    """The labels' coverage, checked by the trials: of the parts in view that some trial held (the part's own
+    label, or a proposer's grasp aimed at it), the share the labeller labelled. Also each label kind's hold rate."""
+    scene, view, body = table["scene"], table["view"], table["body"]
+    ok = table["success"] > 0.5
+    held = set(zip(scene[ok].tolist(), view[ok].tolist(), body[ok].tolist()))
+    tried = set(zip(scene.tolist(), view.tolist(), body.tolist()))
+    rows = zip(table["visible_scene"].tolist(), table["visible_view"].tolist(), table["visible_body"].tolist(),
+               table["visible_label"].tolist())  # fmt: skip
+    counts = dict(visible=0, labelled=0, nudge_only=0, tried=0, feasible=0, covered=0)
+    missed = []
+    kinds = {}
+    for s, v, b, kind in rows:
+        key = (s, v, b)
+        kinds[key] = int(kind)
+        counts["visible"] += 1
+        counts["labelled"] += kind > 0
+        counts["nudge_only"] += kind == 2
+        counts["tried"] += key in tried
+        if key in held:
+            counts["feasible"] += 1
+            counts["covered"] += kind > 0
+            if kind == 0:
+                missed.append([int(s), int(v), int(b)])
+    truth = table["source"] == SOURCES.index("truth")
+    label_kind = np.array([kinds.get(k, 0) for k in zip(scene.tolist(), view.tolist(), body.tolist())])
+    hold = {}
+    for name, pick in (("clear", label_kind == 1), ("nudge", label_kind == 2)):
+        m = truth & pick
+        hold[name] = dict(trials=int(m.sum()), held=wilson(int(ok[m].sum()), int(m.sum())))
+    by_source = {}
+    for name in PER_PART_SOURCES:
+        m = table["source"] == SOURCES.index(name)
+        by_source[name] = dict(trials=int(m.sum()), held=wilson(int(ok[m].sum()), int(m.sum())))
+    return dict(
+        **counts,
+        coverage=wilson(counts["covered"], counts["feasible"]),
+        label_hold=hold,
+        by_source=by_source,
+        feasible_unlabelled=missed,
+    )
+
+
+def causes(table: dict[str, np.ndarray], names: tuple[str, ...]) -> dict[str, int]:
+    """Failed trials by cause, most first."""
+    out: dict[str, int] = {}
+    for c in table["cause"][table["success"] < 0.5].astype(int).tolist():
+        name = names[c] if 0 <= c < len(names) else "other"
+        out[name] = out.get(name, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
