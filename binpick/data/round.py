@@ -17,9 +17,11 @@ from pydantic import Field
 
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
+from binpick.core.paths import CONFIG_DIR
 from binpick.data.trials import PER_PART_SOURCES, SOURCES, VISIBLE_COLUMNS
 from binpick.perception.trial_rows import TRIAL_COLUMNS
 
+ROOT_CONFIG = CONFIG_DIR / "round38.yaml"  # the shipped round
 HASHED = ("rgb", "depth", "labels", "cam_to_world", "trials", "visible")  # what a scene's hash covers
 STAGES = ("dataset", "trials", "labels", "train", "evaluate")
 

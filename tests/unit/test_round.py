@@ -1,0 +1,89 @@
+"""The learning round's durable parts: hashes that tell a regenerated scene from another, the coverage check's
+arithmetic, and one-line errors for a bad round config."""
+
+import numpy as np
+import pytest
+
+from binpick.core.errors import BinpickError
+from binpick.data import round as rnd
+from binpick.data.trials import SOURCES
+from binpick.perception.trial_rows import TRIAL_COLUMNS
+
+
+def _scene(seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    return {
+        "rgb": rng.integers(0, 255, (2, 4, 4, 3), dtype=np.uint8),
+        "depth": rng.random((2, 4, 4)).astype(np.float16),
+        "labels": rng.random((3, 10)).astype(np.float32),
+        "cam_to_world": np.eye(4, dtype=np.float32)[None],
+    }
+
+
+def test_the_hash_is_the_arrays_bit_for_bit(tmp_path):
+    a = _scene(0)
+    assert rnd.array_hash(a) == rnd.array_hash({k: v.copy() for k, v in a.items()})
+    b = {k: v.copy() for k, v in a.items()}
+    b["depth"][0, 0, 0] = np.float16(np.nextafter(np.float16(b["depth"][0, 0, 0]), np.float16(2)))  # one bit
+    assert rnd.array_hash(a) != rnd.array_hash(b)
+    c = dict(a, labels=a["labels"].astype(np.float64))  # the same values, another dtype
+    assert rnd.array_hash(a) != rnd.array_hash(c)
+    np.savez_compressed(tmp_path / "scene_00000.npz", **a)
+    assert rnd.file_hash(tmp_path / "scene_00000.npz") == rnd.array_hash(a)  # compression does not enter it
+
+
+def test_a_scene_that_regenerates_differently_is_one_line(tmp_path):
+    np.savez_compressed(tmp_path / "scene_00000.npz", **_scene(0))
+    rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(0))])
+    with pytest.raises(BinpickError, match="regenerated differently") as err:
+        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))])
+    assert "\n" not in str(err.value)
+    (tmp_path / "scene_00001.npz").write_bytes(b"not a zip")
+    with pytest.raises(BinpickError, match="delete it and rerun"):
+        rnd.file_hash(tmp_path / "scene_00001.npz")
+
+
+def _table(trials: list[tuple], visible: list[tuple]) -> dict:
+    """trials: (scene, view, source, body, success); visible: (scene, view, body, label kind)."""
+    t = {c: np.zeros(len(trials), np.float32) for c in TRIAL_COLUMNS}
+    t["scene"] = np.array([r[0] for r in trials], np.int32)
+    for name, k in (("view", 1), ("source", 2), ("body", 3), ("success", 4)):
+        t[name] = np.array([r[k] for r in trials], np.float32)
+    t["cause"] = np.where(t["success"] > 0.5, -1, 0).astype(np.float32)
+    t["visible_scene"] = np.array([r[0] for r in visible], np.int32)
+    for name, k in (("view", 1), ("body", 2), ("label", 3)):
+        t[f"visible_{name}"] = np.array([r[k] for r in visible], np.float32)
+    t["visible_pixels"] = np.full(len(visible), 100, np.float32)
+    return t
+
+
+def test_coverage_is_labelled_parts_among_those_a_trial_held():
+    truth, vdn = SOURCES.index("truth"), SOURCES.index("graspvdn")
+    visible = [(0, 0, 5, 1), (0, 0, 6, 2), (0, 0, 7, 0), (0, 0, 8, 0), (1, 0, 5, 1)]
+    trials = [
+        (0, 0, truth, 5, 1), (0, 0, truth, 6, 0), (0, 0, vdn, 6, 1),  # 5 and 6: labelled, held
+        (0, 0, vdn, 7, 1),  # 7: held, no label: a miss
+        (0, 0, vdn, 8, 0),  # 8: tried, never held: not feasible
+        (1, 0, truth, 5, 0),  # the same body id in another scene is another part
+    ]  # fmt: skip
+    c = rnd.coverage(_table(trials, visible))
+    assert (c["visible"], c["labelled"], c["nudge_only"], c["tried"], c["feasible"], c["covered"]) == (5, 3, 1, 5, 3, 2)
+    assert c["coverage"][0] == pytest.approx(2 / 3, abs=1e-4)
+    assert c["coverage"][1] < 2 / 3 < c["coverage"][2]
+    assert c["feasible_unlabelled"] == [[0, 0, 7]]
+    assert c["label_hold"]["clear"] == {"trials": 2, "held": rnd.wilson(1, 2)}
+    assert c["label_hold"]["nudge"]["trials"] == 1 and c["label_hold"]["nudge"]["held"][0] == 0.0
+    assert rnd.causes(_table(trials, visible), ("pushed",)) == {"pushed": 3}
+
+
+def test_a_bad_round_config_is_one_line(tmp_path):
+    path = tmp_path / "round.yaml"
+    path.write_text("name: x\nout: o\nwork: w\ntrain: {scenes: 0}\n")
+    with pytest.raises(BinpickError, match="train.scenes") as err:
+        rnd.load_round(path)
+    assert "\n" not in str(err.value)
+    path.write_text("name: x\nout: o\nwork: w\ntypo: 1\n")
+    with pytest.raises(BinpickError, match="typo|train"):
+        rnd.load_round(path)
+    shipped = rnd.load_round(rnd.ROOT_CONFIG)
+    assert shipped.trials.seed_offset not in {shipped.train.seed_offset, shipped.val.seed_offset}
