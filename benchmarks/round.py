@@ -43,10 +43,13 @@ def _done(rc, stage: str) -> bool:
     return (_paths(rc)[0] / f"{stage}.json").exists()
 
 
+STARTED_AT = commit()  # the code a stage ran: the tree may change while it runs
+
+
 def _write(rc, stage: str, doc: dict, started: float) -> None:
     out = _paths(rc)[0]
     out.mkdir(parents=True, exist_ok=True)
-    head = dict(stage=stage, round=rc.name, commit=commit(), machine=machine(),
+    head = dict(stage=stage, round=rc.name, commit=STARTED_AT, machine=machine(),
                 finished=datetime.now(UTC).isoformat(timespec="seconds"),
                 seconds=round(time.perf_counter() - started, 1))  # fmt: skip
     outdir.write_json(out / f"{stage}.json", head | doc)
@@ -255,43 +258,78 @@ def _checkpoint_figures(checkpoint: Path | None, files: list[Path], thresholds: 
     return out
 
 
-def _sweep(rc, name: str, overrides: list[str]) -> dict:
+def _sweep(rc, name: str, overrides: list[str], seeds: list[int], objects: int | None, protocol=None) -> dict:
+    """One cell sweep of the evaluation, kept in out/cells/<name>.json once it has finished: a later session
+    skips it (its episodes lived in the work directory)."""
     from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
 
+    done = _paths(rc)[0] / "cells" / f"{name}.json"
+    if done.exists():
+        return json.loads(done.read_text())
+    t0 = time.perf_counter()
     out = _paths(rc)[1] / "evaluate" / name
-    spec = SweepSpec(objects=rc.evaluation.objects, seeds=rc.evaluation.seeds, variants={name: overrides},
-                     record=False)  # fmt: skip
+    spec = SweepSpec(objects=objects, seeds=seeds, variants={name: overrides}, protocol=protocol, record=False)
     run_sweep(spec, out, rc.workers)
     rows = sorted(load_rows(out).values(), key=lambda r: r["seed"])
-    return dict(overrides=overrides, stats=cell_figures(rows), rows=rows)
+    doc = dict(name=name, overrides=overrides, protocol=protocol, objects=objects, seeds=seeds, commit=STARTED_AT,
+               seconds=round(time.perf_counter() - t0, 1), stats=cell_figures(rows), rows=rows)  # fmt: skip
+    outdir.write_json(done, doc)
+    print(f"{name}: {_cell_line(doc['stats'])}")
+    return doc
 
 
 def cell_figures(rows: list[dict]) -> dict:
-    """The headline's figures, and the issue's two shares: looks that found nothing (of all looks that ended
-    in an attempt or in nothing) and recovery (of the summed cell time)."""
+    """The headline's figures, and the issue's shares: looks that found nothing (of all looks that ended in an
+    attempt or in nothing), recovery (of the summed cell time); pile5's DR and GSR."""
     s = headline_stats(rows)
     ok = [r for r in rows if r["status"] == "ok"]
     cell_s = sum(r["sim_time_s"] for r in ok)
     s["empty_look_share"] = round(s["empty_looks"] / max(s["attempts"] + s["empty_looks"], 1), 3)
     s["recovery_share"] = round(sum(r["cycle_breakdown_s"].get("recovery", 0.0) for r in ok) / max(cell_s, 1e-9), 3)
     s["reflexes"] = sum(r.get("reflexes") or 0 for r in ok)
+    s["declutter_rate"] = round(sum(r["delivered"] for r in ok) / max(sum(r["objects"] for r in ok), 1), 3)
     return s
 
 
+def _cell_line(s: dict) -> str:
+    return (f"success {format_interval(s['success'], 3)}, clearance {format_interval(s['clearance'], 3)}, MPPH "
+            f"{format_interval(s['mpph'], 0)}, looks finding nothing {s['empty_look_share']}, recovery "
+            f"{s['recovery_share']}, reflexes {s['reflexes']} of {s['attempts']}")  # fmt: skip
+
+
+def evaluation_cells(rc, weights: Path) -> list[tuple]:
+    """(name, overrides, seeds, objects, protocol), the held-out set's first: it is the headline."""
+    ev, trained = rc.evaluation, [f"perception.checkpoint={weights}"]
+    cells = []
+    for object_set in sorted(ev.object_sets, key=lambda s: s != "random_test"):
+        for who, extra in (("trained", trained), ("shipped", [])):
+            cells.append(
+                (f"{who}_{object_set}", [f"scene.object_set={object_set}", *extra], ev.seeds, ev.objects, None)
+            )
+    for who, extra in (("trained", trained), ("shipped", [])):
+        cells.append((f"{who}_pile5", extra, ev.pile5_seeds, None, "pile5"))
+    return cells
+
+
 def stage_evaluate(rc) -> None:
+    from binpick.experiments import outdir as od
+
     t0 = time.perf_counter()
     trained = _read(rc, "train")
     weights = ROOT / trained["exported"]["path"]
-    test = ensure_scenes(rc, "test")
-    cell_t = _cell_config().perception.peak_threshold
-    figures = {"trained": _checkpoint_figures(weights, test, [cell_t, None]),
-               "shipped": _checkpoint_figures(None, test, [cell_t, None])}  # fmt: skip
+    split = _paths(rc)[0] / "cells" / "test_split.json"
+    if not split.exists():
+        test = ensure_scenes(rc, "test")
+        cell_t = _cell_config().perception.peak_threshold
+        figures = {"trained": _checkpoint_figures(weights, test, [cell_t, None]),
+                   "shipped": _checkpoint_figures(None, test, [cell_t, None]), "cell_threshold": cell_t}  # fmt: skip
+        od.write_json(split, figures)
+    figures = json.loads(split.read_text())
     cells = {}
-    for object_set in rc.evaluation.object_sets:
-        for who, extra in (("shipped", []), ("trained", [f"perception.checkpoint={weights}"])):
-            cells[f"{who}_{object_set}"] = _sweep(rc, f"{who}_{object_set}", [f"scene.object_set={object_set}", *extra])
-    _write(rc, "evaluate", dict(test_split=figures, cell_threshold=cell_t, cells=cells), t0)
-    write_card(rc)
+    for name, overrides, seeds, objects, protocol in evaluation_cells(rc, weights):
+        cells[name] = _sweep(rc, name, overrides, seeds, objects, protocol)
+        write_card(rc)
+    _write(rc, "evaluate", dict(test_split=figures, cells={k: v["stats"] for k, v in cells.items()}), t0)
 
 
 def write_card(rc) -> None:
@@ -340,22 +378,35 @@ def write_card(rc) -> None:
                   f"val loss {last['loss']:.4f}, A {last['accuracy']:.3f}. Exported `{tr['exported']['path']}` "
                   f"({tr['exported']['bytes'] / 1e6:.1f} MB), peak threshold {tr['exported']['peak_threshold']} "
                   f"(val A {tr['exported']['val_accuracy']:.3f})."]  # fmt: skip
-    if "evaluate" in stages:
-        ev = stages["evaluate"]
-        lines += ["", "## Test split (held-out objects)", "", "| weights | peak threshold | A | mean E | recall |",
-                  "|---|---|---|---|---|"]  # fmt: skip
-        for who, rows in ev["test_split"].items():
-            for r in rows:
+    split = out / "cells" / "test_split.json"
+    if split.exists():
+        figures = json.loads(split.read_text())
+        lines += ["", "## Test split (held-out objects, fresh scenes)", "",
+                  f"The cell's peak threshold is {figures['cell_threshold']}; the other row is the checkpoint's "
+                  "own.", "",
+                  "| weights | peak threshold | A | mean E | recall |", "|---|---|---|---|---|"]  # fmt: skip
+        for who in ("trained", "shipped"):
+            for r in figures[who]:
                 lines.append(f"| {who} | {r['peak_threshold']} | {r['accuracy']:.3f} | {r['mean_error']:.3f} | "
                              f"{r['recall']:.3f} |")  # fmt: skip
-        lines += ["", f"## The cell, seeds {rc.evaluation.seeds}, {rc.evaluation.objects} objects", "",
-                  "| weights, object set | success | clearance | MPPH | looks finding nothing | recovery share | "
-                  "reflexes |", "|---|---|---|---|---|---|---|"]  # fmt: skip
-        for name, c in ev["cells"].items():
+    cells = sorted((out / "cells").glob("*_*.json")) if (out / "cells").exists() else []
+    cells = [json.loads(p.read_text()) for p in cells if p.name != "test_split.json"]
+    if cells:
+        lines += [
+            "",
+            "## The cell",
+            "",
+            "| weights, set | seeds | objects | success | clearance | MPPH | looks "
+            "finding nothing | recovery share | reflexes | DR |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for c in cells:
             s = c["stats"]
-            lines.append(f"| {name} | {format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} | "
+            seeds = f"{c['seeds'][0]}-{c['seeds'][-1]}"
+            lines.append(f"| {c['name']} | {seeds} | {c['objects'] or c['protocol']} | "
+                         f"{format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} | "
                          f"{format_interval(s['mpph'], 0)} | {s['empty_look_share']} | {s['recovery_share']} | "
-                         f"{s['reflexes']} of {s['attempts']} |")  # fmt: skip
+                         f"{s['reflexes']} of {s['attempts']} | {s['declutter_rate']} |")  # fmt: skip
     (out / "card.md").write_text("\n".join(lines) + "\n")
 
 

@@ -18,4 +18,5 @@ evaluation:
   seeds: [300, 301, 302, 303, 304]
   objects: 30
   object_sets: [random, random_test]
+  pile5_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
 coverage_bar: 0.95

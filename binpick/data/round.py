@@ -45,6 +45,8 @@ class Evaluation(Strict):
     seeds: list[int] = Field(default_factory=lambda: list(range(300, 305)))
     objects: int = 30
     object_sets: list[str] = Field(default_factory=lambda: ["random", "random_test"])
+    # VGN/GIGA's pile clutter removal, one round per seed: 300-304 are the report seeds, 305-319 were never tuned on
+    pile5_seeds: list[int] = Field(default_factory=lambda: list(range(300, 320)))
 
 
 class RoundConfig(Strict):
