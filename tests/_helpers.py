@@ -1,9 +1,14 @@
-"""What several test files share: the CLI in a subprocess, its one-line errors, and fake policy servers."""
+"""What several test files share: the CLI in a subprocess, its one-line errors, fake policy servers, and the
+benchmark scripts as modules."""
 
+import importlib.util
 import socket
 import subprocess
 import sys
 import threading
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def cli(*args, timeout=180, **kw):
@@ -42,3 +47,11 @@ def fake_server(reply: bytes, replies: int = 1) -> str:
 
     threading.Thread(target=loop, daemon=True).start()
     return f"tcp://127.0.0.1:{port}"
+
+
+def benchmark(name: str):
+    """benchmarks/<name>.py as a module (the scripts are not a package on the test path)."""
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -1,23 +1,14 @@
 """benchmarks/round.py on a tiny round: each stage leaves its compact output, a finished stage is skipped, and a
 scene a later stage needs is regenerated from its seed and checked against the manifest's hash."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import benchmark
 
 from binpick.core.errors import BinpickError
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _round_module():
-    spec = importlib.util.spec_from_file_location("round_stages", ROOT / "benchmarks" / "round.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _tiny(tmp_path: Path) -> Path:
@@ -34,7 +25,7 @@ def _tiny(tmp_path: Path) -> Path:
 
 
 def test_stages_leave_their_outputs_resume_and_regenerate_by_hash(tmp_path, monkeypatch, capsys):
-    rs = _round_module()
+    rs = benchmark("round")
     cfg = _tiny(tmp_path)
     monkeypatch.setattr("sys.argv", ["round.py", "next", "--round", str(cfg)])
     for _ in range(3):  # dataset, trials, labels

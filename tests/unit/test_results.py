@@ -1,21 +1,15 @@
 """The README's headline table is the one benchmarks/results.py writes from the result files it names."""
 
-import importlib.util
 import json
 from pathlib import Path
+
+from _helpers import benchmark
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _results_module():
-    spec = importlib.util.spec_from_file_location("results", ROOT / "benchmarks" / "results.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_readme_headline_equals_the_result_files():
-    results = _results_module()
+    results = benchmark("results")
     readme = (ROOT / "README.md").read_text()
     block = readme.split(results.BEGIN, 1)[1].split(results.END, 1)[0]
     named = ROOT / "docs" / "results" / "headline.json"
@@ -40,7 +34,7 @@ def test_every_result_in_docs_says_where_it_came_from():
 
 def test_results_keeps_the_speed_block_that_speed_py_writes(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
-    results = _results_module()
+    results = benchmark("results")
     import speed
 
     md = tmp_path / "results.md"
