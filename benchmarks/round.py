@@ -318,6 +318,7 @@ def stage_evaluate(rc) -> None:
     trained = _read(rc, "train")
     weights = ROOT / trained["exported"]["path"]
     split = _paths(rc)[0] / "cells" / "test_split.json"
+    split.parent.mkdir(parents=True, exist_ok=True)
     if not split.exists():
         test = ensure_scenes(rc, "test")
         cell_t = _cell_config().perception.peak_threshold
@@ -439,7 +440,7 @@ def main() -> int:
         write_card(rc)
         subprocess.run(["git", "status", "--short", rc.out], cwd=ROOT)
         return 0
-    except BinpickError as exc:
+    except (BinpickError, OSError) as exc:
         print(f"round.py: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
