@@ -298,16 +298,20 @@ def _cell_line(s: dict) -> str:
 
 
 def evaluation_cells(rc, weights: Path) -> list[tuple]:
-    """(name, overrides, seeds, objects, protocol), the held-out set's first: it is the headline."""
-    ev, trained = rc.evaluation, [f"perception.checkpoint={weights}"]
+    """(name, overrides, seeds, objects, protocol): the held-out set's first (it is the headline), then its
+    diagnostics, the other sets, and pile5. Each with the trained weights and the shipped ones beside them."""
+    ev = rc.evaluation
+    both = (("trained", [f"perception.checkpoint={weights}"]), ("shipped", []))
+    sets = sorted(ev.object_sets, key=lambda s: s != "random_test")
     cells = []
-    for object_set in sorted(ev.object_sets, key=lambda s: s != "random_test"):
-        for who, extra in (("trained", trained), ("shipped", [])):
-            cells.append(
-                (f"{who}_{object_set}", [f"scene.object_set={object_set}", *extra], ev.seeds, ev.objects, None)
-            )
-    for who, extra in (("trained", trained), ("shipped", [])):
-        cells.append((f"{who}_pile5", extra, ev.pile5_seeds, None, "pile5"))
+    for i, object_set in enumerate(sets):
+        extras = {"": [], **(ev.diagnostics if i == 0 else {})}
+        for tag, extra in extras.items():
+            for who, mine in both:
+                setting = [f"scene.object_set={object_set}", *extra, *mine]
+                cells.append((f"{who}_{object_set}{'_' + tag if tag else ''}", setting, ev.seeds, ev.objects, None))
+    for who, mine in both:
+        cells.append((f"{who}_pile5", mine, ev.pile5_seeds, None, "pile5"))
     return cells
 
 

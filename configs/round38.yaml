@@ -19,4 +19,6 @@ evaluation:
   objects: 30
   object_sets: [random, random_test]
   pile5_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
+  diagnostics:
+    reflex_off: ["robot.reflex.enabled=false"]   # the cell before issue 37's reflex: what the weights do alone
 coverage_bar: 0.95

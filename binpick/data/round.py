@@ -47,6 +47,9 @@ class Evaluation(Strict):
     object_sets: list[str] = Field(default_factory=lambda: ["random", "random_test"])
     # VGN/GIGA's pile clutter removal, one round per seed: 300-304 are the report seeds, 305-319 were never tuned on
     pile5_seeds: list[int] = Field(default_factory=lambda: list(range(300, 320)))
+    # Extra settings measured on the held-out set beside the defaults, to tell what the weights do from what the
+    # rest of the cell does (not defaults): e.g. the collision reflex off, as the cell was before issue 37.
+    diagnostics: dict[str, list[str]] = Field(default_factory=dict)
 
 
 class RoundConfig(Strict):
