@@ -14,8 +14,8 @@ def add(sub) -> None:
         help="grasp trials in piles, judged by the simulator (data for the grasp-quality network)",
         description="Drop piles as binpick dataset does; on each view, try grasps drawn from GraspVDN's, the analytic "
         "baseline's and the ground-truth labeller's candidates with the cell's own hand (descend, close, lift, "
-        "shake) and keep the image, the grasp and the outcome with its cause. One .npz per scene under --out; "
-        "rerunning the same command resumes.",
+        "shake, under the cell's collision reflex) and keep the image, the grasp and the outcome with its cause. "
+        "One .npz per scene under --out; rerunning the same command resumes.",
         epilog="Example: binpick trials --trials 3000 --out data/trials --workers 2",
     )
     tr.add_argument("--trials", type=positive_int, required=True, help="about this many trials in all")
@@ -24,6 +24,12 @@ def add(sub) -> None:
     tr.add_argument("--per-source", type=positive_int, default=3, help="trials per proposer per view (default 3)")
     tr.add_argument(
         "--top-k", type=positive_int, default=10, help="draw from each proposer's best K (default 10; more: harder)"
+    )
+    tr.add_argument(
+        "--per-part",
+        action="store_true",
+        help="instead: on every part in view, its best label and each proposer's best grasp aimed at it (the label "
+        "coverage check of benchmarks/round.py)",
     )
     tr.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead: local, or join a cluster")
     tr.add_argument("--json", type=Path, help="also write the summary to this JSON file")
@@ -35,7 +41,7 @@ def trials(args) -> int:
     from binpick.data.trials import TrialSpec, build_trials
 
     cfg = load_config(args.config, args.set)
-    spec = TrialSpec(*pile_fields(args), args.per_source, args.top_k)
+    spec = TrialSpec(*pile_fields(args), args.per_source, args.top_k, per_part=args.per_part)
     summary, stopped = under_progress(
         "trial scenes",
         lambda bar: build_trials(cfg, spec, args.out, args.trials, args.workers, progress=bar, ray=args.ray),
