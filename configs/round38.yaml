@@ -8,7 +8,7 @@ workers: 2
 train: {scenes: 300, object_set: random_train, seed_offset: 380}
 val: {scenes: 24, object_set: random_test, seed_offset: 381}
 test: {scenes: 24, object_set: random_test, seed_offset: 382}
-trials: {scenes: 60, object_set: random_train, seed_offset: 383}
+trials: {scenes: 40, object_set: random_train, seed_offset: 383}
 training:
   config: configs/train_cpu.yaml
   epochs: 12

@@ -75,9 +75,11 @@ class Panda:
         )
         c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
         self.pressing = False
-        self._force_at, self._force, self._dq_prev = -2, np.zeros(3), np.zeros(len(self._movable))
+        self._force_at, self._force = -2, np.zeros(3)
+        self._dq_at, self._dq_prev = -2, np.zeros(len(self._movable))
         self._squeeze = [-cfg.gripper.force_n] * len(self.fingers)
         world.before_step.append(self._press)
+        world.before_step.append(self._note_velocity)
         self.reset_state(cfg.home_q, cfg.gripper.max_width_m)
 
     def reset_state(self, q, width_m: float) -> None:
@@ -133,6 +135,13 @@ class Panda:
             forces=[0.0] * len(self.fingers),
         )  # fmt: skip
         self.pressing = True
+
+    def _note_velocity(self) -> None:
+        # The joints' velocities before every step, for the force estimate's acceleration: the estimate is read
+        # only during attempts, and its first step after a pause (or a reset, in the grasp trials) read the arm's
+        # own acceleration as a push: 75 N in one step, which stopped guarded descents at once.
+        states = self.world.client.getJointStates(self.body, self._movable)
+        self._dq_at, self._dq_prev = self.world.steps, np.array([s[1] for s in states])
 
     def _press(self) -> None:
         # Bullet clears joint forces after every step: the squeeze is applied anew before each one.
@@ -198,7 +207,7 @@ class Panda:
         c = self.world.client
         states = c.getJointStates(self.body, self._movable)
         q, dq = [s[0] for s in states], np.array([s[1] for s in states])
-        fresh = self._force_at == steps - 1  # a gap of more steps: no acceleration to take
+        fresh = self._dq_at == steps - 1  # the velocities before this step (none before the first)
         ddq = (dq - self._dq_prev) / self.world.dt if fresh else np.zeros_like(dq)
         model = np.array(c.calculateInverseDynamics(self.body, q, dq.tolist(), ddq.tolist()))
         applied = np.array([s[3] for s in states])
@@ -206,7 +215,7 @@ class Panda:
         J = np.vstack([np.asarray(lin), np.asarray(ang)])[:, self._arm_dof]
         wrench = np.linalg.lstsq(J.T, (model - applied)[self._arm_dof], rcond=None)[0]
         self._force = snap(wrench[:3])  # a kernel's last bit must not decide when the arm stops
-        self._force_at, self._dq_prev = steps, dq
+        self._force_at = steps
         return self._force
 
     def touching(self, body: int) -> bool:
