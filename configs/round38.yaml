@@ -11,7 +11,7 @@ test: {scenes: 24, object_set: random_test, seed_offset: 382}
 trials: {scenes: 40, object_set: random_train, seed_offset: 383}
 training:
   config: configs/train_cpu.yaml
-  epochs: 12
+  epochs: 8
   init: shipped               # warm start from the package's rgbd weights
   set: ["lr=0.0005", "lr_steps=[0.7,0.9]"]
 evaluation:
