@@ -200,15 +200,19 @@ def stage_labels(rc) -> None:
     with np.load(_paths(rc)[0] / "trials.npz") as d:
         table = {k: d[k] for k in d.files}
     cov = rnd.coverage(table)
+    trained = rnd.coverage(table, kinds=(1,))  # the labels training uses (nudges off: TrainConfig.nudge_labels)
     kinds = {split: _read(rc, "dataset")["splits"][split]["labelled_parts"] for split in SPLITS}
     lo = cov["coverage"][1]
     verdict = "met" if cov["coverage"][0] >= rc.coverage_bar else "not met"
-    doc = dict(coverage=cov, bar=rc.coverage_bar, verdict=verdict, dataset_label_kinds=kinds,
+    doc = dict(coverage=cov, coverage_clear_only=trained["coverage"], bar=rc.coverage_bar, verdict=verdict,
+               verdict_clear_only="met" if trained["coverage"][0] >= rc.coverage_bar else "not met",
+               dataset_label_kinds=kinds,
                rule="a part in view (30 px or more) is feasible where any trial on it held: its own best label, "
                     "or GraspVDN's or the analytic baseline's best grasp aimed at it; coverage is the share of "
                     "feasible parts the labeller labels (clear, or nudging a neighbour)")  # fmt: skip
     print(f"coverage {cov['coverage'][0]:.3f} [{lo:.3f}, {cov['coverage'][2]:.3f}] of {cov['feasible']} feasible "
-          f"parts ({cov['visible']} in view); bar {rc.coverage_bar}: {verdict}")  # fmt: skip
+          f"parts ({cov['visible']} in view); bar {rc.coverage_bar}: {verdict}; clear labels only "
+          f"{trained['coverage'][0]:.3f}")  # fmt: skip
     _write(rc, "labels", doc, t0)
 
 
@@ -238,7 +242,8 @@ def stage_train(rc) -> None:
         raise BinpickError("training stopped before its last epoch; rerun the stage to resume")
     train_s = time.perf_counter() - t1
     weights = _paths(rc)[0] / "graspvdn_rgbd.pt"
-    threshold, acc = calibrate_threshold(load_model(work / "last.pt"), SceneImages(val_files, cfg.model.modality), cfg)
+    val = SceneImages(val_files, cfg.model.modality, nudges=cfg.nudge_labels)
+    threshold, acc = calibrate_threshold(load_model(work / "last.pt"), val, cfg)
     size = export_fp16(work / "last.pt", weights, threshold)
     hardware = torch.cuda.get_device_name(0) if torch.cuda.is_available() else f"CPU, {torch.get_num_threads()} threads"
     doc = dict(init=str(_init(rc).relative_to(ROOT)), train_config=cfg.model_dump(mode="json"), hardware=hardware,
@@ -364,14 +369,22 @@ def write_card(rc) -> None:
                               if v["trials"]) + ".", "",
                   "Failures by cause: " + ", ".join(f"{k} {v}" for k, v in t["causes"].items()) + "."]  # fmt: skip
     if "labels" in stages:
-        c = stages["labels"]["coverage"]
-        lines += ["", "## Label coverage, checked by the trials", "", stages["labels"]["rule"] + ".", "",
-                  f"Parts in view {c['visible']}, labelled {c['labelled']} ({c['nudge_only']} by a nudging grasp "
-                  f"only), tried {c['tried']}, feasible {c['feasible']}, covered {c['covered']}: **coverage "
-                  f"{c['coverage'][0]:.3f} [{c['coverage'][1]:.3f}, {c['coverage'][2]:.3f}]** (bar "
-                  f"{stages['labels']['bar']}: {stages['labels']['verdict']}). Labels held: clear "
-                  f"{c['label_hold']['clear']['held'][0]} ({c['label_hold']['clear']['trials']}), nudging "
-                  f"{c['label_hold']['nudge']['held'][0]} ({c['label_hold']['nudge']['trials']})."]  # fmt: skip
+        c, clear = stages["labels"]["coverage"], stages["labels"]["coverage_clear_only"]
+        lines += [
+            "",
+            "## Label coverage, checked by the trials",
+            "",
+            stages["labels"]["rule"] + ".",
+            "",
+            f"Parts in view {c['visible']}, labelled {c['labelled']} ({c['nudge_only']} by a nudging grasp "
+            f"only), tried {c['tried']}, feasible {c['feasible']}, covered {c['covered']}: **coverage "
+            f"{c['coverage'][0]:.3f} [{c['coverage'][1]:.3f}, {c['coverage'][2]:.3f}]** (bar "
+            f"{stages['labels']['bar']}: {stages['labels']['verdict']}). Labels held: clear "
+            f"{c['label_hold']['clear']['held'][0]} ({c['label_hold']['clear']['trials']}), nudging "
+            f"{c['label_hold']['nudge']['held'][0]} ({c['label_hold']['nudge']['trials']}). Clear labels "
+            f"alone (what the training uses, `nudge_labels: false`): coverage {clear[0]:.3f} [{clear[1]:.3f}, "
+            f"{clear[2]:.3f}] ({stages['labels']['verdict_clear_only']}).",
+        ]
     if "train" in stages:
         tr = stages["train"]
         last = tr["history"][-1]

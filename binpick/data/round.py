@@ -131,9 +131,10 @@ def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
     return [round(p, 4), round(c - h, 4), round(c + h, 4)]
 
 
-def coverage(table: dict[str, np.ndarray]) -> dict:
+def coverage(table: dict[str, np.ndarray], kinds: tuple[int, ...] = (1, 2)) -> dict:
     """The labels' coverage, checked by the trials: of the parts in view that some trial held (the part's own
-    label, or a proposer's grasp aimed at it), the share the labeller labelled. Also each label kind's hold rate."""
+    label, or a proposer's grasp aimed at it), the share the labeller labelled with a label of one of `kinds`
+    (1 clear, 2 nudging only). Also each label kind's hold rate."""
     scene, view, body = table["scene"], table["view"], table["body"]
     ok = table["success"] > 0.5
     held = set(zip(scene[ok].tolist(), view[ok].tolist(), body[ok].tolist()))
@@ -142,21 +143,21 @@ def coverage(table: dict[str, np.ndarray]) -> dict:
                table["visible_label"].tolist())  # fmt: skip
     counts = dict(visible=0, labelled=0, nudge_only=0, tried=0, feasible=0, covered=0)
     missed = []
-    kinds = {}
+    kind_of = {}
     for s, v, b, kind in rows:
         key = (s, v, b)
-        kinds[key] = int(kind)
+        kind_of[key] = int(kind)
         counts["visible"] += 1
         counts["labelled"] += kind > 0
         counts["nudge_only"] += kind == 2
         counts["tried"] += key in tried
         if key in held:
             counts["feasible"] += 1
-            counts["covered"] += kind > 0
-            if kind == 0:
+            counts["covered"] += kind in kinds
+            if kind not in kinds:
                 missed.append([int(s), int(v), int(b)])
     truth = table["source"] == SOURCES.index("truth")
-    label_kind = np.array([kinds.get(k, 0) for k in zip(scene.tolist(), view.tolist(), body.tolist())])
+    label_kind = np.array([kind_of.get(k, 0) for k in zip(scene.tolist(), view.tolist(), body.tolist())])
     hold = {}
     for name, pick in (("clear", label_kind == 1), ("nudge", label_kind == 2)):
         m = truth & pick

@@ -74,6 +74,8 @@ def test_coverage_is_labelled_parts_among_those_a_trial_held():
     assert c["label_hold"]["clear"] == {"trials": 2, "held": rnd.wilson(1, 2)}
     assert c["label_hold"]["nudge"]["trials"] == 1 and c["label_hold"]["nudge"]["held"][0] == 0.0
     assert rnd.causes(_table(trials, visible), ("pushed",)) == {"pushed": 3}
+    clear = rnd.coverage(_table(trials, visible), kinds=(1,))  # part 6's only labels nudge
+    assert (clear["covered"], clear["feasible"]) == (1, 3) and clear["feasible_unlabelled"] == [[0, 0, 6], [0, 0, 7]]
 
 
 def test_a_bad_round_config_is_one_line(tmp_path):

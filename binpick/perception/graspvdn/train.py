@@ -58,6 +58,11 @@ class TrainConfig(BaseModel):
     )
     max_rotation_rad: float = Field(np.pi, ge=0, description="Augmentation: rotation range of T.")
     scale_range: tuple[float, float] = Field((0.85, 1.15), description="Augmentation: scale range of T.")
+    nudge_labels: bool = Field(
+        False,
+        description="Train on the labeller's grasps that nudge a neighbour (score below 0) too. Off: under the "
+        "collision reflex they held 0.06 of their trials against 0.56 for clear ones (docs/rounds/r38).",
+    )
     threads: int = Field(0, ge=0, description="torch threads; 0 leaves torch's default.")
     seed: int = 0
 
@@ -70,7 +75,9 @@ class SceneImages:
     (under or against a neighbour); one seen to fail removes the labels within VERIFIED_RADIUS_PX of it.
     """
 
-    def __init__(self, files: list[Path], modality: str, verified: bool = True, truth: bool = False):
+    def __init__(
+        self, files: list[Path], modality: str, verified: bool = True, truth: bool = False, nudges: bool = False
+    ):
         self.inputs, self.labels = [], []
         self.verified = [0, 0]  # positives added, labels removed
         self.masks, self.context = [], []  # with truth: what each pixel sees, and each object's context
@@ -89,6 +96,8 @@ class SceneImages:
                     self.context.append(None if context is None else context[context[:, 0] == v, 1:])
                 self.inputs.append(normalise(rgb[v], depth[v], modality))
                 rows = lab[lab[:, 0] == v]
+                if not nudges:
+                    rows = rows[rows[:, 5] >= 0]  # a nudging grasp scores below 0 (sim/grasp_truth.py)
                 labels = [VectorLabel(r[1], r[2], r[3], r[4], r[5], int(r[6])) for r in rows]
                 if tried is not None:
                     labels = self._feedback(labels, tried[tried[:, 0] == v], poses[v], K)
@@ -283,7 +292,8 @@ def train(
     torch.manual_seed(cfg.seed)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    data, val = SceneImages(train_files, cfg.model.modality), SceneImages(val_files, cfg.model.modality)
+    data = SceneImages(train_files, cfg.model.modality, nudges=cfg.nudge_labels)
+    val = SceneImages(val_files, cfg.model.modality, nudges=cfg.nudge_labels)
     log(f"loaded {len(data)} train and {len(val)} val images in {time.perf_counter() - t0:.0f} s")
     if any(data.verified):
         added, removed = data.verified
