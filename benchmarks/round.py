@@ -245,7 +245,7 @@ def stage_train(rc) -> None:
     val = SceneImages(val_files, cfg.model.modality, nudges=cfg.nudge_labels)
     threshold, acc = calibrate_threshold(load_model(work / "last.pt"), val, cfg)
     size = export_fp16(work / "last.pt", weights, threshold)
-    hardware = torch.cuda.get_device_name(0) if torch.cuda.is_available() else f"CPU, {torch.get_num_threads()} threads"
+    hardware = f"CPU, {torch.get_num_threads()} threads"  # train() runs on the CPU; a GPU is not used yet
     doc = dict(init=str(_init(rc).relative_to(ROOT)), train_config=cfg.model_dump(mode="json"), hardware=hardware,
                train_images=sum(1 for _ in train_files), regenerate_s=round(regen_s, 1), train_s=round(train_s, 1),
                history=history, exported=dict(path=str(weights.relative_to(ROOT)), bytes=size,
