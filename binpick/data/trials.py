@@ -261,7 +261,8 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
                     "analytic": cell.propose(frame, proposers["analytic"])[0].grasps,
                     "truth": _screened(cell, frame, truth_grasps),
                 }
-                sources["unlabelled"] = _on_unlabelled(cell.referee, sources, {g.body for g in truth})
+                if not spec.per_part:  # per part, every part in view gets its own candidates
+                    sources["unlabelled"] = _on_unlabelled(cell.referee, sources, {g.body for g in truth})
                 in_view = visible_rows(view, views.masks[view], [o.body for o in cell.referee.in_source()], truth)
                 seen += in_view
                 chosen = _candidates(cell, sources, rng, spec, [int(r[1]) for r in in_view])
