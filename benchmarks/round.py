@@ -303,21 +303,21 @@ def _cell_line(s: dict) -> str:
 
 
 def evaluation_cells(rc, weights: Path) -> list[tuple]:
-    """(name, overrides, seeds, objects, protocol): the held-out set's first (it is the headline), then its
-    diagnostics, the other sets, and pile5. Each with the trained weights and the shipped ones beside them."""
+    """(name, overrides, seeds, objects, protocol): the held-out set's first (it is the headline), then pile5, the
+    held-out set's diagnostics and the other sets. Each with the trained weights and the shipped ones beside them."""
     ev = rc.evaluation
     both = (("trained", [f"perception.checkpoint={weights}"]), ("shipped", []))
     sets = sorted(ev.object_sets, key=lambda s: s != "random_test")
-    cells = []
+    main, later = [], []
     for i, object_set in enumerate(sets):
         extras = {"": [], **(ev.diagnostics if i == 0 else {})}
         for tag, extra in extras.items():
             for who, mine in both:
                 setting = [f"scene.object_set={object_set}", *extra, *mine]
-                cells.append((f"{who}_{object_set}{'_' + tag if tag else ''}", setting, ev.seeds, ev.objects, None))
-    for who, mine in both:
-        cells.append((f"{who}_pile5", mine, ev.pile5_seeds, None, "pile5"))
-    return cells
+                cell = (f"{who}_{object_set}{'_' + tag if tag else ''}", setting, ev.seeds, ev.objects, None)
+                (main if i == 0 and not tag else later).append(cell)
+    pile5 = [(f"{who}_pile5", mine, ev.pile5_seeds, None, "pile5") for who, mine in both]
+    return main + pile5 + later
 
 
 def stage_evaluate(rc) -> None:

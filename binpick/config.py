@@ -159,6 +159,13 @@ class EpisodeConfig(Strict):
     avoid_radius_m: float = Field(
         0.025, ge=0, description="Skip proposals this close to a failed grasp while the depth image there is unchanged."
     )
+    empty_check: Literal["reference", "floor"] = Field(
+        "reference",
+        description="How the cell tells the source tote is empty: reference = nothing stands above its own frames of "
+        "the empty tote, taken before the pile is tipped in (issue 38); floor = nothing above the floor and the "
+        "tote's designed surface (before issue 38: the sensor's flying pixels and the calibration error at the "
+        "corner inserts read as parts).",
+    )
 
 
 class Config(Strict):

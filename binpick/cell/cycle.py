@@ -40,7 +40,7 @@ def attempt(cell) -> PickEvent:
         with clock.phase("perception"):
             frame = ex.capture()
             heights, lo = pile.heights(cell.request(frame, 1))
-            cell.looks_empty = pile.empty(heights, float(lo[2]))
+            cell.looks_empty = cell.tote_empty(heights, float(lo[2]))
             cell.planner.look(heights, lo)
             proposal = cell.perceive(frame)
         cell.last_frame = frame

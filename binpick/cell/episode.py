@@ -28,7 +28,7 @@ from binpick.config import Config, perception_budget_s
 from binpick.core.errors import BinpickError
 from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
 from binpick.observe.metrics import EpisodeMetrics, PickEvent
-from binpick.perception import PerceptionRequest
+from binpick.perception import PerceptionRequest, pile
 from binpick.perception.checks import screen
 from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
@@ -95,6 +95,11 @@ class Cell:
         self.last_frame = None
         self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
+        self.empty_reference = None  # the empty tote's heights through this camera (episode.empty_check)
+        if cfg.episode.empty_check == "reference":
+            self.empty_reference = pile.empty_reference(
+                [pile.heights(self.request(f, 1))[0] for f in self.wc.empty_frames]
+            )
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.referee.describe()))
             self._tick()
@@ -141,6 +146,13 @@ class Cell:
         overrun = own and self.cfg.perception.charges_overrun  # a policy of unknown cost: what it took counts
         self.executor.charge(measured, self.perception_budget_s if budget_s is None else budget_s, overrun)
         return proposal
+
+    def tote_empty(self, heights, floor: float) -> bool:
+        """The stop rule's look (episode.empty_check): nothing above the cell's own frames of the empty tote, in
+        patches a part makes; or, as before issue 38, nothing above the floor at all."""
+        if self.empty_reference is None:
+            return pile.empty(heights, floor)
+        return pile.empty(heights, floor, self.empty_reference, pile.EMPTY_MIN_CELLS)
 
     def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
         grasp = plan.grasp if plan is not None else None

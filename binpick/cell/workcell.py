@@ -96,6 +96,7 @@ class Workcell:
                 "lower motion.observe_height_m or move the tote"
             )
         self.check_layout()
+        self.empty_frames = self.commission()
         self.objects: list[SceneObject] = build_pile(
             self.world, self.source, cfg.scene, scene_rng, clear_of=(self.robot.body,)
         )
@@ -150,6 +151,17 @@ class Workcell:
                             f"the robot cannot reach the {name} tote's corner at {np.round(corner, 3).tolist()}; "
                             "move the tote closer to the robot base"
                         )
+
+    def commission(self, frames: int = 3) -> list:
+        """Frames of the empty source tote from the observation pose, taken before the pile is tipped in, as a
+        cell is commissioned: what empty looks like through the cell's own camera, calibration error and all.
+        Its own noise stream: the episode's camera noise is drawn as before."""
+        rng = np.random.default_rng([self.cfg.seed, 4])
+        self.reset_arm(self.q_observe)
+        try:
+            return [self.render(rng=rng, time_s=-k * self.cfg.camera.frame_latency_s) for k in range(frames, 0, -1)]
+        finally:
+            self.reset_arm(self.home_q)
 
     def roi(self) -> tuple[np.ndarray, np.ndarray]:
         """The source tote's interior box, world frame."""

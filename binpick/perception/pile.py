@@ -25,9 +25,28 @@ def centres(h: np.ndarray, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo[0] + (np.arange(h.shape[0]) + 0.5) * GRID_M, lo[1] + (np.arange(h.shape[1]) + 0.5) * GRID_M
 
 
-def empty(h: np.ndarray, floor: float) -> bool:
-    """Nothing in the heights stands above the floor by a part's least height."""
-    return float(h.max()) < floor + MIN_OBJECT_M
+# A patch standing proud of the empty tote must cover this many cells (3 mm, 8-connected) to be a part. Measured
+# on tuning seeds 400-419 (benchmarks/empty_tote.py): the largest patch above the cell's reference in 600 frames
+# of the empty tote was 2 cells; the smallest a lone part made was 8 (random/350), most make hundreds.
+EMPTY_MIN_CELLS = 4
+
+
+def empty_reference(frames_heights: list[np.ndarray]) -> np.ndarray:
+    """What the empty tote looks like through the cell's own camera: the highest of its heights in frames taken
+    before the pile was tipped in, grown by a cell for the arm's tracking error at the observation pose."""
+    top = np.max(np.stack(frames_heights), axis=0).astype(np.float32)
+    return cv2.dilate(top, np.ones((3, 3), np.uint8))
+
+
+def empty(h: np.ndarray, floor: float, reference: np.ndarray | None = None, min_cells: int = 1) -> bool:
+    """No patch of `min_cells` cells stands above the floor (or above the empty tote's reference heights, where
+    the cell has them) by a part's least height."""
+    base = floor if reference is None else np.maximum(reference, floor)
+    proud = (h >= base + MIN_OBJECT_M).astype(np.uint8)
+    if not proud.any() or min_cells <= 1:
+        return not proud.any()
+    _, _, stats, _ = cv2.connectedComponentsWithStats(proud, connectivity=8)
+    return not bool(np.any(stats[1:, cv2.CC_STAT_AREA] >= min_cells))
 
 
 def highest_point(req: PerceptionRequest, avoid=(), radius_m: float = 0.05) -> np.ndarray | None:

@@ -109,3 +109,41 @@ def test_long_fingers_carry_the_tcp_and_the_hand_geometry_further_from_the_palm(
         assert geometry.palm_above_tcp_m == pytest.approx(0.039 + extra)
     assert tcp_to_hand["long"] - tcp_to_hand["franka"] == pytest.approx(0.04, abs=1e-4)
     assert bar_mass_kg(0.04) == pytest.approx(0.027)
+
+
+def test_flying_pixels_are_no_part_and_a_part_is():
+    floor = 0.0
+    h = np.zeros((160, 127), np.float32)
+    h[10, 20] = h[40, 50] = h[41, 51] = 0.05  # single cells and a pair, as the sensor's edge noise makes
+    assert pile.empty(h, floor, min_cells=pile.EMPTY_MIN_CELLS)
+    assert not pile.empty(h, floor)  # the check before issue 38: any cell
+    h[80:82, 60:64] = 0.012  # 8 cells 12 mm proud: the smallest patch a lone part made
+    assert not pile.empty(h, floor, min_cells=pile.EMPTY_MIN_CELLS)
+
+
+def test_the_cells_own_frames_of_the_empty_tote_tell_it_empty_where_the_designed_floor_does_not():
+    """Seed 401 (a tuning seed): its hand-eye calibration error puts a corner insert's edge over the floor the
+    tote's design expects, so every frame of the empty tote showed parts to the floor check and the cell
+    looked on until it was stuck (benchmarks/empty_tote.py). Its own frames of the empty tote, taken before
+    the pile, know that edge; a part left in the same corner still shows."""
+    from binpick.cell.episode import perception_request
+    from binpick.cell.workcell import Workcell
+
+    cfg = load_config(overrides=["scene.objects=1", "scene.object_set=random_test"])
+    cfg.seed = 401
+    wc = Workcell(cfg)
+    try:
+        reference = pile.empty_reference([pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames])
+        part = wc.objects[0].body
+        wc.world.client.resetBasePositionAndOrientation(part, [5.0, 5.0, 0.1], [0, 0, 0, 1])
+        wc.reset_arm(wc.q_observe)
+        h, lo = pile.heights(perception_request(wc, wc.render(rng=wc.camera_rng), 1))
+        assert not pile.empty(h, float(lo[2]), min_cells=pile.EMPTY_MIN_CELLS)  # the floor check's misreading
+        assert pile.empty(h, float(lo[2]), reference, pile.EMPTY_MIN_CELLS)
+        lo_xy = wc.source.center[:2] - wc.source.shape.floor + 0.07  # beside the -x -y corner's insert
+        wc.world.client.resetBasePositionAndOrientation(part, [*lo_xy, 0.03], [0, 0, 0, 1])
+        wc.world.step(int(1.0 / wc.world.dt))
+        h, lo = pile.heights(perception_request(wc, wc.render(rng=wc.camera_rng), 1))
+        assert not pile.empty(h, float(lo[2]), reference, pile.EMPTY_MIN_CELLS)
+    finally:
+        wc.close()
