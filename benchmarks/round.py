@@ -414,14 +414,17 @@ def write_card(rc) -> None:
             "",
             "## The cell",
             "",
-            "| weights, set | seeds | objects | success | clearance | MPPH | looks "
+            "Each cell ran the code of the commit given. Success is per attempt (pile5: GSR); DR is the share of the "
+            "piles' parts delivered.",
+            "",
+            "| weights, set | commit | seeds | objects | success | clearance | MPPH | looks "
             "finding nothing | recovery share | reflexes | DR |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in cells:
             s = c["stats"]
             seeds = f"{c['seeds'][0]}-{c['seeds'][-1]}"
-            lines.append(f"| {c['name']} | {seeds} | {c['objects'] or c['protocol']} | "
+            lines.append(f"| {c['name']} | `{c['commit'][:7]}` | {seeds} | {c['objects'] or c['protocol']} | "
                          f"{format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} | "
                          f"{format_interval(s['mpph'], 0)} | {s['empty_look_share']} | {s['recovery_share']} | "
                          f"{s['reflexes']} of {s['attempts']} | {s['declutter_rate']} |")  # fmt: skip
