@@ -16,7 +16,7 @@ from collections import Counter
 import cv2
 import numpy as np
 
-from binpick.cell.episode import perception_request
+from binpick.cell.episode import commissioned_heights, perception_request
 from binpick.cell.referee import Referee
 from binpick.cell.workcell import Workcell
 from binpick.config import load_config
@@ -57,11 +57,9 @@ def main() -> None:
         for seed in parse_seeds(args.seeds):
             cfg = load_config(overrides=["scene.objects=1", f"scene.object_set={object_set}"])
             cfg.seed = seed
-            wc = Workcell(cfg)
+            wc = Workcell(cfg, commission=True)
             try:
-                reference = pile.empty_reference(
-                    [pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames]
-                )
+                reference = commissioned_heights(wc)
                 wc.reset_arm(wc.q_observe)
                 parts = Referee(wc).in_source()
                 if not parts:

@@ -41,7 +41,7 @@ class Watched(Cell):
         proposal, measured = super().propose(frame, proposer)
         if self._look is not None and proposer is None:
             req = self.request(frame, self.cfg.perception.max_grasps)
-            raw = (self.proposer)(req).grasps
+            raw = self.proposer(req).grasps
             _, failed = screen(req, raw, self.cfg.checks)
             heat = (proposal.maps or {}).get("heatmap")
             self._look.update(

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from binpick.cell import cycle
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
@@ -58,6 +60,11 @@ def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionReques
     return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, hand, wc.source.shape)
 
 
+def commissioned_heights(wc: Workcell) -> np.ndarray:
+    """The empty tote's heights through the cell's own camera, from the frames of its commissioning."""
+    return pile.empty_reference([pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames])
+
+
 class Cell:
     OPEN_MARGIN_M = FRANKA_HAND.open_margin_m
 
@@ -69,7 +76,7 @@ class Cell:
             from binpick.perception.quality import scorer
 
             scorer(cfg.perception.quality_weights)  # missing or unreadable weights fail here, before the episode
-        self.wc = Workcell(cfg, gui=gui)
+        self.wc = Workcell(cfg, gui=gui, commission=cfg.episode.empty_check == "reference")
         self.referee = Referee(self.wc)
         self.metrics = EpisodeMetrics(objects=self.referee.spawned())
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
@@ -97,9 +104,7 @@ class Cell:
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         self.empty_reference = None  # the empty tote's heights through this camera (episode.empty_check)
         if cfg.episode.empty_check == "reference":
-            self.empty_reference = pile.empty_reference(
-                [pile.heights(self.request(f, 1))[0] for f in self.wc.empty_frames]
-            )
+            self.empty_reference = commissioned_heights(self.wc)
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.referee.describe()))
             self._tick()

@@ -74,7 +74,7 @@ def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
 
 
 class Workcell:
-    def __init__(self, cfg: Config, gui: bool = False):
+    def __init__(self, cfg: Config, gui: bool = False, commission: bool = False):
         self.cfg = cfg
         scene_rng, self.rng, self.camera_rng, calibration_rng = (np.random.default_rng([cfg.seed, k]) for k in range(4))
         self.camera_error = calibration_error(cfg.camera.sensor, calibration_rng)
@@ -96,7 +96,7 @@ class Workcell:
                 "lower motion.observe_height_m or move the tote"
             )
         self.check_layout()
-        self.empty_frames = self.commission()
+        self.empty_frames = self.commission() if commission else []  # only a cell that tells empty by them
         self.objects: list[SceneObject] = build_pile(
             self.world, self.source, cfg.scene, scene_rng, clear_of=(self.robot.body,)
         )
