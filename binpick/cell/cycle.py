@@ -82,13 +82,19 @@ def _after_reflex(cell, ev: PickEvent, chosen, stop: Reflex) -> PickEvent:
     """The arm stopped itself: it holds while the error is cleared, opens, and backs away to its pre-grasp
     pose and on to the observation pose. The attempt failed."""
     ex, clock, robot = cell.executor, cell.clock, cell.wc.robot
+    cell.referee.reflex_tripped(stop.stage)
     cell.reflex.disarm()
     ev.reflex_n = round(stop.force_n, 1)
-    ev.detail = f"the collision reflex stopped the arm during the {stop.stage}"
+    ev.detail = (
+        f"the collision reflex stopped the arm during the {stop.stage} at {stop.force_n:.0f} N "
+        f"(threshold {stop.threshold_n:.0f} N)"
+    )
+    ev.reflex_threshold_n, ev.reflex_stage = round(stop.threshold_n, 1), stop.stage
     ex.q_target = robot.q()
     robot.grip(robot.gripper_width())  # the cell stops the hand too: it would squeeze on through the recovery
     with clock.phase("recovery"):
         ex.hold(cell.cfg.robot.reflex.recovery_s)
+        cell.reflex_phase("free")  # at rest after the recovery: the way out is in free space
     cell.referee.reflexed(ev)
     with clock.phase("gripper"):
         ex.grip(cell.cfg.robot.gripper.max_width_m)
@@ -155,11 +161,16 @@ def _lift(cell, ev: PickEvent, chosen):
         if chosen.blends or chosen.lift:
             hold.out_straight(cell, hold.OUT_M, None)
         if chosen.blends:
-            state = ex.through(lift_legs(cell, chosen))
+            clear, onward = lift_legs(cell, chosen)
+            ex.through([clear])
+            ex.settle(chosen.q_clear)
+            cell.reflex_phase("free")  # clear of the pile, at rest
+            state = ex.through([onward])
         elif chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
             hold.lift(cell, chosen, ev)
+        cell.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)
     cell.referee.lifted(ev)
     return state
 

@@ -174,6 +174,10 @@ class Cell:
         return result, reason
 
     # ---- the cycle ---------------------------------------------------------------------------------
+    def reflex_phase(self, phase: str) -> None:
+        """Set the collision thresholds of a phase ("free" or "contact"), with the arm at rest (reflex.py)."""
+        self.reflex.switch(phase, self.executor, self.cfg.robot.reflex.switch_s)
+
     def attempt(self) -> PickEvent:
         return cycle.attempt(self)
 

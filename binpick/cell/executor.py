@@ -30,6 +30,15 @@ class Executor:
         self.robot.command(self.q_target, np.zeros(self.robot.n))
         self.clock.step(self.clock.steps(seconds))
 
+    def come_to_rest(self, still_rad_s: float, max_s: float) -> bool:
+        """Hold the current target until no joint moves faster than still_rad_s (at most max_s); True at rest."""
+        self.robot.command(self.q_target, np.zeros(self.robot.n))
+        for _ in range(self.clock.steps(max_s)):
+            if float(np.max(np.abs(self.robot.dq()))) <= still_rad_s:
+                return True
+            self.clock.step()
+        return float(np.max(np.abs(self.robot.dq()))) <= still_rad_s
+
     def follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
         """Track seg's reference under motor control from step k (past its end: hold its final point).
 

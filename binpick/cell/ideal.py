@@ -83,10 +83,15 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
     back_to = chosen.q_pre if reused else q_observe
     # Re-perception: the way down passes the look poses and pays their slots (not on a reused view's pick).
     looks_s, start = (0.0, (q_observe, None, None)) if reused else _looks(cell, chosen)
+    # The reflex's thresholds change twice a pick, with the arm at rest: into the contact phase and out of it.
+    switches = 2 * cfg.robot.reflex.switch_s
     if chosen.blends:
-        legs = descent_legs(cell, chosen)
-        approach = chain_s(chosen.q_pre, legs[1:]) if reused else looks_s + chain_s(start[0], legs, start[1], start[2])
-        lift, state = chain(chosen.q_grasp, lift_legs(cell, chosen))
+        down, last = descent_legs(cell, chosen)
+        approach = chain_s(chosen.q_pre, down[1:]) if reused else looks_s + chain_s(start[0], down, start[1], start[2])
+        approach += chain_s(chosen.q_near, [last]) + switches
+        clear, onward = lift_legs(cell, chosen)
+        lift, state = chain(chosen.q_clear, [onward])
+        lift += chain_s(chosen.q_grasp, [clear])
         to_release = plan(*state[:1], chosen.q_release, cell.carry, dq0=state[1]).duration_s
         # The fingers start opening release_lead_s before the stop, so that much of the stroke overlaps.
         open_ = max(0.0, open_ - cfg.motion.release_lead_s)
@@ -100,7 +105,7 @@ def _cycle_s(cell, chosen, reused: bool) -> float:
         (chosen.q_release, back_to, cell.fast),
     ]
     motion = first + sum(plan(a, b, lim).duration_s for a, b, lim in legs)
-    return motion + close + open_ + compute
+    return motion + close + open_ + compute + switches
 
 
 def _looks(cell, chosen) -> tuple[float, tuple]:

@@ -21,6 +21,7 @@ from contextlib import contextmanager
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from binpick.cell.reflex import Reflex
 from binpick.core.geometry import snap, top_down_camera
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
@@ -159,15 +160,19 @@ class Ladder:
             (q_above, q_down), R = path
             ex.grip(0.0)
             ex.move(q_above, c.fast)
-            # Down onto the part's top until the fingertips meet it, then press a little and slide it
-            # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
-            if not ex.guarded(q_down, c.slow, GUARD_RAD):
-                rec.detail += " (met nothing on the way down)"
-            q_end = self._tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
-            if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD):
-                rec.detail += " (blocked on the drag)"
-            q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
-            ex.move(q_up if q_up is not None else q_above, c.slow)
+
+            def strokes() -> None:
+                # Down onto the part's top until the fingertips meet it, then press a little and slide it
+                # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
+                if not ex.guarded(q_down, c.slow, GUARD_RAD):
+                    rec.detail += " (met nothing on the way down)"
+                q_end = self._tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
+                if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD):
+                    rec.detail += " (blocked on the drag)"
+                q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
+                ex.move(q_up if q_up is not None else q_above, c.slow)
+
+            self._in_contact(rec, q_above, strokes)
             ex.grip(c.cfg.robot.gripper.max_width_m)
             ex.move(wc.q_observe, c.fast)
             area = pile.changed_area_m2(before, c.request(ex.capture(), 1), self.cfg.moved_m)
@@ -276,18 +281,22 @@ class Ladder:
                 ex.grip(0.0)
                 (q_above, fast), (q_start, slow), (q_end, _), _ = path
                 ex.move(q_above, fast)
-                # Down onto the pile as a guarded move: pressing on past contact would drive parts into the
-                # floor. Blocked, the drag runs at the height where the fingers met the pile.
-                if ex.guarded(q_start, slow, GUARD_RAD):
-                    rec.detail += " (met the pile on the way down)"
-                    q_end = self._at_tcp_height(q_end)
-                # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
-                # down with the arm's full torque, which no real hand survives (and Bullet answers by pushing
-                # the part through the floor). Then straight up from wherever the drag ended.
-                if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD):
-                    rec.detail += " (blocked on the drag)"
-                q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
-                ex.move(q_up if q_up is not None else q_above, slow)
+
+                def strokes(q_end=q_end) -> None:
+                    # Down onto the pile as a guarded move: pressing on past contact would drive parts into the
+                    # floor. Blocked, the drag runs at the height where the fingers met the pile.
+                    if ex.guarded(q_start, slow, GUARD_RAD):
+                        rec.detail += " (met the pile on the way down)"
+                        q_end = self._at_tcp_height(q_end)
+                    # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
+                    # down with the arm's full torque, which no real hand survives (and Bullet answers by pushing
+                    # the part through the floor). Then straight up from wherever the drag ended.
+                    if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD):
+                        rec.detail += " (blocked on the drag)"
+                    q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
+                    ex.move(q_up if q_up is not None else q_above, slow)
+
+                self._in_contact(rec, q_above, strokes)
                 ex.grip(c.cfg.robot.gripper.max_width_m)
                 ex.move(wc.q_observe, c.fast)
                 after = ex.capture()
@@ -337,6 +346,29 @@ class Ladder:
             path.append((q, limits))
             seed = q
         return path
+
+    def _in_contact(self, rec, q_back: np.ndarray, strokes) -> None:
+        """A push or drag from rest above the pile, under the collision reflex's contact threshold, back to free
+        space at rest where `strokes` ends. Where the reflex stops the arm, it holds while the error is cleared,
+        then backs away to q_back."""
+        c = self.cell
+        ex, reflex = c.executor, c.reflex
+        reflex.start()
+        reflex.stage = rec.kind
+        try:
+            c.reflex_phase("contact")
+            strokes()
+            c.reflex_phase("free")
+        except Reflex as stop:
+            reflex.disarm()
+            rec.reflex_n = round(stop.force_n, 1)
+            rec.detail += f" (the collision reflex stopped it at {stop.force_n:.0f} N)"
+            ex.q_target = c.wc.robot.q()
+            ex.hold(c.cfg.robot.reflex.recovery_s)
+            c.reflex_phase("free")
+            ex.move(q_back, c.slow)
+        finally:
+            reflex.stop()
 
     def _at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
         """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""

@@ -1,9 +1,11 @@
-"""The Panda's collision reflex during a pick attempt (issue 37): the robot stops itself where the external
+"""The Panda's collision reflex during a pick attempt (issues 37, 45): the robot stops itself where the external
 force on the hand passes libfranka's threshold, and the cell pays to clear the error before it moves again.
 
-The monitor watches every physics step of an attempt, records the attempt's peak force, and raises Reflex
-the step the force has stayed above the threshold for `hold_s`. The cycle catches it (cycle.py): the arm
-holds, the error is cleared (recovery time), the fingers open and the arm backs away; the attempt fails.
+The monitor watches every physics step of an attempt (and of the ladder's pushes and drags), records the peak
+force, and raises Reflex the step the force has stayed above the threshold for `hold_s`. The threshold is the
+free-space one or the contact one (spec/hardware.py ReflexConfig); the cell changes it only with the arm at rest,
+as libfranka's setCollisionBehavior allows, and each change costs `switch_s` on the clock. The cycle catches a
+Reflex (cycle.py): the arm holds, the error is cleared (recovery time), the fingers open and the arm backs away.
 """
 
 from __future__ import annotations
@@ -12,21 +14,31 @@ from collections import deque
 
 import numpy as np
 
+PHASES = ("free", "contact")
+STILL_RAD_S = 0.02  # fastest joint at most this: the arm is at rest, and libfranka takes a new setting
+REST_MAX_S = 0.1  # how long the cell waits for the arm to come to rest before it switches
+
 
 class Reflex(Exception):  # noqa: N818 (what the robot does, as libfranka names it)
     """The robot stopped itself: the external force passed the collision threshold."""
 
-    def __init__(self, force_n: float, stage: str):
-        super().__init__(f"collision reflex at {force_n:.0f} N during the {stage}")
-        self.force_n, self.stage = force_n, stage
+    def __init__(self, force_n: float, stage: str, threshold_n: float):
+        super().__init__(f"collision reflex at {force_n:.0f} N (threshold {threshold_n:.0f} N) during the {stage}")
+        self.force_n, self.stage, self.threshold_n = force_n, stage, threshold_n
 
 
 class Monitor:
     def __init__(self, robot, cfg, dt: float):
         self.robot, self.cfg = robot, cfg
         self.need = max(1, int(round(cfg.hold_s / dt)))
+        self.phase = "free"  # the threshold set on the robot: it stays set between attempts, as on the real arm
+        self.switches = 0
         self._reset()
         self.active = False
+
+    @property
+    def threshold_n(self) -> float:
+        return self.cfg.threshold_n(self.phase)
 
     def _reset(self) -> None:
         self.active, self.armed = True, self.cfg.enabled
@@ -45,6 +57,20 @@ class Monitor:
     def stop(self) -> None:
         self.active = False
 
+    def switch(self, phase: str, executor, switch_s: float) -> None:
+        """Set the threshold of `phase` with the arm at rest (libfranka refuses a new setting during a motion):
+        wait for the arm to come to rest, then hold it there for the switch. Nothing to do where it is set."""
+        if phase not in PHASES:
+            raise ValueError(f"unknown reflex phase {phase!r}")
+        if phase == self.phase:
+            return
+        if not executor.come_to_rest(STILL_RAD_S, REST_MAX_S):
+            raise RuntimeError(f"the reflex threshold was switched to {phase} with the arm still moving")
+        executor.hold(switch_s)
+        self.phase = phase
+        self.switches += 1
+        self._recent.clear()  # a window of the old threshold's readings is not the new one's
+
     def __call__(self) -> None:
         """After each physics step."""
         if not self.active:
@@ -56,6 +82,6 @@ class Monitor:
             return
         held = min(self._recent)
         self.pressed_n = max(self.pressed_n, held)
-        if self.armed and held > self.cfg.force_n:
+        if self.armed and held > self.threshold_n:
             self.armed = False
-            raise Reflex(self._recent[-1], self.stage)
+            raise Reflex(self._recent[-1], self.stage, self.threshold_n)

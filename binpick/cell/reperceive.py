@@ -47,6 +47,8 @@ class Looks:
                 ok = self._descend(chosen, seg.at(k * dt))
             else:
                 ok = ex.execute(seg, k)
+                c.reflex_phase("contact")
+                c.reflex.stage = "descent"
                 if chosen.descent:
                     ok &= ex.track(chosen.descent, c.slow)
                 else:
@@ -54,11 +56,18 @@ class Looks:
         return ok, chosen
 
     def _descend(self, chosen, state) -> bool:
-        """Through the pre-grasp at speed, fast down to contact_m above the grasp, slowly the rest: that last
-        leg guarded, so that a press stops the arm before its collision reflex would."""
-        ex = self.cell.executor
+        """Through the pre-grasp at speed, fast down to contact_m above the grasp and to rest there (the reflex's
+        contact threshold is set only at rest), slowly the rest: that last leg guarded, so that a press stops
+        the arm before its collision reflex would."""
+        c = self.cell
+        ex = c.executor
         guard = ex.press_guard(chosen.rotation[:, 2])
-        if ex.through(descent_legs(self.cell, chosen), start=state, until=guard) is None:
+        down, last = descent_legs(c, chosen)
+        ex.through(down, start=state)
+        ex.settle(chosen.q_near)
+        c.reflex_phase("contact")
+        c.reflex.stage = "descent"
+        if ex.through([last], until=guard) is None:
             return False
         return ex.settle(chosen.q_grasp, until=guard)
 
@@ -148,25 +157,25 @@ class Looks:
         return (refined, "replanned", target) if refined is not None else (None, "kept", target)
 
 
-def descent_legs(cell, chosen) -> list:
-    """(position, velocity, limits) targets from the observation pose down to the grasp, blended."""
+def descent_legs(cell, chosen) -> tuple[list, tuple]:
+    """(position, velocity, limits) targets from the observation pose down to rest at contact_m above the grasp,
+    blended through the pre-grasp; and the last leg, to the grasp, on its own (the reflex's thresholds change
+    between the two, with the arm at rest)."""
     m, approach = cell.cfg.motion, chosen.rotation[:, 2]
     cap = cell.fast.velocity
     dq_pre = cell.planner.joint_velocity(chosen.q_pre, approach * m.descent_speed_mps, cap)
-    dq_near = cell.planner.joint_velocity(chosen.q_near, approach * m.contact_speed_mps, cap)
     zero = np.zeros_like(chosen.q_grasp)
-    return [(chosen.q_pre, dq_pre, cell.fast), (chosen.q_near, dq_near, cell.fast), (chosen.q_grasp, zero, cell.slow)]
+    return [(chosen.q_pre, dq_pre, cell.fast), (chosen.q_near, zero, cell.fast)], (chosen.q_grasp, zero, cell.slow)
 
 
-def lift_legs(cell, chosen) -> list:
-    """Targets from the grasp to the lift's end: slowly out of the pile for contact_m, then at full speed,
-    passing the lift's end already heading for the release."""
-    m = cell.cfg.motion
+def lift_legs(cell, chosen) -> tuple[tuple, tuple]:
+    """Targets from the grasp to the lift's end: slowly out of the pile to rest at contact_m (where the reflex's
+    thresholds go back to free space), then at full speed, passing the lift's end already heading for the
+    release."""
     cap = cell.fast.velocity
-    dq_clear = cell.planner.joint_velocity(chosen.q_clear, [0.0, 0.0, m.contact_speed_mps], cap)
     # Half speed toward the release at the lift's end: ruckig carries the arm on without a stop.
     dq_lift = heading(chosen.q_lift, chosen.q_release, cap, 0.5)
-    return [(chosen.q_clear, dq_clear, cell.slow), (chosen.q_lift, dq_lift, cell.fast)]
+    return (chosen.q_clear, np.zeros_like(chosen.q_clear), cell.slow), (chosen.q_lift, dq_lift, cell.fast)
 
 
 def heading(q_from: np.ndarray, q_to: np.ndarray, cap: np.ndarray, frac: float) -> np.ndarray:

@@ -132,6 +132,8 @@ def _attempt(cell, plan) -> dict:
     g = plan.grasp
     wc.reset_arm(plan.q_pre, min(g.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
     ex.q_target = plan.q_pre
+    cell.reflex.phase = "contact"  # as the cell sets it at the pre-grasp; a reset arm is at rest, and pays nothing
+    cell.reflex.stage = "descent"
     cell.forensics.aim(plan.target, g)
     ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
     referee = cell.referee

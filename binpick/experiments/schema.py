@@ -14,7 +14,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.core.paths import ROOT
-from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES
+from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES, REFLEX_STAGES
 
 SCHEMA_PATH = ROOT / "docs" / "report.schema.json"
 STOP_REASONS = (
@@ -27,6 +27,7 @@ Reason = Literal[REASONS]
 Failure = Literal[FAILURES]
 LookResult = Literal[LOOKS]
 Phase = Literal[PHASES]
+ReflexStage = Literal[REFLEX_STAGES]
 
 
 class Record(BaseModel):
@@ -125,6 +126,10 @@ class Pick(Record):
     reflex_n: float | None = Field(
         None, ge=0, description="Where the collision reflex stopped the arm: the force that tripped it."
     )
+    reflex_threshold_n: float | None = Field(
+        None, gt=0, description="The threshold set when the reflex tripped: robot.reflex.free_n or contact_n."
+    )
+    reflex_stage: ReflexStage | None = Field(None, description="The part of the attempt the reflex stopped.")
     cycle_s: float
 
     @property
@@ -158,6 +163,9 @@ class RecoveryAction(Record):
     planning_measured_s: float = Field(ge=0)
     overrun_s: float = Field(ge=0)
     tracking_error_rad: float = Field(ge=0)
+    reflex_n: float | None = Field(
+        None, ge=0, description="drag, disturb: the collision reflex stopped the push, at this force."
+    )
 
 
 class RecoveryTally(Record):
@@ -234,6 +242,11 @@ class EpisodeReport(Record):
     )
     regrasps: int = Field(0, ge=0, description="Grasps made again after the cell felt the part slip in the lift.")
     reflexes: int = Field(0, ge=0, description="Attempts the arm's collision reflex stopped (robot.reflex).")
+    reflexes_by_stage: dict[ReflexStage, int] = Field(
+        default_factory=dict,
+        description="Collision reflexes by where they stopped the arm: attempts' stages, and the ladder's drags and "
+        "pushes (those are not attempts, so `reflexes` does not count them).",
+    )
     peak_force_n: float = Field(0.0, ge=0, description="The largest external force on the arm in any attempt.")
     pressed_n: float = Field(
         0.0, ge=0, description="The largest force any attempt held for the reflex's filter time, on any axis."

@@ -106,6 +106,10 @@ def summary_table(report: dict) -> Table:
         rows.append((f"    cause: {cause}", str(n)))
     if report.get("regrasps"):
         rows.append(("  re-grasps after a felt slip", str(report["regrasps"])))
+    by_stage = {k: v for k, v in (report.get("reflexes_by_stage") or {}).items() if v}
+    if by_stage:
+        where = ", ".join(f"{k} {v}" for k, v in by_stage.items())
+        rows.append(("  collision reflexes", f"{sum(by_stage.values())}  ({where})"))
     for kind, r in report.get("recoveries", {}).items():
         if r["count"]:
             rows.append(

@@ -16,6 +16,9 @@ LOOKS = ("no_grasp", "unreachable")  # what a look that found nothing to pick fo
 FAILURES = ("empty_grasp", "slipped", "missed_destination", "collision", "reflex")  # why an executed grasp failed
 REASONS = (*LOOKS, *FAILURES)
 OUTCOMES = ("success", "failure")
+# Where the collision reflex can stop the arm: an attempt's approach (free space, to the pre-grasp), descent (the
+# contact phase's last leg), close, lift and carry, and the ladder's drags and pushes (contact phase).
+REFLEX_STAGES = ("approach", "descent", "close", "lift", "carry", "drag", "disturb")
 
 
 TIMES = ("start_s", "end_s", "perception_measured_s", "planning_measured_s", "overrun_s", "tracking_error_rad")
@@ -63,6 +66,8 @@ class PickEvent:
     peak_force_n: float | None = None  # the largest external force on the arm during the attempt
     pressed_n: float | None = None  # the largest held for the reflex's filter time (per axis)
     reflex_n: float | None = None  # the force at which the collision reflex stopped the arm
+    reflex_threshold_n: float | None = None  # the threshold set then (robot.reflex free_n or contact_n)
+    reflex_stage: str | None = None  # the part of the attempt it stopped (REFLEX_STAGES)
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:
@@ -102,6 +107,7 @@ class Recovery:
     planning_measured_s: float = 0.0
     overrun_s: float = 0.0
     tracking_error_rad: float = 0.0
+    reflex_n: float | None = None  # a push or drag the collision reflex stopped: the force that tripped it
 
     @property
     def duration_s(self) -> float:
@@ -184,6 +190,12 @@ class EpisodeMetrics:
         counts = Counter(e.reason for e in self.events if e.executed and e.outcome == "failure")
         return {r: counts.get(r, 0) for r in FAILURES}
 
+    def reflexes_by_stage(self) -> dict[str, int]:
+        """Collision reflexes by where they stopped the arm: attempts' stages and the ladder's rungs."""
+        counts = Counter(e.reflex_stage for e in self.events if e.reflex_n is not None)
+        counts.update(r.kind for r in self.recoveries if r.reflex_n is not None)
+        return {s: counts.get(s, 0) for s in REFLEX_STAGES}
+
     def looks(self) -> dict[str, int]:
         """Looks that found nothing to pick, by what they found."""
         counts = Counter(e.reason for e in self.events if not e.executed)
@@ -205,6 +217,7 @@ class EpisodeMetrics:
             "causes": dict(Counter(e.cause for e in self.events if e.cause).most_common()),
             "regrasps": sum(e.regrasp is not None for e in self.events),
             "reflexes": sum(e.reflex_n is not None for e in self.events),
+            "reflexes_by_stage": self.reflexes_by_stage(),
             "peak_force_n": max((e.peak_force_n or 0.0 for e in self.events), default=0.0),
             "pressed_n": max((e.pressed_n or 0.0 for e in self.events), default=0.0),
             "cycle_breakdown_s": self.breakdown(),

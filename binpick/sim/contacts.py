@@ -148,4 +148,41 @@ def first_hit(wc, target: int | None, grasp_z: float) -> dict | None:
     return None
 
 
-__all__ = ["closed", "first_hit", "body_in_tcp", "slip_m", "pad_forces", "embedded_m", "tcp_matrix"]
+def hand_contacts(wc, target: int | None) -> list[dict]:
+    """Every hand link touching something now: the link, what it touches (target, neighbour, tote) and the normal
+    force summed over its points, largest first. Where the collision reflex trips, what the arm pressed on."""
+    robot = wc.robot
+    names = objects_by_body(wc)
+    links = {v: k for k, v in robot.links.items()}
+    totals: dict[tuple[str, str], float] = {}
+    for cp in wc.world.client.getContactPoints(bodyA=robot.body):
+        other = cp[2]
+        if other in (wc.source.body, wc.destination.body):
+            what = "tote"
+        elif other == target:
+            what = "target"
+        elif other in names:
+            what = "neighbour"
+        else:
+            continue
+        key = (links.get(cp[3], str(cp[3])), what)
+        totals[key] = totals.get(key, 0.0) + float(cp[9])
+    rows = [{"link": k[0], "what": k[1], "force_n": round(v, 1)} for k, v in totals.items()]
+    return sorted(rows, key=lambda r: -r["force_n"])
+
+
+def pinned(wc, body: int) -> dict:
+    """What holds the body down or in now: neighbours resting on it and its contact with the tote (N)."""
+    names = objects_by_body(wc)
+    on_top = tote = 0.0
+    for cp in wc.world.client.getContactPoints(bodyA=body):
+        if cp[2] in names and cp[2] != body and cp[7][2] < -0.5:
+            on_top += float(cp[9])
+        elif cp[2] == wc.source.body:
+            tote += float(cp[9])
+    return {"neighbours_on_it_n": round(on_top, 1), "tote_n": round(tote, 1)}
+
+
+__all__ = [
+    "closed", "first_hit", "hand_contacts", "pinned", "body_in_tcp", "slip_m", "pad_forces", "embedded_m", "tcp_matrix",
+]  # fmt: skip

@@ -13,6 +13,10 @@ from binpick.core.paths import ROOT
 from binpick.spec.materials import known_material
 
 Vec3 = tuple[float, float, float]
+# The highest collision threshold the config accepts. libfranka documents no upper bound; the highest any library
+# we know sets is frankapy's 120 N, and the Panda's rated payload is 3 kg. Past 200 N the reflex no longer guards
+# anything a cell would want guarded, so a larger figure is taken as a typing error.
+FORCE_SENSING_MAX_N = 200.0
 
 
 class PhysicsConfig(Strict):
@@ -214,14 +218,37 @@ class GripperConfig(Strict):
 
 class ReflexConfig(Strict):
     """The Panda's collision reflex: it stops itself where the external force on the hand passes a threshold
-    (libfranka's setCollisionBehavior), and the cell must clear the error before it moves again."""
+    (libfranka's setCollisionBehavior), and the cell must clear the error before it moves again.
+
+    Two thresholds, set the way cells built with libfranka set them (issue 45): its examples, the franka_ros
+    yaml and polymetis use 20 N, so free space keeps that; libraries built for contact work raise it (frankx,
+    franky 30 N; crisp 40 N; deoxys 100 N; frankapy 120 N) and Franka's staff advise 100 N where a task touches
+    things (libfranka #110, franka_ros #254), so the contact phase (the descent's last leg from the pre-grasp,
+    the close, the lift out of the pile, the ladder's pushes and drags) uses 100 N. libfranka takes a new
+    setting only between motions, so the cell switches with the arm at rest, and pays `switch_s` each time."""
 
     enabled: bool = Field(True, description="Model the reflex during pick attempts; off: the motors push on.")
-    force_n: float = Field(
+    free_n: float = Field(
         20.0,
         gt=0,
-        le=500,
-        description="Upper Cartesian force threshold, per axis: libfranka's examples set 20 N (x, y, z).",
+        le=FORCE_SENSING_MAX_N,
+        description="Upper Cartesian force threshold, per axis, in free space (the approach to the pre-grasp, the "
+        "carry, the return): libfranka's examples set 20 N (x, y, z).",
+    )
+    contact_n: float = Field(
+        100.0,
+        gt=0,
+        le=FORCE_SENSING_MAX_N,
+        description="Upper Cartesian force threshold, per axis, in the contact phase (from the pre-grasp down, the "
+        "close, the lift to its end, the ladder's pushes and drags): 100 N, as Franka's staff advise for tasks "
+        "that touch things.",
+    )
+    switch_s: float = Field(
+        0.05,
+        ge=0,
+        le=5.0,
+        description="Changing the thresholds with the arm at rest: end the motion, setCollisionBehavior, start the "
+        "next one. A model figure (no datasheet gives one): a command round trip and a control-loop restart.",
     )
     hold_s: float = Field(
         0.008,
@@ -237,6 +264,10 @@ class ReflexConfig(Strict):
         description="Clearing the reflex (libfranka's automaticErrorRecovery) and restarting the control loop, "
         "charged as recovery: a model figure, no datasheet gives one.",
     )
+
+    def threshold_n(self, phase: str) -> float:
+        """The threshold of a phase: "free" or "contact"."""
+        return self.contact_n if phase == "contact" else self.free_n
 
 
 class RobotConfig(Strict):

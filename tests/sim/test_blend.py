@@ -38,7 +38,9 @@ def _plan(cell):
 
 def test_the_blended_ideal_is_quicker_and_the_bound_quicker_still(cells):
     new, old = cells["new"], cells["old"]
-    assert new.ideal_cycle_s() < old.ideal_cycle_s() - 0.1  # 0.13 s in the default cell of issue 23
+    # 0.13 s in the default cell of issue 23; 0.056 s since issue 45, as the blended cycle stops where the reflex's
+    # thresholds change (contact_m above the grasp, both ways)
+    assert new.ideal_cycle_s() < old.ideal_cycle_s() - 0.03
     assert new.bound_cycle_s() < new.ideal_cycle_s()
     assert new.bound_cycle_s() == pytest.approx(old.bound_cycle_s())  # the bound is the layout's, not the cycle's
 
@@ -57,13 +59,15 @@ def test_a_blended_plan_has_its_contact_poses_and_passes_the_pre_grasp_moving_do
     cell = cells["new"]
     chosen = _plan(cell)
     assert chosen.blends and not _plan(cells["old"]).blends
-    (q_pre, dq_pre, _), (q_near, dq_near, _), (q_grasp, dq_grasp, _) = descent_legs(cell, chosen)
+    [(q_pre, dq_pre, _), (q_near, dq_near, _)], (q_grasp, dq_grasp, _) = descent_legs(cell, chosen)
     _, J = cell.wc.chain.jacobian(q_pre)
     v = cell.wc.base_from_world[:3, :3].T @ (J @ dq_pre)[:3]  # TCP velocity in the world frame
     m = cell.cfg.motion
     assert v[2] == pytest.approx(-m.descent_speed_mps, rel=0.05) and np.hypot(v[0], v[1]) < 0.02
-    assert np.linalg.norm(dq_near) < np.linalg.norm(dq_pre) and not np.any(dq_grasp)
+    # At rest where the contact phase begins and ends: the reflex's thresholds change only there.
+    assert not np.any(dq_near) and not np.any(dq_grasp)
     (_, dq_clear, _), (_, dq_lift, _) = lift_legs(cell, chosen)
+    assert not np.any(dq_clear)
     toward = chosen.q_release - chosen.q_lift
     assert float(dq_lift @ toward) > 0  # already heading for the release at the lift's end
 
@@ -73,7 +77,7 @@ def test_the_executor_carries_the_arm_through_a_waypoint_without_stopping(cells)
     chosen = _plan(cell)
     ex = cell.executor
     ex.move(cell.wc.q_observe, cell.fast)
-    legs = descent_legs(cell, chosen)[:1]  # observation pose -> pre-grasp, passing it moving down
+    legs = descent_legs(cell, chosen)[0][:1]  # observation pose -> pre-grasp, passing it moving down
     ex.through(legs)
     speed = np.linalg.norm(cell.wc.robot.dq())
     assert speed > 0.5 * np.linalg.norm(legs[0][1])

@@ -28,7 +28,7 @@ def test_a_held_press_over_the_threshold_trips_it():
     m.stage = "close"
     with pytest.raises(Reflex) as stop:
         run(m, 4)
-    assert stop.value.force_n == 30 and stop.value.stage == "close"
+    assert stop.value.force_n == 30 and stop.value.stage == "close" and stop.value.threshold_n == 20
     assert m.peak_n == 30 and m.pressed_n == 30
 
 
@@ -53,5 +53,51 @@ def test_disarmed_or_disabled_it_records_without_stopping():
     m()  # stopped: not even read (the fake would run dry)
 
 
-def test_libfranka_example_thresholds_are_the_default():
-    assert ReflexConfig().force_n == 20.0
+def test_the_integrators_thresholds_are_the_default():
+    cfg = ReflexConfig()
+    assert (cfg.free_n, cfg.contact_n) == (20.0, 100.0)
+    assert cfg.threshold_n("free") == 20.0 and cfg.threshold_n("contact") == 100.0
+
+
+class FakeExecutor:
+    def __init__(self, still: bool):
+        self.still, self.held = still, []
+
+    def come_to_rest(self, still_rad_s, max_s):
+        return self.still
+
+    def hold(self, seconds):
+        self.held.append(seconds)
+
+
+def test_the_contact_threshold_bears_what_the_free_one_stops():
+    m = Monitor(FakeRobot([60] * 8), ReflexConfig(), DT)
+    m.start()
+    ex = FakeExecutor(still=True)
+    m.switch("contact", ex, 0.05)
+    run(m, 4)  # 60 N held: under 100 N
+    assert m.pressed_n == 60 and ex.held == [0.05] and m.switches == 1
+    m.switch("contact", ex, 0.05)  # set already: no second switch, nothing paid
+    assert ex.held == [0.05]
+    m.switch("free", ex, 0.05)
+    with pytest.raises(Reflex) as stop:
+        run(m, 4)
+    assert stop.value.threshold_n == 20 and m.switches == 2
+
+
+def test_it_switches_only_with_the_arm_at_rest():
+    m = Monitor(FakeRobot([]), ReflexConfig(), DT)
+    with pytest.raises(RuntimeError, match="still moving"):
+        m.switch("contact", FakeExecutor(still=False), 0.05)
+    assert m.phase == "free"
+    with pytest.raises(ValueError):
+        m.switch("pressing", FakeExecutor(still=True), 0.05)
+
+
+@pytest.mark.parametrize("key", ["free_n", "contact_n"])
+@pytest.mark.parametrize("value", [0, -5, 250, float("nan"), float("inf")])
+def test_a_threshold_out_of_the_hardwares_range_is_refused(key, value):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError):
+        ReflexConfig(**{key: value})

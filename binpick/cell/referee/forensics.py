@@ -79,6 +79,17 @@ class Forensics:
         n.update(lift_slip_mm=0.0, transfer_slip_mm=0.0, lost_in=None, lost_above_grasp_mm=None)
         self.stage = "lift"
 
+    def reflex(self, stage: str) -> None:
+        """The collision reflex has just stopped the arm: what the hand pressed on, and what pinned the part."""
+        if self.notes is None:
+            return
+        at = {"stage": stage, "contacts": sim.hand_contacts(self.wc, self.target)}
+        if self.target is not None:
+            at.update(sim.pinned(self.wc, self.target))
+            at["above_grasp_mm"] = round((float(self.wc.robot.tcp_pose()[0][2]) - self.grasp_z) * 1000, 1)
+            at["width_mm"] = round(self.wc.robot.gripper_width() * 1000, 1)
+        self.notes["at_reflex"] = at
+
     def lifted(self) -> None:
         if self.stage == "lift":
             self._finish_lift()

@@ -83,6 +83,10 @@ class Referee:
         ev.reason = self.reason or "empty_grasp"
         ev.detail = DETAILS[ev.reason] if self.reason else "the fingers closed on nothing the cell could feel"
 
+    def reflex_tripped(self, stage: str) -> None:
+        """The reflex stopped the arm this step: the forensics note what it pressed on."""
+        self.forensics.reflex(stage)
+
     def reflexed(self, ev) -> None:
         """The arm's collision reflex ended the attempt: what it had closed on, for the record."""
         ev.reason = "reflex"
