@@ -127,17 +127,22 @@ def _busy(lock: Path, out_dir: Path, what: str, pid: int = 0) -> str:
     return f"another binpick process{who} is writing to {out_dir}; wait for it or choose another {what}"
 
 
-def write_json(path: Path, data) -> None:
-    """Atomically: a reader sees the old file or the new one, never half of one."""
+def write_text(path: Path, text: str) -> None:
+    """Atomically: a reader sees the old file or the new one, never half of one (a full disk leaves the old)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        tmp.write_text(text)
         tmp.replace(path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def write_json(path: Path, data) -> None:
+    """Atomically, as write_text."""
+    write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def save_report(path: Path, report: dict) -> tuple[Path | None, str | None]:

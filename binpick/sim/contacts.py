@@ -81,6 +81,9 @@ def closed(wc, target: int | None) -> dict:
         angles = [math.degrees(math.acos(min(1.0, abs(float(np.dot(cp[7], closing)))))) for cp in on]
         fingers.append({
             "contacts": len(on),
+            # What presses on the finger's bare aluminium rather than its rubber pad (points within the contact
+            # margin carry no force and do not count).
+            "bare_n": round(sum(cp[9] for cp in on if cp[3] != robot.pads[i]), 2),
             "force_n": round(squeeze_n(on, closing), 2),
             "normal_n": round(sum(cp[9] for cp in on), 2),
             "cone_deg": round(max(angles), 1) if angles else None,

@@ -24,6 +24,9 @@ BAR_ACROSS_M = 0.020
 BAR_THICK_M = 0.010
 BAR_OVERLAP_M = 0.010
 ALUMINIUM_KG_M3 = 2700.0
+# The face pad: 2 mm of rubber glued over the bar's inner face. The stock pad stands 0.2 mm proud of the finger, so
+# a part whose side leans or curves meets the bare bar above it; on the face pad it meets rubber for the bar's height.
+PAD_PROUD_M = 0.002
 FINGER_TIP_Z_M = 0.0556  # the stock fingertip's end in the finger link's frame (9 mm below the TCP)
 FINGERS = {"panda_leftfinger": 1.0, "panda_rightfinger": -1.0}  # the side its bar stands out to, in y
 TCP_JOINT = "panda_grasptarget_hand"
@@ -77,9 +80,40 @@ def split_pads(root) -> None:
         ET.SubElement(joint, "origin", rpy="0 0 0", xyz="0 0 0")
 
 
-def long_fingers_urdf(stock: Path, length_m: float) -> Path:
+def _lengthen(link, side: float, length_m: float, pads: str) -> None:
+    """One finger link: the bar bolted below its tip, the pad moved to the bar's end (grown over its face)."""
+    height = length_m + BAR_OVERLAP_M
+    centre = (0.0, side * BAR_THICK_M / 2, FINGER_TIP_Z_M - BAR_OVERLAP_M + height / 2)
+    for collision in link.findall("collision"):
+        if collision.get("name") == "pad":
+            origin = collision.find("origin")
+            x, y, z = _xyz(origin)
+            box = collision.find("geometry/box")
+            # The pad's end stays at the bar's end; "face" grows it up the bar and out to the bar's edges.
+            size = [float(v) for v in box.get("size").split()]
+            end = z + length_m + size[2] / 2
+            if pads == "face":  # a rubber sheet on the bar's inner face, standing proud of it
+                size = [BAR_ACROSS_M, PAD_PROUD_M, height]
+                y = -side * PAD_PROUD_M / 2
+            _set_xyz(origin, (x, y, end - size[2] / 2))
+            box.set("size", " ".join(f"{v:.6g}" for v in size))
+    size = (BAR_ACROSS_M, BAR_THICK_M, height)
+    _box(link, "visual", centre, size)
+    _box(link, "collision", centre, size)
+    inertial = link.find("inertial")
+    mass = inertial.find("mass")
+    m0, m1 = float(mass.get("value")), bar_mass_kg(length_m)
+    origin = inertial.find("origin")
+    com = [(m0 * a + m1 * b) / (m0 + m1) for a, b in zip(_xyz(origin), centre)]
+    _set_xyz(origin, com)
+    mass.set("value", f"{m0 + m1:.6g}")
+
+
+def long_fingers_urdf(stock: Path, length_m: float, pads: str = "face") -> Path:
     """The robot description `stock` with fingertips `length_m` longer (see the module's docstring), its pads
-    links of their own; length 0: the stock fingers."""
+    links of their own; length 0: the stock fingers. pads "face": the rubber covers the bar's whole inner face
+    (20 mm across, its full height), as an integrator who builds long fingers pads them; "tip": the stock
+    18 x 20 mm pad at the bar's end only, the rest of the bar bare aluminium."""
     try:
         tree = ET.parse(stock)
     except FileNotFoundError:
@@ -92,25 +126,8 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
         mesh.set("filename", str((stock.parent / name.replace("package://", "")).resolve()))
     for link in root.iter("link") if length_m > 0 else ():
         side = FINGERS.get(link.get("name"))
-        if side is None:
-            continue
-        for collision in link.findall("collision"):
-            if collision.get("name") == "pad":
-                origin = collision.find("origin")
-                x, y, z = _xyz(origin)
-                _set_xyz(origin, (x, y, z + length_m))
-        height = length_m + BAR_OVERLAP_M
-        centre = (0.0, side * BAR_THICK_M / 2, FINGER_TIP_Z_M - BAR_OVERLAP_M + height / 2)
-        size = (BAR_ACROSS_M, BAR_THICK_M, height)
-        _box(link, "visual", centre, size)
-        _box(link, "collision", centre, size)
-        inertial = link.find("inertial")
-        mass = inertial.find("mass")
-        m0, m1 = float(mass.get("value")), bar_mass_kg(length_m)
-        origin = inertial.find("origin")
-        com = [(m0 * a + m1 * b) / (m0 + m1) for a, b in zip(_xyz(origin), centre)]
-        _set_xyz(origin, com)
-        mass.set("value", f"{m0 + m1:.6g}")
+        if side is not None:
+            _lengthen(link, side, length_m, pads)
     split_pads(root)
     for joint in root.iter("joint") if length_m > 0 else ():
         if joint.get("name") == TCP_JOINT:
@@ -134,4 +151,5 @@ def long_fingers_urdf(stock: Path, length_m: float) -> Path:
 
 def robot_urdf(robot) -> Path:
     """The robot description a RobotConfig names, with the long fingertips written out when it asks for them."""
-    return long_fingers_urdf(robot.stock_urdf, robot.gripper.fingertip_m if robot.gripper.fingers == "long" else 0.0)
+    g = robot.gripper
+    return long_fingers_urdf(robot.stock_urdf, g.fingertip_m if g.fingers == "long" else 0.0, g.pads)

@@ -23,6 +23,14 @@ VELOCITY_GAIN = 1.0
 # 0.005 m: about (2/3) * mu * r for a contact patch of radius ~1 cm at mu = 0.8. Without it a pinched
 # object pivots freely about the line between the two contacts.
 PAD_SPINNING_FRICTION = 0.05
+# The fingers' coupling (one motor through a gear, as on the Franka Hand) carries whatever the motor gives: where
+# one finger meets a pinned part, the hand stalls and that finger presses with the motor's whole force, both
+# fingers' share, into the part and back into the arm (twice the grasp force). 300 N covers the hand's 140 N peak
+# twice over; the 50 N it had before let the free finger run on past a stalled one.
+GEAR_MAX_N = 300.0
+# The estimate's pose-dependent bias (franka_ros #404: 1-2 N that moves with the configuration, from the
+# dynamic model's errors): per axis robot.force_bias_n times the sine of the shoulder, elbow and wrist angles.
+BIAS_PHASES = np.array([0.3, 1.1, -0.4])
 
 
 class Panda:
@@ -69,11 +77,14 @@ class Panda:
             c.changeDynamics(self.body, f, lateralFriction=finger.friction, restitution=finger.restitution)
             c.changeDynamics(self.body, pad_link, lateralFriction=pad.friction, spinningFriction=PAD_SPINNING_FRICTION,
                              restitution=pad.restitution)  # fmt: skip
+            if cfg.gripper.pad_stiffness_n_m is not None and pad_link != f:  # the rubber's give, on the pads alone
+                c.changeDynamics(self.body, pad_link, contactStiffness=cfg.gripper.pad_stiffness_n_m,
+                                 contactDamping=cfg.gripper.pad_damping_n_s_m)  # fmt: skip
         # Gear coupling keeps the two fingers symmetric, like the hand's rack and pinion.
         gear = c.createConstraint(
             self.body, self.fingers[0], self.body, self.fingers[1], p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
         )
-        c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
+        c.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=GEAR_MAX_N)
         self.pressing = False
         self._force_at, self._force = -2, np.zeros(3)
         self._dq_at, self._dq_prev = -2, np.zeros(len(self._movable))
@@ -200,7 +211,8 @@ class Panda:
         torque sensors: the torque the motors apply less the model's (inverse dynamics at the sensed state and
         the acceleration over the last step), through the TCP's Jacobian (force and moment, least squares). It
         reads under 1 N in free motion and about 2 N as the fingers close on a part (a squeeze is internal to
-        the hand); the sum of contact normals read 30 N on a held part whose pad contacts tilt. Once per step."""
+        the hand); the sum of contact normals read 30 N on a held part whose pad contacts tilt. The real estimate
+        carries a pose-dependent bias of 1-2 N (robot.force_bias_n), added here. Once per step."""
         steps = self.world.steps
         if self._force_at == steps:
             return self._force
@@ -214,7 +226,8 @@ class Panda:
         lin, ang = c.calculateJacobian(self.body, self.tcp_link, [0.0, 0.0, 0.0], q, dq.tolist(), [0.0] * len(q))
         J = np.vstack([np.asarray(lin), np.asarray(ang)])[:, self._arm_dof]
         wrench = np.linalg.lstsq(J.T, (model - applied)[self._arm_dof], rcond=None)[0]
-        self._force = snap(wrench[:3])  # a kernel's last bit must not decide when the arm stops
+        bias = self.cfg.force_bias_n * np.sin(np.asarray(q)[self._arm_dof][[1, 3, 5]] + BIAS_PHASES)
+        self._force = snap(wrench[:3] + bias)  # a kernel's last bit must not decide when the arm stops
         self._force_at = steps
         return self._force
 

@@ -10,7 +10,7 @@ from pydantic import Field, field_validator, model_validator
 
 from binpick.core.base_config import Strict
 from binpick.core.paths import ROOT
-from binpick.spec.materials import known_material
+from binpick.spec.materials import known_material, pair_friction
 
 Vec3 = tuple[float, float, float]
 # The highest collision threshold the config accepts. libfranka documents no upper bound; the highest any library
@@ -183,11 +183,76 @@ class CameraConfig(Strict):
         return self.width_px / (2 * math.tan(math.radians(self.hfov_deg) / 2))
 
 
+# The grasp force, chosen as an integrator sizes a friction grip (issue 45): Schunk's gripping-force rule for a
+# force-fit grip, F = m (g + a) S / (mu n), for the heaviest part the cell is built for (220 g), the Panda's
+# Cartesian acceleration limit (libfranka: 13 m/s^2 in translation), a safety factor S = 2 and n = 2 rubber pads
+# on ABS (spec/materials.py: mu = sqrt(2.0 * 0.675) = 1.16). That is 4.3 N, below the least a Franka Hand's
+# grasp() applies (30 N), so the hand's least it is. 70 N, the continuous rating, is twice what any part needs and
+# presses a part pinned under one finger with 140 N, past the reflex's contact threshold.
+HEAVIEST_PART_KG = 0.22
+CARTESIAN_ACCEL_MPS2 = 13.0
+GRIP_SAFETY = 2.0
+HAND_LEAST_GRASP_N = 30.0
+
+
+def grasp_force_rule_n(mass_kg: float, accel_mps2: float, friction: float, safety: float, pads: int = 2) -> float:
+    """Schunk's force-fit rule: the squeeze whose friction holds the part through the carry's acceleration."""
+    return mass_kg * (9.81 + accel_mps2) * safety / (friction * pads)
+
+
+def default_grasp_force_n() -> float:
+    mu = pair_friction("rubber_pad", "abs")
+    return max(HAND_LEAST_GRASP_N, grasp_force_rule_n(HEAVIEST_PART_KG, CARTESIAN_ACCEL_MPS2, mu, GRIP_SAFETY))
+
+
+# The pads' compliance (issue 45): a rubber pad is a spring k = E A / t over the patch a part's face presses on.
+# Shore 60A is E = 3.6 MPa by Gent's relation (2-6 MPa in the tables), the patch is the stock pad's 18 x 20 mm, the
+# pad 2 mm thick: 6.5e5 N/m, where Bullet's rigid default is far stiffer and its own Panda example uses 3e4.
+PAD_SHORE_A = 60.0
+PAD_PATCH_M2 = 0.018 * 0.020
+PAD_THICK_M = 0.002
+PAD_DAMPING_RATIO = 0.5  # rubber's own loss is lower (tan delta ~0.1); the pad is glued on a stiff bar: damped well
+
+
+def shore_a_modulus_pa(shore_a: float) -> float:
+    """Young's modulus of a rubber from its Shore A hardness (Gent 1958)."""
+    return 0.0981e6 * (56 + 7.62336 * shore_a) / (0.137505 * (254 - 2.54 * shore_a))
+
+
+def pad_stiffness_n_m() -> float:
+    return shore_a_modulus_pa(PAD_SHORE_A) * PAD_PATCH_M2 / PAD_THICK_M
+
+
+def pad_damping_n_s_m() -> float:
+    """Damping ratio PAD_DAMPING_RATIO for the heaviest part on the pad's spring."""
+    return 2 * PAD_DAMPING_RATIO * math.sqrt(pad_stiffness_n_m() * HEAVIEST_PART_KG)
+
+
 class GripperConfig(Strict):
     max_width_m: float = Field(0.08, gt=0, le=0.08, description="Franka Hand stroke.")
     speed_mps: float = Field(0.1, gt=0, le=0.2, description="Opening-width speed; 50 mm/s per finger on the real hand.")
-    force_n: float = Field(70.0, gt=0, le=140, description="Continuous grasp force of the Franka Hand.")
+    force_n: float = Field(
+        default_factory=default_grasp_force_n,
+        ge=HAND_LEAST_GRASP_N,
+        le=140,
+        description="Grasp force, per finger: 30 N, the least the Franka Hand's grasp() applies, since the friction "
+        "a 220 g part needs through the carry is 4.3 N (Schunk's rule with S = 2: spec/hardware.py). 70 N is the "
+        "hand's continuous rating, 140 N its peak.",
+    )
     pad_material: str = Field("rubber_pad", description="The fingertip pads' material (spec/materials.py).")
+    pad_stiffness_n_m: float | None = Field(
+        default_factory=pad_stiffness_n_m,
+        gt=0,
+        le=1e8,
+        description="The pads' contact stiffness: a Shore 60A pad 2 mm thick over an 18 x 20 mm patch (E A / t, "
+        "spec/hardware.py). null: Bullet's rigid contact (the cell before issue 45).",
+    )
+    pad_damping_n_s_m: float = Field(
+        default_factory=pad_damping_n_s_m,
+        gt=0,
+        le=1e6,
+        description="The pads' contact damping, with pad_stiffness_n_m: half of critical for a 220 g part.",
+    )
     finger_material: str = Field(
         "aluminium", description="The fingers' and their bars' material, where a part meets them off the pads."
     )
@@ -210,6 +275,12 @@ class GripperConfig(Strict):
         "carries the pad fingertip_m further from the palm (binpick/sim/fingers.py).",
     )
     fingertip_m: float = Field(0.04, gt=0, le=0.1, description="How much longer the long fingers are.")
+    pads: Literal["face", "tip"] = Field(
+        "face",
+        description="Long fingers: face = rubber over each bar's whole inner face (20 mm across, the bar's height), "
+        "as an integrator pads long fingers, so a part gripped deep still meets rubber; tip = the stock 18 x 20 mm "
+        "pad at the bar's end, the bar above it bare aluminium (the cell before issue 45).",
+    )
 
     @property
     def extension_m(self) -> float:
@@ -288,6 +359,13 @@ class RobotConfig(Strict):
     )
     gripper: GripperConfig = GripperConfig()
     reflex: ReflexConfig = Field(default_factory=ReflexConfig)
+    force_bias_n: float = Field(
+        1.5,
+        ge=0,
+        le=10.0,
+        description="The external force estimate's pose-dependent bias, per axis at most (franka_ros #404 reports "
+        "1-2 N); it moves with the shoulder, elbow and wrist angles (sim/robot.py). 0: an exact estimate.",
+    )
 
     @property
     def stock_urdf(self) -> Path:

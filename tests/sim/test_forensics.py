@@ -8,8 +8,9 @@ from binpick.config import GraspCheckConfig, load_config
 from binpick.experiments.bench import STRAIGHT_TOTE
 from binpick.experiments.runner import run_episode
 from binpick.perception.checks import CHECKS
+from binpick.spec.hardware import GripperConfig
 
-CONE, FORCE = 50.2, 70.0
+CONE, FORCE = 50.2, GripperConfig().force_n
 
 
 def notes(**kw):
@@ -39,7 +40,7 @@ def notes(**kw):
         ),  # fmt: skip
         (
             "slipped",
-            {"fingers": [{"contacts": 1, "force_n": 30.0, "cone_deg": 5.0, "patch_mm": 0.0}] * 2},
+            {"fingers": [{"contacts": 1, "force_n": 0.5 * FORCE, "cone_deg": 5.0, "patch_mm": 0.0}] * 2},
             "weak grip",
         ),  # fmt: skip
         ("slipped", {"com_across_mm": -30.0}, "off the centre of mass"),
@@ -60,11 +61,10 @@ def test_a_delivered_pick_has_no_cause():
 
 @pytest.fixture(scope="module")
 def analytic_run(tmp_path_factory):
-    # The cell before issue 23 (straight tote, stock fingers), where this seed fails picks the test can name. With
-    # the long fingers the analytic proposer grasps deeper, the parts' leaning sides meet the fingers above the pad
-    # at an angle, and the normal squeeze along the closing line reads less than the 70 N (a median 56 N on this
-    # seed; friction carries the rest).
-    overrides = ["scene.objects=6", "seed=402", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
+    # The cell before issue 23 (straight tote, stock fingers), where this seed fails picks the test can name (402
+    # did until issue 45's hand: 30 N, coupled fingers, compliant pads; 404 fails two of 8, outside the friction cone
+    # and pushed away).
+    overrides = ["scene.objects=6", "seed=404", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
                  "robot.reflex.enabled=false",  # the pads' notes at every close, where no reflex cut one short
                  *STRAIGHT_TOTE]  # fmt: skip
     return run_episode(load_config(overrides=overrides), tmp_path_factory.mktemp("run"), record=True)
@@ -82,7 +82,8 @@ def test_every_executed_grasp_has_notes_and_every_failed_one_a_cause(analytic_ru
 
 
 def test_the_pads_press_with_the_commanded_force(analytic_run):
-    """Force-controlled grasp: the pads on a held part carry the 70 N, at the close and through the lift."""
+    """Force-controlled grasp: the pads on a held part carry the commanded force, at the close and through the
+    lift."""
     held = [p["forensics"] for p in analytic_run["picks"] if (p["forensics"] or {}).get("holds") == "target"]
     assert len(held) >= 3
     mean = [np.mean([x["force_n"] for x in f["fingers"]]) for f in held]
@@ -112,11 +113,12 @@ def test_position_controlled_fingers_press_with_about_half_the_force(tmp_path):
     """Why the grasp is force-controlled: at the solver's old 50 iterations the position motors delivered far
     less than their rated force (a force that depends on the solver is not the hand's)."""
     overrides = ["scene.objects=4", "seed=402", "perception.proposer=analytic", "robot.gripper.grasp=position",
+                 "robot.gripper.force_n=70",  # the hand's rating, where the old cell's motors fell short
                  "compute.perception_budget_s=1.0", "physics.solver_iterations=50"]  # fmt: skip
     report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
     held = [p["forensics"] for p in report["picks"] if (p["forensics"] or {}).get("holds") == "target"]
     assert held
-    assert np.median([np.mean([x["force_n"] for x in f["fingers"]]) for f in held]) < 0.8 * FORCE
+    assert np.median([np.mean([x["force_n"] for x in f["fingers"]]) for f in held]) < 0.8 * 70.0
 
 
 def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
@@ -126,7 +128,14 @@ def test_the_arm_senses_a_push_on_the_hand_through_its_joint_torques():
 
     from binpick.cell.workcell import Workcell
 
-    wc = Workcell(load_config(overrides=["scene.objects=1", "seed=1"]))
+    biased = Workcell(load_config(overrides=["scene.objects=1", "seed=1"]))
+    for _ in range(100):
+        biased.robot.command(biased.q_observe, np.zeros(7))
+        biased.world.step()
+    bias = np.linalg.norm(biased.robot.external_force())  # the real estimate's pose-dependent 1-2 N
+    assert 0.5 < bias < 1.5 * np.sqrt(3)
+    biased.close()
+    wc = Workcell(load_config(overrides=["scene.objects=1", "seed=1", "robot.force_bias_n=0"]))
     robot, c = wc.robot, wc.world.client
     for _ in range(100):
         robot.command(wc.q_observe, np.zeros(7))

@@ -1,0 +1,129 @@
+"""Why attempts failed: every failed attempt of a sweep by stage and cause, every collision reflex by what the hand
+pressed on, and what separates the failures from the successes (the pads' contacts, the grip, the part pinned).
+
+    .venv/bin/python benchmarks/why_failed.py logs/SWEEP [logs/OTHER ...] [--out FILE.md]
+
+Reads the report.json files under each directory (a sweep's, or a run's); the judge's notes in them come from the
+simulator and were never the cell's. One table set per directory, side by side where several are given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from collections import Counter
+from pathlib import Path
+
+PINNED_N = 5.0  # a neighbour pressing this hard on the part, or the tote this hard beyond its weight: pinned
+
+
+def reports(root: Path) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted(root.rglob("report.json"))]
+
+
+def attempts(reps: list[dict]) -> list[dict]:
+    return [p for r in reps for p in r["picks"] if p.get("grasp") is not None]
+
+
+def _hand_part(link: str) -> str:
+    if link.endswith("_pad"):
+        return "pad"
+    if "finger" in link:
+        return "finger (bare)"
+    return "hand" if "hand" in link or "camera" in link else "arm"
+
+
+def reflex_row(p: dict) -> dict:
+    at = (p.get("forensics") or {}).get("at_reflex") or {}
+    contacts = at.get("contacts") or []
+    top = contacts[0] if contacts else None
+    return {
+        "stage": p.get("reflex_stage") or at.get("stage") or "?",
+        "force": p.get("reflex_n"),
+        "threshold": p.get("reflex_threshold_n"),
+        "pressed_on": f"{_hand_part(top['link'])} on {top['what']}" if top else "nothing",
+        "pinned": (at.get("neighbours_on_it_n") or 0.0) > PINNED_N,
+        "tote_n": at.get("tote_n"),
+    }
+
+
+BARE_N = 0.5  # a finger whose bare aluminium carries less than this presses the part through its pad alone
+
+
+def on_rubber(p: dict) -> bool | None:
+    """Both fingers touch the part and press it through rubber alone; None where the notes do not say."""
+    fingers = (p.get("forensics") or {}).get("fingers") or []
+    if not fingers or any(f.get("bare_n") is None for f in fingers):
+        return None
+    return all(f["contacts"] > 0 and f["bare_n"] < BARE_N for f in fingers)
+
+
+def grip_n(p: dict) -> float | None:
+    fingers = (p.get("forensics") or {}).get("fingers") or []
+    return min(f["force_n"] for f in fingers) if fingers else None
+
+
+def _share(xs) -> str:
+    xs = [x for x in xs if x is not None]
+    return f"{sum(xs)}/{len(xs)}" if xs else "-"
+
+
+def _median(xs) -> str:
+    xs = [x for x in xs if x is not None]
+    return f"{statistics.median(xs):.0f}" if xs else "-"
+
+
+def tables(name: str, reps: list[dict]) -> list[str]:
+    picks = attempts(reps)
+    ok = [p for p in picks if p["outcome"] == "success"]
+    bad = [p for p in picks if p["outcome"] == "failure"]
+    out = [f"### {name}: {len(reps)} episodes, {len(picks)} attempts, {len(ok)} delivered", ""]
+    out += ["| failed attempts: cause | count |", "|---|---|"]
+    out += [f"| {c} | {n} |" for c, n in Counter(p.get("cause") or p["reason"] for p in bad).most_common()]
+    rows = [reflex_row(p) for p in picks if p.get("reflex_n") is not None]
+    out += ["", "| reflex: stage | threshold N | pressed on (largest contact) | count | median force N | target pinned "
+            "by a neighbour | median tote force on target N |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    groups = Counter((r["stage"], r["threshold"], r["pressed_on"]) for r in rows)
+    for (stage, thr, on), n in sorted(groups.items(), key=lambda kv: -kv[1]):
+        sel = [r for r in rows if (r["stage"], r["threshold"], r["pressed_on"]) == (stage, thr, on)]
+        out.append(f"| {stage} | {thr} | {on} | {n} | {_median(r['force'] for r in sel)} | "
+                   f"{sum(r['pinned'] for r in sel)} | {_median(r['tote_n'] for r in sel)} |")  # fmt: skip
+    ladder = Counter(a["kind"] for r in reps for a in r.get("recovery_actions", []) if a.get("reflex_n") is not None)
+    if ladder:
+        out += ["", "ladder reflexes: " + ", ".join(f"{k} {v}" for k, v in ladder.items())]
+    out += ["", "| | delivered | failed |", "|---|---|---|"]
+    out.append(f"| all pad contacts on rubber at the close | {_share(on_rubber(p) for p in ok)} | "
+               f"{_share(on_rubber(p) for p in bad)} |")  # fmt: skip
+    out.append(f"| median weaker pad's squeeze at the close, N | {_median(grip_n(p) for p in ok)} | "
+               f"{_median(grip_n(p) for p in bad)} |")  # fmt: skip
+    holds = lambda ps: Counter((p.get("forensics") or {}).get("holds") for p in ps)  # noqa: E731
+    out.append(f"| what the fingers held at the close | {dict(holds(ok))} | {dict(holds(bad))} |")
+    out.append(f"| re-grasped after a felt slip | {sum(p.get('regrasp') is not None for p in ok)} | "
+               f"{sum(p.get('regrasp') is not None for p in bad)} |")  # fmt: skip
+    out.append("")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dirs", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, help="also write the tables to this markdown file")
+    args = ap.parse_args(argv)
+    lines = []
+    for d in args.dirs:
+        reps = reports(d)
+        if not reps:
+            raise SystemExit(f"why_failed: no report.json under {d}")
+        lines += tables(str(d), reps)
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        from binpick.experiments.outdir import write_text
+
+        write_text(args.out, text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
