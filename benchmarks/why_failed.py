@@ -74,6 +74,11 @@ def _median(xs) -> str:
     return f"{statistics.median(xs):.0f}" if xs else "-"
 
 
+def _places(places) -> str:
+    n = Counter(x for x in places if x is not None)
+    return " / ".join(str(n.get(k, 0)) for k in ("open", "wall", "corner"))
+
+
 def tables(name: str, reps: list[dict]) -> list[str]:
     picks = attempts(reps)
     ok = [p for p in picks if p["outcome"] == "success"]
@@ -99,6 +104,13 @@ def tables(name: str, reps: list[dict]) -> list[str]:
                f"{_median(grip_n(p) for p in bad)} |")  # fmt: skip
     holds = lambda ps: Counter((p.get("forensics") or {}).get("holds") for p in ps)  # noqa: E731
     out.append(f"| what the fingers held at the close | {dict(holds(ok))} | {dict(holds(bad))} |")
+    around = lambda ps, k: [((p.get("forensics") or {}).get("around") or {}).get(k) for p in ps]  # noqa: E731
+    out.append(f"| where the target lay: open / wall / corner | {_places(around(ok, 'place'))} | "
+               f"{_places(around(bad, 'place'))} |")  # fmt: skip
+    out.append(f"| median gap to the nearest wall, mm | {_median(around(ok, 'wall_mm'))} | "
+               f"{_median(around(bad, 'wall_mm'))} |")  # fmt: skip
+    out.append(f"| median gap to the nearest neighbour, mm | {_median(around(ok, 'neighbour_mm'))} | "
+               f"{_median(around(bad, 'neighbour_mm'))} |")  # fmt: skip
     out.append(f"| re-grasped after a felt slip | {sum(p.get('regrasp') is not None for p in ok)} | "
                f"{sum(p.get('regrasp') is not None for p in bad)} |")  # fmt: skip
     out.append("")

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
@@ -46,6 +46,15 @@ class RecoveryConfig(Strict):
     tilted_budget_s: float = Field(0.5, ge=0, le=10.0, description="Compute slot of the tilted proposer.")
     drag_m: float = Field(0.08, gt=0, le=0.3, description="How far a drag slides a part off its wall.")
     push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
+    push_guard_n: float | None = Field(
+        50.0,
+        gt=0,
+        le=200,
+        description="A drag or push stops where the external force the arm estimates passes this on any axis: half "
+        "the reflex's 100 N contact threshold, so the push stops before the reflex does (as the descent's guard "
+        "stops at half of 20 N). null: only the joints' lag stops it (before issue 45: pushes met the reflex at "
+        "200-500 N).",
+    )
     max_passes: int = Field(
         8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
     )
@@ -190,6 +199,16 @@ class Config(Strict):
     motion: MotionConfig = MotionConfig()
     episode: EpisodeConfig = EpisodeConfig()
     recovery: RecoveryConfig = RecoveryConfig()
+
+    @model_validator(mode="after")
+    def _guards_below_the_reflex(self) -> Config:
+        reflex, guard = self.robot.reflex, self.recovery.push_guard_n
+        if guard is not None and guard >= reflex.contact_n:
+            raise ValueError(
+                f"recovery.push_guard_n ({guard:g} N) must be below robot.reflex.contact_n ({reflex.contact_n:g} N), "
+                "or every push would end in the reflex"
+            )
+        return self
 
 
 def _format_error(err: ValidationError, source: str) -> str:

@@ -106,11 +106,14 @@ class Executor:
         self.q_target = seg.at(seg.duration_s)[0]
         return opened
 
-    def guarded(self, q_goal, limits: Limits, guard_rad: float) -> bool:
+    def guarded(self, q_goal, limits: Limits, guard_rad: float, force_n: float | None = None) -> bool:
         """Move toward q_goal, stopping where the arm falls `guard_rad` behind its reference (it met
-        something: a guarded move, sensed from the joint positions); True when it stopped early."""
+        something: a guarded move, sensed from the joint positions) or, with `force_n`, where the external force
+        on the hand passes it on any axis for GUARD_HOLD_S (as the reflex reads it, so the move stops first);
+        True when it stopped early."""
         seg = plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq())
-        _, blocked = self.follow(seg, until=lambda: self._behind() > guard_rad)
+        pressed = self.force_guard(force_n) if force_n is not None else (lambda: False)
+        _, blocked = self.follow(seg, until=lambda: self._behind() > guard_rad or pressed())
         self.settle(self.robot.q() if blocked else q_goal)
         return blocked
 
@@ -119,6 +122,19 @@ class Executor:
 
     def move(self, q_goal, limits: Limits) -> bool:
         return self.execute(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()))
+
+    def force_guard(self, force_n: float):
+        """A check to call after each step that fires once the external force has passed force_n on any axis for
+        GUARD_HOLD_S."""
+        need = max(1, round(GUARD_HOLD_S / self.clock.dt))
+        above = 0
+
+        def pressing() -> bool:
+            nonlocal above
+            above = above + 1 if float(np.max(np.abs(self.robot.external_force()))) > force_n else 0
+            return above >= need
+
+        return pressing
 
     def press_guard(self, approach: np.ndarray):
         """A check to call after each step that fires once the hand has pressed along `approach` harder than

@@ -164,10 +164,10 @@ class Ladder:
             def strokes() -> None:
                 # Down onto the part's top until the fingertips meet it, then press a little and slide it
                 # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
-                if not ex.guarded(q_down, c.slow, GUARD_RAD):
+                if not ex.guarded(q_down, c.slow, GUARD_RAD, self.cfg.push_guard_n):
                     rec.detail += " (met nothing on the way down)"
                 q_end = self._tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
-                if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD):
+                if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD, self.cfg.push_guard_n):
                     rec.detail += " (blocked on the drag)"
                 q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
                 ex.move(q_up if q_up is not None else q_above, c.slow)
@@ -285,13 +285,13 @@ class Ladder:
                 def strokes(q_end=q_end) -> None:
                     # Down onto the pile as a guarded move: pressing on past contact would drive parts into the
                     # floor. Blocked, the drag runs at the height where the fingers met the pile.
-                    if ex.guarded(q_start, slow, GUARD_RAD):
+                    if ex.guarded(q_start, slow, GUARD_RAD, self.cfg.push_guard_n):
                         rec.detail += " (met the pile on the way down)"
                         q_end = self._at_tcp_height(q_end)
                     # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
                     # down with the arm's full torque, which no real hand survives (and Bullet answers by pushing
                     # the part through the floor). Then straight up from wherever the drag ended.
-                    if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD):
+                    if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD, self.cfg.push_guard_n):
                         rec.detail += " (blocked on the drag)"
                     q_up = self._at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
                     ex.move(q_up if q_up is not None else q_above, slow)

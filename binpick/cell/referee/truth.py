@@ -60,7 +60,9 @@ class Referee:
     def aim(self, ev, plan) -> None:
         """The hand sets off for a plan's grasp: the object it aims at, for the record and the forensics."""
         ev.object = plan.target.name if plan.target else None
-        self.forensics.aim(plan.target, plan.grasp)
+        notes = self.forensics.aim(plan.target, plan.grasp)
+        if plan.target is not None:
+            notes["around"] = self.surroundings(plan.target)
 
     def touched_tote(self, ev) -> None:
         """The approach ended: an arm against a tote wall was a collision too."""
@@ -121,27 +123,43 @@ class Referee:
         """Each object still in the source: where it lies, how close it comes to the walls (its bounding
         box's gap to the foot of the nearest wall along x and along y) and to a corner insert, and whether it
         lies flat, for the review of why it was left."""
-        shape = self.wc.source.shape
-        floor = np.asarray(shape.floor)
         out = []
         for o in sorted(self.in_source(), key=lambda o: o.name):
-            lo, hi = self.bounds(o)
-            rel_lo, rel_hi = lo - self.wc.source.center, hi - self.wc.source.center
-            gaps = np.minimum(floor - rel_hi[:2], rel_lo[:2] + floor)
-            near = int(np.count_nonzero(gaps < WALL_NEAR_M))
-            if shape.corner_m > 0 and float(np.sum(gaps)) < shape.corner_m + WALL_NEAR_M:
-                near = 2  # against a corner insert
+            gaps, place, top = self._place(o)
             entry = {
                 "name": o.name,
                 "position_m": [round(float(x), 3) for x in self.wc.world.body_position(o.body) - self.wc.source.center],
                 "wall_gaps_m": [round(float(max(g, 0.0)), 3) for g in gaps],
-                "top_m": round(float(rel_hi[2]), 3),
-                "place": ("open", "wall", "corner")[near],
+                "top_m": round(float(top), 3),
+                "place": place,
             }
-            if rel_hi[2] < FLAT_M:
+            if top < FLAT_M:
                 entry["reach"] = FLAT_REASON
             out.append(entry)
         return out
+
+    def _place(self, o: SceneObject) -> tuple[np.ndarray, str, float]:
+        """An object's bounding box's gaps to the foot of the nearest wall along x and y, whether that puts it in
+        the open, at a wall or in a corner, and its top above the floor."""
+        shape = self.wc.source.shape
+        floor = np.asarray(shape.floor)
+        lo, hi = self.bounds(o)
+        rel_lo, rel_hi = lo - self.wc.source.center, hi - self.wc.source.center
+        gaps = np.minimum(floor - rel_hi[:2], rel_lo[:2] + floor)
+        near = int(np.count_nonzero(gaps < WALL_NEAR_M))
+        if shape.corner_m > 0 and float(np.sum(gaps)) < shape.corner_m + WALL_NEAR_M:
+            near = 2  # against a corner insert
+        return gaps, ("open", "wall", "corner")[near], float(rel_hi[2])
+
+    def surroundings(self, o: SceneObject) -> dict:
+        """Where the target of a grasp lies as the hand sets off: its place and gap to the walls, and the gap to
+        its nearest neighbour (at most 5 cm looked for), for the causes' tables."""
+        gaps, place, _ = self._place(o)
+        c = self.wc.world.client
+        gap = min((min((cp[8] for cp in c.getClosestPoints(o.body, other.body, 0.05)), default=0.05)
+                   for other in self.wc.objects if other.body != o.body), default=0.05)  # fmt: skip
+        return {"place": place, "wall_mm": round(max(float(np.min(gaps)), 0.0) * 1000, 1),
+                "neighbour_mm": round(max(float(gap), 0.0) * 1000, 1)}  # fmt: skip
 
     def bounds(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
         """The world box around an object's mesh where it lies now. Bullet's own box for a body of several
