@@ -86,7 +86,7 @@ def table() -> None:
     text = DOC.read_text()
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    DOC.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+    outdir.write_text(DOC, head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
 
 
 def main() -> None:

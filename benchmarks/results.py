@@ -51,7 +51,10 @@ from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep  # noqa: E
 from binpick.observe.metrics import PHASES  # noqa: E402
 
 REPORT_SEEDS = list(range(300, 305))
-HEADLINE = {"graspvdn": [], "analytic": ["perception.proposer=analytic"], "old_cycle": ["motion.picks_per_view=1"]}
+# The headline is on the held-out objects (issue 45): parts GraspVDN never saw in training.
+HELD_OUT = "scene.object_set=random_test"
+HEADLINE = {"graspvdn": [HELD_OUT], "analytic": [HELD_OUT, "perception.proposer=analytic"],
+            "old_cycle": [HELD_OUT, "motion.picks_per_view=1"]}  # fmt: skip
 HEADLINE_NAMES = {"graspvdn": "default cell (GraspVDN)", "analytic": "analytic baseline"}
 BEGIN, END = "<!-- headline:begin -->", "<!-- headline:end -->"
 TUNING = "seeds 400-419 (tuning) chose every default; 300-304 and 1000-1004 were never tuned on"
@@ -128,7 +131,7 @@ def run_headline(runs: Path, workers: int) -> tuple[dict, float]:
 
 def cycle_section(rows: dict, wall_s: float, info: dict) -> list[str]:
     lines = _head("The cycle: stop-and-go against the default", "seeds 300-304 (report seeds, not tuned on), "
-                  "30 objects, GraspVDN; the default's episodes are the headline's; the old cycle's episodes' own",
+                  "30 held-out objects, GraspVDN; the default's episodes are the headline's; the old cycle's own",
                   episodes_wall_s(rows["old_cycle"]), info)  # fmt: skip
     lines += ["| cycle | episodes | success per attempt | clearance | MPPH | ideal-cycle MPPH | sim s per wall s |",
               "|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -203,7 +206,7 @@ def run_speed(runs: Path, objects: int) -> tuple[list[dict], float]:
         if not path.is_file():  # resumable: a finished variant is kept
             path.parent.mkdir(parents=True, exist_ok=True)
             result = physics_speed.measure(name, physics_speed.VARIANTS[name], objects, 0, str(runs / "speed"))
-            path.write_text(json.dumps(result, indent=2))
+            outdir.write_text(path, json.dumps(result, indent=2))
         out.append(json.loads(path.read_text()))
     return out, sum(r["wall_s"] for r in out)  # the runs' own wall time, whether run now or reused
 
@@ -236,7 +239,7 @@ def write_readme(lines: list[str], readme: Path) -> None:
         raise SystemExit(f"{readme} has no {BEGIN} ... {END} markers for the headline table")
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    readme.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+    outdir.write_text(readme, head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
 
 
 def main() -> None:
@@ -257,12 +260,12 @@ def main() -> None:
     files_dir.mkdir(parents=True, exist_ok=True)
     rows, headline_s = run_headline(runs, args.workers)
     headline = {**info, "seeds": REPORT_SEEDS, "objects": 30, "rows": rows, "wall_s": headline_s}
-    (files_dir / "headline.json").write_text(json.dumps(headline, indent=1))
+    outdir.write_text(files_dir / "headline.json", json.dumps(headline, indent=1))
     benches, bench_s = run_benches(runs, args.workers, args.bench_seeds)
     for p in benches:
         shutil.copy(runs / f"bench_{p}" / "bench.json", files_dir / f"bench_{p}.json")
     speed, speed_s = run_speed(runs, args.speed_objects)
-    (files_dir / "speed.json").write_text(json.dumps({**info, "runs": speed, "wall_s": speed_s}, indent=1))
+    outdir.write_text(files_dir / "speed.json", json.dumps({**info, "runs": speed, "wall_s": speed_s}, indent=1))
     total = time.perf_counter() - t0
     table = headline_table(headline)
     spent = headline_s + episodes_wall_s(rows["old_cycle"]) + bench_s + speed_s
@@ -273,7 +276,8 @@ def main() -> None:
           f"on 2 cores); this invocation took {total / 60:.0f} min{reused}. {TUNING}. The files behind every "
           "table are in docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
-                "on), 30 objects, docs/results/headline.json; the episodes' own", headline_s, info)  # fmt: skip
+                "on), 30 held-out objects (random_test), docs/results/headline.json; the episodes' own", headline_s,
+                info)  # fmt: skip
     md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
                    "95%). The ideal cycle is this cell's fastest perfect cycle at its nominal costs (motion as it "
                    "blends, gripper strokes, frame latency, the compute slots); the bound is the physical lower bound "
@@ -282,9 +286,10 @@ def main() -> None:
     md += cycle_section(rows, headline_s, info)
     md += bench_section(benches, bench_s, info)
     md += speed_section(speed, args.speed_objects, speed_s, info)
-    args.out.write_text("\n".join(md) + kept_speed_bench(args.out))
+    outdir.write_text(args.out, "\n".join(md) + kept_speed_bench(args.out))
     stamp = (
-        f"Commit `{info['commit']}`, {info['machine']['cpu']}, seeds 300-304 (never tuned on); from "
+        f"Commit `{info['commit']}`, {info['machine']['cpu']}, the held-out objects (`random_test`), seeds 300-304 "
+        "(never tuned on); from "
         f"[docs/results/headline.json](docs/results/headline.json), written by `{command}`."
     )
     write_readme([stamp, "", *table], args.readme)

@@ -428,7 +428,7 @@ def write_card(rc) -> None:
                          f"{format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} | "
                          f"{format_interval(s['mpph'], 0)} | {s['empty_look_share']} | {s['recovery_share']} | "
                          f"{s['reflexes']} of {s['attempts']} | {s['declutter_rate']} |")  # fmt: skip
-    (out / "card.md").write_text("\n".join(lines) + "\n")
+    outdir.write_text(out / "card.md", "\n".join(lines) + "\n")
 
 
 RUN = {"dataset": stage_dataset, "trials": stage_trials, "labels": stage_labels, "train": stage_train,

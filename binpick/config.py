@@ -133,6 +133,11 @@ class GraspCheckConfig(Strict):
     clearance_m: float = Field(
         0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
     )
+    preshape: bool = Field(
+        False,
+        description="Before the checks, centre each top-down grasp on the part's extent between the pads in the depth "
+        "image and open it just wider (perception/preshape.py), so that both fingers meet the part together.",
+    )
     use: list[Literal["between", "depth", "walls", "camera", "fingers", "palm", "cone"]] = Field(
         default_factory=lambda: ["between", "depth", "walls", "camera"],
         description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "

@@ -34,6 +34,7 @@ from binpick.perception import PerceptionRequest, pile
 from binpick.perception.checks import screen
 from binpick.perception.grasp import Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
+from binpick.perception.preshape import preshape
 from binpick.planning.motion import Limits
 from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
@@ -133,7 +134,8 @@ class Cell:
         pc = self.cfg.perception
         t0 = time.perf_counter()
         result = as_proposal((proposer or self.proposer)(req), req.max_width_m)
-        grasps, _ = screen(req, result.grasps, self.cfg.checks)  # every proposer's, plugins' too
+        grasps = preshape(req, result.grasps) if self.cfg.checks.preshape else result.grasps
+        grasps, _ = screen(req, grasps, self.cfg.checks)  # every proposer's, plugins' too
         if pc.rerank == "quality":
             from binpick.perception.quality import rerank
 

@@ -16,7 +16,7 @@ import numpy as np
 
 PHASES = ("free", "contact")
 STILL_RAD_S = 0.02  # fastest joint at most this: the arm is at rest, and libfranka takes a new setting
-REST_MAX_S = 0.1  # how long the cell waits for the arm to come to rest before it switches
+REST_MAX_S = 0.5  # how long the cell holds for the arm to come to rest before it switches all the same
 
 
 class Reflex(Exception):  # noqa: N818 (what the robot does, as libfranka names it)
@@ -33,6 +33,7 @@ class Monitor:
         self.need = max(1, int(round(cfg.hold_s / dt)))
         self.phase = "free"  # the threshold set on the robot: it stays set between attempts, as on the real arm
         self.switches = 0
+        self.unsettled = 0  # switches made with the arm still above STILL_RAD_S after REST_MAX_S of holding
         self._reset()
         self.active = False
 
@@ -59,13 +60,15 @@ class Monitor:
 
     def switch(self, phase: str, executor, switch_s: float) -> None:
         """Set the threshold of `phase` with the arm at rest (libfranka refuses a new setting during a motion):
-        wait for the arm to come to rest, then hold it there for the switch. Nothing to do where it is set."""
+        hold until the arm comes to rest, then through the switch. Nothing to do where it is set. The motion has
+        ended when this is called; an arm that a part in the fingers still sways after REST_MAX_S of holding is
+        switched all the same, as libfranka would (no motion generator runs), and counted in `unsettled`."""
         if phase not in PHASES:
             raise ValueError(f"unknown reflex phase {phase!r}")
         if phase == self.phase:
             return
         if not executor.come_to_rest(STILL_RAD_S, REST_MAX_S):
-            raise RuntimeError(f"the reflex threshold was switched to {phase} with the arm still moving")
+            self.unsettled += 1
         executor.hold(switch_s)
         self.phase = phase
         self.switches += 1

@@ -124,6 +124,8 @@ def build_report(
         mpph_measured_compute=round(mpph(m.successes, m.cell_time_s + overrun - cell.clock.unused_s), 2),
         compute_slot_s=round(perception_budget_s(cfg, cell.proposer), 4),
         compute_slot_source=compute_slot_source(cfg),
+        reflex_switches=cell.reflex.switches,
+        reflex_switches_unsettled=cell.reflex.unsettled,
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
         objects_left=sorted(o.name for o in cell.referee.in_source()),

@@ -247,6 +247,12 @@ class EpisodeReport(Record):
         description="Collision reflexes by where they stopped the arm: attempts' stages, and the ladder's drags and "
         "pushes (those are not attempts, so `reflexes` does not count them).",
     )
+    reflex_switches: int = Field(
+        0, ge=0, description="Changes of the reflex's thresholds, each with the arm at rest (robot.reflex.switch_s)."
+    )
+    reflex_switches_unsettled: int = Field(
+        0, ge=0, description="Of those, the ones the arm still swayed for after 0.5 s of holding (switched anyway)."
+    )
     peak_force_n: float = Field(0.0, ge=0, description="The largest external force on the arm in any attempt.")
     pressed_n: float = Field(
         0.0, ge=0, description="The largest force any attempt held for the reflex's filter time, on any axis."

@@ -120,7 +120,18 @@ def _jaw(req: PerceptionRequest, pose: dict, hmap, lo, wall: float) -> dict:
         side = (np.sign(s)[None, :] == sign) & band
         finger = np.maximum(finger, np.max(np.where(side[:, None, :], prof, -np.inf), axis=(1, 2)))
     centre = prof[:, 1, len(s) // 2]
-    return dict(tip=tip, top=top, centre=centre, filled=filled, lean=lean, turn=turn, finger=finger)
+    # The part's extent along the closing line, over the pads' band and across their width: where the fingers meet it.
+    near = np.where(filled, np.minimum(a0, a1), np.inf).min(axis=1)
+    far = np.where(filled, np.maximum(b0, b1), -np.inf).max(axis=1)
+    return dict(tip=tip, top=top, centre=centre, filled=filled, lean=lean, turn=turn, finger=finger, near=near, far=far)
+
+
+def extents(req: PerceptionRequest, grasps: list[Grasp]) -> tuple[np.ndarray, np.ndarray]:
+    """Per grasp, where along its opening direction (m from its centre, signed) the part between the pads begins and
+    ends in the depth image, at the height the pads meet it; inf and -inf where nothing lies at the centre."""
+    hmap, _, lo = height_map(req)
+    jaw = _jaw(req, _poses(grasps, req.hand), hmap, lo, float(req.roi_max[2]))
+    return jaw["near"], jaw["far"]
 
 
 def _room(req: PerceptionRequest, pose: dict, hmap, lo, wall: float) -> dict:

@@ -91,3 +91,15 @@ def test_the_camera_side_near_a_wall_is_marked_for_the_planner():
     req = tote_view([(0.5, 0.13, (0.012, 0.025, 0.015), 0.0)])
     kept, failed = screen(req, [grasp_at(0.5, 0.13, 0.02, 0.045, opening=(1.0, 0.0))], GraspCheckConfig())
     assert failed == {} and kept[0].info["camera_blocked"] == [1]
+
+
+def test_the_preshape_centres_a_grasp_on_the_part_and_opens_just_wider():
+    from binpick.perception.preshape import preshape
+
+    req = tote_view([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)])  # 30 mm across the closing line (y)
+    off = grasp_at(0.5, 0.009, 0.025, 0.06)  # 9 mm off the part's middle: one finger would meet it first
+    (g,) = preshape(req, [off])
+    assert abs(g.position[1]) <= 0.003 and g.position[0] == pytest.approx(0.5)  # within a 3 mm cell of the middle
+    assert 0.027 <= g.width_m <= 0.036 and g.info["preshape_mm"][1] == pytest.approx(g.width_m * 1000, abs=0.1)
+    (far,) = preshape(req, [grasp_at(0.6, 0.1, 0.02, 0.05)])  # nothing at its centre: left as it was
+    assert np.allclose(far.position, [0.6, 0.1, 0.02]) and far.width_m == 0.05

@@ -85,11 +85,13 @@ def test_the_contact_threshold_bears_what_the_free_one_stops():
     assert stop.value.threshold_n == 20 and m.switches == 2
 
 
-def test_it_switches_only_with_the_arm_at_rest():
+def test_it_holds_for_the_arm_to_rest_and_counts_a_switch_that_found_it_moving():
     m = Monitor(FakeRobot([]), ReflexConfig(), DT)
-    with pytest.raises(RuntimeError, match="still moving"):
-        m.switch("contact", FakeExecutor(still=False), 0.05)
-    assert m.phase == "free"
+    ex = FakeExecutor(still=True)
+    m.switch("contact", ex, 0.05)
+    assert m.unsettled == 0 and ex.held == [0.05]
+    m.switch("free", FakeExecutor(still=False), 0.05)
+    assert m.phase == "free" and m.unsettled == 1 and m.switches == 2
     with pytest.raises(ValueError):
         m.switch("pressing", FakeExecutor(still=True), 0.05)
 
