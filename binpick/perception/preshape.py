@@ -25,12 +25,12 @@ def preshape(req: PerceptionRequest, grasps: list[Grasp]) -> list[Grasp]:
     near, far = extents(req, grasps)
     out = []
     for g, a, b in zip(grasps, near, far):
-        shift = (a + b) / 2
-        width = b - a
-        if -g.rotation[2, 2] < TOP_DOWN_COS or not np.isfinite(shift) or abs(shift) > MAX_SHIFT_M:
+        measured = bool(np.isfinite(a) and np.isfinite(b))
+        shift = (a + b) / 2 if measured else 0.0
+        if -g.rotation[2, 2] < TOP_DOWN_COS or not measured or abs(shift) > MAX_SHIFT_M:
             out.append(g)
             continue
-        width = float(min(max(width, 0.0), req.max_width_m))
+        width = float(min(max(b - a, 0.0), req.max_width_m))
         d = g.rotation[:, 1].copy()
         d[2] = 0.0
         d /= max(float(np.linalg.norm(d)), 1e-9)
