@@ -117,17 +117,40 @@ def tables(name: str, reps: list[dict]) -> list[str]:
     return out
 
 
+def summary(name: str, reps: list[dict]) -> str:
+    """One row: pooled success (Wilson 95%), clearance and MPPH (means, Student t 95%), and the shares of attempts
+    the reflex ended, that slipped, and that re-grasped."""
+    from binpick.experiments.aggregate import wilson
+    from binpick.experiments.bench import format_interval, t_interval
+
+    ok = [r for r in reps if not r.get("error")]
+    n, won = sum(r["attempts"] for r in ok), sum(r["successes"] for r in ok)
+    p, lo, hi = wilson(won, n)
+    share = lambda k: sum(r["failures"].get(k, 0) for r in ok) / max(n, 1)  # noqa: E731
+    cells = [name, str(len(ok)), format_interval({"mean": p, "lo": lo, "hi": hi}, 3),
+             format_interval(t_interval([r["clearance"] for r in ok], 0.0, 1.0), 3),
+             format_interval(t_interval([r["mpph"] for r in ok], 0.0), 0), f"{share('reflex'):.3f}",
+             f"{share('slipped'):.3f}", f"{sum(r.get('regrasps', 0) for r in ok) / max(n, 1):.2f}",
+             str(sum(r.get("dropped", 0) for r in ok))]  # fmt: skip
+    return "| " + " | ".join(cells) + " |"
+
+
+SUMMARY_HEAD = ["| cell | episodes | success per attempt | clearance | MPPH | reflex share | slip share | re-grasps "
+                "per attempt | outside both totes |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
-    lines = []
-    for d in args.dirs:
-        reps = reports(d)
+    found = {str(d): reports(d) for d in args.dirs}
+    for d, reps in found.items():
         if not reps:
             raise SystemExit(f"why_failed: no report.json under {d}")
-        lines += tables(str(d), reps)
+    lines = [*SUMMARY_HEAD, *(summary(d, reps) for d, reps in found.items()), ""]
+    for d, reps in found.items():
+        lines += tables(d, reps)
     text = "\n".join(lines)
     print(text)
     if args.out:
