@@ -150,7 +150,13 @@ class GraspCheckConfig(Strict):
 class HoldConfig(Strict):
     """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/hold.py)."""
 
-    enabled: bool = Field(True, description="Watch the width in the lift and re-grasp once where it falls.")
+    enabled: bool = Field(
+        False,
+        description="Watch the width in the lift and re-grasp once where it falls. Off since issue 45: under the "
+        "reflex's contact threshold the re-grasp's second descent lands a finger on a part that has moved, and the "
+        "width falls in the first millimetres of the lift as the grip settles, not only where a part slips "
+        "(docs/tuning.md, seeds 400-403).",
+    )
     slip_width_m: float = Field(0.003, gt=0, le=0.04, description="A fall of the width this large is a slip.")
     sense_m: float = Field(0.03, gt=0, le=0.25, description="How far above the grasp the lift is watched.")
     deeper_m: float = Field(
