@@ -1,7 +1,7 @@
 """Why attempts failed: every failed attempt of a sweep by stage and cause, every collision reflex by what the hand
 pressed on, and what separates the failures from the successes (the pads' contacts, the grip, the part pinned).
 
-    .venv/bin/python benchmarks/why_failed.py logs/SWEEP [logs/OTHER ...] [--out FILE.md]
+    .venv/bin/python benchmarks/why_failed.py [NAME=]logs/SWEEP[/CONFIG] [...] [--out FILE.md]
 
 Reads the report.json files under each directory (a sweep's, or a run's); the judge's notes in them come from the
 simulator and were never the cell's. One table set per directory, side by side where several are given.
@@ -141,10 +141,11 @@ SUMMARY_HEAD = ["| cell | episodes | success per attempt | clearance | MPPH | re
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", nargs="+", type=Path)
+    ap.add_argument("dirs", nargs="+", help="DIR, or NAME=DIR to name its rows")
     ap.add_argument("--out", type=Path, help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
-    found = {str(d): reports(d) for d in args.dirs}
+    named = [d.split("=", 1) if "=" in d else (d, d) for d in args.dirs]
+    found = {name: reports(Path(d)) for name, d in named}
     for d, reps in found.items():
         if not reps:
             raise SystemExit(f"why_failed: no report.json under {d}")
