@@ -121,6 +121,15 @@ def _under_neighbour(wc, target: int, names: dict[int, str]) -> bool:
     )
 
 
+def _what(wc, body: int, target: int | None, names: dict[int, str]) -> str | None:
+    """What a body the hand touches is to the grasp: a tote, the target, a neighbour, or None (anything else)."""
+    if body in (wc.source.body, wc.destination.body):
+        return "tote"
+    if body == target:
+        return "target"
+    return "neighbour" if body in names else None
+
+
 def first_hit(wc, target: int | None, grasp_z: float) -> dict | None:
     """What the hand touches now, other than the target with its pads: the tote, a neighbour, or the target
     with the palm or the fingers' outer faces. None when it touches nothing else."""
@@ -133,13 +142,8 @@ def first_hit(wc, target: int | None, grasp_z: float) -> dict | None:
         on_pad = link in (*robot.fingers, *robot.pads)
         if other == target and on_pad and abs(float(np.dot(cp[7], tcp_matrix(wc)[:3, 1]))) > 0.5:
             continue  # a pad on the target: the grasp itself
-        if other in (wc.source.body, wc.destination.body):
-            what = "tote"
-        elif other == target:
-            what = "target"
-        elif other in names:
-            what = "neighbour"
-        else:
+        what = _what(wc, other, target, names)
+        if what is None:
             continue
         return {
             "what": what,
@@ -159,14 +163,8 @@ def hand_contacts(wc, target: int | None) -> list[dict]:
     links = {v: k for k, v in robot.links.items()}
     totals: dict[tuple[str, str], float] = {}
     for cp in wc.world.client.getContactPoints(bodyA=robot.body):
-        other = cp[2]
-        if other in (wc.source.body, wc.destination.body):
-            what = "tote"
-        elif other == target:
-            what = "target"
-        elif other in names:
-            what = "neighbour"
-        else:
+        what = _what(wc, cp[2], target, names)
+        if what is None:
             continue
         key = (links.get(cp[3], str(cp[3])), what)
         totals[key] = totals.get(key, 0.0) + float(cp[9])
