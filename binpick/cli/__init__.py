@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import os
-import signal
 import sys
 
-from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line
+from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line, set_stop_handler
 
 
 def build_parser():
@@ -23,7 +22,7 @@ def build_parser():
 def main(argv: list[str] | None = None) -> int:
     # From the first moment: a stop while the scene is built or the network loads still releases the
     # output directory and removes a half-written recording.
-    signal.signal(signal.SIGTERM, on_sigterm)
+    set_stop_handler(on_sigterm)  # SIGTERM, and SIGHUP: a closed terminal saves what was done too
     code = _main(argv)
     recording = sys.modules.get("binpick.observe.recording")
     if recording is not None and recording.ABANDONED:

@@ -26,6 +26,22 @@ class Terminated(BaseException):
 
 
 RETRY_S = 0.05  # how soon a SIGTERM held through an import is delivered again
+# The signals that stop a run and save what it did: SIGTERM, and SIGHUP (a closed terminal, a dropped ssh connection).
+STOP_SIGNALS = ("SIGTERM", "SIGHUP")
+
+
+def set_stop_handler(handler) -> dict:
+    """Handle every stop signal with `handler` (a callable, SIG_IGN or SIG_DFL); returns the handlers it replaced."""
+    import signal
+
+    return {s: signal.signal(s, handler) for s in (getattr(signal, n) for n in STOP_SIGNALS if hasattr(signal, n))}
+
+
+def restore_stop_handlers(previous: dict) -> None:
+    import signal
+
+    for s, handler in previous.items():
+        signal.signal(s, handler)
 
 
 def on_sigterm(signum=None, frame=None):

@@ -12,7 +12,14 @@ from pathlib import Path
 from binpick.cell import Cell
 from binpick.cell.referee.drops import by_cause
 from binpick.config import ROOT, Config, compute_slot_source, perception_budget_s
-from binpick.core.errors import BinpickError, Terminated, on_sigterm, one_line
+from binpick.core.errors import (
+    BinpickError,
+    Terminated,
+    on_sigterm,
+    one_line,
+    restore_stop_handlers,
+    set_stop_handler,
+)
 from binpick.experiments import outdir
 from binpick.experiments.schema import EpisodeReport
 from binpick.observe.metrics import mpph
@@ -31,8 +38,8 @@ def make_proposer_from(cfg: Config):
 
 
 class _StopFlag:
-    """First Ctrl-C: finish the current attempt, then stop. A second one aborts at once. SIGTERM stops at
-    once (raises Terminated); the picks finished so far are reported either way."""
+    """First Ctrl-C: finish the current attempt, then stop. A second one aborts at once. SIGTERM or SIGHUP (a
+    closed terminal) stops at once (raises Terminated); the picks finished so far are reported either way."""
 
     def __init__(self):
         self.requested = False
@@ -42,7 +49,7 @@ class _StopFlag:
 
     def __enter__(self):
         self._previous = signal.signal(signal.SIGINT, self._handle)
-        self._previous_term = signal.signal(signal.SIGTERM, on_sigterm)
+        self._previous_term = set_stop_handler(on_sigterm)
         return self
 
     def _handle(self, *_):
@@ -57,7 +64,7 @@ class _StopFlag:
 
     def __exit__(self, *exc):
         signal.signal(signal.SIGINT, self._previous)
-        signal.signal(signal.SIGTERM, self._previous_term)
+        restore_stop_handlers(self._previous_term)
         return False
 
     def __call__(self) -> bool:
@@ -161,12 +168,12 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
             recorder = RerunRecorder(out_dir / "run.rrd")
         cell = Cell(cfg, proposer, observers=[recorder, show], gui=gui)
     except BaseException as exc:
-        previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the clean-up is not interrupted again
+        previous = set_stop_handler(signal.SIG_IGN)  # the clean-up is not interrupted again
         try:
             if recorder is not None:
                 recorder.discard()  # a run that never started leaves no recording behind
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            restore_stop_handlers(previous)
         if isinstance(exc, Terminated):
             raise Terminated(f"while setting up, before the first pick: no picks, so no report ({out_dir})") from None
         raise
@@ -181,7 +188,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
         except Exception as exc:  # noqa: BLE001  (recorded as what it is, then re-raised)
             stop_reason, error, crash = "error", one_line(exc), exc
         finally:
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)  # saving what was done is not interrupted again
+            set_stop_handler(signal.SIG_IGN)  # saving what was done is not interrupted again
             stop.hold()
             if show is not None:
                 show.stop()

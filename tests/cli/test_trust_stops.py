@@ -43,13 +43,14 @@ def _readable(rrd: Path) -> bool:
 KILL_AT = textwrap.dedent("""
     import importlib, os, signal, sys
     module, name, nth = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    which = getattr(signal, os.environ.get("STOP_SIGNAL", "SIGTERM"))
     import binpick.cli as cli
     target = importlib.import_module(module)
     original, calls = getattr(target, name), [0]
     def wrapped(*a, **k):
         calls[0] += 1
         if calls[0] == nth:
-            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), which)
         return original(*a, **k)
     setattr(target, name, wrapped)
     sys.exit(cli.main(sys.argv[4:]))
@@ -82,6 +83,21 @@ def test_sigterm_at_any_moment_leaves_a_report_or_a_line_and_nothing_broken(tmp_
         report = json.loads((out / "report.json").read_text())
         assert report["stop_reason"] == "terminated" and len(report["picks"]) >= 1
         assert rrd.exists()
+
+
+def test_sighup_mid_pick_saves_the_report_and_a_recording_that_verifies(tmp_path):
+    """A closed terminal or a dropped ssh connection (SIGHUP) stops a run as SIGTERM does (issue 46)."""
+    import os
+
+    out = tmp_path / "run"
+    args = ["run", "--objects", "4", "--seed", "0", "--quiet", "--out", str(out)]
+    env = os.environ | {"STOP_SIGNAL": "SIGHUP"}
+    result = subprocess.run([sys.executable, "-c", KILL_AT, "binpick.cell.cycle", "attempt", "2", *args],
+                            capture_output=True, text=True, timeout=300, env=env)  # fmt: skip
+    assert result.returncode == 143, result.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["stop_reason"] == "terminated" and len(report["picks"]) >= 1
+    assert (out / "run.rrd").exists() and _readable(out / "run.rrd") and not (out / outdir.LOCK).exists()
 
 
 # ---- 2. a full disk: tests/test_trust.py, test_a_full_disk_neither_hangs_nor_loses_the_report -----------
