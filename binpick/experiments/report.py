@@ -16,6 +16,7 @@ from pathlib import Path
 
 from binpick.core.errors import BinpickError
 from binpick.experiments.aggregate import by_config
+from binpick.experiments.outdir import write_text
 from binpick.experiments.schema import EpisodeReport, executed
 from binpick.experiments.sweep import load_rows, unlisted_rows
 from binpick.observe.metrics import FAILURES, PHASES
@@ -256,8 +257,8 @@ def write(out: Path) -> dict[str, Path]:
         f"| `{f['command']}` |"
         for f in failed
     ]
-    (out / "report.md").write_text("\n".join(md) + "\n")
-    (out / "report.html").write_text(_html(out, rows, head, body, images, failed, errors))
+    write_text(out / "report.md", "\n".join(md) + "\n")  # atomically: a full disk leaves the old report whole
+    write_text(out / "report.html", _html(out, rows, head, body, images, failed, errors))
     return {"markdown": out / "report.md", "html": out / "report.html"}
 
 
