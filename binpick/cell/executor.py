@@ -126,12 +126,16 @@ class Executor:
     def force_guard(self, force_n: float):
         """A check to call after each step that fires once the external force has passed force_n on any axis for
         GUARD_HOLD_S."""
+        return self._held_above(lambda: float(np.max(np.abs(self.robot.external_force()))), force_n)
+
+    def _held_above(self, reading, limit_n: float):
+        """A check to call after each step that fires once reading() has stayed above limit_n for GUARD_HOLD_S."""
         need = max(1, round(GUARD_HOLD_S / self.clock.dt))
         above = 0
 
         def pressing() -> bool:
             nonlocal above
-            above = above + 1 if float(np.max(np.abs(self.robot.external_force()))) > force_n else 0
+            above = above + 1 if reading() > limit_n else 0
             return above >= need
 
         return pressing
@@ -142,15 +146,7 @@ class Executor:
         guard_n = self.cfg.motion.guard_force_n
         if guard_n is None:
             return None
-        need = max(1, round(GUARD_HOLD_S / self.clock.dt))
-        above = 0
-
-        def pressing() -> bool:
-            nonlocal above
-            above = above + 1 if -self.robot.external_force() @ approach > guard_n else 0
-            return above >= need
-
-        return pressing
+        return self._held_above(lambda: -self.robot.external_force() @ approach, guard_n)
 
     def descend(self, q_goal, limits: Limits, approach: np.ndarray) -> bool:
         """A guarded move down to the grasp: where the hand presses along its approach harder than
