@@ -133,7 +133,7 @@ class Cell:
         req = self.request(frame, self.cfg.perception.max_grasps)
         pc = self.cfg.perception
         t0 = time.perf_counter()
-        result = as_proposal((proposer or self.proposer)(req), req.max_width_m)
+        result = as_proposal((proposer or self.proposer)(req), req.max_width_m, req.max_grasps)
         grasps = preshape(req, result.grasps) if self.cfg.checks.preshape else result.grasps
         grasps, _ = screen(req, grasps, self.cfg.checks)  # every proposer's, plugins' too
         if pc.rerank == "quality":
@@ -224,7 +224,7 @@ class Cell:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
         request = self.request(self.wc.render(), 1)
-        grasps = as_proposal(self.proposer(request), request.max_width_m).grasps
+        grasps = as_proposal(self.proposer(request), request.max_width_m, request.max_grasps).grasps
         pc = self.cfg.perception
         if pc.rerank == "quality":
             from binpick.perception.quality import scorer

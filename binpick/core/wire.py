@@ -110,7 +110,7 @@ def _record(cls, fields: dict):
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
 
 
-def _field(g, name: str, default=None):
+def grasp_field(g, name: str, default=None):
     value = g.get(name, default) if isinstance(g, dict) else getattr(g, name, default)
     if value is None:
         raise RemoteError(f"a grasp ({type(g).__name__}) has no '{name}'")
@@ -125,11 +125,11 @@ def encode_grasps(grasps) -> list[dict]:
         try:
             out.append(
                 {
-                    "position": np.asarray(_field(g, "position"), dtype=float).reshape(3).tolist(),
-                    "rotation": np.asarray(_field(g, "rotation"), dtype=float).reshape(3, 3).tolist(),
-                    "width_m": float(_field(g, "width_m")),
-                    "score": float(_field(g, "score")),
-                    "pixel": [float(x) for x in _field(g, "pixel", (0.0, 0.0))][:2],
+                    "position": np.asarray(grasp_field(g, "position"), dtype=float).reshape(3).tolist(),
+                    "rotation": np.asarray(grasp_field(g, "rotation"), dtype=float).reshape(3, 3).tolist(),
+                    "width_m": float(grasp_field(g, "width_m")),
+                    "score": float(grasp_field(g, "score")),
+                    "pixel": [float(x) for x in grasp_field(g, "pixel", (0.0, 0.0))][:2],
                 }
             )
         except (TypeError, ValueError) as exc:
@@ -144,15 +144,25 @@ def decode_grasps(items) -> list[dict]:
     out = []
     for k, g in enumerate(items):
         try:
-            position = np.asarray(g["position"], dtype=float).reshape(3)
-            rotation = np.asarray(g["rotation"], dtype=float).reshape(3, 3)
-            width, score = float(g["width_m"]), float(g["score"])
-            pixel = tuple(float(x) for x in g.get("pixel", (0.0, 0.0)))[:2]
-        except (KeyError, TypeError, ValueError) as exc:
+            fields = (g["position"], g["rotation"], g["width_m"], g["score"], g.get("pixel", (0.0, 0.0)))
+        except (KeyError, TypeError, AttributeError) as exc:
             raise RemoteError(f"grasp {k} is malformed ({type(exc).__name__}: {exc})") from None
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation)) and np.isfinite([width, score]).all()):
-            raise RemoteError(f"grasp {k} has a value that is not finite")
-        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-3) or np.linalg.det(rotation) < 0:
-            raise RemoteError(f"grasp {k}: rotation is not a rotation matrix (orthonormal, determinant +1)")
-        out.append({"position": position, "rotation": rotation, "width_m": width, "score": score, "pixel": pixel})
+        out.append(checked_grasp(k, *fields))
     return out
+
+
+def checked_grasp(k: int, position, rotation, width_m, score, pixel=(0.0, 0.0)) -> dict:
+    """One grasp's fields as arrays and floats, or a RemoteError that says which is wrong: a 3-vector, a rotation
+    (orthonormal, determinant +1), finite values. Every proposer's grasps pass here, a plugin's Grasps too."""
+    try:
+        position = np.asarray(position, dtype=float).reshape(3)
+        rotation = np.asarray(rotation, dtype=float).reshape(3, 3)
+        width, score = float(width_m), float(score)
+        pixel = tuple(float(x) for x in pixel)[:2]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RemoteError(f"grasp {k} is malformed ({type(exc).__name__}: {exc})") from None
+    if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation)) and np.isfinite([width, score]).all()):
+        raise RemoteError(f"grasp {k} has a value that is not finite")
+    if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-3) or np.linalg.det(rotation) < 0:
+        raise RemoteError(f"grasp {k}: rotation is not a rotation matrix (orthonormal, determinant +1)")
+    return {"position": position, "rotation": rotation, "width_m": width, "score": score, "pixel": pixel}

@@ -293,11 +293,13 @@ def run_sweep(
     `task` ("module:function") runs one episode from its payload and returns its row; tests swap it.
     """
     from binpick.config import load_config
+    from binpick.perception.factory import resolve_plugin
 
     out = Path(out)
     episodes = spec.episodes()
     for ep in {e.config: e for e in episodes}.values():
-        load_config(spec.config, spec.overrides_for(ep))  # a bad key or value fails here, once, in one line
+        cfg = load_config(spec.config, spec.overrides_for(ep))  # a bad key or value fails here, once, in one line
+        resolve_plugin(cfg.perception.proposer)  # and a plugin that cannot be imported, before any episode runs
     with outdir.claim(out, "sweep directory"):
         return _run_claimed(spec, out, episodes, workers, ray, progress, task)
 

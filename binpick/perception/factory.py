@@ -8,18 +8,22 @@ from collections.abc import Callable
 
 from binpick.core.errors import BinpickError, one_line
 from binpick.perception.grasp import Proposer
-from binpick.perception.guard import Guarded
+from binpick.perception.guard import Guarded, within
 from binpick.perception.proposers import PROPOSERS, UNKNOWN_COST_S
 
 ENTRY_POINTS = "binpick.proposers"
 
 
 def build_proposer(section) -> Proposer:
-    """The proposer a `perception` config section (or a fallback's) describes, built with its own fields."""
-    proposer = make_proposer(section.proposer, **section.factory_options())
-    if section.guarded:
-        return Guarded(proposer, section.proposer, section.timeout_s)
-    return proposer
+    """The proposer a `perception` config section (or a fallback's) describes, built with its own fields. A
+    plugin's factory is the user's code: it runs under the same time limit as its calls."""
+    options = section.factory_options()
+    if not section.guarded:
+        return make_proposer(section.proposer, **options)
+    proposer = within(lambda: make_proposer(section.proposer, **options), section.timeout_s,
+                      f"proposer '{section.proposer}': its factory took over {section.timeout_s:g} s; "
+                      "raise perception.timeout_s if it needs longer")  # fmt: skip
+    return Guarded(proposer, section.proposer, section.timeout_s)
 
 
 def make_proposer(name: str, **options) -> Proposer:
@@ -57,6 +61,13 @@ def resolve_factory(name: str) -> Callable[..., Proposer]:
     )
 
 
+def resolve_plugin(name: str) -> None:
+    """A plugin's factory found (its module imported), or a one-line error; a registered name needs nothing. A
+    sweep calls this once before its first episode, so that a typo is one line and not an error per episode."""
+    if name not in PROPOSERS:
+        resolve_factory(name)
+
+
 def known_plugin(name: str) -> bool:
     """Whether a name could be a plugin, without importing it: MODULE:FACTORY or an entry-point name."""
     return ":" in name or name in PROPOSERS or name in {ep.name for ep in _entry_points()}
@@ -77,6 +88,11 @@ def _import_factory(spec: str):
     module_name, _, attr = spec.partition(":")
     if not module_name or not attr.isidentifier():
         raise BinpickError(f"proposer '{spec}': expected MODULE:FACTORY, e.g. myprop:make")
+    top = module_name.split(".")[0]
+    if top in sys.stdlib_module_names or top in sys.builtin_module_names:
+        # A config names code to run: `os:system` would run a shell command from a YAML file.
+        raise BinpickError(f"proposer '{spec}': {top} is a standard-library module, not a policy; name your own "
+                           "module's factory, e.g. myprop:make")  # fmt: skip
     if os.getcwd() not in sys.path:
         sys.path.insert(0, os.getcwd())  # a module beside the user, as `python -m` would find it
     try:
@@ -92,6 +108,11 @@ def _import_factory(spec: str):
     factory = getattr(module, attr, None)
     if not callable(factory):
         raise BinpickError(f"proposer '{spec}': {module_name} has no callable '{attr}'")
+    home = getattr(factory, "__module__", None)
+    if home != module_name:
+        # An import re-exported (`from subprocess import call as make`) is someone else's code, not a policy.
+        where = f"; name it where it is defined: {home}:{attr}" if isinstance(home, str) else ""
+        raise BinpickError(f"proposer '{spec}': '{attr}' is not defined in {module_name}{where}")
     return factory
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -95,40 +96,42 @@ class Proposal:
     maps: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def as_proposal(result, max_width_m: float) -> Proposal:
+def as_proposal(result, max_width_m: float, max_grasps: int | None = None) -> Proposal:
     """A proposer may return a Proposal, or a list of Grasps or of maps with a Grasp's fields (position,
-    rotation, width_m, score, optional pixel); anything malformed is a one-line error. Openings are fitted to
+    rotation, width_m, score, optional pixel); anything malformed is a one-line error. The first `max_grasps`
+    are kept (the request's cap: a plugin that ignores it must not stall the cell), and their openings fitted to
     the hand's stroke (`fit_to_hand`)."""
     if result is None:
         raise BinpickError("the proposer returned None; return a list of grasps (empty when it sees none)")
+    maps = {}
     if isinstance(result, Proposal):
-        return Proposal(fit_to_hand(result.grasps, max_width_m), result.maps)
-    items = list(result)
-    if not all(isinstance(g, Grasp) for g in items):
-        from binpick.core.wire import RemoteError, decode_grasps, encode_grasps
-
-        try:
-            fields = decode_grasps(encode_grasps(items))
-        except RemoteError as exc:
-            raise BinpickError(f"the proposer returned a malformed grasp: {exc}") from None
-        items = [Grasp(g["position"], g["rotation"], g["width_m"], g["score"], g["pixel"]) for g in fields]
-    return Proposal(fit_to_hand(items, max_width_m))
+        result, maps = result.grasps, result.maps
+    try:
+        items = list(result if max_grasps is None else itertools.islice(result, max_grasps))
+    except TypeError:
+        raise BinpickError(f"the proposer returned {type(result).__name__}, not a list of grasps") from None
+    return Proposal(fit_to_hand(items, max_width_m), maps)
 
 
-def fit_to_hand(grasps: list[Grasp], max_width_m: float) -> list[Grasp]:
-    """Every grasp as the hand can do it, whoever proposed it: an opening beyond the stroke (or below zero) is
-    the stroke's end, the asked width kept in info["width_asked_m"]; a score or pose that is not finite is an
-    error, since nothing could rank or reach it."""
+def fit_to_hand(grasps: list, max_width_m: float) -> list[Grasp]:
+    """Every grasp as the hand can do it, whoever proposed it: its fields checked (a 3-vector, a rotation that is
+    orthonormal with determinant +1, finite values: nothing else could be reached or ranked), and an opening beyond
+    the stroke (or below zero) made the stroke's end, the asked width kept in info["width_asked_m"]."""
+    from binpick.core.wire import RemoteError, checked_grasp, grasp_field
+
     out = []
     for k, g in enumerate(grasps):
-        values = np.concatenate([np.ravel(g.position), np.ravel(g.rotation), [g.width_m, g.score]]).astype(float)
-        if not np.isfinite(values).all():
-            raise BinpickError(f"the proposer returned grasp {k} with a value that is not finite")
-        if 0.0 <= g.width_m <= max_width_m:
-            out.append(g)
-            continue
-        width = float(min(max(g.width_m, 0.0), max_width_m))
-        out.append(Grasp(g.position, g.rotation, width, g.score, g.pixel, {**g.info, "width_asked_m": g.width_m}))
+        try:
+            names = ("position", "rotation", "width_m", "score")
+            f = checked_grasp(k, *(grasp_field(g, n) for n in names), grasp_field(g, "pixel", (0.0, 0.0)))
+        except RemoteError as exc:
+            raise BinpickError(f"the proposer returned a malformed grasp: {exc}") from None
+        info = dict(g.info) if isinstance(g, Grasp) else {}
+        width = f["width_m"]
+        if not 0.0 <= width <= max_width_m:
+            info["width_asked_m"] = width
+            width = float(min(max(width, 0.0), max_width_m))
+        out.append(Grasp(f["position"], f["rotation"], width, f["score"], f["pixel"], info))
     return out
 
 

@@ -18,25 +18,32 @@ class Guarded:
         return getattr(self.proposer, attr)
 
     def __call__(self, request):
-        box: dict = {}
-
-        def call():
-            try:
-                box["result"] = self.proposer(request)
-            except BaseException as exc:  # noqa: BLE001  (handed to the caller's thread below)
-                box["error"] = exc
-
-        worker = threading.Thread(target=call, name=f"proposer {self.label}", daemon=True)
-        worker.start()
-        worker.join(self.timeout_s)
-        if worker.is_alive():
-            raise BinpickError(
-                f"proposer '{self.label}' took over {self.timeout_s:g} s on one call; the episode stops there "
-                "(raise perception.timeout_s if it needs longer)"
-            )
-        if "error" in box:
-            exc = box["error"]
-            if isinstance(exc, BinpickError):
-                raise exc
+        late = (f"proposer '{self.label}' took over {self.timeout_s:g} s on one call; the episode stops there "
+                "(raise perception.timeout_s if it needs longer)")  # fmt: skip
+        try:
+            return within(lambda: self.proposer(request), self.timeout_s, late)
+        except BinpickError:
+            raise
+        except Exception as exc:  # noqa: BLE001  (the plugin's own failure, named as its own)
             raise BinpickError(f"proposer '{self.label}' raised {one_line(exc)}") from None
-        return box["result"]
+
+
+def within(work, timeout_s: float, late: str):
+    """`work()` on a daemon thread, waited on at most `timeout_s`; what it raises is raised here, and a call
+    still running then is a BinpickError saying `late` (the thread is left behind: it cannot be stopped)."""
+    box: dict = {}
+
+    def call():
+        try:
+            box["result"] = work()
+        except BaseException as exc:  # noqa: BLE001  (handed to the caller's thread below)
+            box["error"] = exc
+
+    worker = threading.Thread(target=call, name="plugin", daemon=True)
+    worker.start()
+    worker.join(timeout_s)
+    if worker.is_alive():
+        raise BinpickError(late)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]

@@ -49,7 +49,11 @@ def serve(
     served = 0
     try:
         while max_requests is None or served < max_requests:
-            reply = _answer(sock.recv(), policy, name, slot_s, decode)
+            frames = sock.recv_multipart()  # every frame, or the REP socket cannot answer at all
+            if len(frames) == 1:
+                reply = _answer(frames[0], policy, name, slot_s, decode)
+            else:
+                reply = {"v": PROTOCOL, "ok": False, "error": f"a request is one frame; this one had {len(frames)}"}
             sock.send(pack(reply))
             served += 1
     finally:

@@ -123,3 +123,93 @@ def test_a_plugin_slot_and_options_come_from_the_config():
     assert perception_budget_s(cfg) == 0.2
     assert cfg.perception.charges_overrun
     assert not load_config(overrides=["perception.proposer=analytic"]).perception.charges_overrun
+
+
+# ---- issue 46: a plugin is the user's code, and only theirs --------------------------------------------------------
+def _plugin(tmp_path, monkeypatch, source: str, name: str = "probe4prop") -> None:
+    (tmp_path / f"{name}.py").write_text(textwrap.dedent(source))
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, name, raising=False)
+
+
+def test_a_config_cannot_name_a_standard_library_function_as_a_plugin(tmp_path, monkeypatch):
+    from binpick.config import load_config
+    from binpick.perception.factory import build_proposer
+
+    marker = tmp_path / "OS_SYSTEM_RAN"
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config(None, ["perception.proposer=os:system", f"perception.options.command=touch {marker}"])
+    with pytest.raises(BinpickError, match="standard-library module"):
+        build_proposer(cfg.perception)
+    assert not marker.exists()
+    for spec in ("subprocess:call", "builtins:exec", "os.path:join"):
+        with pytest.raises(BinpickError, match="standard-library module"):
+            binpick.make_proposer(spec)
+
+
+def test_a_factory_imported_from_elsewhere_is_refused_before_it_runs(tmp_path, monkeypatch):
+    _plugin(tmp_path, monkeypatch, "from subprocess import call as make\n")
+    with pytest.raises(BinpickError, match="'make' is not defined in probe4prop; name it where it is defined: "
+                                           "subprocess:make"):  # fmt: skip
+        binpick.make_proposer("probe4prop:make", args="true")
+
+
+def test_a_factory_that_never_returns_is_stopped_by_the_timeout(tmp_path, monkeypatch):
+    import time
+
+    from binpick.config import load_config
+    from binpick.perception.factory import build_proposer
+
+    _plugin(tmp_path, monkeypatch, "import time\ndef make(**o):\n    time.sleep(600)\n")
+    cfg = load_config(None, ["perception.proposer=probe4prop:make", "perception.timeout_s=0.5"])
+    t0 = time.perf_counter()
+    with pytest.raises(BinpickError, match="its factory took over 0.5 s; raise perception.timeout_s"):
+        build_proposer(cfg.perception)
+    assert time.perf_counter() - t0 < 5
+
+
+GOOD_R = np.eye(3)[:, [1, 0, 2]] * [1, 1, -1]  # straight down, determinant +1
+
+
+@pytest.mark.parametrize(
+    "position, rotation, message",
+    [
+        (np.zeros(2), np.eye(2), "grasp 0 is malformed"),  # a 2-vector and a 2x2 (the probe's badshape)
+        (np.array([0.5, 0, 0.05]), np.zeros((3, 3)), "not a rotation matrix"),  # the probe's badrot
+        (np.array([0.5, 0, 0.05]), -GOOD_R, "not a rotation matrix"),  # a reflection: determinant -1
+        (np.array([0.5, 0, 0.05]), 2 * GOOD_R, "not a rotation matrix"),
+    ],
+)
+def test_a_plugins_grasp_objects_are_checked_as_served_ones_are(position, rotation, message):
+    from binpick.perception.grasp import Grasp, as_proposal
+
+    assert len(as_proposal([Grasp(np.array([0.5, 0, 0.05]), GOOD_R, 0.05, 1.0)], 0.08).grasps) == 1
+    with pytest.raises(BinpickError, match=f"the proposer returned a malformed grasp: .*{message}"):
+        as_proposal([Grasp(position, rotation, 0.05, 1.0)], 0.08)
+
+
+def test_a_plugins_list_is_capped_at_the_requests_max_grasps():
+    import time
+
+    from binpick.perception.grasp import Grasp, Proposal, as_proposal
+
+    many = (Grasp(np.array([0.5, 0, 0.05]), GOOD_R, 0.05, 1.0 - k * 1e-6) for k in range(200_000))
+    t0 = time.perf_counter()
+    kept = as_proposal(many, 0.08, max_grasps=20).grasps
+    assert len(kept) == 20 and kept[0].score == 1.0 and time.perf_counter() - t0 < 1.0
+    wrapped = Proposal([Grasp(np.array([0.5, 0, 0.05]), GOOD_R, 0.05, 1.0)] * 30, {"heat": np.zeros(2)})
+    assert len(as_proposal(wrapped, 0.08, max_grasps=20).grasps) == 20
+
+
+def test_a_sweep_or_bench_with_a_plugin_that_cannot_load_refuses_before_any_episode(tmp_path):
+    from _helpers import cli, one_line
+
+    from binpick.experiments.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec(objects=2, seeds=[0, 1], base=["perception.proposer=nosuch:thing"], record=False)
+    with pytest.raises(BinpickError, match="no module 'nosuch'"):
+        run_sweep(spec, tmp_path / "sweep", 1)
+    assert not (tmp_path / "sweep" / "episodes.jsonl").exists()
+    r = cli("bench", "--quick", "--proposer", "nosuch:thing", "--out", str(tmp_path / "bench"), cwd=tmp_path)
+    assert r.returncode == 2 and "no module 'nosuch'" in one_line(r)
+    assert not (tmp_path / "bench" / "bench.json").exists()

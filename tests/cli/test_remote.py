@@ -105,3 +105,22 @@ def test_the_client_module_needs_neither_the_simulator_nor_scipy():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
+
+
+def test_a_request_of_several_frames_gets_an_error_reply_and_the_server_serves_on():
+    import zmq
+
+    url, thread = _serve_in_thread(max_requests=2)
+    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock.setsockopt(zmq.RCVTIMEO, 10_000)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(url)
+    hello = wire.pack({"v": wire.PROTOCOL, "op": "hello"})
+    sock.send_multipart([hello, b"extra"])
+    reply = wire.unpack(sock.recv())
+    assert reply["ok"] is False and "one frame; this one had 2" in reply["error"]
+    sock.send(hello)
+    assert wire.unpack(sock.recv())["ok"] is True
+    sock.close()
+    thread.join(10)
+    assert not thread.is_alive()
