@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from binpick.config import ROOT
+from binpick.core.errors import script_main
 
 AVX2 = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
@@ -46,11 +47,14 @@ def signature(report: dict) -> dict:
 
 
 def sweep(out: Path, args, env: dict) -> subprocess.Popen:
+    """One sweep in its own process; its stderr kept beside its directory, to show if it fails."""
     cmd = [sys.executable, "-m", "binpick.cli", "sweep", "--objects", str(args.objects), "--seeds", args.seeds]
     cmd += ["--set", f"perception.proposer={args.proposers}", "--workers", "1", "--no-record", "--out", str(out)]
     for setting in args.set:  # one value each: a grid axis here would be compared against itself
         cmd += ["--set", setting]
-    return subprocess.Popen(cmd, env=os.environ | env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out.with_suffix(".stderr"), "w") as err:
+        return subprocess.Popen(cmd, env=os.environ | env, stdout=subprocess.DEVNULL, stderr=err)
 
 
 def reports(out: Path) -> dict[str, dict]:
@@ -62,7 +66,7 @@ def reports(out: Path) -> dict[str, dict]:
     return found
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0:10")
     ap.add_argument("--objects", type=int, default=30)
@@ -77,9 +81,14 @@ def main() -> None:
     print("AVX2 run: " + " ".join(f"{k}={v!r}" for k, v in forced.items()), flush=True)
     t0 = time.perf_counter()
     runs = {"default": sweep(args.out / "default", args, {}), "avx2": sweep(args.out / "avx2", args, forced)}
-    for p in runs.values():
-        p.wait()
+    codes = {name: p.wait() for name, p in runs.items()}
     print(f"both sweeps took {time.perf_counter() - t0:.0f} s")
+    for name, code in codes.items():
+        if code != 0:  # a sweep that failed, or lost an episode, proves nothing about code paths
+            said = [line for line in (args.out / f"{name}.stderr").read_text().splitlines() if line.strip()]
+            print(f"cpu_paths.py: error: the {name} sweep failed (exit {code}): {said[-1] if said else 'no message'}",
+                  file=sys.stderr)  # fmt: skip
+            return 2 if code == 2 else 1
     a, b = reports(args.out / "default"), reports(args.out / "avx2")
     same = 0
     print(f"{'episode':<32} {'default':>16} {'avx2':>16}  same")
@@ -91,8 +100,11 @@ def main() -> None:
         print(f"{key:<32} {cell[0]:>16} {cell[1]:>16}  {'yes' if ok else 'NO'}")
     total = len(set(a) | set(b))
     print(f"identical picks and cell time: {same}/{total} episodes")
-    sys.exit(0 if same == total else 1)
+    if total == 0:
+        print("cpu_paths.py: error: no episode ran, so nothing was compared", file=sys.stderr)
+        return 1
+    return 0 if same == total else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(script_main("cpu_paths.py", main))

@@ -24,9 +24,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from results import REPORT_SEEDS, code_id, commit, headline_stats  # noqa: E402
 
+from binpick.core.errors import BinpickError, script_main  # noqa: E402
 from binpick.experiments import outdir  # noqa: E402
 from binpick.experiments.bench import format_interval, machine  # noqa: E402
-from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
+from binpick.experiments.sweep import SweepSpec, load_rows, row_problem, run_sweep  # noqa: E402
 
 STEPS = ROOT / "docs" / "fidelity"
 DOC = ROOT / "docs" / "fidelity.md"
@@ -70,8 +71,29 @@ def _figures(s: dict) -> list[str]:
             f"{s['recovery_share']:.3f}"]  # fmt: skip
 
 
+STEP_KEYS = ("step", "title", "source", "commit", "rows")
+
+
+def read_step(path: Path) -> dict:
+    """A step file, checked: every figure the table reads is there and possible; else one line naming the file."""
+    rerun = f"restore it (git checkout {path.relative_to(ROOT)}) or rerun its step"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise BinpickError(f"{path} is not JSON: {rerun}") from None
+    if not isinstance(doc, dict) or any(k not in doc for k in STEP_KEYS) or not isinstance(doc["rows"], list):
+        raise BinpickError(f"{path} is not a step file (it needs {', '.join(STEP_KEYS)}): {rerun}")
+    for k, row in enumerate(doc["rows"]):
+        why = row_problem(row)
+        if why is None and row["status"] == "ok" and not isinstance(row.get("sim_time_s"), int | float):
+            why = "an ok row without sim_time_s"
+        if why:
+            raise BinpickError(f"{path}: row {k} is not an episode row ({why}): {rerun}")
+    return doc
+
+
 def table() -> None:
-    steps = [json.loads(p.read_text()) for p in sorted(STEPS.glob("*.json"))]
+    steps = [read_step(p) for p in sorted(STEPS.glob("*.json"))]
     lines = ["| change | source | commit | success (before → after) | clearance | MPPH | slips | recovery share |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for before, after in zip(steps, steps[1:]):
@@ -107,4 +129,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(script_main("fidelity.py", main))

@@ -34,6 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from binpick.core.errors import script_main  # noqa: E402
 from binpick.experiments import outdir  # noqa: E402
 from binpick.experiments.aggregate import by_config, wilson  # noqa: E402
 from binpick.experiments.bench import SEEDS as BENCH_SEEDS  # noqa: E402
@@ -297,4 +298,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(script_main("results.py", main))

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from results import commit, headline_stats  # noqa: E402
 
-from binpick.core.errors import BinpickError  # noqa: E402
+from binpick.core.errors import BinpickError, script_main  # noqa: E402
 from binpick.data import round as rnd  # noqa: E402
 from binpick.experiments import outdir  # noqa: E402
 from binpick.experiments.bench import format_interval, machine  # noqa: E402
@@ -39,8 +39,27 @@ def _paths(rc: rnd.RoundConfig) -> tuple[Path, Path]:
     return ROOT / rc.out, ROOT / rc.work
 
 
+def _shown(path: Path) -> str:
+    """A path as the stage files record it: from the repository's root when inside it, else whole."""
+    return str(path.relative_to(ROOT)) if path.resolve().is_relative_to(ROOT) else str(path)
+
+
+def _state(rc, stage: str) -> str:
+    """ "done", "to do", or "damaged: why" (a stage file that does not parse or is not that stage's output, or a
+    trial table that is not the one the trials stage wrote)."""
+    if not (_paths(rc)[0] / f"{stage}.json").exists():
+        return "to do"
+    try:
+        doc = _read(rc, stage)
+        if stage == "trials":
+            rnd.load_table(_paths(rc)[0] / "trials.npz", doc["table_hash"])
+    except BinpickError as exc:
+        return f"damaged: {exc}"
+    return "done"
+
+
 def _done(rc, stage: str) -> bool:
-    return (_paths(rc)[0] / f"{stage}.json").exists()
+    return _state(rc, stage) == "done"
 
 
 STARTED_AT = commit()  # the code a stage ran: the tree may change while it runs
@@ -57,10 +76,23 @@ def _write(rc, stage: str, doc: dict, started: float) -> None:
 
 
 def _read(rc, stage: str) -> dict:
+    """A stage's file, parsed and checked; one line naming it and the stage to rerun if it is damaged."""
     path = _paths(rc)[0] / f"{stage}.json"
     if not path.exists():
         raise BinpickError(f"stage {stage} of round {rc.name} has not run: run `benchmarks/round.py {stage}` first")
-    return json.loads(path.read_text())
+    return _checked(path, stage)
+
+
+def _checked(path: Path, stage: str) -> dict:
+    fix = f"restore it (git checkout), or delete it and rerun `benchmarks/round.py {stage}`"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise BinpickError(f"{path} is damaged (not JSON): {fix}") from None
+    why = rnd.stage_problem(doc, stage)
+    if why:
+        raise BinpickError(f"{path} is damaged ({why}): {fix}")
+    return doc
 
 
 def _bar(label: str):
@@ -135,9 +167,10 @@ def ensure_scenes(rc, split: str) -> list[Path]:
     """The split's scenes as the dataset stage made them: regenerated where missing, checked by hash."""
     manifest = _read(rc, "dataset")["splits"][split]["hashes"]
     files = _scenes(rc, split)
-    if not all(f.exists() for f in files):
+    missing = frozenset(f for f in files if not f.exists())
+    if missing:
         make_scenes(rc, split)
-    rnd.check_hashes(files, manifest)
+    rnd.check_hashes(files, manifest, missing)
     return files
 
 
@@ -179,6 +212,7 @@ def stage_trials(rc) -> None:
     summary = summarize_trials(files[0].parent)
     doc = dict(split=rc.trials.model_dump(), per_part=True, summary=summary,
                causes=rnd.causes(table, cause_names()), hashes=[rnd.file_hash(f) for f in files],
+               table_hash=rnd.columns_hash(table),
                table="trials.npz: one column per trial field (binpick/perception/trial_rows.py) and per visible "
                      "part (binpick/data/trials.py VISIBLE_COLUMNS), each with its scene")  # fmt: skip
     _write(rc, "trials", doc, t0)
@@ -186,19 +220,16 @@ def stage_trials(rc) -> None:
 
 def ensure_trials(rc) -> list[Path]:
     files = _trial_files(rc)
-    if not all(f.exists() for f in files):
+    missing = frozenset(f for f in files if not f.exists())
+    if missing:
         make_trials(rc)
-    rnd.check_hashes(files, _read(rc, "trials")["hashes"])
+    rnd.check_hashes(files, _read(rc, "trials")["hashes"], missing)
     return files
 
 
 def stage_labels(rc) -> None:
-    import numpy as np
-
-    _read(rc, "trials")
     t0 = time.perf_counter()
-    with np.load(_paths(rc)[0] / "trials.npz") as d:
-        table = {k: d[k] for k in d.files}
+    table = rnd.load_table(_paths(rc)[0] / "trials.npz", _read(rc, "trials")["table_hash"])
     cov = rnd.coverage(table)
     trained = rnd.coverage(table, kinds=(1,))  # the labels training uses (nudges off: TrainConfig.nudge_labels)
     kinds = {split: _read(rc, "dataset")["splits"][split]["labelled_parts"] for split in SPLITS}
@@ -246,9 +277,9 @@ def stage_train(rc) -> None:
     threshold, acc = calibrate_threshold(load_model(work / "last.pt"), val, cfg)
     size = export_fp16(work / "last.pt", weights, threshold)
     hardware = f"CPU, {torch.get_num_threads()} threads"  # train() runs on the CPU; a GPU is not used yet
-    doc = dict(init=str(_init(rc).relative_to(ROOT)), train_config=cfg.model_dump(mode="json"), hardware=hardware,
+    doc = dict(init=_shown(_init(rc)), train_config=cfg.model_dump(mode="json"), hardware=hardware,
                train_images=sum(1 for _ in train_files), regenerate_s=round(regen_s, 1), train_s=round(train_s, 1),
-               history=history, exported=dict(path=str(weights.relative_to(ROOT)), bytes=size,
+               history=history, exported=dict(path=_shown(weights), bytes=size,
                                               peak_threshold=threshold, val_accuracy=round(acc, 4)))  # fmt: skip
     _write(rc, "train", doc, t0)
 
@@ -270,7 +301,7 @@ def _sweep(rc, name: str, overrides: list[str], seeds: list[int], objects: int |
 
     done = _paths(rc)[0] / "cells" / f"{name}.json"
     if done.exists():
-        return json.loads(done.read_text())
+        return _cell_file(done, ("name", "stats"))
     t0 = time.perf_counter()
     out = _paths(rc)[1] / "evaluate" / name
     spec = SweepSpec(objects=objects, seeds=seeds, variants={name: overrides}, protocol=protocol, record=False)
@@ -334,7 +365,7 @@ def stage_evaluate(rc) -> None:
         figures = {"trained": _checkpoint_figures(weights, test, [cell_t, None]),
                    "shipped": _checkpoint_figures(None, test, [cell_t, None]), "cell_threshold": cell_t}  # fmt: skip
         od.write_json(split, figures)
-    figures = json.loads(split.read_text())
+    figures = _cell_file(split, ("trained", "shipped", "cell_threshold"))
     cells = {}
     for name, overrides, seeds, objects, protocol in evaluation_cells(rc, weights):
         cells[name] = _sweep(rc, name, overrides, seeds, objects, protocol)
@@ -345,7 +376,7 @@ def stage_evaluate(rc) -> None:
 def write_card(rc) -> None:
     """card.md: the round's data, seeds, commit, settings and metrics, from the stage files."""
     out = _paths(rc)[0]
-    stages = {s: json.loads((out / f"{s}.json").read_text()) for s in rnd.STAGES if (out / f"{s}.json").exists()}
+    stages = {s: _read(rc, s) for s in rnd.STAGES if (out / f"{s}.json").exists()}
     lines = [f"# GraspVDN round {rc.name}: model card", "",
              "Written by `benchmarks/round.py` from the stage files beside it; every figure was measured by the "
              "stage named, at the commit given.", "",
@@ -398,7 +429,7 @@ def write_card(rc) -> None:
                   f"(val A {tr['exported']['val_accuracy']:.3f})."]  # fmt: skip
     split = out / "cells" / "test_split.json"
     if split.exists():
-        figures = json.loads(split.read_text())
+        figures = _cell_file(split, ("trained", "shipped", "cell_threshold"))
         lines += ["", "## Test split (held-out objects, fresh scenes)", "",
                   f"The cell's peak threshold is {figures['cell_threshold']}; the other row is the checkpoint's "
                   "own.", "",
@@ -408,7 +439,8 @@ def write_card(rc) -> None:
                 lines.append(f"| {who} | {r['peak_threshold']} | {r['accuracy']:.3f} | {r['mean_error']:.3f} | "
                              f"{r['recall']:.3f} |")  # fmt: skip
     cells = sorted((out / "cells").glob("*_*.json")) if (out / "cells").exists() else []
-    cells = [json.loads(p.read_text()) for p in cells if p.name != "test_split.json"]
+    cells = [_cell_file(p, ("name", "commit", "seeds", "objects", "protocol", "stats")) for p in cells
+             if p.name != "test_split.json"]  # fmt: skip
     if cells:
         lines += [
             "",
@@ -431,6 +463,18 @@ def write_card(rc) -> None:
     outdir.write_text(out / "card.md", "\n".join(lines) + "\n")
 
 
+def _cell_file(path: Path, keys: tuple[str, ...]) -> dict:
+    """One of the evaluation's files under cells/, or one line: deleting it reruns that cell alone."""
+    fix = "restore it, or delete it and rerun `benchmarks/round.py evaluate`, which reruns that cell alone"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise BinpickError(f"{path} is damaged (not JSON): {fix}") from None
+    if not isinstance(doc, dict) or any(k not in doc for k in keys):
+        raise BinpickError(f"{path} is damaged (it needs {', '.join(keys)}): {fix}")
+    return doc
+
+
 RUN = {"dataset": stage_dataset, "trials": stage_trials, "labels": stage_labels, "train": stage_train,
        "evaluate": stage_evaluate}  # fmt: skip
 
@@ -440,32 +484,35 @@ def main() -> int:
     ap.add_argument("stage", choices=[*rnd.STAGES, "next", "status", "card"])
     ap.add_argument("--round", type=Path, default=DEFAULT_ROUND, help="the round's YAML (default configs/round38.yaml)")
     args = ap.parse_args()
-    try:
-        rc = rnd.load_round(args.round)
-        if args.stage == "status":
-            for s in rnd.STAGES:
-                print(f"{s}: {'done' if _done(rc, s) else 'to do'}")
-            return 0
-        if args.stage == "card":
-            write_card(rc)
-            return 0
-        todo = [s for s in rnd.STAGES if not _done(rc, s)] if args.stage == "next" else [args.stage]
-        if not todo:
-            print(f"round {rc.name}: every stage is done")
-            return 0
-        if _done(rc, todo[0]):
-            print(f"{todo[0]}: done already ({rc.out}/{todo[0]}.json); delete that file to run it again")
-            return 0
-        RUN[todo[0]](rc)
-        write_card(rc)
-        subprocess.run(["git", "status", "--short", rc.out], cwd=ROOT)
+    return script_main("round.py", lambda: _main(args))
+
+
+def _main(args) -> int:
+    rc = rnd.load_round(args.round)
+    if args.stage == "status":
+        for s in rnd.STAGES:
+            print(f"{s}: {_state(rc, s)}")
         return 0
-    except (BinpickError, OSError) as exc:
-        print(f"round.py: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("round.py: interrupted; what was finished is on disk, rerun the same stage to go on", file=sys.stderr)
-        return 130
+    if args.stage == "card":
+        write_card(rc)
+        return 0
+    states = {s: _state(rc, s) for s in rnd.STAGES}
+    damaged = [(s, why) for s, why in states.items() if why.startswith("damaged")]
+    if damaged:  # a later stage would read it: say so before anything runs
+        raise BinpickError(f"stage {damaged[0][0]}: {damaged[0][1]}")
+    todo = [s for s in rnd.STAGES if states[s] != "done"] if args.stage == "next" else [args.stage]
+    if not todo:
+        print(f"round {rc.name}: every stage is done")
+        return 0
+    if states[todo[0]] == "done":
+        print(f"{todo[0]}: done already ({rc.out}/{todo[0]}.json); delete that file to run it again")
+        return 0
+    RUN[todo[0]](rc)
+    write_card(rc)
+    out = _paths(rc)[0]
+    if out.resolve().is_relative_to(ROOT):
+        subprocess.run(["git", "status", "--short", str(out)], cwd=ROOT)
+    return 0
 
 
 if __name__ == "__main__":

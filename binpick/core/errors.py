@@ -62,3 +62,25 @@ def _importing(frame) -> bool:
             return True
         frame = frame.f_back
     return False
+
+
+def script_main(name: str, main) -> int:
+    """A benchmarks/ script under the CLI's rules: SIGTERM and SIGHUP stop it as Ctrl-C does, so its worker pools
+    close on the way out (none is left orphaned), and a user's error is one line with exit 2."""
+    import sys
+
+    set_stop_handler(on_sigterm)
+    try:
+        return main() or 0
+    except BinpickError as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"{name}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted; what was finished is on disk, rerun the same command to go on", file=sys.stderr)
+        return 130
+    except Terminated:
+        print(f"{name}: terminated; what was finished is on disk, rerun the same command to go on", file=sys.stderr)
+        return 143

@@ -92,15 +92,91 @@ def file_hash(path: Path) -> str:
         raise BinpickError(f"cannot read {path} ({type(exc).__name__}); delete it and rerun to regenerate it") from None
 
 
-def check_hashes(files: list[Path], want: list[str]) -> None:
-    """Every file as the manifest recorded it; one line naming the first that is not."""
-    for f, h in zip(files, want):
+def check_hashes(files: list[Path], want: list[str], regenerated: frozenset[Path] = frozenset()) -> None:
+    """Every file as the manifest recorded it; one line naming the first that is not, with the advice that fits:
+    a file regenerated just now that differs means the code or platform changed; one that was already there was
+    changed since, and regenerating that one file mends it."""
+    if not isinstance(want, list) or len(want) != len(files):
+        n = len(want) if isinstance(want, list) else "no list of"
+        raise BinpickError(f"the round's manifest has {n} hashes for {len(files)} files in {files[0].parent}: it is "
+                           "damaged; restore it, or rerun the stage that wrote it")  # fmt: skip
+    for f, h in zip(files, want, strict=True):
         got = file_hash(f)
-        if got != h:
+        if got == h:
+            continue
+        if f in regenerated:
             raise BinpickError(
                 f"{f} regenerated differently from the round's manifest (hash {got[:12]}, manifest {h[:12]}): "
                 "the code or the platform changed since the round made it; rerun the round's stages from the start"
             )
+        raise BinpickError(f"{f} is not the file the round made (hash {got[:12]}, manifest {h[:12]}): it was changed "
+                           "since; delete it and rerun this stage, which regenerates it from its seed")  # fmt: skip
+
+
+def columns_hash(table: dict[str, np.ndarray]) -> str:
+    """sha256 over every column of a table, by name, with dtypes and shapes (the trial table's check)."""
+    h = hashlib.sha256()
+    for key in sorted(table):
+        a = np.ascontiguousarray(table[key])
+        h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+TABLE_COLUMNS = ("scene", "view", "body", "success", "source", "cause", "visible_scene", "visible_view",
+                 "visible_body", "visible_label")  # what the labels stage reads  # fmt: skip
+
+
+def load_table(path: Path, want_hash: str | None) -> dict[str, np.ndarray]:
+    """The trial table as the trials stage wrote it, or one line naming the file and the stage to rerun."""
+    fix = f"restore it, or delete {path.name} and trials.json beside it and rerun the trials stage"
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            table = {k: d[k] for k in d.files}
+    except Exception as exc:  # noqa: BLE001  (BadZipFile, pickled data, a truncated member: all the same to a user)
+        raise BinpickError(f"{path} cannot be read ({type(exc).__name__}): {fix}") from None
+    missing = [c for c in TABLE_COLUMNS if c not in table]
+    if missing:
+        raise BinpickError(f"{path} is not a trial table (no {', '.join(missing)}): {fix}")
+    if columns_hash(table) != want_hash:
+        raise BinpickError(f"{path} is not the table the trials stage wrote (its hash differs from trials.json's "
+                           f"table_hash): {fix}")  # fmt: skip
+    return table
+
+
+HEAD_KEYS = {"stage": str, "round": str, "commit": str, "machine": dict, "seconds": int | float}
+STAGE_KEYS = {  # what later stages and the card read of each stage's file
+    "dataset": {"splits": dict},
+    "trials": {"split": dict, "summary": dict, "causes": dict, "hashes": list, "table_hash": str},
+    "labels": {"coverage": dict, "coverage_clear_only": list, "bar": int | float, "verdict": str,
+               "verdict_clear_only": str, "rule": str, "dataset_label_kinds": dict},
+    "train": {"init": str, "history": list, "exported": dict, "hardware": str, "train_s": int | float,
+              "regenerate_s": int | float},
+    "evaluate": {"test_split": dict, "cells": dict},
+}  # fmt: skip
+SPLIT_KEYS = {"object_set": str, "seed_offset": int, "scenes": int, "images": int, "labels": int,
+              "labelled_parts": dict, "hashes": list}  # fmt: skip
+
+
+def stage_problem(doc, stage: str) -> str | None:
+    """Why a parsed stage file is not that stage's output, or None."""
+    if not isinstance(doc, dict):
+        return f"a JSON {type(doc).__name__}, not a stage file"
+    want = HEAD_KEYS | STAGE_KEYS[stage]
+    wrong = [k for k, t in want.items() if not isinstance(doc.get(k), t) or isinstance(doc.get(k), bool)]
+    if wrong:
+        return f"no {', '.join(wrong)} of the right type"
+    if doc["stage"] != stage:
+        return f"it says it is the {doc['stage']} stage's"
+    if stage == "dataset":
+        for split in ("train", "val", "test"):
+            d = doc["splits"].get(split)
+            bad = [k for k, t in SPLIT_KEYS.items() if not isinstance(d, dict) or not isinstance(d.get(k), t)]
+            if bad:
+                return f"split {split} has no {', '.join(bad)}"
+    if stage == "train" and not (doc["history"] and all(isinstance(h, dict) for h in doc["history"])):
+        return "an empty or malformed history"
+    return None
 
 
 def trial_table(files: list[Path]) -> dict[str, np.ndarray]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 import sys
 from collections.abc import Callable
@@ -182,6 +183,7 @@ def summary_row(report: dict) -> dict:
 OK_ROW_KEYS = ("objects", "attempts", "successes", "success_rate", "clearance", "delivered", "mpph", "failures",
                "cycle_breakdown_s")  # what the report reads of a finished episode  # fmt: skip
 ROW_TYPES = {"failures": dict, "cycle_breakdown_s": dict}  # the rest are numbers
+SHARES = ("success_rate", "clearance")  # within 0-1
 _WARNED: set = set()
 
 
@@ -204,7 +206,7 @@ def load_rows(out: Path) -> dict[str, dict]:
             row = json.loads(line)
         except json.JSONDecodeError:
             continue  # a torn line: its episode had not finished writing
-        why = _not_a_row(row, out)
+        why = row_problem(row, out)
         if why:
             skipped.append((n, why))
             continue
@@ -238,15 +240,20 @@ def unlisted_rows(out: Path, listed: dict[str, dict]) -> dict[str, dict]:
     return found
 
 
-def _not_a_row(row, out: Path) -> str | None:
-    """Why a parsed line is not an episode row, or None."""
+def row_problem(row, out: Path | None = None) -> str | None:
+    """Why a parsed line is not an episode row, or None: its keys and types, figures that are finite and possible
+    (shares within 0-1, nothing negative, no more successes than attempts), a dir inside the sweep (`out`)."""
     if not isinstance(row, dict):
         return f"a JSON {type(row).__name__}, not an object"
     if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "error"):
         return "no key, or a status other than ok or error"
     if not isinstance(row.get("config"), str) or not isinstance(row.get("seed"), int):
         return "no config name or seed"
-    if isinstance(row.get("dir"), str) and not (out / row["dir"]).resolve().is_relative_to(out.resolve()):
+    if (
+        out is not None
+        and isinstance(row.get("dir"), str)
+        and not (out / row["dir"]).resolve().is_relative_to(out.resolve())
+    ):
         return f"its dir {row['dir']!r} lies outside the sweep directory"
     if row["status"] == "ok":
         missing = [k for k in ("dir", *OK_ROW_KEYS) if row.get(k) is None]
@@ -256,6 +263,12 @@ def _not_a_row(row, out: Path) -> str | None:
                  or row[k] is False]  # fmt: skip
         if wrong:
             return f"{', '.join(wrong)} of the wrong type"
+        figures = [k for k in OK_ROW_KEYS if k not in ROW_TYPES]
+        bad = [k for k in figures if not math.isfinite(row[k]) or row[k] < 0 or (k in SHARES and row[k] > 1)]
+        if bad:
+            return f"{', '.join(f'{k} {row[k]}' for k in bad)}: not a possible figure"
+        if row["successes"] > row["attempts"] or row["delivered"] > row["objects"]:
+            return "more successes than attempts, or more parts delivered than there were"
     return None
 
 

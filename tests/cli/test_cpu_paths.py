@@ -64,3 +64,20 @@ def test_a_full_30_object_bin_gives_the_same_picks_on_both_code_paths(tmp_path, 
     a, b = _both_paths(tmp_path, proposer, objects=30, seed=0)
     assert len(a["picks"]) >= 10
     assert a == b, f"AVX-512 on this CPU: {_has_avx512()}"
+
+
+@pytest.mark.parametrize(
+    "args, said",
+    [
+        (["--seeds", "0", "--proposers", "nosuch:thing"], "no module 'nosuch'"),  # nothing ran: not "0/0 identical"
+        (["--seeds", "a"], "seeds"),  # the sweep's own one-line error, shown
+    ],
+)
+def test_the_cpu_paths_benchmark_fails_when_a_sweep_fails(tmp_path, args, said):
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "cpu_paths.py"
+    cmd = [sys.executable, str(script), "--objects", "2", *args, "--out", str(tmp_path / "cpu")]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr and "identical picks" not in result.stdout
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith("cpu_paths.py: error: the default sweep failed (exit 2)") and said in line, line

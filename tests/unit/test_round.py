@@ -35,9 +35,13 @@ def test_the_hash_is_the_arrays_bit_for_bit(tmp_path):
 def test_a_scene_that_regenerates_differently_is_one_line(tmp_path):
     np.savez_compressed(tmp_path / "scene_00000.npz", **_scene(0))
     rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(0))])
-    with pytest.raises(BinpickError, match="regenerated differently") as err:
-        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))])
+    made = frozenset([tmp_path / "scene_00000.npz"])
+    with pytest.raises(BinpickError, match="regenerated differently .* rerun the round's stages") as err:
+        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))], regenerated=made)
     assert "\n" not in str(err.value)
+    # A file that was there already was changed since: one scene to delete, not the round to rerun (issue 46).
+    with pytest.raises(BinpickError, match="is not the file the round made .* delete it and rerun this stage"):
+        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))])
     (tmp_path / "scene_00001.npz").write_bytes(b"not a zip")
     with pytest.raises(BinpickError, match="delete it and rerun"):
         rnd.file_hash(tmp_path / "scene_00001.npz")
@@ -89,3 +93,35 @@ def test_a_bad_round_config_is_one_line(tmp_path):
         rnd.load_round(path)
     shipped = rnd.load_round(rnd.ROOT_CONFIG)
     assert shipped.trials.seed_offset not in {shipped.train.seed_offset, shipped.val.seed_offset}
+
+
+def test_a_manifest_with_fewer_hashes_than_files_checks_nothing_and_is_refused(tmp_path):
+    files = []
+    for i in range(2):
+        np.savez_compressed(tmp_path / f"scene_{i:05d}.npz", **_scene(0))  # the second a copy of the first
+        files.append(tmp_path / f"scene_{i:05d}.npz")
+    for want in ([], [rnd.array_hash(_scene(0))], "not a list"):
+        with pytest.raises(BinpickError, match="hashes for 2 files .* damaged"):
+            rnd.check_hashes(files, want)
+
+
+def test_the_trial_table_is_checked_against_its_hash_and_its_columns(tmp_path):
+    table = _table([(0, 0, SOURCES.index("truth"), 1, 1.0)], [(0, 0, 1, 1)])
+    path = tmp_path / "trials.npz"
+    np.savez_compressed(path, **table)
+    made = rnd.columns_hash(table)
+    assert rnd.load_table(path, made)["success"].tolist() == [1.0]
+    forged = dict(table, success=np.zeros(1, np.float32))
+    np.savez_compressed(path, **forged)
+    with pytest.raises(BinpickError, match="not the table the trials stage wrote"):
+        rnd.load_table(path, made)
+    np.savez_compressed(path, **{k: v for k, v in table.items() if k != "scene"})
+    with pytest.raises(BinpickError, match=r"not a trial table \(no scene\)"):
+        rnd.load_table(path, made)
+    np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    for name, data in (("truncated", path.read_bytes()[:100]), ("random", bytes(range(256)) * 4),
+                       ("pickled", (tmp_path / "obj.npy").read_bytes())):  # fmt: skip
+        path.write_bytes(data)
+        with pytest.raises(BinpickError, match="cannot be read .* rerun the trials stage") as err:
+            rnd.load_table(path, made)
+        assert "\n" not in str(err.value), name
