@@ -14,6 +14,9 @@ import platform
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from binpick import __version__
 from binpick.core.errors import BinpickError
@@ -155,7 +158,53 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "system": platform.system()}
 
 
+MPPH_MAX = 1e5  # no cell comes near: a pick every 36 ms
+
+
+class Interval(BaseModel):
+    """A figure with its 95% interval; a mean is NaN for a scenario with no episode, and an upper bound may be
+    infinite (a t interval over one episode)."""
+
+    model_config = ConfigDict(extra="allow")
+    mean: float
+    lo: float
+    hi: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Interval:
+        if math.isinf(self.mean) or self.lo < 0:
+            raise ValueError(f"mean {self.mean}, lo {self.lo}: not an interval of a figure")
+        if not math.isnan(self.mean) and not (self.lo <= self.mean + 1e-9 and self.mean <= self.hi + 1e-9):
+            raise ValueError(f"mean {self.mean} outside its interval [{self.lo}, {self.hi}]")
+        return self
+
+
+class ScenarioFigures(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    episodes: int | None = Field(None, ge=0)
+    success: Interval
+    clearance: Interval
+    mpph: Interval
+
+    @model_validator(mode="after")
+    def _possible(self) -> ScenarioFigures:
+        for name, top in (("success", 1.0), ("clearance", 1.0), ("mpph", MPPH_MAX)):
+            if getattr(self, name).mean > top:
+                raise ValueError(f"{name} {getattr(self, name).mean} is more than any cell gives ({top:g})")
+        return self
+
+
+class BenchFile(BaseModel):
+    """What `report --compare` reads of a bench.json; the rest of it is kept as it is."""
+
+    model_config = ConfigDict(extra="allow")
+    suite: Literal["binpick-bench"]
+    proposer: str
+    scenarios: dict[str, ScenarioFigures]
+
+
 def load_bench(path: Path) -> dict:
+    """A bench.json, checked against the shape `binpick bench` writes; one line naming what is wrong."""
     path = Path(path)
     if path.is_dir():
         path = path / BENCH
@@ -167,6 +216,12 @@ def load_bench(path: Path) -> dict:
         raise BinpickError(f"{path} is not JSON; it is not a file binpick bench wrote") from None
     if not isinstance(bench, dict) or bench.get("suite") != "binpick-bench" or "scenarios" not in bench:
         raise BinpickError(f"{path} is not a bench.json (no suite and scenarios)")
+    try:
+        BenchFile.model_validate(bench)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        where = ".".join(str(x) for x in e["loc"]) or "the file"
+        raise BinpickError(f"{path} is not a bench.json binpick wrote: {where}: {e['msg']}") from None
     bench["path"] = str(path)
     return bench
 
@@ -225,7 +280,7 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
     md += ["| " + " | ".join(r) + " |" for r in rows]
     md += ["", "Means with 95% intervals: success is pooled over attempts (Wilson); clearance and MPPH are means "
            "over episodes (Student t).", "", "![comparison](compare.png)", ""]  # fmt: skip
-    (out / "compare.md").write_text("\n".join(md))
+    outdir.write_text(out / "compare.md", "\n".join(md))
     cells = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
     page = (
         f"<!doctype html><meta charset='utf-8'><title>{html.escape(title)}</title>"
@@ -238,7 +293,7 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
         + f"</tr>{cells}</table>"
         f"<p><img src='data:image/png;base64,{png}'></p>"
     )
-    (out / "compare.html").write_text(page)
+    outdir.write_text(out / "compare.html", page)
     return {"markdown": out / "compare.md", "html": out / "compare.html", "notes": notes}
 
 

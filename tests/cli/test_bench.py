@@ -76,3 +76,34 @@ def test_compare_flags_a_quick_bench_against_a_full_one(tmp_path, capsys):
     warned = capsys.readouterr().err
     assert "A is a quick (2 seeds) bench and B a full (5 seeds) one" in warned
     assert "not comparable" in (tmp_path / "c" / "compare.md").read_text()
+
+
+def _mangled(tmp_path, change) -> str:
+    from pathlib import Path
+
+    bench = json.loads((Path(__file__).resolve().parents[2] / "docs" / "results" / "bench_analytic.json").read_text())
+    first = next(iter(bench["scenarios"]))
+    change(bench, first)
+    path = tmp_path / "mangled.json"
+    path.write_text(json.dumps(bench))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "change, said",
+    [
+        (lambda b, f: b.update(scenarios=list(b["scenarios"].values())), "scenarios: Input should be a valid dict"),
+        (lambda b, f: b["scenarios"].update({f: None}), f"scenarios.{SCENARIOS[0].name}"),
+        (lambda b, f: b["scenarios"][f].update(mpph="fast"), "mpph"),
+        (lambda b, f: b["scenarios"][f]["mpph"].update(mean="fast"), "mpph.mean"),
+        (lambda b, f: b.pop("proposer"), "proposer: Field required"),
+        (lambda b, f: b["scenarios"][f]["mpph"].update(mean=1e308, lo=-1e308), "not an interval of a figure"),
+        (lambda b, f: b["scenarios"][f]["success"].update(mean=7.5, hi=8.0), "success 7.5 is more than any cell"),
+        (lambda b, f: b["scenarios"][f]["mpph"].update(mean=1e308, hi=1e308), "more than any cell gives"),
+    ],
+)
+def test_compare_refuses_a_bench_json_of_the_wrong_shape_in_one_line(tmp_path, capsys, change, said):
+    good = "docs/results/bench_analytic.json"
+    assert main(["report", "--compare", good, _mangled(tmp_path, change), "--out", str(tmp_path / "cmp")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not a bench.json binpick wrote" in err and said in err, err
