@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -58,9 +59,15 @@ class RecoveryConfig(Strict):
     max_passes: int = Field(
         8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
     )
-    moved_m: float = Field(0.005, gt=0, description="Height change of a 3 mm cell that counts as movement.")
+    moved_m: float = Field(
+        0.005, gt=0, le=0.05, description="Height change of a 3 mm cell that counts as movement (at most 5 cm)."
+    )
     moved_area_m2: float = Field(
-        4e-4, gt=0, description="Area that must change height for a push to count as having moved the pile."
+        4e-4,
+        gt=0,
+        le=0.05,
+        description="Area that must change height for a push to count as having moved the pile (at most 0.05 m^2, "
+        "a quarter of the tote's floor).",
     )
 
 
@@ -174,10 +181,23 @@ class EpisodeConfig(Strict):
         description="Failed picks in a row that end the episode when recovery is off (with recovery on, "
         "failed spots are remembered and the ladder decides when the cell is stuck).",
     )
+    stuck_after_failures: int = Field(
+        25,
+        ge=1,
+        le=1000,
+        description="With recovery on: failed picks in a row (no part felt at the release) after which the cell is "
+        "stuck and calls its operator, as the ladder's passes do; else a hand that holds nothing fails on to the "
+        "time budget. Far above any run of a working cell: the longest in the 61 episodes logged on tuning and "
+        "bench seeds during issue 45 was 16.",
+    )
     time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
     rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
     avoid_radius_m: float = Field(
-        0.025, ge=0, description="Skip proposals this close to a failed grasp while the depth image there is unchanged."
+        0.025,
+        ge=0,
+        le=0.2,
+        description="Skip proposals this close to a failed grasp while the depth image there is unchanged (at most 20 "
+        "cm).",
     )
     empty_check: Literal["reference", "floor"] = Field(
         "reference",
@@ -186,6 +206,16 @@ class EpisodeConfig(Strict):
         "tote's designed surface (before issue 38: the sensor's flying pixels and the calibration error at the "
         "corner inserts read as parts).",
     )
+
+
+BASE_RADIUS_M = 0.11  # the Panda's base, link0, seen from above (Franka's datasheet drawing)
+
+
+def _footprint(tote: ToteConfig) -> tuple[float, float, float, float]:
+    """The tote's outer rectangle on the floor, walls included: x0, y0, x1, y1 in the robot's base frame."""
+    hx, hy = tote.inner_size_m[0] / 2 + tote.wall_m, tote.inner_size_m[1] / 2 + tote.wall_m
+    x, y = tote.center_m[0], tote.center_m[1]
+    return x - hx, y - hy, x + hx, y + hy
 
 
 class Config(Strict):
@@ -212,6 +242,21 @@ class Config(Strict):
     recovery: RecoveryConfig = RecoveryConfig()
 
     @model_validator(mode="after")
+    def _totes_apart(self) -> Config:
+        """Two totes a cell could stand: apart from each other and from the robot's base (a pick counts only in
+        the destination, so totes that overlap would count a part lying in both)."""
+        boxes = {name: _footprint(getattr(self, name)) for name in ("source", "destination")}
+        (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = boxes.values()
+        if ax0 < bx1 and bx0 < ax1 and ay0 < by1 and by0 < ay1:
+            raise ValueError("the source and destination totes overlap; move destination.center_m or source.center_m")
+        for name, (x0, y0, x1, y1) in boxes.items():
+            dx, dy = max(x0, -x1, 0.0), max(y0, -y1, 0.0)  # from the base at the origin to the nearest point
+            if math.hypot(dx, dy) < BASE_RADIUS_M:
+                raise ValueError(f"the {name} tote stands on the robot's base (within {BASE_RADIUS_M * 100:.0f} cm of "
+                                 f"its axis); move {name}.center_m")  # fmt: skip
+        return self
+
+    @model_validator(mode="after")
     def _guards_below_the_reflex(self) -> Config:
         reflex, guard = self.robot.reflex, self.recovery.push_guard_n
         if guard is not None and guard >= reflex.contact_n:
@@ -236,7 +281,8 @@ def _format_error(err: ValidationError, source: str) -> str:
     if first["type"] == "union_tag_invalid":
         tag = first.get("ctx", {}).get("tag")
         return f"{source}: unknown proposer '{tag}'; choose one of: {', '.join(PROPOSERS)}"
-    return f"{source}: {where}: {first['msg'].removeprefix('Value error, ')}"
+    said = first["msg"].removeprefix("Value error, ")
+    return f"{source}: {where}: {said}" if loc else f"{source}: {said}"
 
 
 MAX_VALUES = 100_000  # a config holds a few hundred; YAML aliases that nest each other expand without end

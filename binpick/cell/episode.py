@@ -1,9 +1,9 @@
 """The episode: build the work cell, loop pick attempts until a stop rule fires, and count the objects.
 
 Stop rules: the episode ends when the source tote looks empty (nothing above its floor in the depth
-image), when the cell clock passes `time_budget_s`, or when the recovery ladder has nothing left to try;
-with recovery off, also after `max_consecutive_failures` failed picks in a row. Like every decision of the
-cell, these use only what it senses; the simulator's state judges the outcome (delivered, objects left).
+image), when the cell clock passes `time_budget_s`, when the recovery ladder has nothing left to try, or
+after failed picks in a row: `max_consecutive_failures` with recovery off, `stuck_after_failures` with it on.
+Like every decision of the cell, these use only what it senses; the simulator's state judges the outcome.
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, i
         return "source_empty"
     if streak >= ep.max_consecutive_failures and not cfg.recovery.enabled:
         return "consecutive_failures"
+    if streak >= ep.stuck_after_failures:
+        return STUCK
     if cell_time_s >= ep.time_budget_s:
         return "time_budget"
     if interrupted:

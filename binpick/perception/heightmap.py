@@ -28,7 +28,9 @@ def height_map(req: PerceptionRequest) -> tuple[np.ndarray, np.ndarray, np.ndarr
     pts = snap(transform(f.cam_to_world, deproject(u, v, f.depth_m, f.intrinsics).reshape(-1, 3)))
     lo, hi = req.roi_min, req.roi_max
     shape = np.ceil((hi[:2] - lo[:2]) / GRID_M).astype(int)
-    idx = np.floor((pts[:, :2] - lo[:2]) / GRID_M).astype(int)
+    # A hole in the depth image (NaN) is put outside the grid before the cast, which NaN would not survive.
+    xy = np.where(np.isfinite(pts[:, :2]), pts[:, :2], lo[:2] - GRID_M)
+    idx = np.floor((xy - lo[:2]) / GRID_M).astype(int)
     # Points more than a pile's heap above the rim are not in the tote: the hand's own fingertips, in view
     # from a wrist camera when they are long.
     ok = np.all((idx >= 0) & (idx < shape), axis=1) & np.isfinite(pts[:, 2]) & (pts[:, 2] < hi[2] + ABOVE_RIM_M)

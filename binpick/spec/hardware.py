@@ -40,7 +40,16 @@ class PhysicsConfig(Strict):
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
-    gravity_mps2: float = Field(-9.81, ge=-30.0, le=0.0, description="Along z; downwards, within a few g.")
+    gravity_mps2: float = Field(
+        -9.81,
+        ge=-9.84,
+        le=-9.76,
+        description="Along z, downwards: Earth's, which is 9.78 m/s^2 at the equator and 9.83 at the poles. A cell "
+        "elsewhere is no cell that picks: under less, parts float and never settle into a pile.",
+    )
+
+
+MIN_FLOOR_M = 0.10  # the narrowest floor a tote may have: the open hand's 8 cm and a part between the fingers
 
 
 class ToteConfig(Strict):
@@ -82,11 +91,14 @@ class ToteConfig(Strict):
         from binpick.spec.tote import ToteShape
 
         floor = min(ToteShape.of(self).floor)
-        if floor < 0.05:
-            raise ValueError(
-                f"walls sloping {self.wall_slope_deg:g} degrees leave a floor {2 * floor * 100:.1f} cm wide; "
-                "use a smaller slope, lower walls or a larger opening"
-            )
+        if floor < MIN_FLOOR_M / 2:
+            rim = min(self.inner_size_m[:2])
+            slope = 2 * self.inner_size_m[2] * math.tan(math.radians(self.wall_slope_deg))
+            sloping = f"walls sloping {self.wall_slope_deg:g} degrees"
+            why = f" (the rim's {rim * 100:.1f} cm less {slope * 100:.1f} cm for {sloping})" if slope > 0 else ""
+            fix = "a larger opening" + (", lower walls or a smaller slope" if slope > 0 else "")
+            raise ValueError(f"the tote's floor is {2 * floor * 100:.1f} cm wide{why}; it must be at least "
+                             f"{MIN_FLOOR_M * 100:.0f} cm: use {fix}")  # fmt: skip
         if self.corner_m + self.fillet_m > floor:
             raise ValueError("corner_m plus fillet_m must be less than half the floor's width")
         return self
@@ -156,7 +168,13 @@ class CameraConfig(Strict):
         "degrees "
         "at 4:3 around the tote.",
     )
-    near_m: float = Field(0.07, gt=0)
+    near_m: float = Field(
+        0.07,
+        ge=0.01,
+        le=0.5,
+        description="The renderer's near clip plane. The depth buffer resolves depth over far_m / near_m: below 1 cm "
+        "it collapses and the camera sees nothing.",
+    )
     far_m: float = Field(2.0, gt=0, le=100.0)
     depth_noise_m: float = Field(
         0.0, ge=0, le=0.05, description="Extra Gaussian depth noise per pixel, on top of the sensor model's."
@@ -341,19 +359,32 @@ class ReflexConfig(Strict):
         return self.contact_n if phase == "contact" else self.free_n
 
 
+# libfranka's joint limits (Franka's robot and interface specifications, FCI docs): the most a Panda can do.
+PANDA_LIMITS = {
+    "max_velocity": (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),
+    "max_acceleration": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+    "max_jerk": (7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0),
+    "max_effort_nm": (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0),
+}
+PANDA_Q_RANGE = ((-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.0718, -0.0698), (-2.8973, 2.8973),
+                 (-0.0175, 3.7525), (-2.8973, 2.8973))  # fmt: skip
+
+
 class RobotConfig(Strict):
     urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
-    base_m: Vec3 = (0.0, 0.0, 0.0)
+    base_m: Vec3 = Field((0.0, 0.0, 0.0), description="The base in the world, within 10 m of its origin.")
     arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
-    finger_joints: list[str] = ["panda_finger_joint1", "panda_finger_joint2"]
+    finger_joints: list[str] = Field(
+        ["panda_finger_joint1", "panda_finger_joint2"], min_length=2, max_length=2, description="The hand's two."
+    )
     tcp_link: str = "panda_grasptarget"
     camera_link: str = "camera_optical"
     home_q: list[float] = [0.0, -0.6, 0.0, -2.3, 0.0, 1.7, 0.785]
-    # libfranka limits
-    max_velocity: list[float] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
-    max_acceleration: list[float] = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
-    max_jerk: list[float] = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
-    max_effort_nm: list[float] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    # libfranka limits; lower ones are allowed (a slower cell), higher ones are not
+    max_velocity: list[float] = list(PANDA_LIMITS["max_velocity"])
+    max_acceleration: list[float] = list(PANDA_LIMITS["max_acceleration"])
+    max_jerk: list[float] = list(PANDA_LIMITS["max_jerk"])
+    max_effort_nm: list[float] = list(PANDA_LIMITS["max_effort_nm"])
     settle_tolerance_rad: float = Field(
         0.01, gt=0, le=0.5, description="Tracking error accepted at the end of a motion."
     )
@@ -378,4 +409,13 @@ class RobotConfig(Strict):
         for name in ("home_q", "max_velocity", "max_acceleration", "max_jerk", "max_effort_nm"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"robot.{name} needs {n} values, one per arm joint")
+        if max(abs(x) for x in self.base_m) > 10.0 or not all(math.isfinite(x) for x in self.base_m):
+            raise ValueError(f"robot.base_m {list(self.base_m)} must lie within 10 m of the world's origin")
+        for name, most in PANDA_LIMITS.items():  # libfranka's: no Panda moves faster or pushes harder
+            for i, (v, top) in enumerate(zip(getattr(self, name), most)):
+                if not 0 < v <= top:
+                    raise ValueError(f"robot.{name}[{i}] is {v:g}: it must be above 0 and at most the Panda's {top:g}")
+        for i, (q, (lo, hi)) in enumerate(zip(self.home_q, PANDA_Q_RANGE)):
+            if not lo <= q <= hi:
+                raise ValueError(f"robot.home_q[{i}] is {q:g} rad, outside the joint's range [{lo}, {hi}]")
         return self

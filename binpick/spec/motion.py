@@ -20,8 +20,12 @@ class MotionConfig(Strict):
         "approach harder than this, read from the external force the Panda estimates (the signal its collision "
         "reflex reads). Half the reflex's 20 N, so that a press stops before the reflex trips. null: no guard.",
     )
-    observe_height_m: float = Field(0.6, gt=0.1, description="Camera height above the source tote floor.")
-    pregrasp_m: float = Field(0.10, gt=0, description="Stand-off along the approach axis before descending.")
+    observe_height_m: float = Field(
+        0.6, gt=0.1, le=1.0, description="Camera height above the source tote floor; at most 1 m (the Panda's reach)."
+    )
+    pregrasp_m: float = Field(
+        0.10, gt=0, le=0.3, description="Stand-off along the approach axis before descending (at most 30 cm)."
+    )
     carry_accel_frac: float = Field(
         1.0,
         gt=0,
@@ -29,7 +33,7 @@ class MotionConfig(Strict):
         description="Fraction of the acceleration and jerk limits on the transfer to the release (the top speed "
         "unchanged): a part resting on the held one is not flung on when the arm brakes. 1: the fast limits.",
     )
-    lift_m: float = Field(0.25, gt=0, description="Lift above the grasp before transfer.")
+    lift_m: float = Field(0.25, gt=0, le=0.5, description="Lift above the grasp before transfer (at most 50 cm).")
     lift_inward_m: float = Field(
         0.08,
         ge=0,
@@ -39,7 +43,11 @@ class MotionConfig(Strict):
         "0: straight up.",
     )
     release_height_m: float = Field(
-        0.28, gt=0, description="TCP height above the destination floor at release; clears the rim with the object."
+        0.28,
+        gt=0,
+        le=0.6,
+        description="TCP height above the destination floor at release; clears the rim with the object (at most 60 "
+        "cm).",
     )
     release_clearance_m: float | None = Field(
         None,
@@ -105,5 +113,7 @@ class MotionConfig(Strict):
         description="Start opening the fingers this long before the arm stops over the destination (blend): quicker, "
         "and parts let go on the move can land outside it.",
     )
-    ik_position_tol_m: float = 0.002
-    ik_orientation_tol_rad: float = 0.02
+    ik_position_tol_m: float = Field(0.002, gt=0, le=0.02, description="IK's position tolerance (at most 2 cm).")
+    ik_orientation_tol_rad: float = Field(
+        0.02, gt=0, le=0.2, description="IK's orientation tolerance (at most 0.2 rad)."
+    )

@@ -17,7 +17,10 @@ class SceneConfig(Strict):
         "abs", description="The parts' material (spec/materials.py): friction, restitution and density."
     )
     mass_kg: float | None = Field(
-        None, gt=0, le=10.0, description="Every part's mass; unset: the material's density times the mesh's volume."
+        None,
+        ge=0.005,
+        le=10.0,
+        description="Every part's mass, 5 g to 10 kg; unset: the material's density times the mesh's volume.",
     )
     friction: float | None = Field(
         None, gt=0, le=10.0, description="Bullet's friction factor for every part; unset: the material's."

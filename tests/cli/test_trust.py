@@ -284,7 +284,7 @@ def test_a_corrupt_sweep_json_is_one_error(tmp_path):
         ("compute.planning_budget_s=.inf", "compute.planning_budget_s"),
         ("physics.gravity_mps2=nan", "physics.gravity_mps2"),
         ("scene.friction=.nan", "scene.friction"),
-        ("camera.near_m=3", "near_m (3.0) must be less than far_m"),
+        ("camera.far_m=0.05", "near_m (0.07) must be less than far_m"),
         ("source.inner_size_m=[40,0.3,0.15]", "at most 2 m"),
     ],
 )

@@ -75,3 +75,56 @@ def test_reperception_heights_and_their_floor():
     below = r"0.180 m above the grasp, below the camera at the pre-grasp \(0.22[23] m\)"
     with pytest.raises(BinpickError, match=below):
         Cell(load_config(overrides=low), proposer=None)
+
+
+# ---- issue 46: configs a real cell could not have ------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        (
+            "robot.max_velocity=[0,0,0,0,0,0,0]",
+            "robot.max_velocity[0] is 0: it must be above 0 and at most the Panda's",
+        ),
+        ("robot.max_acceleration=[-1,-1,-1,-1,-1,-1,-1]", "robot.max_acceleration[0] is -1"),
+        ("robot.max_jerk=[1e9,3750,5000,6250,7500,10000,10000]", "at most the Panda's 7500"),
+        ("robot.max_effort_nm=[87,87,87,87,12,12,0]", "robot.max_effort_nm[6] is 0"),
+        ("robot.finger_joints=[]", "robot.finger_joints: List should have at least 2 items"),
+        ("robot.home_q=[1e308,0,0,0,0,0,0]", "robot.home_q[0] is 1e+308 rad, outside the joint's range"),
+        ("robot.base_m=[1e308,0,0]", "must lie within 10 m of the world's origin"),
+        ("destination.center_m=[0.52,0,0]", "the source and destination totes overlap"),
+        ("destination.center_m=[0.0,0.25,0]", "the destination tote stands on the robot's base"),
+        ("motion.lift_m=1e308", "motion.lift_m: Input should be less than or equal to 0.5"),
+        ("motion.observe_height_m=1e308", "motion.observe_height_m"),
+        ("motion.pregrasp_m=1e308", "motion.pregrasp_m"),
+        ("motion.release_height_m=1e308", "motion.release_height_m"),
+        ("episode.avoid_radius_m=1e308", "episode.avoid_radius_m"),
+        ("recovery.moved_m=1e308", "recovery.moved_m"),
+        ("recovery.moved_area_m2=1e308", "recovery.moved_area_m2"),
+        ("camera.near_m=1e-300", "camera.near_m: Input should be greater than or equal to 0.01"),
+        ("motion.ik_position_tol_m=-1", "motion.ik_position_tol_m: Input should be greater than 0"),
+        ("motion.ik_orientation_tol_rad=5", "motion.ik_orientation_tol_rad"),
+        ("physics.gravity_mps2=0", "physics.gravity_mps2: Input should be less than or equal to -9.76"),
+        ("scene.mass_kg=1e-300", "scene.mass_kg: Input should be greater than or equal to 0.005"),
+        ("robot.gripper.force_n=1e-9", "robot.gripper.force_n"),
+        (
+            "source.inner_size_m=[0.1,0.1,0.15]",
+            "floor is 8.4 cm wide (the rim's 10.0 cm less 1.6 cm for walls sloping "
+            "3 degrees); it must be at least 10 cm",
+        ),
+    ],
+)
+def test_a_config_no_real_cell_could_have_is_one_line_naming_its_cause(override, message):
+    with pytest.raises(BinpickError) as err:
+        load_config(None, [override])
+    assert message in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_failed_picks_in_a_row_end_the_episode_with_recovery_on_too():
+    from binpick.cell.episode import stop_rule
+
+    cfg = load_config(None, ["episode.stuck_after_failures=4"])
+    assert cfg.recovery.enabled
+    assert stop_rule(False, 3, 10.0, cfg, False) is None
+    assert stop_rule(False, 4, 10.0, cfg, False) == "stuck"
+    off = load_config(None, ["recovery.enabled=false"])
+    assert stop_rule(False, off.episode.max_consecutive_failures, 10.0, off, False) == "consecutive_failures"

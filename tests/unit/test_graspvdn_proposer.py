@@ -101,3 +101,18 @@ def test_crossed_grasps_are_each_peak_turned_a_quarter_and_scored_down():
     assert crossed.score == pytest.approx(0.8 * CROSS_SCORE)
     assert crossed.width_m == pytest.approx(0.03 + 0.016, abs=0.005)
     assert GraspVDNProposer.grasps_at(own, req, found, at, along, 0, turned=True) == []
+
+
+def test_a_depth_image_full_of_holes_gives_a_height_map_and_no_numpy_warning():
+    import warnings
+
+    from binpick.perception.heightmap import height_map
+
+    depth = _scene()
+    depth[::2] = np.nan  # the heavy-hole sensor settings of issue 46 (dark_below 0.5, no hole filling)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "invalid value encountered in cast" reached stderr before
+        hmap, seen, _ = height_map(_request(depth))
+    assert seen.any() and np.isfinite(hmap[seen]).all()
+    full = height_map(_request(_scene()))[0]
+    assert abs(hmap.max() - full.max()) < 1e-3  # the box's top is still seen through the holes
