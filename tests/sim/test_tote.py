@@ -57,7 +57,7 @@ def test_sloped_walls_and_inserts_take_volume_and_floor():
     "settings, message",
     [
         ({"wall_slope_deg": 40}, "less than or equal to 30"),
-        ({"inner_size_m": (0.2, 0.2, 0.3), "wall_slope_deg": 20}, "leave a floor"),
+        ({"inner_size_m": (0.2, 0.2, 0.3), "wall_slope_deg": 20}, "must be at least 10 cm"),
         ({"corner_m": 0.12, "fillet_m": 0.06, "wall_slope_deg": 15}, "corner_m plus fillet_m"),
     ],
 )
