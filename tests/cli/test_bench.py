@@ -9,6 +9,8 @@ from binpick.cli import main
 from binpick.core.errors import BinpickError
 from binpick.experiments.bench import SCENARIOS, SUITE_VERSION, Scenario, load_bench, run_bench
 
+FAKE = "_sweep_tasks:fake_episode"  # a stand-in episode: fast
+
 
 def _small(n: int = 2) -> tuple[Scenario, ...]:
     """The suite's scenarios with n objects each, so that the test runs them in seconds."""
@@ -22,7 +24,8 @@ def test_the_suite_has_the_named_scenarios():
 
 def test_a_quick_bench_writes_bench_json_with_every_scenario_and_intervals(tmp_path):
     out = tmp_path / "bench"
-    bench = run_bench(out, proposer="analytic", quick=True, workers=2, scenarios=_small())
+    # The episodes are stand-ins (the real ones run in the sweep tests): this checks the suite's shape and figures.
+    bench = run_bench(out, proposer="analytic", quick=True, workers=2, scenarios=_small(), task=FAKE)
     on_disk = json.loads((out / "bench.json").read_text())
     assert on_disk["suite_version"] == SUITE_VERSION and on_disk["proposer"] == "analytic"
     assert on_disk["machine"]["cpu"] and len(on_disk["seeds"]) == 2
@@ -36,7 +39,7 @@ def test_a_quick_bench_writes_bench_json_with_every_scenario_and_intervals(tmp_p
     assert bench["counts"]["error"] == 0
     # The same directory refuses another proposer rather than mixing its episodes in.
     with pytest.raises(BinpickError, match="other base settings"):
-        run_bench(out, proposer="graspvdn", quick=True, workers=1, scenarios=_small())
+        run_bench(out, proposer="graspvdn", quick=True, workers=1, scenarios=_small(), task=FAKE)
 
 
 def test_compare_tables_two_bench_files(tmp_path, capsys):

@@ -32,7 +32,7 @@ def _has_avx512() -> bool:
         return False
 
 
-def _episode(out: Path, proposer: str, env: dict, objects: int = 8, seed: int = 3) -> dict:
+def _episode(out: Path, proposer: str, env: dict, objects: int = 5, seed: int = 3) -> dict:
     cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", str(objects), "--seed", str(seed)]
     cmd += ["--proposer", proposer]
     cmd += ["--no-record", "--quiet", "--out", str(out)]

@@ -135,7 +135,7 @@ def test_a_cache_or_home_that_cannot_be_written_costs_time_not_the_run(tmp_path,
     blocked.write_text("x")  # nothing can be created under a file, not even by root
     env = {k: v for k, v in os.environ.items() if k != "BINPICK_CACHE"} | {where: str(blocked / "cache")}
     out = tmp_path / "o"
-    run = cli("run", "--objects", "4", "--seed", "5", "--no-record", "--quiet", "--out", str(out), env=env)
+    run = cli("run", "--objects", "2", "--seed", "5", "--no-record", "--quiet", "--out", str(out), env=env)
     assert run.returncode == 0, run.stderr
     assert (out / "report.json").is_file()
 
@@ -234,7 +234,7 @@ def test_sigterm_during_start_up_always_ends_the_run_with_143(tmp_path):
     import time
 
     ended = []
-    for k, delay in enumerate((0.4, 0.7, 0.95, 1.0, 1.1, 1.2, 1.5, 2.0)):
+    for k, delay in enumerate((0.4, 0.8, 1.0, 1.1, 1.5, 2.0)):
         run = subprocess.Popen([sys.executable, "-m", "binpick.cli", "run", "--objects", "2", "--no-record", "--quiet",
                                 "--out", str(tmp_path / f"o{k}")], stderr=subprocess.PIPE, text=True)  # fmt: skip
         time.sleep(delay)

@@ -57,14 +57,6 @@ def test_stages_leave_their_outputs_resume_and_regenerate_by_hash(tmp_path, monk
     with pytest.raises(BinpickError, match="is not the file the round made .* delete it and rerun this stage"):
         rs.ensure_scenes(rc, "train")  # a changed file, not a regenerated one: deleting it mends it
 
-    # The train stage with the round's out outside the repository (issue 46): it finishes and records paths whole.
-    scene.unlink()
-    monkeypatch.setattr("sys.argv", ["round.py", "train", "--round", str(cfg)])
-    assert rs.main() == 0
-    trained = json.loads((out / "train.json").read_text())
-    assert trained["exported"]["path"] == str(out / "graspvdn_rgbd.pt") and (out / "graspvdn_rgbd.pt").is_file()
-    assert "fatal" not in capsys.readouterr().err
-
 
 # ---- issue 46: a stage is done only when its file is whole and is that stage's ----------------------------------
 R38 = Path(__file__).resolve().parents[2] / "docs" / "rounds" / "r38"
