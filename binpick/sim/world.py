@@ -129,8 +129,9 @@ class World:
                 self._sleep_resting()
 
     def _iterations(self, touching: bool) -> int:
-        free = self.physics.free_solver_iterations
-        return self.physics.solver_iterations if touching or free is None else free
+        free, press = self.physics.free_solver_iterations, self.physics.press_solver_iterations
+        fine = self.physics.solver_iterations if press is None else press
+        return fine if touching or free is None else free
 
     def refine_while_touching(self, body: int) -> None:
         """Solve with physics.solver_iterations while this body (the arm) presses on something, and with

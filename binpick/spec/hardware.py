@@ -36,6 +36,14 @@ class PhysicsConfig(Strict):
         "no tote, floor, or part that touches anything besides the arm (free space, a part held clear, piles "
         "settling). null: always solver_iterations (docs/speed.md).",
     )
+    press_solver_iterations: int | None = Field(
+        None,
+        ge=1,
+        le=500,
+        description="Solver iterations, once the pile is built, while the arm presses on something; null: "
+        "solver_iterations, the count the pile forms at. A speed lever of issue 47, not yet gated by its agreement "
+        "with the full model (docs/speed.md): leave it null for figures.",
+    )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."

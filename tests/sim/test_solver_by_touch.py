@@ -59,3 +59,14 @@ def test_a_part_held_clear_is_solved_coarsely_and_one_pressed_on_another_finely(
     world.step(60)
     assert _iterations(world) == 150
     world.close()
+
+
+def test_a_press_count_of_its_own_applies_once_the_rule_runs_and_the_pile_forms_at_the_fine_one():
+    world = World(PhysicsConfig(solver_iterations=150, free_solver_iterations=40, press_solver_iterations=75))
+    box = _falling_box(world)
+    assert _iterations(world) == 150  # the pile forms at the fine count
+    world.refine_while_touching(box)
+    world.step(5)
+    assert _iterations(world) == 40
+    world.step(120)
+    assert world.client.getContactPoints(bodyA=box) and _iterations(world) == 75
