@@ -59,6 +59,7 @@ def compare(sweep: Path, full: str) -> dict:
                            "at": [a[first] if first is not None and first < len(a) else None,
                                   b[first] if first is not None and first < len(b) else None]}  # fmt: skip
         s["picks"] = diffs
+        s["rows"] = sorted(mine, key=lambda r: r["seed"])  # the episodes' rows: the next lever's baseline
         out["configs"][c] = s
     return out
 

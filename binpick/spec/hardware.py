@@ -41,8 +41,8 @@ class PhysicsConfig(Strict):
         ge=1,
         le=500,
         description="Solver iterations, once the pile is built, while the arm presses on something; null: "
-        "solver_iterations, the count the pile forms at. A speed lever of issue 47, not yet gated by its agreement "
-        "with the full model (docs/speed.md): leave it null for figures.",
+        "solver_iterations, the count the pile forms at. A speed lever of issue 47 that failed its agreement with "
+        "the full model (75: 1.21x faster, half the reflex trips gone, docs/speed.md): leave it null for figures.",
     )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     hull_vertices_only: bool = Field(
