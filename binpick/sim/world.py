@@ -15,7 +15,6 @@ from binpick.spec.hardware import PhysicsConfig, ToteConfig
 from binpick.spec.materials import material
 from binpick.spec.tote import ToteShape
 
-REST_CHECK_STEPS = 24  # 0.1 s at 240 Hz
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
 SHAPES_PER_ARRAY = 16
@@ -96,6 +95,7 @@ class World:
         self.before_step: list = []  # called before every physics step (forces Bullet clears after each)
         self._probe = None
         self._rest: dict[int, int] = {}
+        self._rest_every = max(1, round(physics.rest_check_s / physics.timestep_s))  # 24 at 0.1 s and 240 Hz
         self._toucher: int | None = None  # the body whose contacts decide the solver iterations
         self._touching = True  # the fine count until refine_while_touching's rule first runs
         self._fixed: dict[int, bool] = {}  # body: whether it has no mass (a tote, the floor)
@@ -125,7 +125,7 @@ class World:
             step()
             self.physics_wall_s += clock() - t0
             self.steps += 1
-            if self._rest and self.steps % REST_CHECK_STEPS == 0:
+            if self._rest and self.steps % self._rest_every == 0:
                 self._sleep_resting()
 
     def _iterations(self, touching: bool) -> int:

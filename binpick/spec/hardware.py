@@ -45,6 +45,13 @@ class PhysicsConfig(Strict):
         "the full model (75: 1.21x faster, half the reflex trips gone, docs/speed.md): leave it null for figures.",
     )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
+    rest_check_s: float = Field(
+        0.1,
+        ge=0.01,
+        le=2.0,
+        description="How often the rest check runs: a body below its speed thresholds at two checks in a row is put "
+        "to sleep (Bullet's own wait is 2 s). A speed lever of issue 47 when shorter (docs/speed.md).",
+    )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
