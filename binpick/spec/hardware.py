@@ -50,7 +50,8 @@ class PhysicsConfig(Strict):
         ge=0.01,
         le=2.0,
         description="How often the rest check runs: a body below its speed thresholds at two checks in a row is put "
-        "to sleep (Bullet's own wait is 2 s). A speed lever of issue 47 when shorter (docs/speed.md).",
+        "to sleep (Bullet's own wait is 2 s). 0.05 agrees with the full model on 400-419 (issue 47, docs/speed.md); "
+        "the default moves with a side-by-side speed run and a new headline.",
     )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
