@@ -73,10 +73,11 @@ def load_round(path: Path) -> RoundConfig:
     return load_model_file(RoundConfig, path)
 
 
-def array_hash(data: dict[str, np.ndarray]) -> str:
-    """sha256 over the HASHED arrays a scene has, with their dtypes and shapes: the same scene, bit for bit."""
+def array_hash(data: dict[str, np.ndarray], keys=HASHED) -> str:
+    """sha256 over the arrays named in `keys` that `data` has (a scene's HASHED ones unless told), in that order,
+    with their names, dtypes and shapes: the same arrays, bit for bit."""
     h = hashlib.sha256()
-    for key in HASHED:
+    for key in keys:
         if key in data:
             a = np.ascontiguousarray(data[key])
             h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
@@ -114,13 +115,8 @@ def check_hashes(files: list[Path], want: list[str], regenerated: frozenset[Path
 
 
 def columns_hash(table: dict[str, np.ndarray]) -> str:
-    """sha256 over every column of a table, by name, with dtypes and shapes (the trial table's check)."""
-    h = hashlib.sha256()
-    for key in sorted(table):
-        a = np.ascontiguousarray(table[key])
-        h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
+    """sha256 over every column of a table, by name (the trial table's check)."""
+    return array_hash(table, sorted(table))
 
 
 TABLE_COLUMNS = ("scene", "view", "body", "success", "source", "cause", "visible_scene", "visible_view",
