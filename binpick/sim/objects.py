@@ -308,8 +308,14 @@ def spawn_mesh_body(client, shape: ObjectShape, physics: PhysicsConfig, scene: S
     )
     stuff = material(scene.material)
     mass = scene.mass_kg if scene.mass_kg is not None else shape.mass_kg(stuff.density_kg_m3)
-    body = client.createMultiBody(mass, col, vis, basePosition=list(pos), baseOrientation=list(orn))
-    client.changeDynamics(body, -1, localInertiaDiagonal=[mass * i for i in shape.inertia_per_kg])
+    body = client.createMultiBody(
+        mass, col, vis, basePosition=list(pos), baseOrientation=list(orn), useMaximalCoordinates=physics.rigid_parts
+    )
+    inertia = [mass * i for i in shape.inertia_per_kg]
+    if physics.rigid_parts:  # a rigid body's inertia is set with its mass: left out, pybullet reads -1 kg (NaN)
+        client.changeDynamics(body, -1, mass=mass, localInertiaDiagonal=inertia)
+    else:
+        client.changeDynamics(body, -1, localInertiaDiagonal=inertia)
     return body
 
 

@@ -53,6 +53,12 @@ class PhysicsConfig(Strict):
         "to sleep (Bullet's own wait is 2 s). 0.05 agrees with the full model on 400-419 (issue 47, docs/speed.md); "
         "the default moves with a side-by-side speed run and a new headline.",
     )
+    rigid_parts: bool = Field(
+        False,
+        description="Spawn the parts as Bullet rigid bodies (maximal coordinates) instead of one-link multibodies: "
+        "the same rigid-body dynamics through the solver's rigid-body path, which stops iterating once it "
+        "converges. Issue 47's third lever; the default waits for its agreement (docs/speed.md).",
+    )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
