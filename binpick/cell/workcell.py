@@ -97,9 +97,7 @@ class Workcell:
             )
         self.check_layout()
         self.empty_frames = self.commission() if commission else []  # only a cell that tells empty by them
-        self.objects: list[SceneObject] = build_pile(
-            self.world, self.source, cfg.scene, scene_rng, clear_of=(self.robot.body,)
-        )
+        self.objects: list[SceneObject] = build_pile(self.world, self.source, cfg.scene, scene_rng)
         # The pile forms at the fine count, as every scene did before issue 34 (the datasets' and trials' too);
         # from here on, the count follows the arm's contacts.
         self.world.refine_while_touching(self.robot.body)

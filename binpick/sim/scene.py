@@ -5,11 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet
 from scipy.spatial.transform import Rotation
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
 from binpick.sim import objects as obj
+from binpick.sim import piles
 from binpick.sim.world import Tote, World
 from binpick.spec.hardware import PhysicsConfig
 from binpick.spec.scene import SceneConfig
@@ -28,6 +30,7 @@ class SceneObject:
     name: str
     extents_m: np.ndarray
     mesh: object | None = None  # trimesh in the body frame, for recording and labels
+    rgba: tuple = (0.5, 0.5, 0.5, 1.0)
 
 
 def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfig, pos, orn, rgba) -> SceneObject:
@@ -35,41 +38,59 @@ def _spawn(world: World, spec, shapes, scene: SceneConfig, physics: PhysicsConfi
     if spec.urdf_path is not None:
         body = obj.spawn_urdf_body(c, spec, scene, pos, orn)
         lo, hi = c.getAABB(body)
-        o = SceneObject(body, spec.name, np.asarray(hi) - np.asarray(lo))
+        o = SceneObject(body, spec.name, np.asarray(hi) - np.asarray(lo), rgba=tuple(rgba))
     else:
         shape = shapes[spec]
         body = obj.spawn_mesh_body(c, shape, physics, scene, pos, orn, rgba)
-        o = SceneObject(body, spec.name, shape.extents, shape.mesh)
+        o = SceneObject(body, spec.name, shape.extents, shape.mesh, tuple(rgba))
     obj.set_contact_properties(c, body, scene, physics)
     world.track_rest(body)
     return o
 
 
-def build_pile(
-    world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator, clear_of: tuple[int, ...] = ()
-) -> list[SceneObject]:
+def build_pile(world: World, tote: Tote, scene: SceneConfig, rng: np.random.Generator) -> list[SceneObject]:
     """Spawn `scene.objects` objects above the tote, in batches, and settle them. Seeded by `rng`.
 
-    The pile is dumped before the arm works the cell: objects pass through the bodies in `clear_of` (the
-    arm at its start pose hangs over the tote's near end) while they fall and settle, and collide with them
-    once the pile is built. Else a tall pile's last objects bounce off the hand and out of the tote.
+    The pile is dumped before the arm works the cell, so it forms in a world of its own: the tote alone, under
+    the same physics (no arm over the tote's near end for a tall pile's last objects to bounce off). The settled
+    poses are cached (sim/piles.py); either way the parts enter `world` at those poses, at rest, so a pile read
+    back and one formed now are the same parts in the same places.
     """
-    c = world.client
-    links = [(b, link) for b in clear_of for link in range(-1, c.getNumJoints(b))]
+    key = piles.key(world.physics, tote.cfg, scene, rng)
+    placed = piles.read(key)
+    if placed is None:
+        placed = _settled(world.physics, tote, scene, rng)
+        piles.write(key, placed)
+    return _place(world, scene, placed)
 
-    def pass_through(body: int, enable: int) -> None:
-        for b, link in links:
-            c.setCollisionFilterPair(body, b, -1, link, enable)
 
-    placed: list[SceneObject] = []
+def _settled(physics: PhysicsConfig, tote: Tote, scene: SceneConfig, rng) -> list[piles.Placed]:
+    scratch = World(physics)
     try:
-        return _drop(world, tote, scene, rng, placed, lambda o: pass_through(o.body, 0))
+        objects = _drop(scratch, scratch.add_tote(tote.cfg), scene, rng)
+        out = []
+        for o in objects:
+            pos, orn = scratch.body_pose(o.body)
+            out.append(piles.Placed(o.name, tuple(snap(pos)), tuple(snap(orn)), o.rgba))
+        return out
     finally:
-        for o in placed:
-            pass_through(o.body, 1)
+        scratch.close()
 
 
-def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_spawn) -> list[SceneObject]:
+def _place(world: World, scene: SceneConfig, placed: list[piles.Placed]) -> list[SceneObject]:
+    specs = {s.name: s for s in obj.list_object_set(scene.object_set)}
+    unique = sorted({p.name for p in placed})
+    shapes = {specs[n]: obj.prepare_shape(specs[n], scene) for n in unique if specs[n].urdf_path is None}
+    out = []
+    for p in placed:
+        o = _spawn(world, specs[p.name], shapes, scene, world.physics, p.pos, p.orn, p.rgba)
+        if world.physics.sleeping:  # a settled pile is at rest: it sleeps until something touches it
+            world.client.changeDynamics(o.body, -1, activationState=pybullet.ACTIVATION_STATE_SLEEP)
+        out.append(o)
+    return out
+
+
+def _drop(world: World, tote: Tote, scene: SceneConfig, rng) -> list[SceneObject]:
     catalogue = obj.list_object_set(scene.object_set)
     picks = rng.choice(len(catalogue), size=scene.objects, replace=len(catalogue) < scene.objects)
     specs = [catalogue[i] for i in picks]
@@ -85,7 +106,8 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
         )
     shapes = {s: obj.prepare_shape(s, scene, meshes[s]) for s in unique}  # convex decomposition: after the checks
     if scene.layout == "packed":
-        return _stand(world, tote, scene, rng, specs, shapes, placed, on_spawn)
+        return _stand(world, tote, scene, rng, specs, shapes)
+    placed: list[SceneObject] = []
     pending = list(specs)
     for round_ in range(REDROP_ROUNDS):
         for start in range(0, len(pending), BATCH):
@@ -106,7 +128,6 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
                 orn = snap(Rotation.random(random_state=rng).as_quat())
                 rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
                 placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
-                on_spawn(placed[-1])
             world.step(int(0.6 / world.dt))
         world.step(int(scene.settle_s / world.dt))
         outside = [o for o in placed if not tote.contains(world.body_position(o.body), above_rim_m=HEAPED_M)]
@@ -121,9 +142,10 @@ def _drop(world: World, tote: Tote, scene: SceneConfig, rng, placed: list, on_sp
     )
 
 
-def _stand(world: World, tote: Tote, scene: SceneConfig, rng, specs, shapes, placed: list, on_spawn):
+def _stand(world: World, tote: Tote, scene: SceneConfig, rng, specs, shapes) -> list[SceneObject]:
     """Packed: each object upright (its longest side vertical) on the floor, footprints apart, random yaw."""
     circles: list[tuple[np.ndarray, float]] = []
+    placed: list[SceneObject] = []
     for spec in specs:
         ext = shapes[spec].extents if spec.urdf_path is None else np.full(3, 0.1)
         tall = int(np.argmax(ext))
@@ -148,7 +170,6 @@ def _stand(world: World, tote: Tote, scene: SceneConfig, rng, specs, shapes, pla
         orn = snap((yaw * lie).as_quat())
         rgba = (*snap(rng.uniform(0.15, 0.95, 3)), 1.0)
         placed.append(_spawn(world, spec, shapes, scene, world.physics, pos, orn, rgba))
-        on_spawn(placed[-1])
     world.step(int(scene.settle_s / world.dt))
     return placed
 
