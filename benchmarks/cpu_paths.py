@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -53,6 +54,9 @@ def sweep(out: Path, args, env: dict) -> subprocess.Popen:
     for setting in args.set:  # one value each: a grid axis here would be compared against itself
         cmd += ["--set", setting]
     out.parent.mkdir(parents=True, exist_ok=True)
+    cache = out.with_name(f"{out.name}.cache")  # each path forms its own piles: a shared cache would hand one
+    shutil.rmtree(cache, ignore_errors=True)  # path's piles to the other and compare nothing of their forming
+    env = {**env, "BINPICK_CACHE": str(cache)}
     with open(out.with_suffix(".stderr"), "w") as err:
         return subprocess.Popen(cmd, env=os.environ | env, stdout=subprocess.DEVNULL, stderr=err)
 
