@@ -56,8 +56,8 @@ class PhysicsConfig(Strict):
     rigid_parts: bool = Field(
         False,
         description="Spawn the parts as Bullet rigid bodies (maximal coordinates) instead of one-link multibodies: "
-        "the same rigid-body dynamics through the solver's rigid-body path, which stops iterating once it "
-        "converges. Issue 47's third lever; the default waits for its agreement (docs/speed.md).",
+        "the same rigid-body dynamics, the same solver iterations, cheaper rows and collision checks. Issue 47's "
+        "third lever (docs/speed.md).",
     )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
