@@ -12,7 +12,12 @@ down mid-run slows both. Three kinds of run:
   check: every pick's object, outcome, reason and end time, and the cell time);
 - `rec`: each seed with the recording on, this tree only;
 - `demo`: the README's demo command (`binpick run --objects 30`, seed 0, recording on) on a fresh machine's
-  cache (an empty BINPICK_CACHE), in both trees: its wall time and its time from the command to the first attempt.
+  cache (an empty BINPICK_CACHE), in both trees: its wall time and its time from the command to the first attempt;
+- `alone`: the first seed with `--no-record`, one process at a time with nothing else running, after the rest, in
+  both trees: issue 47's figure (seed 300 alone on one core, start-up included).
+
+`norec`, `rec` and `alone` run the held-out objects (`--object-set`, default random_test, the headline's) and share
+one cache per tree: `norec` forms each seed's pile, and `rec` and `alone` read it back (a warm cache).
 
 The breakdown (setup, physics, perception, planning, recording, other) comes from the report's `timing`, the
 cell's own timers; a baseline from before those timers shows none. Each process gets one thread
@@ -37,16 +42,21 @@ from cpu_paths import signature  # the same-picks check's signature: every pick,
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- speed-bench:begin -->", "<!-- speed-bench:end -->"
+KINDS = ("norec", "rec", "demo", "alone")
 PARTS = ("setup_s", "physics_s", "perception_s", "planning_s", "recording_s", "other_s")
 
 
 def episode(job: dict, objects: int, tmp: Path) -> dict:
     tree, out = Path(job["tree"]), tmp / f"{job['label']}_{job['kind']}_{job['seed']}"
     cmd = [sys.executable, "-m", "binpick.cli", "run", "--objects", str(objects), "--seed", str(job["seed"]), "--quiet"]
-    cmd += ["--out", str(out)] + (["--no-record"] if job["kind"] == "norec" else [])
+    cmd += ["--out", str(out)] + (["--no-record"] if job["kind"] in ("norec", "alone") else [])
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    tag = job["label"].replace(" ", "_")
     if job["kind"] == "demo":
-        env["BINPICK_CACHE"] = str(tmp / f"cache_{job['label']}")  # empty: a fresh machine's first run
+        env["BINPICK_CACHE"] = str(tmp / f"cache_{tag}")  # empty: a fresh machine's first run
+    else:
+        cmd += ["--object-set", job["object_set"]]
+        env["BINPICK_CACHE"] = str(tmp / f"cache_warm_{tag}")
     launched, t0 = time.time(), time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -61,6 +71,13 @@ def episode(job: dict, objects: int, tmp: Path) -> dict:
     row.update(successes=report["successes"], attempts=report["attempts"], clearance=report["clearance"])
     row.update(mpph=report["mpph"], signature=signature(report), timing=timing)
     row["to_first_attempt_s"] = timing["first_attempt_unix"] - launched if timing else None
+    return row
+
+
+def show(row: dict) -> dict:
+    print(f"{row['label']:<9} {row['kind']:<5} seed {row['seed']}: {row['wall_s']:6.1f} s wall, "
+          f"{row['sim_s'] / row['wall_s']:5.2f}x real time, {row['successes']}/{row['attempts']} "
+          f"picks, clearance {row['clearance']:.3f}", flush=True)  # fmt: skip
     return row
 
 
@@ -104,15 +121,16 @@ def table(result: dict) -> list[str]:
     lines = [
         f"Baseline `{commits['baseline']}` beside this tree `{commits['this tree']}`, on {result['cpu']} "
         f"({result['cores']} cores, {result['workers']} processes at a time, one thread each); seeds "
-        f"{result['seeds']}, {result['objects']} objects; `{result['command']}`; {result['wall_s'] / 60:.1f} min of "
-        "wall time. Medians over seeds; success pooled, clearance and MPPH means.",
+        f"{result['seeds']}, {result['objects']} objects of {result.get('object_set', 'the default set')} (the demo: "
+        f"the default set, seed 0); `{result['command']}`; {result['wall_s'] / 60:.1f} min of wall time. Medians over "
+        "seeds; success pooled, clearance and MPPH means. `alone`: one process, nothing else running.",
         "",
         "| tree | run | episodes | x real time | sim s per CPU s | wall s | command to first attempt s | success "
         "| clearance | MPPH |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label in ("baseline", "this tree"):
-        for kind in ("norec", "rec", "demo"):
+        for kind in ("norec", "rec", "demo", "alone"):
             s = summarise(rows, label, kind)
             if s is None:
                 continue
@@ -123,7 +141,7 @@ def table(result: dict) -> list[str]:
             )
     lines += ["", "Where this tree's wall time went (shares of the episodes' wall time, the cell's own timers):", ""]
     lines += ["| run | " + " | ".join(p[:-2] for p in PARTS) + " |", "|---|" + "---|" * len(PARTS)]
-    for kind in ("norec", "rec", "demo"):
+    for kind in ("norec", "rec", "demo", "alone"):
         s = summarise(rows, "this tree", kind)
         if s and "shares" in s:
             lines.append(f"| {kind} | " + " | ".join(f"{s['shares'][p]:.1%}" for p in PARTS) + " |")
@@ -161,7 +179,8 @@ def main() -> None:
     ap.add_argument("--baseline", default="e8e14aa", help="the commit to compare with (default: before issue 34)")
     ap.add_argument("--this", default="HEAD", help="the commit measured as this tree (default HEAD)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes at a time (default: cores)")
-    ap.add_argument("--kinds", nargs="+", choices=("norec", "rec", "demo"), default=["norec", "rec", "demo"])
+    ap.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
+    ap.add_argument("--object-set", default="random_test", help="the objects of norec, rec and alone")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     args = ap.parse_args()
     a, b = (int(x) for x in args.seeds.split(":"))
@@ -175,17 +194,17 @@ def main() -> None:
         try:
             jobs = []
             for kind in args.kinds:
-                for seed in [0] if kind == "demo" else seeds:
+                for seed in {"demo": [0], "alone": seeds[:1]}.get(kind, seeds):
                     for label, tree in (("baseline", base), ("this tree", here)):
                         if kind != "rec" or label == "this tree":
-                            jobs.append({"label": label, "tree": str(tree), "kind": kind, "seed": seed})
+                            jobs.append({"label": label, "tree": str(tree), "kind": kind, "seed": seed,
+                                         "object_set": args.object_set})  # fmt: skip
             rows = []
+            shared, alone = [j for j in jobs if j["kind"] != "alone"], [j for j in jobs if j["kind"] == "alone"]
             with ThreadPoolExecutor(args.workers) as pool:
-                for row in pool.map(lambda j: episode(j, args.objects, Path(tmp)), jobs):
-                    rows.append(row)
-                    print(f"{row['label']:<9} {row['kind']:<5} seed {row['seed']}: {row['wall_s']:6.1f} s wall, "
-                          f"{row['sim_s'] / row['wall_s']:5.2f}x real time, {row['successes']}/{row['attempts']} "
-                          f"picks, clearance {row['clearance']:.3f}", flush=True)  # fmt: skip
+                for row in pool.map(lambda j: episode(j, args.objects, Path(tmp)), shared):
+                    rows.append(show(row))
+            rows += [show(episode(j, args.objects, Path(tmp))) for j in alone]  # after the rest, one at a time
         finally:
             for path in (base, here):
                 subprocess.run(["git", "worktree", "remove", "--force", str(path)], cwd=ROOT, check=False)
@@ -194,6 +213,7 @@ def main() -> None:
         "cpu": next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
                      if ln.startswith("model name")), "unknown CPU"),  # fmt: skip
         "cores": os.cpu_count(), "workers": args.workers, "seeds": args.seeds, "objects": args.objects,
+        "object_set": args.object_set,
         "command": " ".join(["benchmarks/speed.py", *sys.argv[1:]]), "wall_s": time.perf_counter() - t0,
         "rows": rows, "same_picks": same_picks(rows),
     }  # fmt: skip
