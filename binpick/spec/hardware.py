@@ -50,14 +50,14 @@ class PhysicsConfig(Strict):
         ge=0.01,
         le=2.0,
         description="How often the rest check runs: a body below its speed thresholds at two checks in a row is put "
-        "to sleep (Bullet's own wait is 2 s). 0.05 agrees with the full model on 400-419 (issue 47, docs/speed.md); "
-        "the default moves with a side-by-side speed run and a new headline.",
+        "to sleep (Bullet's own wait is 2 s). 0.05 agreed with the full model alone but not beside rigid_parts: "
+        "MPPH 443 against 487 [450, 523], recovery 23 s an episode longer (issue 47, docs/speed.md).",
     )
     rigid_parts: bool = Field(
-        False,
+        True,
         description="Spawn the parts as Bullet rigid bodies (maximal coordinates) instead of one-link multibodies: "
-        "the same rigid-body dynamics, the same solver iterations, cheaper rows and collision checks. Issue 47's "
-        "third lever (docs/speed.md).",
+        "the same rigid-body dynamics, the same solver iterations, cheaper rows and collision checks. Agrees with "
+        "the full model on 400-419 (issue 47, docs/speed.md); false: the full model's multibodies.",
     )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."

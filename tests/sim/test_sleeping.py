@@ -1,11 +1,14 @@
 """Sleeping is a speed-up, not physics: parts on the tote's slopes and on each other end where they end with
-sleeping off, within 5 mm (issue 37; measured: at most 2.8 mm over a 30-part pile of seed 401)."""
+sleeping off, within 5 mm (issue 37; measured: at most 2.8 mm over a 30-part pile of seed 401), and parts at rest
+stay at rest (issue 47's rigid parts)."""
 
 import math
 
 import numpy as np
+import pytest
 
 from binpick.config import load_config
+from binpick.sim import piles, scene
 from binpick.sim.scene import build_pile
 from binpick.sim.world import World
 from binpick.spec.hardware import PhysicsConfig, ToteConfig
@@ -13,8 +16,9 @@ from binpick.spec.hardware import PhysicsConfig, ToteConfig
 TOLERANCE_M = 0.005
 
 
-def _pile(sleeping: bool) -> np.ndarray:
-    cfg = load_config(overrides=["seed=401", "scene.objects=12", f"physics.sleeping={str(sleeping).lower()}"])
+def _pile(sleeping: bool, rigid: bool) -> np.ndarray:
+    cfg = load_config(overrides=["seed=401", "scene.objects=12", f"physics.sleeping={str(sleeping).lower()}",
+                                 f"physics.rigid_parts={str(rigid).lower()}"])  # fmt: skip
     world = World(cfg.physics)
     try:
         tote = world.add_tote(cfg.source)
@@ -26,11 +30,39 @@ def _pile(sleeping: bool) -> np.ndarray:
 
 
 def test_a_pile_ends_where_it_ends_without_sleeping():
-    gap = np.linalg.norm(_pile(True) - _pile(False), axis=1)
+    """The full model's multibody parts: the rest check leaves a forming pile where it falls."""
+    gap = np.linalg.norm(_pile(True, rigid=False) - _pile(False, rigid=False), axis=1)
     assert gap.max() < TOLERANCE_M, gap
 
 
-def test_a_part_against_a_leaning_wall_is_not_frozen_there():
+def test_a_settled_pile_of_rigid_parts_stays_where_it_rests_without_sleeping():
+    """Rigid parts (the default): a forming pile is chaotic either way (a 1 um nudge of every drop moves parts by
+    centimetres), and sleeping nudges it by a millimetre, so the piles differ (docs/speed.md). What sleeping must not
+    do is hold a part that would move: the same settled pile, placed with sleeping off, stays within 0.5 mm."""
+    cfg = load_config(overrides=["seed=401", "scene.objects=12"])
+    world = World(cfg.physics)
+    try:
+        tote = world.add_tote(cfg.source)
+        placed = [
+            (o.name, world.body_pose(o.body)) for o in build_pile(world, tote, cfg.scene, np.random.default_rng(401))
+        ]
+    finally:
+        world.close()
+    rested = [piles.Placed(n, tuple(pos), tuple(orn), (0.5, 0.5, 0.5, 1.0)) for n, (pos, orn) in placed]
+    awake = cfg.physics.model_copy(update={"sleeping": False})
+    world = World(awake)
+    try:
+        world.add_tote(cfg.source)
+        parts = scene._place(world, cfg.scene, rested)
+        world.step(int(2.0 / world.dt))
+        moved = np.linalg.norm([world.body_position(o.body) - np.asarray(p.pos) for o, p in zip(parts, rested)], axis=1)
+    finally:
+        world.close()
+    assert moved.max() < 0.0005, moved
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_a_part_against_a_leaning_wall_is_not_frozen_there(rigid):
     """A flat part laid against the source tote's 15 degree wall, 9 cm up, slides down it; sleeping must not
     stop it part way."""
     ends = []
@@ -45,7 +77,9 @@ def test_a_part_against_a_leaning_wall_is_not_frozen_there():
             on_wall = np.array([0.5 + 0.2 - (0.15 - 0.09) * math.tan(lean), 0.0, 0.09])
             at = on_wall + inward * 0.009
             orn = c.getQuaternionFromEuler([0, -(math.pi / 2 - lean), 0])  # its flat face on the wall
-            body = c.createMultiBody(0.1, box, basePosition=at.tolist(), baseOrientation=orn)
+            body = c.createMultiBody(
+                0.1, box, basePosition=at.tolist(), baseOrientation=orn, useMaximalCoordinates=rigid
+            )
             c.changeDynamics(body, -1, lateralFriction=0.8)
             world.track_rest(body)
             world.step(int(3.0 / world.dt))
