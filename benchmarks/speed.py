@@ -154,7 +154,36 @@ def table(result: dict) -> list[str]:
     if base and this:
         ratio = this["real_time_x"] / base["real_time_x"]
         lines.append(f"Real-time factor, this tree against the baseline (norec): {ratio:.2f}x.")
-    return lines
+    alone = {label: summarise(rows, label, "alone") for label in ("baseline", "this tree")}
+    if all(alone.values()):
+        ratio = alone["this tree"]["real_time_x"] / alone["baseline"]["real_time_x"]
+        lines.append(f"Alone on one core (seed {rows[-1]['seed']}): {ratio:.2f}x the baseline.")
+    return lines + agreement_lines(result.get("agreement"))
+
+
+def agreement(path: Path, config: str) -> dict | None:
+    """The lever's agreement with the full model, as benchmarks/agreement.py wrote it, to print beside the speed."""
+    try:
+        found = json.loads(path.read_text())
+        return {"file": str(path.relative_to(ROOT)), "config": config, "seeds": found["seeds"],
+                "full": found["configs"]["full"], "lever": found["configs"][config]}  # fmt: skip
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def agreement_lines(found: dict | None) -> list[str]:
+    if not found:
+        return []
+    full, lever, seeds = found["full"], found["lever"], found["seeds"]
+
+    def pair(key: str, digits: int) -> str:
+        f, v = full[key], lever[key]
+        return f"{v['mean']:.{digits}f} against {f['mean']:.{digits}f} [{f['lo']:.{digits}f}, {f['hi']:.{digits}f}]"
+
+    verdict = "each inside its 95 % interval" if all(lever["inside"].values()) else "NOT all inside the intervals"
+    return ["", f"The physics this tree runs (`{found['config']}`) beside the full model on the tuning seeds "
+            f"{seeds[0]}-{seeds[-1]} ({found['file']}, benchmarks/agreement.py): success {pair('success', 3)}, "
+            f"clearance {pair('clearance', 3)}, MPPH {pair('mpph', 0)}; {verdict}."]  # fmt: skip
 
 
 def write_block(path: Path, lines: list[str]) -> None:
@@ -182,7 +211,20 @@ def main() -> None:
     ap.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     ap.add_argument("--object-set", default="random_test", help="the objects of norec, rec and alone")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    ap.add_argument(
+        "--agreement",
+        default="docs/speed/rigid_400-419.json:rigid",
+        metavar="FILE:CONFIG",
+        help="the levers' agreement with the full model, printed beside the speed",
+    )
+    ap.add_argument("--render", action="store_true", help="rewrite the block from docs/results/speed_bench.json")
     args = ap.parse_args()
+    path, config = args.agreement.rsplit(":", 1)
+    if args.render:
+        result = json.loads((args.out.parent / "results" / "speed_bench.json").read_text())
+        result["agreement"] = agreement(ROOT / path, config)
+        write_block(args.out, table(result))
+        return
     a, b = (int(x) for x in args.seeds.split(":"))
     seeds = list(range(a, b))
     t0 = time.perf_counter()
@@ -215,7 +257,7 @@ def main() -> None:
         "cores": os.cpu_count(), "workers": args.workers, "seeds": args.seeds, "objects": args.objects,
         "object_set": args.object_set,
         "command": " ".join(["benchmarks/speed.py", *sys.argv[1:]]), "wall_s": time.perf_counter() - t0,
-        "rows": rows, "same_picks": same_picks(rows),
+        "rows": rows, "same_picks": same_picks(rows), "agreement": agreement(ROOT / path, config),
     }  # fmt: skip
     lines = table(result)
     print("\n".join(lines))
