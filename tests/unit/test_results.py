@@ -46,3 +46,20 @@ def test_results_keeps_the_speed_block_that_speed_py_writes(tmp_path, monkeypatc
     assert results.kept_speed_bench(tmp_path / "missing.md") == ""
     block = (ROOT / "docs" / "results.md").read_text().split(speed.BEGIN, 1)[1].split(speed.END, 1)[0]
     assert "Baseline `" in block and "beside this tree `" in block  # the committed block names both commits
+
+
+def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    benchmark("results")
+    import speed
+
+    found = speed.agreement(ROOT / "docs" / "speed" / "rigid_400-419.json", "rigid")
+    assert found is not None and found["seeds"][0] == 400 and len(found["seeds"]) == 20
+    (line,) = [x for x in speed.agreement_lines(found) if x]
+    lever, full = found["lever"], found["full"]
+    assert f"MPPH {lever['mpph']['mean']:.0f} against {full['mpph']['mean']:.0f}" in line
+    assert ("each inside" in line) == all(lever["inside"].values())
+    assert speed.agreement(ROOT / "docs" / "speed" / "missing.json", "rigid") is None
+    assert speed.agreement_lines(None) == []
+    block = (ROOT / "docs" / "results.md").read_text().split(speed.BEGIN, 1)[1].split(speed.END, 1)[0]
+    assert line in block  # the committed block carries it
