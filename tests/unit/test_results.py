@@ -63,3 +63,24 @@ def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatc
     assert speed.agreement_lines(None) == []
     block = (ROOT / "docs" / "results.md").read_text().split(speed.BEGIN, 1)[1].split(speed.END, 1)[0]
     assert line in block  # the committed block carries it
+
+
+def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    benchmark("results")
+    import speed
+
+    result = json.loads((ROOT / "docs" / "results" / "speed_bench.json").read_text())
+    readme = (ROOT / "README.md").read_text()
+    line = readme.split("**Speed.**", 1)[1].split("\n\n", 1)[0].replace("\n", " ")
+    s = {(label, kind): speed.summarise(result["rows"], label, kind) for label in ("baseline", "this tree")
+         for kind in ("norec", "alone")}  # fmt: skip
+    norec, alone = s[("this tree", "norec")], s[("this tree", "alone")]
+    assert f"--baseline {result['commits']['baseline']}` at {result['commits']['this tree']}" in line
+    assert f"{norec['real_time_x']:.2f}x real time two episodes at a time" in line
+    assert f"{norec['real_time_x'] / s[('baseline', 'norec')]['real_time_x']:.2f}x the faithful cell" in line
+    assert f"alone on one core {alone['real_time_x']:.2f}x" in line
+    assert f"({alone['real_time_x'] / s[('baseline', 'alone')]['real_time_x']:.2f}x)" in line
+    assert f"first attempt {alone['to_first_attempt_s']:.1f} s on a warm cache" in line
+    agreed = speed.agreement(ROOT / "docs" / "speed" / "rigid_400-419.json", "rigid")
+    assert f"MPPH {agreed['lever']['mpph']['mean']:.0f} against {agreed['full']['mpph']['mean']:.0f}" in line
