@@ -61,7 +61,7 @@ KILL_AT = textwrap.dedent("""
     "module, name, nth, moment",
     [
         ("binpick.perception.graspvdn.proposer", "load_model", 1, "setup"),  # the network's load
-        ("binpick.sim.scene", "_drop", 1, "setup"),  # the scene build, with the recording open
+        ("binpick.sim.scene", "_place", 1, "setup"),  # the scene build (formed or read back), the recording open
         ("binpick.cell.cycle", "attempt", 2, "pick"),  # mid-pick
     ],
 )

@@ -52,7 +52,7 @@ def test_stages_leave_their_outputs_resume_and_regenerate_by_hash(tmp_path, monk
 
     with np.load(scene) as d:
         data = {k: d[k] for k in d.files}
-    data["labels"] = data["labels"][1:]
+    data["depth"] = data["depth"] + 1  # every scene has a view (its labels may be none)
     np.savez_compressed(scene, **data)
     with pytest.raises(BinpickError, match="is not the file the round made .* delete it and rerun this stage"):
         rs.ensure_scenes(rc, "train")  # a changed file, not a regenerated one: deleting it mends it
