@@ -140,6 +140,8 @@ class World:
         it. A part held clear in the fingers, a pile at rest or settling with nothing pressing on it, and the arm
         in free space do not need the fine count, and the solver's cost grows with it."""
         self._toucher = body
+        if self.physics.solver_residual is not None:
+            self.client.setPhysicsEngineParameter(solverResidualThreshold=self.physics.solver_residual)
 
     def _refine_on_touch(self) -> None:
         # The contacts of the last step decide this one: a first press is solved coarsely for one step.

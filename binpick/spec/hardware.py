@@ -44,6 +44,15 @@ class PhysicsConfig(Strict):
         "solver_iterations, the count the pile forms at. A speed lever of issue 47 that failed its agreement with "
         "the full model (75: 1.21x faster, half the reflex trips gone, docs/speed.md): leave it null for figures.",
     )
+    solver_residual: float | None = Field(
+        None,
+        gt=0,
+        le=1.0,
+        description="Once the pile is built, stop the solver's iterations early when the squared velocity "
+        "corrections of an iteration sum below this (m^2/s^2, Bullet's solverResidualThreshold); null: pybullet's "
+        "1e-7, which the cell's steps never reach, so every step runs its full count. A speed lever of issue 47 "
+        "(docs/speed.md).",
+    )
     sleeping: bool = Field(True, description="Let bodies at rest sleep; a touch wakes them.")
     rest_check_s: float = Field(
         0.1,
