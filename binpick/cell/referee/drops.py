@@ -13,7 +13,7 @@ from collections import Counter
 
 from binpick.sim.world import NEAR_TOTE_M
 
-SAMPLE_STEPS = 12  # 20 Hz at the default 240 Hz step
+SAMPLE_S = 1 / 20  # 12 steps at the default 240 Hz
 COLUMN_M = 1.0  # how far above the rim a tote's column reaches
 FLYING_MPS = 0.3  # faster than this, a part is passing over a column, not in it
 
@@ -33,11 +33,12 @@ class Drops:
         self.came_from = {o.body: "source" for o in self.wc.objects}
         self.leaving: dict[int, dict] = {}
         self._count = 0
+        self._every = max(1, round(SAMPLE_S / wc.world.dt))
         self.wc.world.before_step.append(self._step)
 
     def _step(self) -> None:
         self._count += 1
-        if self._count % SAMPLE_STEPS:
+        if self._count % self._every:
             return
         wc, robot = self.wc, self.wc.robot
         for o in wc.objects:

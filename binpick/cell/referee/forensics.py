@@ -16,7 +16,7 @@ import numpy as np
 from binpick.sim import contacts as sim
 from binpick.spec.materials import material
 
-SAMPLE_STEPS = 4  # 60 Hz at the default 240 Hz step
+SAMPLE_S = 1 / 60  # 4 steps at the default 240 Hz
 WIDTH_EVERY = 3  # width trace at one sample in three (20 Hz)
 LOST_MM = 5.0  # a part that moved this far in the hand from where it closed is slipping
 OFF_COM_MM = 15.0
@@ -49,6 +49,7 @@ class Forensics:
         self.released: int | None = None  # the body last let go over the destination
         self.notes: dict | None = None
         self._count = 0
+        self._every = max(1, round(SAMPLE_S / wc.world.dt))
         self.wc.world.before_step.append(self._step)
 
     # ---- the attempt's moments, told by the cycle --------------------------------------------------
@@ -120,14 +121,14 @@ class Forensics:
         if self.stage is None:
             return
         self._count += 1
-        if self._count % SAMPLE_STEPS:
+        if self._count % self._every:
             return
         n = self.notes
         if self.stage == "approach":
             if n["hit"] is None:
                 n["hit"] = sim.first_hit(self.wc, self.target, self.grasp_z)
             return
-        if self._count % (SAMPLE_STEPS * WIDTH_EVERY) == 0:
+        if self._count % (self._every * WIDTH_EVERY) == 0:
             n["widths_mm"].append(round(self.wc.robot.gripper_width() * 1000, 1))
         if self.target is None or self._in_hand is None:
             return
