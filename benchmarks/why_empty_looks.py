@@ -89,7 +89,8 @@ class Watched(Cell):
         for u, v in pixels:
             body = int(mask[min(max(int(round(v)), 0), h - 1), min(max(int(round(u)), 0), w - 1)])
             landed["part" if body in bodies else "tote or floor"] += 1
-        labels = labeller(wc).label([o.body for o in seen], [wc.source.body], np.random.default_rng(0)) if seen else []
+        totes = list(wc.source.bodies)
+        labels = labeller(wc).label([o.body for o in seen], totes, np.random.default_rng(0)) if seen else []
         clear = {g.body for g in labels if not g.nudges}
         nudge = {g.body for g in labels} - clear
         return dict(left=len(parts), in_view=len(seen), at_wall=sum(d < WALL_NEAR_M for d in walls),

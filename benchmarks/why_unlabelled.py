@@ -95,7 +95,7 @@ def main() -> None:
                     thin(wc, rng)
                 parts = [o.body for o in Referee(wc).in_source()]
                 labeller = Traced(wc.world.client, make_labeller(wc).hand)
-                labeller.label(parts, [wc.source.body], rng)
+                labeller.label(parts, list(wc.source.bodies), rng)
                 wc.reset_arm(wc.q_observe)
                 mask = camera.body_mask(wc.world.client, cfg.camera, wc.camera_pose())
                 for b in parts:

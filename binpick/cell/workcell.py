@@ -188,7 +188,9 @@ class Workcell:
         for o in self.objects:
             c.changeVisualShape(o.body, -1, rgbaColor=[*rng.uniform(0.1, 0.95, 3), 1.0])
         for tote in (self.source, self.destination):
-            self.world.colour(tote.body, [*rng.uniform(0.1, 0.8, 3), 1.0])
+            rgba = [*rng.uniform(0.1, 0.8, 3), 1.0]
+            for body in tote.bodies:
+                self.world.colour(body, rgba)
 
     def reset_arm(self, q, width_m: float | None = None) -> None:
         """Put the arm at q with no motion: dataset generation and benchmarks only, never in a run."""

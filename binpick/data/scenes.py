@@ -89,8 +89,9 @@ def context_rows(wc) -> np.ndarray:
     from binpick.cell.referee import Referee, contexts
     from binpick.perception.trial_rows import SHAPES
 
+    parts = [o.body for o in Referee(wc).in_source()]
     rows = [[c.body, c.pinned, c.touching, c.walled, SHAPES.index(c.shape)]
-            for c in contexts(wc.world.client, [o.body for o in Referee(wc).in_source()], wc.source.body)]  # fmt: skip
+            for c in contexts(wc.world.client, parts, wc.source.bodies)]  # fmt: skip
     return np.asarray(rows, np.float32).reshape(-1, len(CONTEXT_COLUMNS) - 1)
 
 
@@ -98,7 +99,7 @@ def label_source(wc, labeller, rng: np.random.Generator):
     """Ground-truth grasps on every object still in the source tote."""
     from binpick.cell.referee import Referee
 
-    return labeller.label([o.body for o in Referee(wc).in_source()], [wc.source.body], rng)
+    return labeller.label([o.body for o in Referee(wc).in_source()], list(wc.source.bodies), rng)
 
 
 def fitting(make, cfg: Config, min_objects: int):

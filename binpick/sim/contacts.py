@@ -55,7 +55,7 @@ def pad_forces(wc, body: int) -> list[float]:
 
 def embedded_m(wc, body: int) -> float:
     """How deep the body sits inside the source tote's floor or walls (0 when it does not)."""
-    hits = wc.world.client.getContactPoints(body, wc.source.body)
+    hits = [cp for tote in wc.source.bodies for cp in wc.world.client.getContactPoints(body, tote)]
     return max(0.0, max((-cp[8] for cp in hits), default=0.0))
 
 
@@ -123,7 +123,7 @@ def _under_neighbour(wc, target: int, names: dict[int, str]) -> bool:
 
 def _what(wc, body: int, target: int | None, names: dict[int, str]) -> str | None:
     """What a body the hand touches is to the grasp: a tote, the target, a neighbour, or None (anything else)."""
-    if body in (wc.source.body, wc.destination.body):
+    if body in wc.source.bodies or body in wc.destination.bodies:
         return "tote"
     if body == target:
         return "target"
@@ -147,7 +147,7 @@ def first_hit(wc, target: int | None, grasp_z: float) -> dict | None:
             continue
         return {
             "what": what,
-            "name": names.get(other, "source tote" if other == wc.source.body else "destination tote"),
+            "name": names.get(other, "source tote" if other in wc.source.bodies else "destination tote"),
             "link": links.get(link, str(link)),
             "above_grasp_mm": round((tcp_z - grasp_z) * 1000, 1),
             "force_n": round(float(cp[9]), 1),
@@ -179,7 +179,7 @@ def pinned(wc, body: int) -> dict:
     for cp in wc.world.client.getContactPoints(bodyA=body):
         if cp[2] in names and cp[2] != body and cp[7][2] < -0.5:
             on_top += float(cp[9])
-        elif cp[2] == wc.source.body:
+        elif cp[2] in wc.source.bodies:
             tote += float(cp[9])
     return {"neighbours_on_it_n": round(on_top, 1), "tote_n": round(tote, 1)}
 

@@ -51,7 +51,7 @@ class Context:
         return "long" if large > 2 * mid else "compact"
 
 
-def contexts(client, objects: list[int], tote: int) -> list[Context]:
+def contexts(client, objects: list[int], totes: tuple[int, ...]) -> list[Context]:
     """Each object's context, from its geometry: a settled pile sleeps, and Bullet keeps no contact points
     between sleeping bodies, so the closest points within TOUCH_M stand for the contacts."""
     boxes = {b: np.array(client.getAABB(b)) for b in objects}
@@ -66,9 +66,8 @@ def contexts(client, objects: list[int], tote: int) -> list[Context]:
             hits = client.getClosestPoints(bodyA=body, bodyB=other, distance=TOUCH_M)
             touching |= bool(hits)
             pinned |= any(cp[7][2] < -0.7 for cp in hits)  # the normal on the other points down onto this one
-        if tote >= 0:
-            near = client.getClosestPoints(bodyA=body, bodyB=tote, distance=TOUCH_M)
-            walled = any(abs(cp[7][2]) < 0.7 for cp in near)
+        near = [cp for tote in totes for cp in client.getClosestPoints(bodyA=body, bodyB=tote, distance=TOUCH_M)]
+        walled = any(abs(cp[7][2]) < 0.7 for cp in near)
         out.append(Context(body, pinned, touching, walled, tuple(sorted(float(x) for x in hi - lo))))
     return out
 

@@ -25,6 +25,11 @@ NEAR_TOTE_M = 0.03  # the forensics: a part this close outside a tote's walls li
 class Tote:
     body: int
     cfg: ToteConfig
+    more: tuple[int, ...] = ()  # physics.rigid_totes: the static bodies that hold its boxes past the first 16
+
+    @property
+    def bodies(self) -> tuple[int, ...]:
+        return (self.body, *self.more)
 
     @property
     def center(self) -> np.ndarray:
@@ -200,6 +205,8 @@ class World:
                 visualFramePositions=[list(b.looks[1] if b.looks else b.centre) for b in group],
                 visualFrameOrientations=[list(b.quaternion) for b in group],
             ))  # fmt: skip
+        if self.physics.rigid_totes:
+            return self._rigid_tote(cfg, cols, viss, rgba)
         k = len(groups) - 1
         links = {}
         if k:
@@ -216,6 +223,18 @@ class World:
         for link in range(-1, k):
             c.changeDynamics(body, link, lateralFriction=pp.friction, restitution=pp.restitution)
         return Tote(body, cfg)
+
+    def _rigid_tote(self, cfg: ToteConfig, cols: list[int], viss: list[int], rgba) -> Tote:
+        """The same boxes as static rigid bodies, one per shape array: Bullet solves a part's contact with a
+        static rigid body as a plain row, not through a fixed multibody's links."""
+        c, pp = self.client, material("polypropylene")
+        bodies = []
+        for col, vis in zip(cols, viss):
+            body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m, useMaximalCoordinates=True)
+            c.changeDynamics(body, -1, lateralFriction=pp.friction, restitution=pp.restitution)
+            self.colour(body, rgba)
+            bodies.append(body)
+        return Tote(bodies[0], cfg, tuple(bodies[1:]))
 
     def colour(self, body: int, rgba) -> None:
         """One colour on a body's base and every link (a tote of more than 16 boxes has links)."""

@@ -68,6 +68,11 @@ class PhysicsConfig(Strict):
         "the same rigid-body dynamics, the same solver iterations, cheaper rows and collision checks. Agrees with "
         "the full model on 400-419 (issue 47, docs/speed.md); false: the full model's multibodies.",
     )
+    rigid_totes: bool = Field(
+        False,
+        description="Build the totes as static rigid bodies (one per 16 boxes) instead of fixed multibodies: the "
+        "same boxes, friction and restitution. A speed lever of issue 47 (docs/speed.md).",
+    )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )

@@ -85,6 +85,6 @@ def test_contexts_from_geometry_while_the_pile_sleeps(world):
     side = _box(w, [0.01, 0.05, 0.01], [cx + edge, cy, 0.011])
     w.step(480)
     w.client.performCollisionDetection()
-    ctx = {c.body: c for c in contexts(w.client, [low, high, side], tote.body)}
+    ctx = {c.body: c for c in contexts(w.client, [low, high, side], tote.bodies)}
     assert ctx[low].pinned and ctx[low].touching and not ctx[high].pinned and ctx[high].touching
     assert not ctx[side].touching and ctx[side].shape == "flat" and ctx[low].shape == "compact"

@@ -206,7 +206,7 @@ class Referee:
         return None
 
     def arm_hits_tote(self) -> bool:
-        return self.wc.robot.touching(self.wc.source.body) or self.wc.robot.touching(self.wc.destination.body)
+        return any(self.wc.robot.touching(b) for b in (*self.wc.source.bodies, *self.wc.destination.bodies))
 
     def body_position(self, body: int) -> np.ndarray:
         return self.wc.world.body_position(body)
