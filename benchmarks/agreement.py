@@ -26,6 +26,25 @@ from binpick.experiments.bench import format_interval  # noqa: E402
 from binpick.experiments.sweep import load_rows  # noqa: E402
 
 FIGURES = ("success", "clearance", "mpph")
+# Where a lever can lean without leaving the bar: per episode, each against the full model by Welch's t-test.
+LEANS = {
+    "the ladder's s": lambda r: r["cycle_breakdown_s"].get("recovery", 0.0),
+    "collisions": lambda r: r["failures"].get("collision", 0),
+    "slips": lambda r: r["failures"].get("slipped", 0),
+    "reflexes": lambda r: r["reflexes"],
+    "empty looks": lambda r: r["empty_looks"],
+}
+
+
+def leans(full_rows: list[dict], rows: list[dict]) -> dict:
+    from scipy.stats import ttest_ind
+
+    out = {}
+    for name, of in LEANS.items():
+        a, b = [float(of(r)) for r in full_rows], [float(of(r)) for r in rows]
+        p = float(ttest_ind(a, b, equal_var=False).pvalue) if len(a) > 1 and len(b) > 1 else float("nan")
+        out[name] = {"full": sum(a) / len(a), "lever": sum(b) / len(b), "p": p}
+    return out
 
 
 def picks(sweep: Path, row: dict) -> list[tuple]:
@@ -59,6 +78,7 @@ def compare(sweep: Path, full: str) -> dict:
                            "at": [a[first] if first is not None and first < len(a) else None,
                                   b[first] if first is not None and first < len(b) else None]}  # fmt: skip
         s["picks"] = diffs
+        s["leans"] = leans(list(by[full].values()), mine)
         s["rows"] = sorted(mine, key=lambda r: r["seed"])  # the episodes' rows: the next lever's baseline
         out["configs"][c] = s
     return out
@@ -79,6 +99,13 @@ def main() -> int:
         inside = "-" if c == args.full else ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in s["inside"].items())
         print(f"| {c} | {s['episodes']} | {format_interval(s['success'], 3)} | {format_interval(s['clearance'], 3)} "
               f"| {format_interval(s['mpph'], 0)} | {s['speed']:.2f} | {inside} |")  # fmt: skip
+    print("\nper episode, beside the full model (Welch's t-test p):")
+    print("| configuration | " + " | ".join(LEANS) + " |")
+    print("|---|" + "---|" * len(LEANS))
+    for c, s in result["configs"].items():
+        if c != args.full:
+            cells = [f"{v['full']:.1f} -> {v['lever']:.1f} (p {v['p']:.2f})" for v in s["leans"].values()]
+            print(f"| {c} | " + " | ".join(cells) + " |")
     for c, s in result["configs"].items():
         if c == args.full:
             continue
