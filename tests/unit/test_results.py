@@ -84,3 +84,17 @@ def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
     assert f"first attempt {alone['to_first_attempt_s']:.1f} s on a warm cache" in line
     agreed = speed.agreement(ROOT / "docs" / "speed" / "rigid_400-419.json", "rigid")
     assert f"MPPH {agreed['lever']['mpph']['mean']:.0f} against {agreed['full']['mpph']['mean']:.0f}" in line
+
+
+def test_the_agreement_gate_reports_where_a_lever_leans():
+    agreement = benchmark("agreement")
+    row = lambda ladder, slips: {  # noqa: E731
+        "cycle_breakdown_s": {"recovery": ladder}, "failures": {"collision": 1, "slipped": slips},
+        "reflexes": 2, "empty_looks": 10,
+    }  # fmt: skip
+    full = [row(50.0 + k, 2) for k in range(6)]
+    leaning = [row(80.0 + k, 2) for k in range(6)]
+    found = agreement.leans(full, leaning)
+    assert found["the ladder's s"]["full"] == 52.5 and found["the ladder's s"]["lever"] == 82.5
+    assert found["the ladder's s"]["p"] < 1e-6  # 30 s apart with a spread of 2: no chance
+    assert found["collisions"]["lever"] == 1.0
