@@ -110,6 +110,7 @@ class World:
         self.ground = c.createMultiBody(0, ground, ground_visual, basePosition=[0, 0, -0.03])
         floor = material("concrete")
         c.changeDynamics(self.ground, -1, lateralFriction=floor.friction, restitution=floor.restitution)
+        self._sleep_fixed(self.ground)
 
     @property
     def dt(self) -> float:
@@ -161,6 +162,18 @@ class World:
         if body not in self._fixed:
             self._fixed[body] = self.client.getDynamicsInfo(body, -1)[0] == 0.0
         return self._fixed[body] or any(cp[2] != self._toucher for cp in self.client.getContactPoints(bodyA=body))
+
+    def _sleep_fixed(self, body: int) -> None:
+        """physics.fixed_sleep: a fixed body sleeps, as Bullet's static rigid bodies always do. pybullet leaves a
+        fixed multibody awake, and Bullet skips a pair's contacts only where both bodies sleep, so every part
+        asleep on a tote's floor had its contacts with the tote computed again at every step (on seed 300's
+        settled pile: 120 compound pairs, 60 % of a step with everything at rest). A part that moves is awake, and
+        its contacts with the tote are computed as before."""
+        if not self.physics.fixed_sleep:
+            return
+        for link in range(-1, self.client.getNumJoints(body)):
+            self.client.changeDynamics(body, link, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING)
+            self.client.changeDynamics(body, link, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def track_rest(self, body: int) -> None:
         """Put this body to sleep whenever it has rested for two checks in a row (see _sleep_resting)."""
@@ -222,6 +235,7 @@ class World:
         pp = material("polypropylene")  # a moulded tote
         for link in range(-1, k):
             c.changeDynamics(body, link, lateralFriction=pp.friction, restitution=pp.restitution)
+        self._sleep_fixed(body)
         return Tote(body, cfg)
 
     def _rigid_tote(self, cfg: ToteConfig, cols: list[int], viss: list[int], rgba) -> Tote:
@@ -233,6 +247,7 @@ class World:
             body = c.createMultiBody(0, col, vis, basePosition=cfg.center_m, useMaximalCoordinates=True)
             c.changeDynamics(body, -1, lateralFriction=pp.friction, restitution=pp.restitution)
             self.colour(body, rgba)
+            self._sleep_fixed(body)
             bodies.append(body)
         return Tote(bodies[0], cfg, tuple(bodies[1:]))
 

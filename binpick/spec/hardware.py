@@ -73,6 +73,11 @@ class PhysicsConfig(Strict):
         description="Build the totes as static rigid bodies (one per 16 boxes) instead of fixed multibodies: the "
         "same boxes, friction and restitution. A speed lever of issue 47 (docs/speed.md).",
     )
+    fixed_sleep: bool = Field(
+        False,
+        description="Let the totes and the floor sleep, so that Bullet skips the contacts of parts asleep on them "
+        "(pybullet leaves a fixed multibody awake). A speed lever of issue 47 (docs/speed.md).",
+    )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
     )
