@@ -61,13 +61,13 @@ def test_a_settled_pile_of_rigid_parts_stays_where_it_rests_without_sleeping():
     assert moved.max() < 0.0005, moved
 
 
-@pytest.mark.parametrize("rigid", [False, True])
-def test_a_part_against_a_leaning_wall_is_not_frozen_there(rigid):
+@pytest.mark.parametrize("rigid, fixed_sleep", [(False, False), (True, False), (True, True)])
+def test_a_part_against_a_leaning_wall_is_not_frozen_there(rigid, fixed_sleep):
     """A flat part laid against the source tote's 15 degree wall, 9 cm up, slides down it; sleeping must not
-    stop it part way."""
+    stop it part way, nor a sleeping tote (physics.fixed_sleep) let it through."""
     ends = []
     for sleeping in (True, False):
-        world = World(PhysicsConfig(sleeping=sleeping))
+        world = World(PhysicsConfig(sleeping=sleeping, fixed_sleep=fixed_sleep and sleeping))
         try:
             world.add_tote(ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.4, 0.3, 0.15), wall_slope_deg=15))
             c = world.client
@@ -87,4 +87,4 @@ def test_a_part_against_a_leaning_wall_is_not_frozen_there(rigid):
         finally:
             world.close()
     assert np.linalg.norm(ends[0] - ends[1]) < TOLERANCE_M
-    assert ends[0][2] < 0.05  # it reached the floor
+    assert 0.0 < ends[0][2] < 0.05  # it reached the floor, and lies on it
