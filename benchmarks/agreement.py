@@ -1,6 +1,6 @@
 """A speed lever's agreement with the full model (issue 47): one sweep holding both, the same seeds.
 
-    .venv/bin/python benchmarks/agreement.py logs/gate47_press [--full full] [--out docs/speed/press75.json]
+    .venv/bin/python benchmarks/agreement.py logs/gate47_press [--full full] [--only rigid,res4] [--out FILE.json]
 
 For each configuration: success pooled over attempts (Wilson 95 %), clearance and MPPH over episodes (Student t
 95 %), and speed (cell seconds per wall second, the episodes' own wall time). The bar: the lever's pooled success,
@@ -52,8 +52,10 @@ def picks(sweep: Path, row: dict) -> list[tuple]:
     return [(p["object"], p["outcome"], p["reason"]) for p in report["picks"]]
 
 
-def compare(sweep: Path, full: str) -> dict:
+def compare(sweep: Path, full: str, only: list[str] | None = None) -> dict:
     rows = [r for r in load_rows(sweep).values() if r["status"] == "ok"]
+    if only:  # the levers to compare; the seeds are those every one of them has finished
+        rows = [r for r in rows if r["config"] in {full, *only}]
     configs = sorted({r["config"] for r in rows}, key=lambda c: c != full)
     if full not in configs or len(configs) < 2:
         raise BinpickError(f"{sweep} needs the full model's rows ('{full}') and a lever's beside them")
@@ -89,8 +91,9 @@ def main() -> int:
     ap.add_argument("sweep", type=Path)
     ap.add_argument("--full", default="full", help="the full model's configuration name in the sweep")
     ap.add_argument("--out", type=Path, help="write the figures (JSON) here")
+    ap.add_argument("--only", help="compare only these configurations (comma-separated) with the full model")
     args = ap.parse_args()
-    result = compare(args.sweep, args.full)
+    result = compare(args.sweep, args.full, args.only.split(",") if args.only else None)
     seeds = result["seeds"]
     print(f"seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}); bar: each figure inside the full model's 95 % interval")
     print("| configuration | episodes | success | clearance | MPPH | cell s per wall s | inside |")
