@@ -69,14 +69,16 @@ class PhysicsConfig(Strict):
         "the full model on 400-419 (issue 47, docs/speed.md); false: the full model's multibodies.",
     )
     rigid_totes: bool = Field(
-        False,
+        True,
         description="Build the totes as static rigid bodies (one per 16 boxes) instead of fixed multibodies: the "
-        "same boxes, friction and restitution. A speed lever of issue 47 (docs/speed.md).",
+        "same boxes, friction and restitution. With fixed_sleep, agrees with the full model on 400-419 (issue 47, "
+        "docs/speed.md); false: fixed multibodies.",
     )
     fixed_sleep: bool = Field(
-        False,
+        True,
         description="Let the totes and the floor sleep, so that Bullet skips the contacts of parts asleep on them "
-        "(pybullet leaves a fixed multibody awake). A speed lever of issue 47 (docs/speed.md).",
+        "(pybullet leaves a fixed multibody awake); a part that moves is awake and collides as before. Agrees with "
+        "the full model on 400-419 (issue 47, docs/speed.md).",
     )
     hull_vertices_only: bool = Field(
         True, description="Build convex collision shapes from hull vertices only (same shape, fewer points)."
