@@ -213,7 +213,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument(
         "--agreement",
-        default="docs/speed/rigid_400-419.json:rigid",
+        default="docs/speed/levers4-7_400-419.json:totes",
         metavar="FILE:CONFIG",
         help="the levers' agreement with the full model, printed beside the speed",
     )

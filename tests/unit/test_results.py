@@ -53,7 +53,7 @@ def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatc
     benchmark("results")
     import speed
 
-    found = speed.agreement(ROOT / "docs" / "speed" / "rigid_400-419.json", "rigid")
+    found = speed.agreement(ROOT / "docs" / "speed" / "levers4-7_400-419.json", "totes")
     assert found is not None and found["seeds"][0] == 400 and len(found["seeds"]) == 20
     (line,) = [x for x in speed.agreement_lines(found) if x]
     lever, full = found["lever"], found["full"]
@@ -82,7 +82,7 @@ def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
     assert f"alone on one core {alone['real_time_x']:.2f}x" in line
     assert f"({alone['real_time_x'] / s[('baseline', 'alone')]['real_time_x']:.2f}x)" in line
     assert f"first attempt {alone['to_first_attempt_s']:.1f} s on a warm cache" in line
-    agreed = speed.agreement(ROOT / "docs" / "speed" / "rigid_400-419.json", "rigid")
+    agreed = speed.agreement(ROOT / "docs" / "speed" / "levers4-7_400-419.json", "totes")
     assert f"MPPH {agreed['lever']['mpph']['mean']:.0f} against {agreed['full']['mpph']['mean']:.0f}" in line
 
 
