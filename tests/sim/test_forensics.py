@@ -62,9 +62,9 @@ def test_a_delivered_pick_has_no_cause():
 @pytest.fixture(scope="module")
 def analytic_run(tmp_path_factory):
     # The cell before issue 23 (straight tote, stock fingers), where this seed fails picks the test can name (402
-    # did until issue 45's hand: 30 N, coupled fingers, compliant pads; 404 fails two of 8, outside the friction cone
-    # and pushed away).
-    overrides = ["scene.objects=6", "seed=404", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
+    # did until issue 45's hand; 404 until issue 47's rigid totes asleep; 406 fails three: outside the friction
+    # cone, the approach hit the target, closed beside it).
+    overrides = ["scene.objects=6", "seed=406", "perception.proposer=analytic", "compute.perception_budget_s=1.0",
                  "robot.reflex.enabled=false",  # the pads' notes at every close, where no reflex cut one short
                  *STRAIGHT_TOTE]  # fmt: skip
     return run_episode(load_config(overrides=overrides), tmp_path_factory.mktemp("run"), record=True)
