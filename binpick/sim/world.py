@@ -167,8 +167,8 @@ class World:
         """physics.fixed_sleep: a fixed body sleeps, as Bullet's static rigid bodies always do. pybullet leaves a
         fixed multibody awake, and Bullet skips a pair's contacts only where both bodies sleep, so every part
         asleep on a tote's floor had its contacts with the tote computed again at every step (on seed 300's
-        settled pile: 120 compound pairs, 60 % of a step with everything at rest). A part that moves is awake, and
-        its contacts with the tote are computed as before."""
+        settled pile, everything at rest: 120 compound pairs a step, 0.35 ms a step against 0.11 ms with the totes
+        asleep). A part that moves is awake, and its contacts with the tote are computed as before."""
         if not self.physics.fixed_sleep:
             return
         for link in range(-1, self.client.getNumJoints(body)):
