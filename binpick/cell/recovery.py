@@ -214,11 +214,11 @@ class Ladder:
             for R in _drag_rotations(u):
                 hover = top + [0.0, 0.0, DRAG_HOVER_M]
                 ups = [(0.0, 0.0, PUSH_ABOVE_M / 2), (0.0, 0.0, PUSH_ABOVE_M)]
-                if tilted.hand_gap(hmap, rim, lo, hover, R, 0.0, ups) < tilted.CLEAR_M:
+                if tilted.hand_gap(hmap, rim, lo, hover, R, 0.0, request.hand, ups) < tilted.CLEAR_M:
                     continue
                 # Down to the top and along the drag, the hand's body must clear the walls too.
                 moved = [(0.0, 0.0, 0.0), (*(u * self.cfg.drag_m), 0.0)]
-                if tilted.hand_gap(hmap, rim, lo, top, R, 0.0, moved, fingers=False) < tilted.CLEAR_M:
+                if tilted.hand_gap(hmap, rim, lo, top, R, 0.0, request.hand, moved, fingers=False) < tilted.CLEAR_M:
                     continue
                 q_above = self._ik(R, hover + [0.0, 0.0, PUSH_ABOVE_M], wc.q_observe)
                 q_down = None if q_above is None else self._ik(R, top - [0.0, 0.0, DRAG_BELOW_M], q_above)

@@ -27,20 +27,16 @@ from binpick.perception.heightmap import (
     tote_bed,
 )
 from binpick.perception.proposers import ProposerConfig, register_proposer
-from binpick.spec.hand import FRANKA_HAND
 
 ANGLES = 16
-# The hand, with 2 mm more margin on the pads and 5 mm on the palm: a height map at GRID_M cells blurs edges.
-FINGER_THICK_M = FRANKA_HAND.finger_thick_m + 0.002
-FINGER_WIDTH_M = FRANKA_HAND.finger_width_m + 0.002
-FINGER_BELOW_TCP_M = FRANKA_HAND.finger_below_tcp_m
-HAND_ABOVE_TCP_M = FRANKA_HAND.palm_above_tcp_m
-HAND_SIZE_M = tuple(s + 0.005 for s in FRANKA_HAND.palm_size_m)
+# The configured hand (req.hand), with 2 mm more margin on the pads and 5 mm on the palm: a height map at
+# GRID_M cells blurs edges.
+PAD_BLUR_M = 0.002
+PALM_BLUR_M = 0.005
 OPEN_MARGINS_M = (0.012, 0.02, 0.03, 0.045)  # openings beyond the object's measured extent
 MAX_CANDIDATES = 500
 NMS_M = 0.02
 BURIED_RADIUS_M = 0.05
-MIN_DEPTH_M = FRANKA_HAND.min_depth_m
 EDGE_TILT_MAX = 0.7  # tan 35 degrees
 PALM_SAMPLES = 22
 SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
@@ -55,7 +51,9 @@ class Candidates:
     """Candidate centres x opening directions, with the height profile along each direction."""
 
     def __init__(self, hmap: np.ndarray, cells: np.ndarray, req: PerceptionRequest):
-        self.hmap, self.req = hmap, req
+        self.hmap, self.req, hand = hmap, req, req.hand
+        self.pad_thick, self.pad_width = hand.finger_thick_m + PAD_BLUR_M, hand.finger_width_m + PAD_BLUR_M
+        self.palm_size = tuple(s + PALM_BLUR_M for s in hand.palm_size_m)
         self.floor, self.wall = float(req.roi_min[2]), float(req.roi_max[2])
         theta = np.arange(ANGLES) * np.pi / ANGLES
         self.dirs = snap(np.stack([np.cos(theta), np.sin(theta)], axis=1))  # (A, 2) in grid (x, y) axes
@@ -64,10 +62,10 @@ class Candidates:
         shape = (len(cells), ANGLES, 2)
         self.d = np.broadcast_to(self.dirs, shape)
         self.q = np.broadcast_to(perp, shape)
-        reach = req.max_width_m / 2 + FINGER_THICK_M + 0.01
+        reach = req.max_width_m / 2 + self.pad_thick + 0.01
         self.s = np.arange(-reach, reach + 1e-9, GRID_M)
         # Three lines under the pads' width: the object must fit between the pads along all of them.
-        self.offsets = offsets = np.array([-0.4, 0.0, 0.4]) * FINGER_WIDTH_M
+        self.offsets = offsets = np.array([-0.4, 0.0, 0.4]) * self.pad_width
         line = (
             self.centers[:, None, None, None, :]
             + offsets[None, None, :, None, None] * perp[None, :, None, None, :]
@@ -76,10 +74,10 @@ class Candidates:
         self.prof = heights_at(hmap, line / GRID_M, self.wall)  # (C, A, L, S)
         self.top = hmap[cells[:, 0].astype(int), cells[:, 1].astype(int)][:, None]  # (C, 1)
         centres = np.broadcast_to(self.centers[:, None, :], shape)
-        half = np.full(shape[:2], HAND_SIZE_M[1] / 2)
+        half = np.full(shape[:2], self.palm_size[1] / 2)
         # The palm every 1 cm along and at five lines across: five samples along 21 cm miss the parts and the
         # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
-        self.palm = self.box(centres, -half, half, HAND_SIZE_M[0] / 2, n_s=PALM_SAMPLES, n_t=5)
+        self.palm = self.box(centres, -half, half, self.palm_size[0] / 2, n_s=PALM_SAMPLES, n_t=5)
 
     def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3):
         return box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
@@ -116,21 +114,21 @@ class Candidates:
         fits = closed_run & (width + 0.01 <= max_w) & (width > 0.004)
         fits &= tilt < EDGE_TILT_MAX  # pads press flat on edges square to the closing direction
         centre = self.centers[:, None, :] + ((a + b) / 2)[..., None] * self.dirs[None]  # (C, A, 2)
-        tip = z_grasp - FINGER_BELOW_TCP_M
+        tip = z_grasp - self.req.hand.finger_below_tcp_m
         clearance = np.full(width.shape, -np.inf)
         obstacle = np.full(width.shape, np.inf)
         opening = np.minimum(width + OPEN_MARGINS_M[0], max_w)
         for margin in OPEN_MARGINS_M:  # keep the opening whose fingers clear the pile by the most
             o = np.minimum(width + margin, max_w) / 2
             finger = np.maximum(
-                self.box(centre, o, o + FINGER_THICK_M, FINGER_WIDTH_M / 2),
-                self.box(centre, -o - FINGER_THICK_M, -o, FINGER_WIDTH_M / 2),
+                self.box(centre, o, o + self.pad_thick, self.pad_width / 2),
+                self.box(centre, -o - self.pad_thick, -o, self.pad_width / 2),
             )
             better = tip - finger > clearance
             clearance = np.where(better, tip - finger, clearance)
             obstacle = np.where(better, finger, obstacle)
             opening = np.where(better, 2 * o, opening)
-        ok = fits & (clearance > 0.002) & (self.top - z_grasp >= MIN_DEPTH_M)
+        ok = fits & (clearance > 0.002) & (self.top - z_grasp >= self.req.hand.min_depth_m)
         slope = np.nan_to_num(slope, nan=SIDE_SLOPE_MAX, posinf=SIDE_SLOPE_MAX, neginf=0.0)
         return dict(
             ok=ok,
@@ -165,10 +163,11 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     depth = np.clip(0.7 * (c.top - below), 0.015, 0.04)
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
     z0 = np.maximum(c.top - depth, c.palm - req.hand.palm_above_tcp_m + 0.004)
-    z0 = np.maximum(z0, c.floor + FINGER_BELOW_TCP_M + 0.004)
+    below_tcp = req.hand.finger_below_tcp_m
+    z0 = np.maximum(z0, c.floor + below_tcp + 0.004)
     result = c.evaluate(z0)
     # In dense clutter the fingertips may land on a neighbour: grasp shallower so they clear it.
-    raised = np.maximum(z0, result["obstacle"] + FINGER_BELOW_TCP_M + 0.003)
+    raised = np.maximum(z0, result["obstacle"] + below_tcp + 0.003)
     result = _merge(result, c.evaluate(np.where(np.isfinite(raised), raised, z0)))
     exposure = (c.top - c.floor) / max(c.wall - c.floor, 1e-6)
     # Something higher close by may lie on the object and pin it as the hand lifts.

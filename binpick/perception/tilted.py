@@ -12,6 +12,7 @@ above the rim).
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cache
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -21,52 +22,51 @@ from binpick.core.geometry import project, snap, transform
 from binpick.perception.analytic import (
     ANGLES,
     EDGE_TILT_MAX,
-    FINGER_BELOW_TCP_M,
-    FINGER_THICK_M,
-    FINGER_WIDTH_M,
-    HAND_ABOVE_TCP_M,
-    HAND_SIZE_M,
     MAX_CANDIDATES,
-    MIN_DEPTH_M,
     NMS_M,
+    PAD_BLUR_M,
+    PALM_BLUR_M,
     Candidates,
 )
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import GRID_M, grasp_centres, height_map, heights_at, tote_bed
 from binpick.perception.proposers import ProposerConfig, register_proposer
+from binpick.spec.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 
 LEANS_RAD = tuple(np.deg2rad(d) for d in (30.0, 50.0))
-HAND_TALL_M = 0.092  # palm underside to the top of the hand's body, 2.6 cm past the flange (robots/: hand.obj)
-WRIST_HALF_M = 0.045  # the wrist link's half width, just above the flange
-CAMERA_X_M = (-0.0725, -0.0475, 0.0475, 0.0725)  # the camera box beside the hand (robots/: camera_body)
 CLEAR_M = 0.004  # every sampled point of the hand this far above the height map
 DESCENT_M = (0.03, 0.07)  # the hand checked again this far back along the approach
-OPEN_MARGINS_M = (0.015, 0.025, 0.035)
+CAMERA_TALL_M = 0.02  # the camera box's height above its underside (robots/: camera_body)
 DEPTHS_M = (0.025, 0.015)  # TCP below the local top, deep first
 
 
-def _hand_points() -> tuple[np.ndarray, np.ndarray]:
-    """Points on the hand in its own frame (x across the fingers, y opening, z approach; TCP at 0) with
-    the fingers closed, and per point the side its finger moves to as the hand opens (0 off the fingers)."""
-    fx = np.linspace(-FINGER_WIDTH_M / 2, FINGER_WIDTH_M / 2, 2)
-    fz = np.linspace(-HAND_ABOVE_TCP_M, FINGER_BELOW_TCP_M, 4)
+@cache
+def hand_points(hand: HandGeometry = FRANKA_HAND) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the configured hand in its own frame (x across the fingers, y opening, z approach; TCP at
+    0) with the fingers closed, and per point the side its finger moves to as the hand opens (0 off the
+    fingers). Long fingers put the palm, the body, the wrist and the camera further from the TCP."""
+    thick, width = hand.finger_thick_m + PAD_BLUR_M, hand.finger_width_m + PAD_BLUR_M
+    palm = tuple(s + PALM_BLUR_M for s in hand.palm_size_m)
+    above = hand.palm_above_tcp_m
+    fx = np.linspace(-width / 2, width / 2, 2)
+    fz = np.linspace(-above, hand.finger_below_tcp_m, 4)
     pts, side = [], []
     for s in (-1.0, 1.0):
-        pts += [(x, s * t, z) for x in fx for t in (0.0, FINGER_THICK_M) for z in fz]
+        pts += [(x, s * t, z) for x in fx for t in (0.0, thick) for z in fz]
         side += [s] * (len(fx) * 2 * len(fz))
-    px = np.linspace(-HAND_SIZE_M[0] / 2, HAND_SIZE_M[0] / 2, 3)
-    py = np.linspace(-HAND_SIZE_M[1] / 2, HAND_SIZE_M[1] / 2, 5)
-    for z in (-HAND_ABOVE_TCP_M, -HAND_ABOVE_TCP_M - HAND_TALL_M):
+    px = np.linspace(-palm[0] / 2, palm[0] / 2, 3)
+    py = np.linspace(-palm[1] / 2, palm[1] / 2, 5)
+    for z in (-above, -above - hand.body_tall_m):
         pts += [(x, y, z) for x in px for y in py]
-    w, z = WRIST_HALF_M, -HAND_ABOVE_TCP_M - HAND_TALL_M - 0.02
+    w, z = hand.wrist_half_m, -above - hand.body_tall_m - 0.02
     pts += [(x, y, z) for x in (-w, 0.0, w) for y in (-w, 0.0, w)]
     # The wrist camera's box, on either side: the planner may turn the hand by half a turn.
-    pts += [(x, y, z) for x in CAMERA_X_M for y in (-0.05, 0.0, 0.05) for z in (-0.085, -0.105)]
+    near, far = hand.camera_across_m
+    along = hand.camera_half_along_m
+    cam_z = (-hand.camera_above_tcp_m, -hand.camera_above_tcp_m - CAMERA_TALL_M)
+    pts += [(x, y, z) for x in (-far, -near, near, far) for y in (-along, 0.0, along) for z in cam_z]
     side += [0.0] * (len(pts) - len(side))
     return np.array(pts), np.array(side)
-
-
-HAND_POINTS, HAND_SIDES = _hand_points()
 
 
 def _rotations() -> np.ndarray:
@@ -104,12 +104,12 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     exposure = (c.top[:, 0] - floor) / max(wall - floor, 1e-6)
     best: dict[int, tuple[float, tuple]] = {}
     for depth in DEPTHS_M:
-        z = np.maximum(c.top - depth, floor + FINGER_BELOW_TCP_M + 0.004)  # (C, 1)
+        z = np.maximum(c.top - depth, floor + req.hand.finger_below_tcp_m + 0.004)  # (C, 1)
         a, b, closed, edge_tilt = c.run(z)
         width = b - a
         fits = closed & (width + 0.01 <= req.max_width_m) & (width > 0.004) & (edge_tilt < EDGE_TILT_MAX)
-        fits &= c.top - z >= MIN_DEPTH_M
-        fits &= c.palm > z + HAND_ABOVE_TCP_M - CLEAR_M  # only where a level palm meets something
+        fits &= c.top - z >= req.hand.min_depth_m
+        fits &= c.palm > z + req.hand.palm_above_tcp_m - CLEAR_M  # only where a level palm meets something
         ii, kk = np.nonzero(fits)
         keep = np.array([i not in best for i in ii], dtype=bool)
         ii, kk = ii[keep], kk[keep]
@@ -121,7 +121,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
         tcp = np.concatenate([centre + origin[:2], z[ii]], axis=1)
         for margin in OPEN_MARGINS_M:
             opening = np.minimum(width[ii, kk] + margin, req.max_width_m)
-            gap = _clearance(hmap, wall, origin, tcp, kk, opening)  # (N, leans)
+            gap = _clearance(hmap, wall, origin, tcp, kk, opening, req.hand)  # (N, leans)
             j = np.argmax(gap, axis=1)
             g = gap[np.arange(len(j)), j]
             for n in np.nonzero(g > CLEAR_M)[0]:
@@ -136,14 +136,15 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     return _select(req, best)
 
 
-def _clearance(hmap, wall, origin, tcp, kk, opening) -> np.ndarray:
+def _clearance(hmap, wall, origin, tcp, kk, opening, hand: HandGeometry) -> np.ndarray:
     """The lowest gap between the hand and the height map, per candidate and lean, over the hand at the
     grasp and along its descent; negative where the hand would meet something."""
+    points, sides = hand_points(hand)
     out = np.empty((len(kk), ROTATIONS.shape[1]))
     for s in range(0, len(kk), CHUNK):
         sl = slice(s, s + CHUNK)
-        pts = np.broadcast_to(HAND_POINTS, (len(kk[sl]), *HAND_POINTS.shape)).copy()
-        pts[..., 1] += HAND_SIDES * (opening[sl, None] / 2)
+        pts = np.broadcast_to(points, (len(kk[sl]), *points.shape)).copy()
+        pts[..., 1] += sides * (opening[sl, None] / 2)
         R = ROTATIONS[kk[sl]]  # (N, L, 3, 3)
         world = np.einsum("nlij,npj->nlpi", R, pts) + tcp[sl, None, None, :]
         approach = R[..., 2][:, :, None, :]  # (N, L, 1, 3)
@@ -153,14 +154,15 @@ def _clearance(hmap, wall, origin, tcp, kk, opening) -> np.ndarray:
     return out
 
 
-def hand_gap(hmap, wall, origin, tcp, R, opening: float, offsets=(), fingers: bool = True) -> float:
-    """The lowest gap between one hand pose (fingers `opening` apart) and the height map, over the hand
-    at tcp and shifted by each of `offsets` (world vectors); negative where it would meet something.
-    Without `fingers`, the hand's body alone: for a pose where the fingertips are meant to touch."""
-    pts = HAND_POINTS.copy()
-    pts[:, 1] += HAND_SIDES * opening / 2
+def hand_gap(hmap, wall, origin, tcp, R, opening: float, hand: HandGeometry, offsets=(), fingers=True) -> float:
+    """The lowest gap between one pose of the configured hand (fingers `opening` apart) and the height
+    map, over the hand at tcp and shifted by each of `offsets` (world vectors); negative where it would meet
+    something. Without `fingers`, the hand's body alone: for a pose where the fingertips are meant to touch."""
+    points, sides = hand_points(hand)
+    pts = points.copy()
+    pts[:, 1] += sides * opening / 2
     if not fingers:
-        pts = pts[HAND_SIDES == 0]
+        pts = pts[sides == 0]
     world = pts @ np.asarray(R).T + tcp
     world = np.concatenate([world, *(world + np.asarray(o) for o in offsets)])
     return float(snap(np.min(world[:, 2] - heights_at(hmap, (world[:, :2] - origin[:2]) / GRID_M, wall))))

@@ -28,6 +28,8 @@ class HandGeometry:
     camera_across_m: tuple[float, float] = (0.0475, 0.0725)
     camera_half_along_m: float = 0.0495
     camera_above_tcp_m: float = 0.0835
+    body_tall_m: float = 0.092  # palm underside to the top of the hand's body, 2.6 cm past the flange (hand.obj)
+    wrist_half_m: float = 0.045  # the wrist link's half width, just above the flange
     # Grasp centre below the local top surface, tried deep first where the palm allows.
     grasp_depths_m: tuple[float, ...] = (0.02, 0.01)
     min_depth_m: float = 0.006  # the pads must overlap at least this much of the object
