@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/fidelity.py table
 
 `run` sweeps the default cell (GraspVDN, 30 objects) on seeds 300-304 at the current commit and writes
-docs/fidelity/<step>.json: the commit, the code's id, the episode rows. `table` writes docs/fidelity.md's table
+records/fidelity/<step>.json: the commit, the code's id, the episode rows. `table` writes docs/fidelity.md's table
 between its markers: one row per step after the baseline, its figures beside the step before it. Steps are
 cumulative, so a row's "before" is the row above's "after". Pooled figures: success over attempts (Wilson 95%),
 clearance and MPPH means over episodes (Student t 95%), slips counted over all attempts, recovery as a share of
@@ -29,7 +29,7 @@ from binpick.experiments import outdir  # noqa: E402
 from binpick.experiments.bench import format_interval, machine  # noqa: E402
 from binpick.experiments.sweep import SweepSpec, load_rows, row_problem, run_sweep  # noqa: E402
 
-STEPS = ROOT / "docs" / "fidelity"
+STEPS = ROOT / "records" / "fidelity"
 DOC = ROOT / "docs" / "fidelity.md"
 BEGIN, END = "<!-- fidelity:begin -->", "<!-- fidelity:end -->"
 
@@ -120,7 +120,7 @@ def main() -> None:
     r.add_argument("--source", required=True)
     r.add_argument("--workers", type=int, default=2)
     r.add_argument("--set", action="append", default=[], help="KEY=VALUE overrides (a step is normally the defaults)")
-    sub.add_parser("table", help="rewrite docs/fidelity.md's table from docs/fidelity/*.json")
+    sub.add_parser("table", help="rewrite docs/fidelity.md's table from records/fidelity/*.json")
     args = ap.parse_args()
     if args.cmd == "run":
         run(args.step, args.title, args.source, args.workers, args.set)

@@ -13,9 +13,9 @@ never mixed in):
 A 30-object episode takes about a minute of one core here (benchmarks/speed.py); the head of results.md says
 how long the set took.
 
-It writes docs/results.md (its head gives the command as run), the result files behind it under docs/results/
+It writes docs/results.md (its head gives the command as run), the result files behind it under records/results/
 (the episode rows, both bench.json and the speed runs), and the README's headline table between its markers.
-tests/unit/test_results.py checks that the README's figures are those of docs/results/headline.json.
+tests/unit/test_results.py checks that the README's figures are those of records/results/headline.json.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def headline_stats(rows: list[dict]) -> dict:
 
 
 def headline_table(headline: dict) -> list[str]:
-    """The README's table, from docs/results/headline.json alone."""
+    """The README's table, from records/results/headline.json alone."""
     lines = [
         "| cell | episodes | success per attempt | clearance | MPPH | ideal-cycle MPPH | physical bound (MPPH) |",
         "|---|---|---|---|---|---|---|",
@@ -275,9 +275,9 @@ def main() -> None:
           f"on {info['machine']['cpu']} ({info['machine']['cores']} cores), started {info['started']}; "
           f"{spent / 60:.0f} min of episode wall time in all, two episodes at a time (about {spent / 120:.0f} min "
           f"on 2 cores); this invocation took {total / 60:.0f} min{reused}. {TUNING}. The files behind every "
-          "table are in docs/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
+          "table are in records/results/. Absolute times hold for this machine only; compare ratios.", ""]  # fmt: skip
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
-                "on), 30 held-out objects (random_test), docs/results/headline.json; the episodes' own", headline_s,
+                "on), 30 held-out objects (random_test), records/results/headline.json; the episodes' own", headline_s,
                 info)  # fmt: skip
     md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
                    "95%). The ideal cycle is this cell's fastest perfect cycle at its nominal costs (motion as it "
@@ -291,7 +291,7 @@ def main() -> None:
     stamp = (
         f"Commit `{info['commit']}`, {info['machine']['cpu']}, the held-out objects (`random_test`), seeds 300-304 "
         "(never tuned on); from "
-        f"[docs/results/headline.json](docs/results/headline.json), written by `{command}`."
+        f"[records/results/headline.json](records/results/headline.json), written by `{command}`."
     )
     write_readme([stamp, "", *table], args.readme)
     print(f"wrote {args.out}, {files_dir}/ and the README's headline in {total / 60:.1f} min")

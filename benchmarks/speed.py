@@ -21,7 +21,7 @@ one cache per tree: `norec` forms each seed's pile, and `rec` and `alone` read i
 
 The breakdown (setup, physics, perception, planning, recording, other) comes from the report's `timing`, the
 cell's own timers; a baseline from before those timers shows none. Each process gets one thread
-(OMP_NUM_THREADS=1), as one process per core should. The table goes to stdout, docs/results/speed_bench.json and
+(OMP_NUM_THREADS=1), as one process per core should. The table goes to stdout, records/results/speed_bench.json and
 the speed block of docs/results.md (between its markers, which benchmarks/results.py keeps).
 """
 
@@ -213,11 +213,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument(
         "--agreement",
-        default="docs/speed/levers4-7_400-419.json:totes",
+        default="records/speed/levers4-7_400-419.json:totes",
         metavar="FILE:CONFIG",
         help="the levers' agreement with the full model, printed beside the speed",
     )
-    ap.add_argument("--render", action="store_true", help="rewrite the block from docs/results/speed_bench.json")
+    ap.add_argument("--render", action="store_true", help="rewrite the block from records/results/speed_bench.json")
     args = ap.parse_args()
     path, config = args.agreement.rsplit(":", 1)
     if args.render:

@@ -1,8 +1,8 @@
-# GraspVDN's learning round of issue 38, run stage by stage with benchmarks/round.py (see docs/rounds/r38/card.md).
+# GraspVDN's learning round of issue 38, run stage by stage with benchmarks/round.py (see records/rounds/r38/card.md).
 # Sized so that each stage takes about an hour or less on 2 CPU cores. Seed offsets give each split its own scenes,
 # apart from every earlier dataset (offsets 0-2) and from the cell's episode seeds.
 name: r38
-out: docs/rounds/r38          # committed: manifests, the trial table, the coverage check, weights, the card
+out: records/rounds/r38          # committed: manifests, the trial table, the coverage check, weights, the card
 work: data/rounds/r38         # not committed: scene files and checkpoints, regenerated from their seeds
 workers: 2
 train: {scenes: 300, object_set: random_train, seed_offset: 380}

@@ -17,7 +17,8 @@ def default_config():
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """Every report.json the tests wrote validates against the published schema (docs/report.schema.json).
+    """Every report.json the tests wrote validates against the published schema
+    (binpick/experiments/report.schema.json).
 
     Reports land under pytest's base temp directory (tmp_path and friends), or as the fallback report when
     a test fills the out directory's disk.
@@ -31,7 +32,9 @@ def pytest_sessionfinish(session, exitstatus):
     import jsonschema
 
     root = Path(factory.getbasetemp())
-    schema = json.loads((Path(__file__).resolve().parent.parent / "docs" / "report.schema.json").read_text())
+    from binpick.experiments.schema import SCHEMA_PATH
+
+    schema = json.loads(SCHEMA_PATH.read_text())
     validator = jsonschema.Draft202012Validator(schema)
     bad, checked = [], 0
     for path in [*root.rglob("report.json"), *root.rglob("binpick-report-*.json")]:

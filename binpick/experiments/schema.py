@@ -1,8 +1,8 @@
 """The report's schema: one episode's report.json, each pick in it, and each extra look of a pick.
 
 runner builds the report through these models, and sweep and `binpick report` read episodes back
-through them. `docs/report.schema.json` is generated from `EpisodeReport` (`python -m binpick.experiments.schema`)
-and a test keeps it current.
+through them. report.schema.json beside this file is generated from `EpisodeReport`
+(`python -m binpick.experiments.schema`), and a test keeps it current.
 """
 
 from __future__ import annotations
@@ -13,10 +13,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from binpick.core.paths import ROOT
 from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES, REFLEX_STAGES
 
-SCHEMA_PATH = ROOT / "docs" / "report.schema.json"
+SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
 STOP_REASONS = (
     "source_empty", "looked_empty", "consecutive_failures", "time_budget", "no_grasp", "unreachable", "stuck",
     "interrupted", "terminated", "error",

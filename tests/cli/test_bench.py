@@ -84,7 +84,8 @@ def test_compare_flags_a_quick_bench_against_a_full_one(tmp_path, capsys):
 def _mangled(tmp_path, change) -> str:
     from pathlib import Path
 
-    bench = json.loads((Path(__file__).resolve().parents[2] / "docs" / "results" / "bench_analytic.json").read_text())
+    records = Path(__file__).resolve().parents[2] / "records"
+    bench = json.loads((records / "results" / "bench_analytic.json").read_text())
     first = next(iter(bench["scenarios"]))
     change(bench, first)
     path = tmp_path / "mangled.json"
@@ -106,7 +107,7 @@ def _mangled(tmp_path, change) -> str:
     ],
 )
 def test_compare_refuses_a_bench_json_of_the_wrong_shape_in_one_line(tmp_path, capsys, change, said):
-    good = "docs/results/bench_analytic.json"
+    good = "records/results/bench_analytic.json"
     assert main(["report", "--compare", good, _mangled(tmp_path, change), "--out", str(tmp_path / "cmp")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is not a bench.json binpick wrote" in err and said in err, err

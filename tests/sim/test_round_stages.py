@@ -59,7 +59,7 @@ def test_stages_leave_their_outputs_resume_and_regenerate_by_hash(tmp_path, monk
 
 
 # ---- issue 46: a stage is done only when its file is whole and is that stage's ----------------------------------
-R38 = Path(__file__).resolve().parents[2] / "docs" / "rounds" / "r38"
+R38 = Path(__file__).resolve().parents[2] / "records" / "rounds" / "r38"
 
 
 def _r38_copy(tmp_path: Path) -> Path:
@@ -70,7 +70,7 @@ def _r38_copy(tmp_path: Path) -> Path:
     shutil.copytree(R38, out, ignore=shutil.ignore_patterns("*.pt", "tuning", "*.md"))
     src = (Path(__file__).resolve().parents[2] / "configs" / "round38.yaml").read_text()
     cfg = tmp_path / "r38.yaml"
-    cfg.write_text(src.replace("docs/rounds/r38", str(out)).replace("data/rounds/r38", str(tmp_path / "work")))
+    cfg.write_text(src.replace("records/rounds/r38", str(out)).replace("data/rounds/r38", str(tmp_path / "work")))
     return cfg
 
 

@@ -25,7 +25,7 @@ from _helpers import ROOT, benchmark
 def test_a_damaged_step_file_is_one_line_and_the_doc_stays_whole(tmp_path, monkeypatch, capsys, damage, said):
     fid = benchmark("fidelity")
     steps = tmp_path / "fidelity"
-    shutil.copytree(ROOT / "docs" / "fidelity", steps)
+    shutil.copytree(ROOT / "records" / "fidelity", steps)
     doc = tmp_path / "fidelity.md"
     shutil.copy(ROOT / "docs" / "fidelity.md", doc)
     monkeypatch.setattr(fid, "STEPS", steps)

@@ -12,7 +12,7 @@ def test_the_readme_headline_equals_the_result_files():
     results = benchmark("results")
     readme = (ROOT / "README.md").read_text()
     block = readme.split(results.BEGIN, 1)[1].split(results.END, 1)[0]
-    named = ROOT / "docs" / "results" / "headline.json"
+    named = ROOT / "records" / "results" / "headline.json"
     assert str(named.relative_to(ROOT)) in block, "the table names its result file"
     headline = json.loads(named.read_text())
     table = [line for line in block.strip().splitlines() if line.startswith("|")]
@@ -53,13 +53,13 @@ def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatc
     benchmark("results")
     import speed
 
-    found = speed.agreement(ROOT / "docs" / "speed" / "levers4-7_400-419.json", "totes")
+    found = speed.agreement(ROOT / "records" / "speed" / "levers4-7_400-419.json", "totes")
     assert found is not None and found["seeds"][0] == 400 and len(found["seeds"]) == 20
     (line,) = [x for x in speed.agreement_lines(found) if x]
     lever, full = found["lever"], found["full"]
     assert f"MPPH {lever['mpph']['mean']:.0f} against {full['mpph']['mean']:.0f}" in line
     assert ("each inside" in line) == all(lever["inside"].values())
-    assert speed.agreement(ROOT / "docs" / "speed" / "missing.json", "rigid") is None
+    assert speed.agreement(ROOT / "records" / "speed" / "missing.json", "rigid") is None
     assert speed.agreement_lines(None) == []
     block = (ROOT / "docs" / "results.md").read_text().split(speed.BEGIN, 1)[1].split(speed.END, 1)[0]
     assert line in block  # the committed block carries it
@@ -70,7 +70,7 @@ def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
     benchmark("results")
     import speed
 
-    result = json.loads((ROOT / "docs" / "results" / "speed_bench.json").read_text())
+    result = json.loads((ROOT / "records" / "results" / "speed_bench.json").read_text())
     readme = (ROOT / "README.md").read_text()
     line = readme.split("**Speed.**", 1)[1].split("\n\n", 1)[0].replace("\n", " ")
     s = {(label, kind): speed.summarise(result["rows"], label, kind) for label in ("baseline", "this tree")
@@ -82,7 +82,7 @@ def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
     assert f"alone on one core {alone['real_time_x']:.2f}x" in line
     assert f"({alone['real_time_x'] / s[('baseline', 'alone')]['real_time_x']:.2f}x)" in line
     assert f"first attempt {alone['to_first_attempt_s']:.1f} s on a warm cache" in line
-    agreed = speed.agreement(ROOT / "docs" / "speed" / "levers4-7_400-419.json", "totes")
+    agreed = speed.agreement(ROOT / "records" / "speed" / "levers4-7_400-419.json", "totes")
     assert f"MPPH {agreed['lever']['mpph']['mean']:.0f} against {agreed['full']['mpph']['mean']:.0f}" in line
 
 

@@ -61,7 +61,7 @@ class TrainConfig(BaseModel):
     nudge_labels: bool = Field(
         False,
         description="Train on the labeller's grasps that nudge a neighbour (score below 0) too. Off: under the "
-        "collision reflex they held 0.06 of their trials against 0.56 for clear ones (docs/rounds/r38).",
+        "collision reflex they held 0.06 of their trials against 0.56 for clear ones (records/rounds/r38).",
     )
     threads: int = Field(0, ge=0, description="torch threads; 0 leaves torch's default.")
     seed: int = 0
