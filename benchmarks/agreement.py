@@ -1,6 +1,6 @@
 """A speed lever's agreement with the full model (issue 47): one sweep holding both, the same seeds.
 
-    .venv/bin/python benchmarks/agreement.py logs/gate47_press [--full full] [--only rigid,res4] [--out FILE.json]
+    .venv/bin/python -m benchmarks.agreement logs/gate47_press [--full full] [--only rigid,res4] [--out FILE.json]
 
 For each configuration: success pooled over attempts (Wilson 95 %), clearance and MPPH over episodes (Student t
 95 %), and speed (cell seconds per wall second, the episodes' own wall time). The bar: the lever's pooled success,
@@ -15,15 +15,13 @@ import json
 import sys
 from pathlib import Path
 
+from benchmarks.results import headline_stats
+from binpick.core.errors import BinpickError, script_main
+from binpick.experiments import outdir
+from binpick.experiments.bench import format_interval
+from binpick.experiments.sweep import load_rows
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from results import headline_stats  # noqa: E402
-
-from binpick.core.errors import BinpickError, script_main  # noqa: E402
-from binpick.experiments import outdir  # noqa: E402
-from binpick.experiments.bench import format_interval  # noqa: E402
-from binpick.experiments.sweep import load_rows  # noqa: E402
 
 FIGURES = ("success", "clearance", "mpph")
 # Where a lever can lean without leaving the bar: per episode, each against the full model by Welch's t-test.

@@ -2,7 +2,7 @@
 and MPPH with intervals, the share of looks that found nothing, the recovery ladder's share of cell time and
 what each rung delivered per second it took, and what the second look (re-perception) changed.
 
-    .venv/bin/python benchmarks/cell_perception.py --seeds 400:420 --workers 2 [--setups graspvdn analytic ...]
+    .venv/bin/python -m benchmarks.cell_perception --seeds 400:420 --workers 2 [--setups graspvdn analytic ...]
         [--out logs/cell_perception_400] [--markdown logs/cell_perception_400.md]
 
 Episodes resume from their files (the sweep's).

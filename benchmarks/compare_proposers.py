@@ -1,6 +1,6 @@
 """Grasp proposers (or any named configurations) over the same seeds, side by side: one table.
 
-    .venv/bin/python benchmarks/compare_proposers.py --seeds 101 102 --objects 30 \
+    .venv/bin/python -m benchmarks.compare_proposers --seeds 101 102 --objects 30 \
         --variant graspvdn-rgbd= --variant analytic=perception.proposer=analytic
 
 A thin layer over `binpick sweep --variant ...`: the episodes run as a sweep (resumable, in parallel) into

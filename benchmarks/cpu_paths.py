@@ -1,6 +1,6 @@
 """The same sweep under the default SIMD code paths and forced onto AVX2, side by side, with the picks diffed.
 
-    .venv/bin/python benchmarks/cpu_paths.py --seeds 0:10 --objects 30
+    .venv/bin/python -m benchmarks.cpu_paths --seeds 0:10 --objects 30
 
 numpy, OpenBLAS and torch pick their kernels by CPU, and kernels round differently in the last bit.
 The AVX2 run sets the variables that force numpy, OpenBLAS and ATen onto their AVX2 paths; with `--full`

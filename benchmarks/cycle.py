@@ -8,7 +8,7 @@ motion.blend (no stops at the pre-grasp and the lift's end). "fast" is the quick
 picks per view, the release turn, the 0.1 s planning slot, blending with 3 cm gentle legs at 10 cm/s. All run
 GraspVDN with recovery on, through the sweep machinery.
 
-    .venv/bin/python benchmarks/cycle.py --seeds 300:305 --workers 2 [--cycles default view3 new blend] [--record]
+    .venv/bin/python -m benchmarks.cycle --seeds 300:305 --workers 2 [--cycles default view3 new blend] [--record]
         [--out logs/bench_cycle]
 """
 

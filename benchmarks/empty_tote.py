@@ -2,7 +2,7 @@
 recovery ladder, until it is stuck), and an empty tote seen where one part is left (it stops too early). Each
 empty-tote check (`episode.empty_check`) on the same sensor frames from the observation pose.
 
-    .venv/bin/python benchmarks/empty_tote.py --seeds 400:420 [--frames 10] [--object-sets random_train random_test]
+    .venv/bin/python -m benchmarks.empty_tote --seeds 400:420 [--frames 10] [--object-sets random_train random_test]
 
 For each seed and object set, one part is dropped into the tote as a pile's parts are (it lands anywhere, at the
 walls and in the corners too): frames with it there, then frames with it taken out (the empty tote).

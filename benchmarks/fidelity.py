@@ -1,7 +1,7 @@
 """The fidelity ledger: each change to the physics or the sensing, measured on the report seeds at its own commit.
 
-    .venv/bin/python benchmarks/fidelity.py run 01_clearance --title "..." --source "..." [--workers 2]
-    .venv/bin/python benchmarks/fidelity.py table
+    .venv/bin/python -m benchmarks.fidelity run 01_clearance --title "..." --source "..." [--workers 2]
+    .venv/bin/python -m benchmarks.fidelity table
 
 `run` sweeps the default cell (GraspVDN, 30 objects) on seeds 300-304 at the current commit and writes
 records/fidelity/<step>.json: the commit, the code's id, the episode rows. `table` writes docs/fidelity.md's table
@@ -19,15 +19,13 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.results import REPORT_SEEDS, code_id, commit, headline_stats
+from binpick.core.errors import BinpickError, script_main
+from binpick.experiments import outdir
+from binpick.experiments.bench import format_interval, machine
+from binpick.experiments.sweep import SweepSpec, load_rows, row_problem, run_sweep
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from results import REPORT_SEEDS, code_id, commit, headline_stats  # noqa: E402
-
-from binpick.core.errors import BinpickError, script_main  # noqa: E402
-from binpick.experiments import outdir  # noqa: E402
-from binpick.experiments.bench import format_interval, machine  # noqa: E402
-from binpick.experiments.sweep import SweepSpec, load_rows, row_problem, run_sweep  # noqa: E402
 
 STEPS = ROOT / "records" / "fidelity"
 DOC = ROOT / "docs" / "fidelity.md"

@@ -3,7 +3,7 @@ grasp's cause (from the judge's notes, cell/referee/forensics.py), with the same
 beside them, since a cause must separate failures from successes. Three recordings per cause are listed as a
 file and a time.
 
-    .venv/bin/python benchmarks/forensics.py --seeds 400:406 --workers 2 [--cells before after] [--proposer analytic]
+    .venv/bin/python -m benchmarks.forensics --seeds 400:406 --workers 2 [--cells before after] [--proposer analytic]
         [--out logs/bench_forensics] [--markdown docs/forensics.md]
 
 "before" is the cell as it was before the holding-grasps issue (position-controlled fingers, the stock finger

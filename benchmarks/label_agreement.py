@@ -1,6 +1,6 @@
 """Do the ground-truth labels agree with physics? Execute labelled grasps in full cell episodes.
 
-    python benchmarks/label_agreement.py --objects 30 --seeds 0 1 2
+    python -m benchmarks.label_agreement --objects 30 --seeds 0 1 2
 
 Prints how many executed labelled grasps delivered their object to the destination tote.
 """

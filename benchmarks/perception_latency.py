@@ -2,7 +2,7 @@
 same wrist-camera frames of 30-object piles, in one run; and the grasp-quality re-ranking of the analytic
 proposer's candidates, where its weights are shipped.
 
-    .venv/bin/python benchmarks/perception_latency.py [--scenes 3] [--repeats 5] [--threads 2] [--device cpu] [--write]
+    .venv/bin/python -m benchmarks.perception_latency [--scenes 3] [--repeats 5] [--threads 2] [--device cpu] [--write]
 
 Each proposer sees every frame `repeats` times after one warm-up call; the median time per call is
 reported, with its ratio to the analytic baseline. `--device cuda` times the network alone on a GPU.

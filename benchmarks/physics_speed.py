@@ -7,7 +7,7 @@ holding-grasps issue); "hand_before" is that issue's whole old hand (50
 iterations, position-controlled fingers, the stock finger hulls). The picks differ once the physics does, so
 the comparable figure is simulated seconds per wall second.
 
-    .venv/bin/python benchmarks/physics_speed.py [--objects 30] [--seed 0]
+    .venv/bin/python -m benchmarks.physics_speed [--objects 30] [--seed 0]
 """
 
 from __future__ import annotations

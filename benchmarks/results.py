@@ -1,6 +1,6 @@
 """The result set, rerun at the current commit, and every results table written from the run's own files.
 
-    .venv/bin/python benchmarks/results.py --out docs/results.md [--workers 2] [--bench-seeds 5] [--speed-objects 30]
+    .venv/bin/python -m benchmarks.results --out docs/results.md [--workers 2] [--bench-seeds 5] [--speed-objects 30]
 
 It runs, in one go and resumably (rerun the same command after a stop; episodes of other simulator code are
 never mixed in):
@@ -31,14 +31,11 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from binpick.core.errors import script_main  # noqa: E402
-from binpick.experiments import outdir  # noqa: E402
-from binpick.experiments.aggregate import by_config, wilson  # noqa: E402
-from binpick.experiments.bench import SEEDS as BENCH_SEEDS  # noqa: E402
-from binpick.experiments.bench import (  # noqa: E402  # noqa: E402
+from binpick.core.errors import script_main
+from binpick.experiments import outdir
+from binpick.experiments.aggregate import by_config, wilson
+from binpick.experiments.bench import SEEDS as BENCH_SEEDS
+from binpick.experiments.bench import (
     compare_table,
     format_interval,
     machine,
@@ -48,8 +45,10 @@ from binpick.experiments.bench import (  # noqa: E402  # noqa: E402
     summarise,
     t_interval,
 )
-from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep  # noqa: E402
-from binpick.observe.metrics import PHASES  # noqa: E402
+from binpick.experiments.sweep import SweepSpec, load_rows, run_sweep
+from binpick.observe.metrics import PHASES
+
+ROOT = Path(__file__).resolve().parent.parent
 
 REPORT_SEEDS = list(range(300, 305))
 # The headline is on the held-out objects (issue 45): parts GraspVDN never saw in training.
@@ -226,7 +225,7 @@ def speed_section(speed: list[dict], objects: int, wall_s: float, info: dict) ->
 
 def kept_speed_bench(path: Path) -> str:
     """benchmarks/speed.py's block of the old file, kept as it was: that script writes it, not this one."""
-    import speed
+    from benchmarks import speed
 
     text = path.read_text() if path.is_file() else ""
     if speed.BEGIN not in text or speed.END not in text:
@@ -253,7 +252,7 @@ def main() -> None:
     ap.add_argument("--speed-objects", type=int, default=30, help="objects in the physics speed episodes")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    command = " ".join(["benchmarks/results.py", *sys.argv[1:]])
+    command = " ".join(["python -m benchmarks.results", *sys.argv[1:]])
     info = {"commit": commit(), "machine": machine(), "started": datetime.now(UTC).isoformat(timespec="seconds")}
     info["code"] = code_id()
     runs = args.runs / info["code"]

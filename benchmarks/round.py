@@ -1,8 +1,8 @@
 """GraspVDN's learning round in resumable stages: dataset, trials, labels, train, evaluate (issue 38).
 
-    .venv/bin/python benchmarks/round.py next [--round configs/round38.yaml]     # the first unfinished stage
-    .venv/bin/python benchmarks/round.py STAGE [--round ...]                     # one stage
-    .venv/bin/python benchmarks/round.py status [--round ...]
+    .venv/bin/python -m benchmarks.round next [--round configs/round38.yaml]     # the first unfinished stage
+    .venv/bin/python -m benchmarks.round STAGE [--round ...]                     # one stage
+    .venv/bin/python -m benchmarks.round status [--round ...]
 
 Each stage writes its compact output to the round's `out` (committed: <stage>.json, trials.npz, graspvdn_rgbd.pt,
 card.md) and its bulk to `work` (ignored: scene files, checkpoints). A stage whose <stage>.json exists is done
@@ -21,15 +21,13 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.results import commit, headline_stats
+from binpick.core.errors import BinpickError, script_main
+from binpick.data import round as rnd
+from binpick.experiments import outdir
+from binpick.experiments.bench import format_interval, machine
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from results import commit, headline_stats  # noqa: E402
-
-from binpick.core.errors import BinpickError, script_main  # noqa: E402
-from binpick.data import round as rnd  # noqa: E402
-from binpick.experiments import outdir  # noqa: E402
-from binpick.experiments.bench import format_interval, machine  # noqa: E402
 
 DEFAULT_ROUND = ROOT / "configs" / "round38.yaml"
 SPLITS = ("train", "val", "test")
@@ -79,12 +77,13 @@ def _read(rc, stage: str) -> dict:
     """A stage's file, parsed and checked; one line naming it and the stage to rerun if it is damaged."""
     path = _paths(rc)[0] / f"{stage}.json"
     if not path.exists():
-        raise BinpickError(f"stage {stage} of round {rc.name} has not run: run `benchmarks/round.py {stage}` first")
+        run = f"python -m benchmarks.round {stage}"
+        raise BinpickError(f"stage {stage} of round {rc.name} has not run: run `{run}` first")
     return _checked(path, stage)
 
 
 def _checked(path: Path, stage: str) -> dict:
-    fix = f"restore it (git checkout), or delete it and rerun `benchmarks/round.py {stage}`"
+    fix = f"restore it (git checkout), or delete it and rerun `python -m benchmarks.round {stage}`"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
@@ -378,7 +377,7 @@ def write_card(rc) -> None:
     out = _paths(rc)[0]
     stages = {s: _read(rc, s) for s in rnd.STAGES if (out / f"{s}.json").exists()}
     lines = [f"# GraspVDN round {rc.name}: model card", "",
-             "Written by `benchmarks/round.py` from the stage files beside it; every figure was measured by the "
+             "Written by `python -m benchmarks.round` from the stage files beside it; every figure was measured by the "
              "stage named, at the commit given.", "",
              "| stage | commit | machine | minutes |", "|---|---|---|---|"]  # fmt: skip
     for s, doc in stages.items():
@@ -465,7 +464,7 @@ def write_card(rc) -> None:
 
 def _cell_file(path: Path, keys: tuple[str, ...]) -> dict:
     """One of the evaluation's files under cells/, or one line: deleting it reruns that cell alone."""
-    fix = "restore it, or delete it and rerun `benchmarks/round.py evaluate`, which reruns that cell alone"
+    fix = "restore it, or delete it and rerun `python -m benchmarks.round evaluate`, which reruns that cell alone"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):

@@ -1,6 +1,6 @@
 """Speed: `binpick run` on the report seeds, this tree beside a baseline commit in the same run, one process per core.
 
-    .venv/bin/python benchmarks/speed.py [--seeds 300:305] [--objects 30] [--baseline e8e14aa] [--workers N]
+    .venv/bin/python -m benchmarks.speed [--seeds 300:305] [--objects 30] [--baseline e8e14aa] [--workers N]
 
 Every episode is a whole `binpick run` process, timed from launch to exit with its own CPU time (wait4), so the
 figures are the ones a user waits for. Both commits (the baseline, and this tree's HEAD) are checked out into
@@ -38,7 +38,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from cpu_paths import signature  # the same-picks check's signature: every pick, and the cell time
+from benchmarks.cpu_paths import signature  # the same-picks check's signature: every pick, and the cell time
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- speed-bench:begin -->", "<!-- speed-bench:end -->"
@@ -256,7 +256,7 @@ def main() -> None:
                      if ln.startswith("model name")), "unknown CPU"),  # fmt: skip
         "cores": os.cpu_count(), "workers": args.workers, "seeds": args.seeds, "objects": args.objects,
         "object_set": args.object_set,
-        "command": " ".join(["benchmarks/speed.py", *sys.argv[1:]]), "wall_s": time.perf_counter() - t0,
+        "command": " ".join(["python -m benchmarks.speed", *sys.argv[1:]]), "wall_s": time.perf_counter() - t0,
         "rows": rows, "same_picks": same_picks(rows), "agreement": agreement(ROOT / path, config),
     }  # fmt: skip
     lines = table(result)

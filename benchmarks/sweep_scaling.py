@@ -1,6 +1,6 @@
 """Wall time of the same sweep on 1 worker and on N workers, in one invocation.
 
-    .venv/bin/python benchmarks/sweep_scaling.py --objects 10 --seeds 0:6 --workers 2
+    .venv/bin/python -m benchmarks.sweep_scaling --objects 10 --seeds 0:6 --workers 2
 
 Each run starts from an empty directory, so nothing is skipped, and runs the very same episodes (same
 seeds and config; the budget clock makes every pick identical). Prints both times and the speed-up.

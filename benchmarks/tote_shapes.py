@@ -2,7 +2,7 @@
 clearance, success per attempt and MPPH (with intervals), the worst episode's clearance, the parts dropped
 outside both totes by cause, and where the parts left lie.
 
-    .venv/bin/python benchmarks/tote_shapes.py --seeds 400:412 --workers 2 [--cells straight slope15 ...]
+    .venv/bin/python -m benchmarks.tote_shapes --seeds 400:412 --workers 2 [--cells straight slope15 ...]
         [--out logs/tote_tuning] [--markdown logs/tote_tuning.md]
 
 Every cell is the default cell with its tote and fingers set as named below, so a change of the default

@@ -5,7 +5,7 @@ report and the recording), so the figure is the one a user waits for. The baseli
 temporary git worktree and runs with this tree's virtual environment. The two alternate, seed by seed, so
 that a machine that slows down mid-run slows both.
 
-    .venv/bin/python benchmarks/wall_time.py [--seeds 300] [--baseline 482dc72] [--objects 30]
+    .venv/bin/python -m benchmarks.wall_time [--seeds 300] [--baseline 482dc72] [--objects 30]
 """
 
 from __future__ import annotations

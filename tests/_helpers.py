@@ -50,8 +50,5 @@ def fake_server(reply: bytes, replies: int = 1) -> str:
 
 
 def benchmark(name: str):
-    """benchmarks/<name>.py as a module (the scripts are not a package on the test path)."""
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """benchmarks.<name> (the repository root is on the test path: pyproject's pythonpath)."""
+    return importlib.import_module(f"benchmarks.{name}")

@@ -74,9 +74,9 @@ def test_a_full_30_object_bin_gives_the_same_picks_on_both_code_paths(tmp_path, 
     ],
 )
 def test_the_cpu_paths_benchmark_fails_when_a_sweep_fails(tmp_path, args, said):
-    script = Path(__file__).resolve().parents[2] / "benchmarks" / "cpu_paths.py"
-    cmd = [sys.executable, str(script), "--objects", "2", *args, "--out", str(tmp_path / "cpu")]
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    root = Path(__file__).resolve().parents[2]
+    cmd = [sys.executable, "-m", "benchmarks.cpu_paths", "--objects", "2", *args, "--out", str(tmp_path / "cpu")]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=root)
     assert result.returncode == 2, result.stdout + result.stderr
     assert "Traceback" not in result.stderr and "identical picks" not in result.stdout
     line = result.stderr.strip().splitlines()[-1]

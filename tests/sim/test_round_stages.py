@@ -90,7 +90,7 @@ def test_a_truncated_stage_file_is_damaged_not_done(tmp_path, monkeypatch, capsy
     labels = tmp_path / "out" / "labels.json"
     labels.write_bytes(labels.read_bytes()[:500])
     code, out, _ = _round(rs, monkeypatch, capsys, "status", "--round", str(cfg))
-    assert "labels: damaged" in out and "not JSON" in out and "rerun `benchmarks/round.py labels`" in out
+    assert "labels: damaged" in out and "not JSON" in out and "rerun `python -m benchmarks.round labels`" in out
     for stage in ("next", "card"):
         code, out, err = _round(rs, monkeypatch, capsys, stage, "--round", str(cfg))
         assert code == 2 and "every stage is done" not in out
@@ -151,9 +151,10 @@ def test_sigterm_to_a_round_stage_leaves_no_worker_behind(tmp_path):
     cfg = _tiny(tmp_path)
     text = cfg.read_text().replace("workers: 1", "workers: 2")
     cfg.write_text(text.replace("train: {scenes: 1", "train: {scenes: 6"))
-    script = Path(__file__).resolve().parents[2] / "benchmarks" / "round.py"
-    proc = subprocess.Popen([sys.executable, str(script), "dataset", "--round", str(cfg)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    root = Path(__file__).resolve().parents[2]
+    cmd = [sys.executable, "-m", "benchmarks.round", "dataset", "--round", str(cfg)]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
     scenes = tmp_path / "work" / "train"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(scenes.glob(".tmp_*")) and not list(scenes.glob("scene_*")):

@@ -25,17 +25,16 @@ def test_the_readme_headline_equals_the_result_files():
 
 def test_every_result_in_docs_says_where_it_came_from():
     results_md = (ROOT / "docs" / "results.md").read_text()
-    assert "Written by `benchmarks/results.py" in results_md  # the command as it was run, at the head
+    assert "Written by `python -m benchmarks.results" in results_md or "Written by `benchmarks/results.py" in results_md
     assert "min of wall time" in results_md
     for doc in sorted((ROOT / "docs").glob("*.md")):
         if doc.name != "results.md":  # every other file says at its head that the command did not write it
-            assert "benchmarks/results.py" in "\n".join(doc.read_text().splitlines()[:8]), doc.name
+            assert "benchmarks.results" in "\n".join(doc.read_text().splitlines()[:8]), doc.name
 
 
 def test_results_keeps_the_speed_block_that_speed_py_writes(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     results = benchmark("results")
-    import speed
+    speed = benchmark("speed")
 
     md = tmp_path / "results.md"
     md.write_text("# Results\n\nold tables\n")
@@ -49,9 +48,8 @@ def test_results_keeps_the_speed_block_that_speed_py_writes(tmp_path, monkeypatc
 
 
 def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
-    benchmark("results")
-    import speed
+
+    speed = benchmark("speed")
 
     found = speed.agreement(ROOT / "records" / "speed" / "levers4-7_400-419.json", "totes")
     assert found is not None and found["seeds"][0] == 400 and len(found["seeds"]) == 20
@@ -66,9 +64,8 @@ def test_the_speed_block_states_the_levers_agreement_beside_the_speed(monkeypatc
 
 
 def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
-    benchmark("results")
-    import speed
+
+    speed = benchmark("speed")
 
     result = json.loads((ROOT / "records" / "results" / "speed_bench.json").read_text())
     readme = (ROOT / "README.md").read_text()

@@ -2,7 +2,8 @@
 cell's own stages (GraspVDN's peaks, the shared checks, the spots of earlier failures, IK), beside what the
 simulator knows was there (parts left in the source tote, parts in view, how far each lies from a wall).
 
-    .venv/bin/python benchmarks/why_empty_looks.py --seeds 400 401 402 403 [--set robot.reflex.enabled=false ...]
+    .venv/bin/python -m benchmarks.diagnostics.why_empty_looks --seeds 400 401 402 403 \
+        [--set robot.reflex.enabled=false ...]
         [--checkpoint FILE] [--out logs/why_empty_looks.jsonl]
 
 A diagnostic: it watches the cell from outside (a subclass that notes each stage) and changes no decision; the

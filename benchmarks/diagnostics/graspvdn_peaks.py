@@ -2,7 +2,8 @@
 per peak threshold, the peaks on labelled parts, second peaks on one part, peaks on parts the labeller marked
 nothing on and on the tote; and the images that miss A, by cause.
 
-    .venv/bin/python benchmarks/graspvdn_peaks.py --data data/test_cell23 [--checkpoint FILE] [--thresholds 0.3 0.5]
+    .venv/bin/python -m benchmarks.diagnostics.graspvdn_peaks --data data/test_cell23 [--checkpoint FILE] \
+        [--thresholds 0.3 0.5]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Why attempts failed: every failed attempt of a sweep by stage and cause, every collision reflex by what the hand
 pressed on, and what separates the failures from the successes (the pads' contacts, the grip, the part pinned).
 
-    .venv/bin/python benchmarks/why_failed.py [NAME=]logs/SWEEP[/CONFIG] [...] [--out FILE.md]
+    .venv/bin/python -m benchmarks.diagnostics.why_failed [NAME=]logs/SWEEP[/CONFIG] [...] [--out FILE.md]
 
 Reads the report.json files under each directory (a sweep's, or a run's); the judge's notes in them come from the
 simulator and were never the cell's. One table set per directory, side by side where several are given.

@@ -1,7 +1,7 @@
 """Why parts in view get no label: for each part with 30 or more pixels in the observation view, the furthest step
 its candidate grasps reach in the labeller (sim/grasp_truth.py), and whether its labels land clear or nudge.
 
-    .venv/bin/python benchmarks/why_unlabelled.py --seeds 400 401 [--yaws 8] [--points 24]
+    .venv/bin/python -m benchmarks.diagnostics.why_unlabelled --seeds 400 401 [--yaws 8] [--points 24]
 
 30-part piles of the training objects, each seen full and after two thinnings (as the dataset thins them). Steps:
 no_top (no point of its top seen from above), no_line (no closing line at a depth the palm allows reaches it), a

@@ -1,7 +1,7 @@
 """Where a step's wall time goes: one episode in this process, every physics step timed and filed by the cycle's
 phase, the reflex's threshold phase (free space or contact) and whether any part is awake.
 
-    .venv/bin/python benchmarks/step_profile.py [--seed 400] [--objects 30] [--set KEY=VALUE ...]
+    .venv/bin/python -m benchmarks.diagnostics.step_profile [--seed 400] [--objects 30] [--set KEY=VALUE ...]
 
 "Awake" is sampled every 8th step: a part (not the arm, not a tote) moving faster than the world's rest check
 allows. The table's rows are (phase, reflex phase, awake); it prints steps, wall seconds and ms per step. Tune on
