@@ -13,12 +13,12 @@ LOG_EVERY_S = 0.1
 
 
 class Clock:
-    def __init__(self, world, clock_mode: str, on_tick=None):
+    def __init__(self, world, clock_mode: str, on_tick=None, after_step=None):
         self.world = world
         self.mode = clock_mode  # "budget" or "measured", see config.ComputeConfig
         self.on_tick = on_tick  # called every LOG_EVERY_S of physics time
         self.unstepped_s = 0.0
-        self.after_step = None  # called after every physics step (the reflex monitor)
+        self.after_step = after_step  # called after every physics step (the reflex monitor)
         self.unused_s = 0.0  # clock=budget: slot time the measured compute did not need while the arm waited
         self.current: str | None = None
         self.ledger = None  # the PickEvent being billed

@@ -34,7 +34,7 @@ def attempt(cell) -> PickEvent:
             cell.notify_perceived(frame, Proposal([reused.grasp]), reused if there else None)
             if there:
                 ev.reused_view = True
-                return _execute(cell, ev, reused)
+                return execute(cell, ev, reused)
             with clock.phase("motion"):  # the target moved: look from the observation pose after all
                 ex.move(wc.q_observe, cell.fast)
         with clock.phase("perception"):
@@ -52,7 +52,7 @@ def attempt(cell) -> PickEvent:
         if chosen is None:
             ev.reason = reason
             return cell.finish(ev)
-        return _execute(cell, ev, chosen)
+        return execute(cell, ev, chosen)
 
 
 def attempt_from(cell, chosen, recovery) -> PickEvent:
@@ -63,10 +63,10 @@ def attempt_from(cell, chosen, recovery) -> PickEvent:
     cell.referee.count_pile(ev)
     cell.views.forget()  # the rung moved the pile or looked from elsewhere
     with clock.attempt(ev):
-        return _execute(cell, ev, chosen)
+        return execute(cell, ev, chosen)
 
 
-def _execute(cell, ev: PickEvent, chosen) -> PickEvent:
+def execute(cell, ev: PickEvent, chosen) -> PickEvent:
     """A chosen grasp carried out, watched by the collision reflex from the approach to the release."""
     cell.reflex.start()
     try:

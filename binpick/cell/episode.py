@@ -19,22 +19,20 @@ from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
 from binpick.cell.referee.drops import Drops
-from binpick.cell.referee.forensics import Forensics, cause
-from binpick.cell.referee.judge import Judge
+from binpick.cell.referee.forensics import cause
 from binpick.cell.referee.truth import Referee
 from binpick.cell.reflex import Monitor
 from binpick.cell.reperceive import Looks
+from binpick.cell.result import EpisodeResult, Progress
 from binpick.cell.view_reuse import Views
 from binpick.cell.workcell import Workcell
 from binpick.config import Config, perception_budget_s
 from binpick.core.errors import BinpickError
+from binpick.core.geometry import Frame
 from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
 from binpick.observe.metrics import EpisodeMetrics, PickEvent
-from binpick.perception import PerceptionRequest, pile
-from binpick.perception.checks import screen
-from binpick.perception.grasp import Proposal, as_proposal, rank
-from binpick.perception.preference import preferred
-from binpick.perception.preshape import preshape
+from binpick.perception import PerceptionRequest, pile, pipeline
+from binpick.perception.grasp import Grasp, Proposal, as_proposal
 from binpick.planning.motion import Limits
 from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
@@ -80,7 +78,10 @@ class Cell:
 
             scorer(cfg.perception.quality_weights)  # missing or unreadable weights fail here, before the episode
         self.wc = Workcell(cfg, gui=gui, commission=cfg.episode.empty_check == "reference")
-        self.referee = Referee(self.wc)
+        self.reflex = Monitor(self.wc.robot, cfg.robot.reflex, self.wc.world.dt)
+        self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._on_tick, after_step=self.reflex)
+        self.referee = Referee(self.wc, self.clock, self.tally, cfg.episode.rest_timeout_s)
+        self.forensics, self.judge = self.referee.forensics, self.referee.judge
         self.metrics = EpisodeMetrics(objects=self.referee.spawned())
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
@@ -90,19 +91,14 @@ class Cell:
         self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
         self.carry = self.fast.gentle(cfg.motion.carry_accel_frac)  # the transfer, a part in the fingers
         self._links = sorted(set(self.wc.robot.links.values()))
-        self.clock = Clock(self.wc.world, cfg.compute.clock, on_tick=self._tick if self.observers.wants_ticks else None)
         self.executor = Executor(self.wc, self.clock)
-        self.reflex = Monitor(self.wc.robot, cfg.robot.reflex, self.wc.world.dt)
-        self.clock.after_step = self.reflex
         self.planner = Planner(self.wc, self.referee)
         self.looks = Looks(self)
         self.ladder = Ladder(self)
         self.views = Views(cfg, self.clock, self.executor, self.planner)
-        self.judge = Judge(self.clock, self.wc.world, self.referee.delivered, self.tally, cfg.episode.rest_timeout_s)
-        self.forensics = Forensics(self.wc, self.clock)
-        self.referee.forensics, self.referee.judge = self.forensics, self.judge
         self.drops = Drops(self.wc, self.clock, self.forensics, self.referee)
         self.last_frame = None
+        self._view = None  # the observation view that execute() took last, for look()
         self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
         self.empty_reference = None  # the empty tote's heights through this camera (episode.empty_check)
@@ -122,6 +118,10 @@ class Cell:
                 f"({floor:.3f} m); use fewer looks, a smaller spacing or a greater perception.reperceive.height_m"
             )
 
+    def _on_tick(self) -> None:
+        if self.observers.wants_ticks:
+            self._tick()
+
     def _tick(self) -> None:
         links, objects = self.referee.poses(self._links)
         self.observers.notify(StateTick(self.clock.now_s, links, objects))
@@ -133,17 +133,8 @@ class Cell:
     def propose(self, frame, proposer=None) -> tuple[Proposal, float]:
         """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
         req = self.request(frame, self.cfg.perception.max_grasps)
-        pc = self.cfg.perception
         t0 = time.perf_counter()
-        result = as_proposal((proposer or self.proposer)(req), req.max_width_m, req.max_grasps)
-        grasps = preshape(req, result.grasps) if self.cfg.checks.preshape else result.grasps
-        grasps, _ = screen(req, grasps, self.cfg.checks)  # every proposer's, plugins' too
-        if pc.rerank == "quality":
-            from binpick.perception.quality import rerank
-
-            grasps = rerank(req.frame, rank(grasps)[: pc.quality_top], pc.quality_min, pc.quality_weights)
-        grasps = preferred(req, grasps, pc.centre_weight, pc.width_weight)
-        proposal = Proposal(rank(grasps), result.maps)
+        proposal = pipeline.propose(req, proposer or self.proposer, self.cfg.perception, self.cfg.checks)
         measured = time.perf_counter() - t0
         self.clock.ledger.perception_measured_s += measured
         return proposal, measured
@@ -275,6 +266,72 @@ class Cell:
             self.judge.settle()
         except Exception:  # noqa: BLE001  (the crash is reported by the caller)
             self.judge.ready(force=True)
+
+    # ---- the public API: what code outside cell/ may use -------------------------------------------
+    @property
+    def workcell(self) -> Workcell:
+        """The physical cell (world, robot, totes, camera): for the learning tools that stage scenes in it."""
+        return self.wc
+
+    def look(self) -> Frame:
+        """The wrist camera's image from the observation pose: the one the last `execute` took on its way back,
+        or, before any, a new one (the arm moves there first, on the clock)."""
+        if self._view is None:
+            with self.clock.phase("motion"):
+                self.executor.move(self.wc.q_observe, self.fast)
+            self._view = self.executor.capture()
+        return self._view
+
+    def execute(self, grasp: Grasp) -> PickEvent:
+        """One pick of a grasp chosen outside the cell (an agent's), planned as given (earlier failures are not
+        avoided: that is the agent's call) and carried out; then the look for the next pick, and the judgement
+        once the part rests. Returns the pick's event."""
+        clock = self.clock
+        t0 = clock.now_s
+        ev = PickEvent(self.next_index(), "failure", "no_grasp", t0, t0)
+        with clock.attempt(ev):
+            ev.pile = len(self.referee.in_source())
+            with clock.phase("planning"):
+                chosen, reason = self.plan_pick([grasp], avoid_failures=False)
+            if chosen is None:
+                ev.reason = reason
+                self.finish(ev)
+            else:
+                cycle.execute(self, ev, chosen)
+            with clock.phase("perception"):
+                self._view = self.executor.capture()  # the next look, from the observation pose
+            ev.end_s = clock.now_s
+        self.judge.settle()  # the outcome is the judgement: the released part comes to rest first
+        return ev
+
+    def progress(self) -> Progress:
+        m = self.metrics
+        remaining = len(self.referee.in_source())
+        return Progress(len(m.events), m.successes, self.referee.spawned(), remaining, m.cell_time_s, tuple(m.events))
+
+    def result(self, watched=None) -> EpisodeResult:
+        """The episode's result, once it is over: the parts still settling are judged first. `watched`: the
+        observer whose wall time is the recording's."""
+        self.wrap_up()
+        ideal, bound = self.ideal_and_bound_s()
+        return EpisodeResult(
+            metrics=self.metrics,
+            where=self.referee.accounting(),
+            objects_left=sorted(o.name for o in self.referee.in_source()),
+            left_where=self.referee.where_left(),
+            drops=self.drops.report(),
+            ideal_s=ideal,
+            bound_s=bound,
+            reflex_switches=self.reflex.switches,
+            reflex_unsettled=self.reflex.unsettled,
+            unused_s=self.clock.unused_s,
+            camera_error=self.wc.camera_error,
+            proposer=self.proposer,
+            started_wall=self.started_wall,
+            physics_wall_s=self.wc.world.physics_wall_s,
+            render_wall_s=self.wc.render_wall_s,
+            watched_s=self.observers.spent_s(watched) if watched is not None else 0.0,
+        )
 
     def close(self) -> None:
         self.wc.close()

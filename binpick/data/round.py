@@ -9,12 +9,12 @@ later stage needs it and a new session lacks it; its hash must match the manifes
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 
 import numpy as np
 from pydantic import Field
 
+from binpick.core import stats
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR
@@ -193,14 +193,9 @@ def trial_table(files: list[Path]) -> dict[str, np.ndarray]:
     return {k: np.concatenate(v) if v else np.zeros(0, np.float32) for k, v in (cols | vis).items()}
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
-    if n == 0:
-        return [math.nan, math.nan, math.nan]
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return [round(p, 4), round(c - h, 4), round(c + h, 4)]
+def wilson4(k: int, n: int) -> list[float]:
+    """The proportion and its Wilson interval (core/stats.py), to 4 places, as the round's files hold them."""
+    return [round(v, 4) for v in stats.wilson(k, n)]
 
 
 def coverage(table: dict[str, np.ndarray], kinds: tuple[int, ...] = (1, 2)) -> dict:
@@ -233,14 +228,14 @@ def coverage(table: dict[str, np.ndarray], kinds: tuple[int, ...] = (1, 2)) -> d
     hold = {}
     for name, pick in (("clear", label_kind == 1), ("nudge", label_kind == 2)):
         m = truth & pick
-        hold[name] = dict(trials=int(m.sum()), held=wilson(int(ok[m].sum()), int(m.sum())))
+        hold[name] = dict(trials=int(m.sum()), held=wilson4(int(ok[m].sum()), int(m.sum())))
     by_source = {}
     for name in PER_PART_SOURCES:
         m = table["source"] == SOURCES.index(name)
-        by_source[name] = dict(trials=int(m.sum()), held=wilson(int(ok[m].sum()), int(m.sum())))
+        by_source[name] = dict(trials=int(m.sum()), held=wilson4(int(ok[m].sum()), int(m.sum())))
     return dict(
         **counts,
-        coverage=wilson(counts["covered"], counts["feasible"]),
+        coverage=wilson4(counts["covered"], counts["feasible"]),
         label_hold=hold,
         by_source=by_source,
         feasible_unlabelled=missed,

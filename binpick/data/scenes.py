@@ -319,10 +319,10 @@ def verify_labels(cfg: Config, seeds: list[int]) -> dict:
         cfg.seed = seed
         oracle = LabelOracle()
         cell = Cell(cfg, proposer=oracle)
-        oracle.wc = cell.wc
+        oracle.wc = cell.workcell
         try:
             cell.run()
-            executed = [e for e in cell.metrics.events if e.executed]
+            executed = [e for e in cell.progress().events if e.executed]
             attempts += len(executed)
             successes += sum(e.outcome == "success" for e in executed)
         finally:

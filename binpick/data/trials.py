@@ -30,7 +30,6 @@ from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 # "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
 # wall), so that the grasps seen to hold there teach GraspVDN the objects its labels miss.
 SOURCES = ("graspvdn", "analytic", "truth", "unlabelled")
-SHAKE_RAD = 0.5  # wrist turn each way after the lift
 
 
 VISIBLE_PX = 30  # a part counts as seen with this many pixels in the view (as evaluate counts them)
@@ -97,80 +96,9 @@ def _on_unlabelled(referee, sources: dict, labelled: set[int]) -> list:
     return mixed + longer[len(mixed) // 2 :]
 
 
-def _screened(cell, frame, grasps):
-    from binpick.perception.checks import screen
-    from binpick.perception.grasp import rank
-
-    req = cell.request(frame, cell.cfg.perception.max_grasps)
-    kept, _ = screen(req, grasps, cell.cfg.checks)
-    return rank(kept)
-
-
-def run_trial(cell, plan) -> dict:
-    """One grasp from its pre-grasp: descend, close, lift, shake, under the cell's collision reflex (a trip
-    fails the trial with cause "reflex"); judged from the simulator."""
-    from binpick.cell.reflex import Reflex
-
-    cell.reflex.start()
-    try:
-        return _attempt(cell, plan)
-    except Reflex:
-        cell.forensics.end()
-        return dict(success=False, cause="reflex", held=-1)
-    finally:
-        cell.reflex.stop()
-
-
-def _attempt(cell, plan) -> dict:
-    from binpick.cell import hold
-    from binpick.cell.cycle import holding
-    from binpick.cell.referee import lift_failure
-    from binpick.cell.referee.forensics import cause
-
-    wc, ex = cell.wc, cell.executor
-    gripper = cell.cfg.robot.gripper
-    g = plan.grasp
-    wc.reset_arm(plan.q_pre, min(g.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
-    ex.q_target = plan.q_pre
-    cell.reflex.phase = "contact"  # as the cell sets it at the pre-grasp; a reset arm is at rest, and pays nothing
-    cell.reflex.stage = "descent"
-    cell.forensics.aim(plan.target, g)
-    ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
-    referee = cell.referee
-    collision = not ok or referee.arm_hits_tote()
-    cell.reflex.stage = "close"
-    ex.grip(0.0)
-    held = referee.held_object()
-    cell.forensics.closed(held)
-    still = None
-    if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
-        cell.reflex.stage = "lift"
-        hold.out_straight(cell, hold.OUT_M, None)  # as the cell's lifts start
-        if plan.lift:
-            ex.track(plan.lift, cell.slow)
-        else:
-            ex.move(plan.q_lift, cell.slow)
-        cell.forensics.lifted()
-        cell.reflex.stop()  # the shake is the trial's own test, harder than the cell's carry, not the cell's motion
-        for turn in (SHAKE_RAD, -SHAKE_RAD, 0.0):
-            q = np.array(plan.q_lift, dtype=float)
-            q[-1] += turn
-            ex.move(q, cell.fast)
-        still = referee.held_object()
-    success = still is not None and holding(wc.robot.gripper_width())
-    reason = lift_failure(held is not None, still is not None, collision)
-    if reason is None and not success:
-        reason = "slipped"
-    f = cell.forensics
-    notes = f.end()
-    why = None if success else (cause(reason, notes, f.cone_deg, f.force_n) or "other")
-    return dict(success=success, cause=why, held=-1 if still is None else still.body)
-
-
-def _candidates(cell, sources: dict, rng, spec: TrialSpec, visible: list[int]) -> list[tuple[int, int, object, object]]:
+def _candidates(referee, sources: dict, rng, spec: TrialSpec, visible: list[int]) -> list[tuple]:
     """(source index, rank, grasp, target) to try. Per source: each one's sampled best. Per part: on each part in
     view, the best of each of PER_PART_SOURCES that aims at it."""
-    referee = cell.referee
     if not spec.per_part:
         picks = [(s, _sample(sources[name], spec.per_source, rng, spec.top_k)) for s, name in enumerate(SOURCES)]
         return [(s, r, g, referee.object_at(g.position)) for s, sampled in picks for r, g in sampled]
@@ -187,28 +115,20 @@ def _candidates(cell, sources: dict, rng, spec: TrialSpec, visible: list[int]) -
 
 def _trial_rows(cell, view: int, frame, candidates, where: np.ndarray) -> list[list[float]]:
     """A trial of each candidate; `where` holds each object's context (dataset.context_rows)."""
+    from binpick.cell.referee.trial import trial
     from binpick.core.geometry import project, transform
 
-    wc = cell.wc
-    client = wc.world.client
     names = cause_names()
     context = {int(r[0]): [float(x) for x in r[1:]] for r in where}
     cam_from_world = np.linalg.inv(frame.cam_to_world)
     rows = []
     for s, rank_, g, target in candidates:
-        plan = cell.planner.plan([(g, target)])
-        if plan is None:
-            continue
-        state = client.saveState()
         t0 = time.perf_counter()
-        try:
-            out = run_trial(cell, plan)
-        finally:
-            client.restoreState(state)
-            client.removeState(state)
-            wc.reset_arm(wc.q_observe)  # the motors' targets are not part of the saved state
+        out = trial(cell, g, target)
+        if out is None:
+            continue
         uv = project(transform(cam_from_world, g.position), frame.intrinsics)
-        R = plan.rotation
+        R = out["rotation"]
         rows.append([
             view, s, rank_, *uv, *g.position, *R[:, 1], *R[:, 2], g.width_m, g.score, float(out["success"]),
             -1 if out["cause"] is None else names.index(out["cause"]), -1 if target is None else target.body,
@@ -230,8 +150,9 @@ def visible_rows(view: int, mask: np.ndarray, objects: list[int], truth) -> list
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
+    from binpick.cell.episode import perception_request
     from binpick.data.scenes import SceneViews, context_rows, fitting, random_light, thin
-    from binpick.observe.metrics import PickEvent
+    from binpick.perception import pipeline
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
 
@@ -242,13 +163,13 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
     cfg.scene.object_set = spec.object_set
     proposers = proposers or {"graspvdn": build_proposer(cfg.perception), "analytic": build_proposer(AnalyticConfig())}
     cell = fitting(lambda c: Cell(c, proposers["graspvdn"]), cfg, spec.min_objects)
-    wc = cell.wc
+    wc, referee = cell.workcell, cell.referee
     views, trials, seen = SceneViews(cfg), [], []
     try:
         for stage in range(spec.stages):
             if stage > 0:
                 thin(wc, rng)
-            if not cell.referee.in_source():
+            if not referee.in_source():
                 break
             truth, truth_grasps = _truth_grasps(wc, rng)
             where = context_rows(wc)
@@ -257,18 +178,18 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
             T_cam = wc.camera_pose()
             frame = wc.render(T_cam, rng, light=random_light(rng))
             view = views.add(wc, frame, T_cam, truth, where)
-            with cell.clock.attempt(PickEvent(view, "failure", "no_grasp", 0.0, 0.0)):  # a scratch ledger
-                sources = {
-                    "graspvdn": cell.propose(frame, proposers["graspvdn"])[0].grasps,
-                    "analytic": cell.propose(frame, proposers["analytic"])[0].grasps,
-                    "truth": _screened(cell, frame, truth_grasps),
-                }
-                if not spec.per_part:  # per part, every part in view gets its own candidates
-                    sources["unlabelled"] = _on_unlabelled(cell.referee, sources, {g.body for g in truth})
-                in_view = visible_rows(view, views.masks[view], [o.body for o in cell.referee.in_source()], truth)
-                seen += in_view
-                chosen = _candidates(cell, sources, rng, spec, [int(r[1]) for r in in_view])
-                trials += _trial_rows(cell, view, frame, chosen, where)
+            req = perception_request(wc, frame, cfg.perception.max_grasps)
+            sources = {
+                name: pipeline.propose(req, proposers[name], cfg.perception, cfg.checks).grasps
+                for name in ("graspvdn", "analytic")
+            }
+            sources["truth"] = pipeline.screened(req, truth_grasps, cfg.checks)
+            if not spec.per_part:  # per part, every part in view gets its own candidates
+                sources["unlabelled"] = _on_unlabelled(referee, sources, {g.body for g in truth})
+            in_view = visible_rows(view, views.masks[view], [o.body for o in referee.in_source()], truth)
+            seen += in_view
+            chosen = _candidates(referee, sources, rng, spec, [int(r[1]) for r in in_view])
+            trials += _trial_rows(cell, view, frame, chosen, where)
     finally:
         cell.close()
     rows = np.asarray(trials, np.float32).reshape(-1, len(TRIAL_COLUMNS))

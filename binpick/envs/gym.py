@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from scipy.spatial.transform import Rotation
 
-from binpick.cell import Cell, cycle
+from binpick.cell import Cell
 from binpick.config import load_config
 from binpick.observe.metrics import PickEvent
 from binpick.perception import Grasp
@@ -91,41 +91,26 @@ class BinPickEnv(gym.Env):
         scene_seed = int(self.np_random.integers(0, 2**31 - 1))
         cfg = self.base.model_copy(update={"seed": scene_seed})
         self.cell = Cell(cfg, _no_proposer)
-        with self.cell.clock.phase("motion"):
-            self.cell.executor.move(self.cell.wc.q_observe, self.cell.fast)
-        self._frame = self.cell.executor.capture()
+        self._frame = self.cell.look()
         self._steps = 0
         return self._observation(), self._info(None)
 
     def step(self, action):
         if self.cell is None:
             raise RuntimeError("call reset() before step()")
-        cell = self.cell
         a = self._checked(action)
         rotation = Rotation.from_rotvec(a[3:6]).as_matrix()
         grasp = Grasp(a[:3].copy(), rotation, float(np.clip(a[6], 0.0, self.base.robot.gripper.max_width_m)), 1.0)
-        t0 = cell.clock.now_s
-        ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
-        with cell.clock.attempt(ev):
-            ev.pile = len(cell.referee.in_source())
-            with cell.clock.phase("planning"):
-                chosen, reason = cell.plan_pick([grasp], avoid_failures=False)  # the agent's call
-            if chosen is None:
-                ev.reason = reason
-                cell.finish(ev)
-            else:
-                cycle._execute(cell, ev, chosen)
-            with cell.clock.phase("perception"):
-                self._frame = cell.executor.capture()  # the next look, from the observation pose
-            ev.end_s = cell.clock.now_s
-        cell.judge.settle()  # the reward is the judgement: let the released part come to rest first
+        ev = self.cell.execute(grasp)
+        self._frame = self.cell.look()
         self._steps += 1
-        terminated = not cell.referee.in_source()
+        progress = self.cell.progress()
+        terminated = not progress.remaining
         truncated = not terminated and (
-            self._steps >= self.max_steps or cell.metrics.cell_time_s >= self.base.episode.time_budget_s
+            self._steps >= self.max_steps or progress.cell_time_s >= self.base.episode.time_budget_s
         )
         reward = 1.0 if ev.outcome == "success" else 0.0
-        return self._observation(), reward, terminated, truncated, self._info(ev)
+        return self._observation(), reward, terminated, truncated, self._info(ev, progress)
 
     def _checked(self, action) -> np.ndarray:
         """The action as 7 finite numbers inside the action space; anything else raises, as Gymnasium's own
@@ -170,14 +155,14 @@ class BinPickEnv(gym.Env):
             "tote_max": self._tote[1].copy(),
         }
 
-    def _info(self, ev: PickEvent | None) -> dict:
-        m = self.cell.metrics
+    def _info(self, ev: PickEvent | None, progress=None) -> dict:
+        p = progress or self.cell.progress()
         info = {
-            "steps": len(m.events),
-            "successes": m.successes,
-            "mpph": round(m.mpph, 2),
-            "clearance": round(m.successes / max(1, m.objects), 4),
-            "remaining": len(self.cell.referee.in_source()),
+            "steps": p.picks,
+            "successes": p.successes,
+            "mpph": round(p.mpph, 2),
+            "clearance": round(p.clearance, 4),
+            "remaining": p.remaining,
         }
         if ev is not None:
             info.update(

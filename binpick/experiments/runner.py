@@ -11,6 +11,7 @@ from pathlib import Path
 
 from binpick.cell import Cell
 from binpick.cell.referee.drops import by_cause
+from binpick.cell.result import EpisodeResult
 from binpick.config import ROOT, Config, compute_slot_source, perception_budget_s
 from binpick.core.errors import (
     BinpickError,
@@ -78,20 +79,20 @@ def proposer_label(cfg: Config, proposer) -> str:
     return cfg.perception.proposer
 
 
-def timing(cell: Cell, t0: float, recorder, extra_recording_s: float = 0.0) -> dict:
+def timing(result: EpisodeResult, t0: float, extra_recording_s: float = 0.0) -> dict:
     """Where the episode's wall time went, from the cell's own timers: setup (imports after start-up, the
     network, the scene and the pile, up to the first attempt), then from the first attempt on physics
     (stepSimulation), perception (renders and the proposers' compute), planning, the recording, and the
     rest (the cycle's own Python, judging, the report). cpu_s is the whole process's CPU time."""
-    now, m = time.perf_counter(), cell.metrics
-    started = cell.started_wall or (now, time.time(), cell.wc.world.physics_wall_s, cell.wc.render_wall_s)
+    now, m = time.perf_counter(), result.metrics
+    started = result.started_wall or (now, time.time(), result.physics_wall_s, result.render_wall_s)
     ledgers = [*m.events, *m.recoveries]
     parts = {
         "setup_s": started[0] - t0,
-        "physics_s": cell.wc.world.physics_wall_s - started[2],
-        "perception_s": cell.wc.render_wall_s - started[3] + sum(e.perception_measured_s for e in ledgers),
+        "physics_s": result.physics_wall_s - started[2],
+        "perception_s": result.render_wall_s - started[3] + sum(e.perception_measured_s for e in ledgers),
         "planning_s": sum(e.planning_measured_s for e in ledgers),
-        "recording_s": (cell.observers.spent_s(recorder) if recorder is not None else 0.0) + extra_recording_s,
+        "recording_s": result.watched_s + extra_recording_s,
     }
     parts["other_s"] = max(0.0, now - t0 - sum(parts.values()))
     cpu = os.times()
@@ -100,15 +101,14 @@ def timing(cell: Cell, t0: float, recorder, extra_recording_s: float = 0.0) -> d
 
 
 def build_report(
-    cell: Cell, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error: str | None = None
+    result: EpisodeResult, cfg: Config, stop_reason: str, wall_s: float, recording: Path | None, error=None
 ) -> dict:
-    cell.wrap_up()
-    where = cell.referee.accounting()
+    where = result.where
     if stop_reason == "source_empty" and where["source"]:
         stop_reason = "looked_empty"  # the cell saw an empty bin; the referee counts parts still in it
-    m = cell.metrics
+    m = result.metrics
     report = m.summary(delivered=where["destination"], dropped=where["dropped"], remaining=where["source"])
-    ideal, bound = cell.ideal_and_bound_s()
+    ideal, bound = result.ideal_s, result.bound_s
     overrun = sum(e.overrun_s for e in m.events) + sum(r.overrun_s for r in m.recoveries)
     report.update(
         ideal_mpph=round(3600.0 / ideal, 2) if ideal and not math.isnan(ideal) else None,
@@ -117,7 +117,7 @@ def build_report(
         bound_cycle_s=None if math.isnan(bound) else round(bound, 4),
         wall_time_s=round(wall_s, 2),
         sim_per_wall=round(m.cell_time_s / wall_s, 3) if wall_s > 0 else None,
-        proposer=proposer_label(cfg, cell.proposer),
+        proposer=proposer_label(cfg, result.proposer),
         seed=cfg.seed,
         object_set=cfg.scene.object_set,
         stop_reason=stop_reason,
@@ -128,19 +128,19 @@ def build_report(
         planning_measured_s=round(sum(e.planning_measured_s for e in [*m.events, *m.recoveries]), 4),
         compute_overrun_s=round(overrun, 4),
         mpph_with_overrun=round(mpph(m.successes, m.cell_time_s + overrun), 2),
-        mpph_measured_compute=round(mpph(m.successes, m.cell_time_s + overrun - cell.clock.unused_s), 2),
-        compute_slot_s=round(perception_budget_s(cfg, cell.proposer), 4),
+        mpph_measured_compute=round(mpph(m.successes, m.cell_time_s + overrun - result.unused_s), 2),
+        compute_slot_s=round(perception_budget_s(cfg, result.proposer), 4),
         compute_slot_source=compute_slot_source(cfg),
-        reflex_switches=cell.reflex.switches,
-        reflex_switches_unsettled=cell.reflex.unsettled,
+        reflex_switches=result.reflex_switches,
+        reflex_switches_unsettled=result.reflex_unsettled,
         picks=[e.to_dict() for e in m.events],
         recovery_actions=[r.to_dict() for r in m.recoveries],
-        objects_left=sorted(o.name for o in cell.referee.in_source()),
-        left_where=cell.referee.where_left(),
-        drops=(drops := cell.drops.report()),
-        dropped_by=by_cause(drops),
+        objects_left=result.objects_left,
+        left_where=result.left_where,
+        drops=result.drops,
+        dropped_by=by_cause(result.drops),
         config=cfg.model_dump(mode="json"),
-        sensor={"model": cfg.camera.sensor.model, "calibration": describe_error(cell.wc.camera_error)},
+        sensor={"model": cfg.camera.sensor.model, "calibration": describe_error(result.camera_error)},
     )
     return EpisodeReport(**report).to_json()
 
@@ -192,8 +192,9 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
             stop.hold()
             if show is not None:
                 show.stop()
+        result = cell.result(watched=recorder)
         report = build_report(
-            cell, cfg, stop_reason, time.perf_counter() - t0, recorder.path if recorder else None, error
+            result, cfg, stop_reason, time.perf_counter() - t0, recorder.path if recorder else None, error
         )
         problems, close_s = [], 0.0
         if recorder is not None:
@@ -203,7 +204,7 @@ def _run_claimed(cfg: Config, out_dir: Path, record: bool, gui: bool, show) -> d
             if problem:
                 problems.append(problem)
                 report["recording"] = None
-        report["timing"] = timing(cell, t0, recorder, close_s)
+        report["timing"] = timing(result, t0, close_s)
         where, problem = outdir.save_report(out_dir / "report.json", report)
         cell.close()
     report["report_path"] = str(where) if where else None

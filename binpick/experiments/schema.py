@@ -7,13 +7,23 @@ through them. report.schema.json beside this file is generated from `EpisodeRepo
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_type_hints
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from binpick.observe.metrics import FAILURES, LOOKS, OUTCOMES, PHASES, REASONS, RECOVERIES, REFLEX_STAGES
+from binpick.observe.metrics import (
+    FAILURES,
+    LOOKS,
+    OUTCOMES,
+    PHASES,
+    REASONS,
+    RECOVERIES,
+    REFLEX_STAGES,
+    PickEvent,
+)
 
 SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
 STOP_REASONS = (
@@ -62,74 +72,37 @@ class Look(Record):
     after: GraspRecord | None = None
 
 
-class Pick(Record):
-    """One attempt, from the capture to the judgement of where the object came to rest, or one look that found
-    nothing to pick (kind "look": no grasp was executed, and it is not an attempt)."""
+# The pick record is PickEvent's fields (observe/metrics.py), read once; the schema only narrows these types.
+NARROWER = {
+    "outcome": Outcome,
+    "reason": Reason | None,
+    "phases_s": dict[Phase, float],
+    "grasp": GraspRecord | None,
+    "looks": list[Look],
+    "from_recovery": Literal[RECOVERIES] | None,
+    "reflex_stage": ReflexStage | None,
+}
 
-    index: int = Field(ge=0)
-    kind: Literal["attempt", "look"] = Field(
-        "attempt", description="attempt: a grasp was executed; look: the look found nothing to pick."
-    )
-    outcome: Outcome
-    reason: Reason | None = Field(description="Why it failed; null on success.")
-    start_s: float
-    end_s: float
-    phases_s: dict[Phase, float] = Field(description="Cell time of this attempt by phase.")
-    object: str | None
-    grasp: GraspRecord | None = Field(description="The grasp executed (after any looks); null when none was.")
-    candidates: int = Field(ge=0, description="Grasps proposed at the capture.")
-    pile: int = Field(ge=0, description="Objects in the source tote at the capture.")
-    perception_measured_s: float = Field(ge=0)
-    planning_measured_s: float = Field(ge=0)
-    collision: bool
-    closed_width_m: float | None
-    detail: str | None
-    overrun_s: float = Field(ge=0, description="Measured compute beyond its budget: recorded, not charged.")
-    tracking_error_rad: float = Field(ge=0)
-    looks: list[Look]
-    refined: bool
-    moved_mm: float | None
-    moved_deg: float | None
-    from_recovery: Literal[RECOVERIES] | None = Field(None, description="The recovery rung that found this grasp.")
-    reused_view: bool = Field(False, description="Planned from an earlier pick's top view (motion.picks_per_view).")
-    felt_at_release: bool = Field(
-        False,
-        description="The fingers still held something when they opened over the destination: what the cell itself "
-        "knows of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
-    )
-    regrasp: dict | None = Field(
-        None,
-        description="The finger width fell early in the lift (the part slipping, as the cell felt it) and the cell "
-        "grasped again from there: felt_above_grasp_mm, width_drop_mm, and felt_after (the fingers held something "
-        "after the re-grasp). See cell/hold.py.",
-    )
-    check: str | None = Field(
-        None, description="The shared grasp checks' verdict on the executed grasp: pass, or the check it failed."
-    )
-    cause: str | None = Field(
-        None, description="Why an executed grasp failed, from the simulator's state (cell/referee/forensics.py CAUSES)."
-    )
-    forensics: dict | None = Field(
-        None,
-        description="The judge's notes on an executed grasp, from the simulator's state: pad contacts at the close "
-        "(count, force, normal against the closing line, patch), the part's centre of mass in the jaw, what the "
-        "fingers held, its motion in the hand, the width trace, and what the hand hit on the way down. The cell "
-        "never reads them.",
-    )
-    peak_force_n: float | None = Field(
-        None, ge=0, description="The largest external force on the hand during the attempt, as the arm estimates it."
-    )
-    pressed_n: float | None = Field(
-        None, ge=0, description="The largest force held for the reflex's filter time, on any axis: what it bounds."
-    )
-    reflex_n: float | None = Field(
-        None, ge=0, description="Where the collision reflex stopped the arm: the force that tripped it."
-    )
-    reflex_threshold_n: float | None = Field(
-        None, gt=0, description="The threshold set when the reflex tripped: robot.reflex.free_n or contact_n."
-    )
-    reflex_stage: ReflexStage | None = Field(None, description="The part of the attempt the reflex stopped.")
-    cycle_s: float
+
+def _pick_fields() -> dict:
+    """PickEvent's fields as the report's: required, except those later reports added (`since`), which older
+    reports may lack; plus the two the report adds (kind, cycle_s)."""
+    hints = get_type_hints(PickEvent)
+    out = {}
+    for f in dataclasses.fields(PickEvent):
+        meta = dict(f.metadata)
+        optional = meta.pop("since", None) is not None
+        default = (f.default if f.default is not dataclasses.MISSING else f.default_factory()) if optional else ...
+        out[f.name] = (NARROWER.get(f.name, hints[f.name]), Field(default, **meta))
+        if f.name == "index":
+            said = "attempt: a grasp was executed; look: the look found nothing to pick."
+            out["kind"] = (Literal["attempt", "look"], Field("attempt", description=said))
+    out["cycle_s"] = (float, Field(description="end_s - start_s."))
+    return out
+
+
+class Pick(create_model("PickRecord", __base__=Record, **_pick_fields())):
+    __doc__ = PickEvent.__doc__
 
     @property
     def executed(self) -> bool:

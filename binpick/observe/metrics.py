@@ -31,43 +31,108 @@ def _rounded(record) -> dict:
     return d | {k: round(d[k], 4) for k in TIMES}
 
 
+def doc(text: str, **limits) -> dict:
+    """A field's description and limits (ge, gt), read by the report's schema (experiments/schema.py), which
+    builds its pick record from PickEvent's fields: one definition of a pick."""
+    return {"description": text, **limits}
+
+
 @dataclass
 class PickEvent:
-    """One attempt of the pick cycle, from capture to the judgement of where the object came to rest."""
+    """One attempt, from the capture to the judgement of where the object came to rest, or one look that found
+    nothing to pick (kind "look": no grasp was executed, and it is not an attempt)."""
 
-    index: int
-    outcome: str  # "success" or "failure"
-    reason: str | None  # one of REASONS when the attempt failed
-    start_s: float
-    end_s: float
-    phases_s: dict[str, float] = field(default_factory=dict)
-    object: str | None = None
-    grasp: dict | None = None
-    candidates: int = 0
-    pile: int = 0  # objects in the source tote at the capture
-    perception_measured_s: float = 0.0
-    planning_measured_s: float = 0.0
-    collision: bool = False
-    closed_width_m: float | None = None
-    detail: str | None = None  # where in the cycle it went wrong, e.g. "lost during lift"
-    overrun_s: float = 0.0  # measured compute beyond its budget (clock=budget): recorded, not charged
-    tracking_error_rad: float = 0.0  # largest joint tracking error while following trajectories
-    looks: list[dict] = field(default_factory=list)  # extra looks on the way down (re-perception)
-    refined: bool = False  # an extra look changed the grasp
-    moved_mm: float | None = None  # how far the looks moved the grasp point, first plan to final
-    moved_deg: float | None = None  # and turned its opening direction
-    from_recovery: str | None = None  # the recovery rung that found this pick's grasp
-    reused_view: bool = False  # planned from an earlier pick's top view (motion.picks_per_view)
-    felt_at_release: bool = False  # the fingers still held something when they opened: the cell's own view
-    regrasp: dict | None = None  # the width fell in the lift: where, by how much, and what the re-grasp felt
-    check: str | None = None  # the shared checks' verdict on the executed grasp (perception/checks.py)
-    cause: str | None = None  # why an executed grasp failed, from the judge's notes (cell/referee/forensics.py)
-    forensics: dict | None = None  # the judge's notes on an executed grasp: judging only, never the cell's
-    peak_force_n: float | None = None  # the largest external force on the arm during the attempt
-    pressed_n: float | None = None  # the largest held for the reflex's filter time (per axis)
-    reflex_n: float | None = None  # the force at which the collision reflex stopped the arm
-    reflex_threshold_n: float | None = None  # the threshold set then (robot.reflex free_n or contact_n)
-    reflex_stage: str | None = None  # the part of the attempt it stopped (REFLEX_STAGES)
+    index: int = field(metadata=doc("The pick's place in the episode, from 0.", ge=0))
+    outcome: str = field(metadata=doc("success or failure (OUTCOMES)."))
+    reason: str | None = field(metadata=doc("Why it failed (REASONS); null on success."))
+    start_s: float = field(metadata=doc("Cell time at the capture."))
+    end_s: float = field(metadata=doc("Cell time at the judgement."))
+    phases_s: dict[str, float] = field(default_factory=dict, metadata=doc("Cell time of this attempt by phase."))
+    object: str | None = field(default=None, metadata=doc("The part the grasp aimed at."))
+    grasp: dict | None = field(default=None, metadata=doc("The grasp executed (after any looks); null when none was."))
+    candidates: int = field(default=0, metadata=doc("Grasps proposed at the capture.", ge=0))
+    pile: int = field(default=0, metadata=doc("Objects in the source tote at the capture.", ge=0))
+    perception_measured_s: float = field(default=0.0, metadata=doc("Measured perception compute.", ge=0))
+    planning_measured_s: float = field(default=0.0, metadata=doc("Measured planning compute.", ge=0))
+    collision: bool = field(default=False, metadata=doc("The approach hit something (the judge's notes)."))
+    closed_width_m: float | None = field(default=None, metadata=doc("The finger width once closed."))
+    detail: str | None = field(default=None, metadata=doc('Where in the cycle it went wrong, e.g. "lost during lift".'))
+    overrun_s: float = field(
+        default=0.0, metadata=doc("Measured compute beyond its budget: recorded, not charged.", ge=0)
+    )
+    tracking_error_rad: float = field(
+        default=0.0, metadata=doc("Largest joint tracking error while following trajectories.", ge=0)
+    )
+    looks: list[dict] = field(default_factory=list, metadata=doc("Extra looks on the way down (re-perception)."))
+    refined: bool = field(default=False, metadata=doc("An extra look changed the grasp."))
+    moved_mm: float | None = field(
+        default=None, metadata=doc("How far the looks moved the grasp point, first plan to final.")
+    )
+    moved_deg: float | None = field(default=None, metadata=doc("And how far they turned its opening direction."))
+    from_recovery: str | None = field(
+        default=None, metadata=doc("The recovery rung that found this grasp (RECOVERIES).", since=1)
+    )
+    reused_view: bool = field(
+        default=False, metadata=doc("Planned from an earlier pick's top view (motion.picks_per_view).", since=1)
+    )
+    felt_at_release: bool = field(
+        default=False,
+        metadata=doc(
+            "The fingers still held something when they opened over the destination: what the cell itself knows "
+            "of the pick, and what its decisions go by (the outcome is the simulator's judgement).",
+            since=1,
+        ),
+    )
+    regrasp: dict | None = field(
+        default=None,
+        metadata=doc(
+            "The finger width fell early in the lift (the part slipping, as the cell felt it) and the cell grasped "
+            "again from there: felt_above_grasp_mm, width_drop_mm, and felt_after (the fingers held something "
+            "after the re-grasp). See cell/hold.py.",
+            since=1,
+        ),
+    )
+    check: str | None = field(
+        default=None,
+        metadata=doc("The shared grasp checks' verdict on the executed grasp: pass, or the check it failed.", since=1),
+    )
+    cause: str | None = field(
+        default=None,
+        metadata=doc(
+            "Why an executed grasp failed, from the simulator's state (cell/referee/forensics.py CAUSES).", since=1
+        ),
+    )
+    forensics: dict | None = field(
+        default=None,
+        metadata=doc(
+            "The judge's notes on an executed grasp, from the simulator's state: pad contacts at the close "
+            "(count, force, normal against the closing line, patch), the part's centre of mass in the jaw, what the "
+            "fingers held, its motion in the hand, the width trace, and what the hand hit on the way down. The cell "
+            "never reads them.",
+            since=1,
+        ),
+    )
+    peak_force_n: float | None = field(
+        default=None,
+        metadata=doc("The largest external force on the hand during the attempt, as the arm estimates it.", ge=0,
+                     since=1),
+    )  # fmt: skip
+    pressed_n: float | None = field(
+        default=None,
+        metadata=doc("The largest force held for the reflex's filter time, on any axis: what it bounds.", ge=0,
+                     since=1),
+    )  # fmt: skip
+    reflex_n: float | None = field(
+        default=None, metadata=doc("Where the collision reflex stopped the arm: the force that tripped it.", ge=0,
+                                   since=1)
+    )  # fmt: skip
+    reflex_threshold_n: float | None = field(
+        default=None,
+        metadata=doc("The threshold set when the reflex tripped: robot.reflex.free_n or contact_n.", gt=0, since=1),
+    )
+    reflex_stage: str | None = field(
+        default=None, metadata=doc("The part of the attempt the reflex stopped (REFLEX_STAGES).", since=1)
+    )
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:

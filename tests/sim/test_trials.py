@@ -53,28 +53,25 @@ def test_trials_resume_without_redoing_scenes(trials):
 def test_trial_restores_the_pile():
     """After a trial the world is put back: the next trial starts from the pile the image shows."""
     from binpick.cell import Cell
-    from binpick.data.trials import run_trial
+    from binpick.cell.episode import perception_request
+    from binpick.cell.referee.trial import trial
+    from binpick.perception import pipeline
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
 
     cfg = load_config(None, ["scene.objects=6", "scene.object_set=procedural", "seed=3"])
     cell = Cell(cfg, build_proposer(AnalyticConfig()))
     try:
-        wc = cell.wc
+        wc = cell.workcell
         wc.reset_arm(wc.q_observe)
-        from binpick.observe.metrics import PickEvent
-
-        with cell.clock.attempt(PickEvent(0, "failure", "no_grasp", 0.0, 0.0)):
-            grasps = cell.propose(wc.render())[0].grasps
-            plan = cell.planner.plan([(g, cell.referee.object_at(g.position)) for g in grasps[:5]])
-            assert plan is not None
-            before = [wc.world.body_position(o.body) for o in wc.objects]
-            client = wc.world.client
-            state = client.saveState()
-            out = run_trial(cell, plan)
-            moved = max(np.linalg.norm(wc.world.body_position(o.body) - b) for o, b in zip(wc.objects, before))
-            assert moved > 0.01 or not out["success"]  # a held part went up with the hand
-            client.restoreState(state)
+        req = perception_request(wc, wc.render(), cfg.perception.max_grasps)
+        grasps = pipeline.propose(req, build_proposer(AnalyticConfig()), cfg.perception, cfg.checks).grasps
+        before = [wc.world.body_position(o.body) for o in wc.objects]
+        outs = [trial(cell, g, cell.referee.object_at(g.position)) for g in grasps[:3]]
+        assert any(o is not None for o in outs)
+        for out in filter(None, outs):
+            assert set(out) >= {"success", "cause", "held", "rotation"}
+            assert not out["success"] or out["held"] >= 0  # a success holds a part
         after = [wc.world.body_position(o.body) for o in wc.objects]
         assert max(np.linalg.norm(a - b) for a, b in zip(after, before)) < 1e-9
     finally:

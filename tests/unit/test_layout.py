@@ -113,3 +113,86 @@ def test_no_function_is_over_60_lines():
 def test_at_most_three_modules_beside_the_packages():
     beside = sorted(p.name for p in BINPICK.glob("*.py"))
     assert len(beside) <= 3, beside
+
+
+def _module_aliases(tree, modules: dict) -> dict[str, str]:
+    """Names a file binds to binpick modules: `import binpick.x as y`, `from binpick import x`."""
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name in modules and a.asname:
+                    out[a.asname] = a.name
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("binpick"):
+            for a in node.names:
+                if f"{node.module}.{a.name}" in modules:
+                    out[a.asname or a.name] = f"{node.module}.{a.name}"
+    return out
+
+
+def test_no_private_name_is_read_from_another_module():
+    """`module._name` is the same borrowing as `from module import _name`, and as hard to see in a diff."""
+    modules = _modules()
+    found = []
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text())
+        aliases = _module_aliases(tree, modules)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases:
+                if node.attr.startswith("_") and not node.attr.startswith("__"):
+                    found.append(f"{name}:{node.lineno} reads {aliases[node.value.id]}.{node.attr}")
+    assert found == []
+
+
+def _fields(cls: ast.ClassDef) -> set[str]:
+    return {n.target.id for n in cls.body if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)}
+
+
+def test_no_two_classes_share_twenty_fields():
+    """A record written twice drifts: the pick record is PickEvent's fields, read by the schema."""
+    classes = []
+    for path in BINPICK.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef) and len(_fields(node)) >= 20:
+                classes.append((f"{path.relative_to(BINPICK)}:{node.name}", _fields(node)))
+    shared = [(a, b, len(fa & fb)) for i, (a, fa) in enumerate(classes) for b, fb in classes[i + 1 :]]
+    assert [s for s in shared if s[2] >= 20] == []
+
+
+def test_each_interval_is_defined_once():
+    """One Wilson interval and one t interval, in core/stats.py; benchmarks/ import them."""
+    defined = {}
+    for path in [*BINPICK.rglob("*.py"), *(BINPICK.parent / "benchmarks").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and node.name in ("wilson", "mean_ci"):
+                defined.setdefault(node.name, []).append(str(path.relative_to(BINPICK.parent)))
+    assert defined == {"wilson": ["binpick/core/stats.py"], "mean_ci": ["binpick/core/stats.py"]}
+
+
+CELL_API = {"run", "result", "close", "look", "execute", "progress", "workcell", "referee"}
+
+
+def _cell_attributes() -> dict[str, set[str]]:
+    """Per module outside binpick/cell/, the attributes it reads of a cell: of a name `cell`, or `x.cell`."""
+    out = {}
+    for path in BINPICK.rglob("*.py"):
+        if "cell" in path.relative_to(BINPICK).parts[:1]:
+            continue
+        used = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.Attribute):
+                continue
+            v = node.value
+            if (isinstance(v, ast.Name) and v.id == "cell") or (isinstance(v, ast.Attribute) and v.attr == "cell"):
+                used.add(node.attr)
+        if used:
+            out[str(path.relative_to(BINPICK))] = used
+    return out
+
+
+def test_code_outside_the_cell_uses_its_small_api():
+    """The cell is an API (Cell.run, result, execute, ...), not a bag of parts: eight names at most."""
+    used = _cell_attributes()
+    everything = set().union(*used.values())
+    assert everything <= CELL_API, {m: sorted(a - CELL_API) for m, a in used.items() if a - CELL_API}
+    assert len(CELL_API) <= 8

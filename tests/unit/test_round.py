@@ -75,7 +75,7 @@ def test_coverage_is_labelled_parts_among_those_a_trial_held():
     assert c["coverage"][0] == pytest.approx(2 / 3, abs=1e-4)
     assert c["coverage"][1] < 2 / 3 < c["coverage"][2]
     assert c["feasible_unlabelled"] == [[0, 0, 7]]
-    assert c["label_hold"]["clear"] == {"trials": 2, "held": rnd.wilson(1, 2)}
+    assert c["label_hold"]["clear"] == {"trials": 2, "held": rnd.wilson4(1, 2)}
     assert c["label_hold"]["nudge"]["trials"] == 1 and c["label_hold"]["nudge"]["held"][0] == 0.0
     assert rnd.causes(_table(trials, visible), ("pushed",)) == {"pushed": 3}
     clear = rnd.coverage(_table(trials, visible), kinds=(1,))  # part 6's only labels nudge

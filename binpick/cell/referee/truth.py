@@ -13,6 +13,8 @@ from collections import Counter
 
 import numpy as np
 
+from binpick.cell.referee.forensics import Forensics
+from binpick.cell.referee.judge import Judge
 from binpick.cell.workcell import (
     FLAT_M,
     FLAT_REASON,
@@ -43,9 +45,12 @@ def lift_failure(held_at_close: bool, held_after_lift: bool, collision: bool) ->
 
 
 class Referee:
-    def __init__(self, wc, forensics=None, judge=None):
+    def __init__(self, wc, clock=None, tally=None, rest_timeout_s: float = 0.0):
+        """With a clock, the referee of an episode: its forensics note each grasp, and its judge tallies each
+        pick (`tally`) once the part rests. Without, it only answers where the parts are."""
         self.wc = wc
-        self.forensics, self.judge = forensics, judge
+        self.forensics = Forensics(wc, clock) if clock is not None else None
+        self.judge = Judge(clock, wc.world, self.delivered, tally, rest_timeout_s) if clock is not None else None
         self.held: SceneObject | None = None  # what the fingers hold since they closed
         self.reason: str | None = None  # why the grasp did not leave the pile with its part (lift_failure)
         self.still_held = False  # the part was still between the fingers when they opened
