@@ -21,7 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-from binpick.config import ROOT
 from binpick.core.errors import script_main
 
 AVX2 = {
@@ -77,7 +76,7 @@ def main() -> int:
     ap.add_argument("--proposers", default="graspvdn,analytic")
     ap.add_argument("--full", action="store_true", help="also cap oneDNN and MKL at AVX2")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config key for both runs")
-    ap.add_argument("--out", type=Path, default=ROOT / "logs" / "cpu_paths")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "logs" / "cpu_paths")
     args = ap.parse_args()
     flags = avx512_flags()
     print(f"CPU AVX-512 flags: {' '.join(flags) or 'none (both runs take the same paths)'}")

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 import torch
 
@@ -95,13 +96,12 @@ def main() -> None:
 def write_slots(medians: dict[str, float], args, frames_n: int) -> None:
     import json
     import platform
-    import subprocess
 
-    from binpick.experiments.bench import machine
+    from binpick.experiments.provenance import commit, machine
     from binpick.perception.graspvdn.config import GraspVDNConfig
     from binpick.perception.slots import LATENCY
 
-    at = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    at = commit(Path(__file__).resolve().parents[1])
     m = machine()
     source = (f"median of {frames_n * args.repeats} calls on {frames_n} frames of {args.objects}-object piles, "
               f"benchmarks/perception_latency.py --write at {at} on {m['cpu']} ({m['cores']} cores), "

@@ -21,18 +21,16 @@ tests/unit/test_results.py checks that the README's figures are those of records
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import shutil
-import subprocess
 import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 
 from binpick.core.errors import script_main
-from binpick.experiments import outdir
+from binpick.experiments import outdir, provenance
 from binpick.experiments.aggregate import by_config, wilson
 from binpick.experiments.bench import SEEDS as BENCH_SEEDS
 from binpick.experiments.bench import (
@@ -61,20 +59,11 @@ TUNING = "seeds 400-419 (tuning) chose every default; 300-304 and 1000-1004 were
 
 
 def code_id() -> str:
-    """The simulator's code (binpick/, configs/, robots/, objects/) as git holds it: runs of the same code are
-    reused when only this script or the docs changed; a change to the code runs everything again."""
-    trees = subprocess.run(["git", "rev-parse", "HEAD:binpick", "HEAD:configs", "HEAD:robots", "HEAD:objects"],
-                           cwd=ROOT, capture_output=True, text=True).stdout.split()  # fmt: skip
-    dirty = subprocess.run(["git", "status", "--porcelain", "--", "binpick", "configs", "robots", "objects"],
-                           cwd=ROOT, capture_output=True, text=True).stdout.strip()  # fmt: skip
-    return hashlib.sha1(" ".join(trees).encode()).hexdigest()[:10] + ("+uncommitted" if dirty else "")
+    return provenance.code_id(ROOT)
 
 
 def commit() -> str:
-    sha = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
-    dirty = subprocess.run(["git", "status", "--porcelain", "--", "binpick", "configs", "benchmarks", "robots",
-                            "objects"], cwd=ROOT, capture_output=True, text=True).stdout.strip()  # fmt: skip
-    return sha.strip() + ("+uncommitted" if dirty else "")
+    return provenance.commit(ROOT)
 
 
 def headline_stats(rows: list[dict]) -> dict:

@@ -23,13 +23,15 @@ from pathlib import Path
 
 from benchmarks.results import commit, headline_stats
 from binpick.core.errors import BinpickError, script_main
+from binpick.core.paths import CONFIG_DIR
 from binpick.data import round as rnd
 from binpick.experiments import outdir
 from binpick.experiments.bench import format_interval, machine
 
 ROOT = Path(__file__).resolve().parent.parent
 
-DEFAULT_ROUND = ROOT / "configs" / "round38.yaml"
+
+DEFAULT_ROUND = CONFIG_DIR / "round38.yaml"
 SPLITS = ("train", "val", "test")
 
 
@@ -264,7 +266,7 @@ def stage_train(rc) -> None:
     train_files = ensure_scenes(rc, "train") + ensure_trials(rc)
     val_files = ensure_scenes(rc, "val")
     regen_s = time.perf_counter() - t0
-    cfg = load_train_config(ROOT / rc.training.config, rc.training.set, {"epochs": rc.training.epochs})
+    cfg = load_train_config(rc.training.config, rc.training.set, {"epochs": rc.training.epochs})
     work = _paths(rc)[1] / "train"
     t1 = time.perf_counter()
     history = train(train_files, val_files, work, cfg, log=print, init=_init(rc))
@@ -481,7 +483,7 @@ RUN = {"dataset": stage_dataset, "trials": stage_trials, "labels": stage_labels,
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("stage", choices=[*rnd.STAGES, "next", "status", "card"])
-    ap.add_argument("--round", type=Path, default=DEFAULT_ROUND, help="the round's YAML (default configs/round38.yaml)")
+    ap.add_argument("--round", type=Path, default=DEFAULT_ROUND, help="the round's YAML (default: round38)")
     args = ap.parse_args()
     return script_main("round.py", lambda: _main(args))
 

@@ -1,4 +1,5 @@
-"""Typed, validated configuration. YAML files under configs/ fill these; unknown keys are an error."""
+"""Typed, validated configuration. YAML files (the packaged ones in binpick/description/configs/) fill these;
+unknown keys are an error."""
 
 from __future__ import annotations
 
@@ -11,20 +12,20 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
-from binpick.core.paths import CONFIG_DIR, ROOT
+from binpick.core.paths import CONFIG_DIR
+from binpick.description.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
+from binpick.description.motion import MotionConfig
+from binpick.description.scene import SceneConfig
 from binpick.perception import PROPOSERS
 from binpick.perception.graspvdn.config import GraspVDNConfig
 from binpick.perception.plugin import PluginConfig
 from binpick.perception.proposers import common_keys, perception_union, tags
 from binpick.perception.slots import slot_source
-from binpick.spec.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
-from binpick.spec.motion import MotionConfig
-from binpick.spec.scene import SceneConfig
 
 PerceptionConfig = perception_union(PluginConfig)  # every registered proposer's config, else a plugin's
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
 # The sections that live in their own modules, importable from here as from one place.
-__all__ = ["CONFIG_DIR", "ROOT", "CameraConfig", "Config", "GripperConfig", "MotionConfig", "PhysicsConfig",
+__all__ = ["CONFIG_DIR", "CameraConfig", "Config", "GripperConfig", "MotionConfig", "PhysicsConfig",
            "RobotConfig", "SceneConfig", "ToteConfig", "load_config", "load_yaml_model"]  # fmt: skip
 
 
@@ -353,16 +354,27 @@ def _merge(base: dict, update: dict) -> dict:
     return out
 
 
+def config_file(path: str | Path) -> Path:
+    """A config as the user names it: a file that is there; else a packaged one (binpick/description/configs/),
+    named `configs/NAME.yaml`, `NAME.yaml` or `NAME`, so that the shipped configs work from any directory."""
+    p = Path(path).expanduser()
+    if p.exists() or p.is_absolute():
+        return p
+    name = Path(*p.parts[1:]) if len(p.parts) > 1 and p.parts[0] == "configs" else p
+    packaged = CONFIG_DIR / (name if name.suffix else name.with_suffix(".yaml"))
+    return packaged if packaged.exists() else p
+
+
 def load_config(path: str | Path | None = None, overrides: list[str] = (), fields: dict | None = None) -> Config:
-    """Load YAML (default configs/cell_default.yaml), apply `--set` overrides, then dotted `fields`."""
-    return load_yaml_model(Config, Path(path) if path else DEFAULT_CONFIG, overrides, fields)
+    """Load YAML (default: the packaged cell_default.yaml), apply `--set` overrides, then dotted `fields`."""
+    return load_yaml_model(Config, config_file(path) if path else DEFAULT_CONFIG, overrides, fields)
 
 
 def load_train_config(path: str | Path | None = None, overrides=(), fields: dict | None = None):
-    """GraspVDN's training config (default configs/train_cpu.yaml), as load_config loads the cell's."""
+    """GraspVDN's training config (default: the packaged train_cpu.yaml), as load_config loads the cell's."""
     from binpick.perception.graspvdn.train import TrainConfig
 
-    return load_yaml_model(TrainConfig, Path(path) if path else CONFIG_DIR / "train_cpu.yaml", overrides, fields)
+    return load_yaml_model(TrainConfig, config_file(path) if path else CONFIG_DIR / "train_cpu.yaml", overrides, fields)
 
 
 def _config_defaults() -> dict:

@@ -29,12 +29,12 @@ from binpick.cell.workcell import Workcell
 from binpick.config import Config, perception_budget_s
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame
+from binpick.description.hand import FRANKA_HAND, HandGeometry
 from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
 from binpick.observe.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest, pile, pipeline
 from binpick.perception.grasp import Grasp, Proposal, as_proposal
 from binpick.planning.motion import Limits
-from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 
 def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:

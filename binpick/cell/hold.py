@@ -14,8 +14,8 @@ import numpy as np
 
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.core.geometry import pose_matrix
+from binpick.description.hand import HandGeometry
 from binpick.planning.motion import plan
-from binpick.spec.hand import HandGeometry
 
 
 def lift(cell, chosen, ev) -> None:

@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from binpick.cell.reflex import Reflex
 from binpick.core.geometry import snap, top_down_camera
+from binpick.description.hand import HandGeometry
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
 from binpick.perception import pile, tilted
@@ -30,7 +31,6 @@ from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 from binpick.perception.heightmap import MIN_OBJECT_M, height_map, inner_heights, tote_bed
 from binpick.perception.tilted import propose_tilted
-from binpick.spec.hand import HandGeometry
 
 STUCK = "stuck"
 LOOK_AGAIN = "look again"  # a rung changed the pile: the next look sees something new

@@ -3,7 +3,7 @@ force on the hand passes libfranka's threshold, and the cell pays to clear the e
 
 The monitor watches every physics step of an attempt (and of the ladder's pushes and drags), records the peak
 force, and raises Reflex the step the force has stayed above the threshold for `hold_s`. The threshold is the
-free-space one or the contact one (spec/hardware.py ReflexConfig); the cell changes it only with the arm at rest,
+free-space one or the contact one (description/hardware.py ReflexConfig); the cell changes it only with the arm at rest,
 as libfranka's setCollisionBehavior allows, and each change costs `switch_s` on the clock. The cycle catches a
 Reflex (cycle.py): the arm holds, the error is cleared (recovery time), the fingers open and the arm backs away.
 """

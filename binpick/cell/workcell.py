@@ -59,7 +59,7 @@ class SceneInfo:
     urdf_path: object
     links: dict[str, int]  # robot link name: pybullet link index
     objects: list[ObjectInfo]
-    hand: object = None  # the hand's geometry (binpick.spec.hand.HandGeometry), for drawing grasps
+    hand: object = None  # the hand's geometry (binpick.description.hand.HandGeometry), for drawing grasps
 
 
 def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:

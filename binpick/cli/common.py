@@ -65,7 +65,9 @@ def out_dir(text: str) -> Path:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def add_config_options(parser, what: str = "YAML config (default configs/cell_default.yaml)") -> None:
+def add_config_options(
+    parser, what: str = "YAML config: a file, or a packaged one by name (default cell_default)"
+) -> None:
     parser.add_argument("--config", type=Path, help=what)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")
 

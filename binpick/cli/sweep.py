@@ -31,7 +31,7 @@ def add(sub) -> None:
         metavar="NAME=KEY=V[,KEY=V...]",
         help="a named configuration (repeat for several; combined with any grid); NAME= alone is the defaults",
     )
-    sw.add_argument("--config", type=Path, help="YAML config (default configs/cell_default.yaml)")
+    sw.add_argument("--config", type=Path, help="YAML config: a file, or a packaged one by name (default cell_default)")
     sw.add_argument(
         "--protocol",
         choices=sorted(PROTOCOLS),

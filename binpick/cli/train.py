@@ -26,7 +26,7 @@ def add(sub) -> None:
     )
     tr.add_argument("--val", type=Path, required=True, help="validation scenes (held-out objects)")
     tr.add_argument("--out", type=out_dir, required=True, help="checkpoint directory")
-    tr.add_argument("--config", type=Path, help="training YAML (default configs/train_cpu.yaml)")
+    tr.add_argument("--config", type=Path, help="training YAML: a file, or a packaged one by name (default train_cpu)")
     tr.add_argument("--modality", choices=MODALITIES, help="input modality (overrides the config)")
     tr.add_argument("--epochs", type=positive_int, help="epochs (overrides the config)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one config key")

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import platform
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -22,6 +20,7 @@ from binpick import __version__
 from binpick.core.errors import BinpickError
 from binpick.experiments import outdir
 from binpick.experiments.aggregate import by_config, mean_ci, wilson
+from binpick.experiments.provenance import machine
 
 SUITE_VERSION = "2"  # 2: deep_straight added, and the default cell's tote changed under the others (issue 23)
 SEEDS = (1000, 1001, 1002, 1003, 1004)  # apart from the tuning seeds (400-404) and the README's (300-309)
@@ -144,18 +143,6 @@ def t_interval(values: list[float], floor: float, ceiling: float = math.inf) -> 
     mean, half = mean_ci(values)
     lo, hi = max(floor, mean - half), min(ceiling, mean + half)
     return {"mean": mean, "lo": lo, "hi": hi, "interval": "Student t over episodes, clipped to the possible range"}
-
-
-def machine() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "system": platform.system()}
 
 
 MPPH_MAX = 1e5  # no cell comes near: a pick every 36 ms

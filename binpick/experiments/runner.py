@@ -12,7 +12,7 @@ from pathlib import Path
 from binpick.cell import Cell
 from binpick.cell.referee.drops import by_cause
 from binpick.cell.result import EpisodeResult
-from binpick.config import ROOT, Config, compute_slot_source, perception_budget_s
+from binpick.config import Config, compute_slot_source, perception_budget_s
 from binpick.core.errors import (
     BinpickError,
     Terminated,
@@ -31,7 +31,7 @@ REPORT_KEYS = tuple(EpisodeReport.model_fields)
 
 
 def default_out_dir() -> Path:
-    return ROOT / "logs" / datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path.cwd() / "logs" / datetime.now().strftime("%Y%m%d-%H%M%S")
 
 
 def make_proposer_from(cfg: Config):

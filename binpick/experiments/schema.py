@@ -186,7 +186,7 @@ class Calibration(Record):
 
 
 class Sensor(Record):
-    """The depth sensor the cell saw through (spec/hardware.py DepthSensorConfig; docs/fidelity.md)."""
+    """The depth sensor the cell saw through (description/hardware.py DepthSensorConfig; docs/fidelity.md)."""
 
     model: Literal["d435", "ideal"]
     calibration: Calibration = Field(description="This episode's hand-eye calibration error, drawn from its seed.")

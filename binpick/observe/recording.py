@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
+from binpick.description.hand import FRANKA_HAND, HandGeometry
 from binpick.observe import blueprint
 from binpick.observe.blueprint import MPPH_RGB, SUCCESS_RGB
 from binpick.observe.events import EpisodeStarted, Looked, Perceived, PickDone, RecoveryDone, StateTick
 from binpick.observe.metrics import EpisodeMetrics
 from binpick.planning.kinematics import urdf_origin
-from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 
 class NullRecorder:

@@ -10,8 +10,8 @@ import numpy as np
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame, snap
-from binpick.spec.hand import FRANKA_HAND, HandGeometry
-from binpick.spec.tote import ToteShape
+from binpick.description.hand import FRANKA_HAND, HandGeometry
+from binpick.description.tote import ToteShape
 
 
 @dataclass

@@ -21,8 +21,8 @@ from torch import nn
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import project, snap, transform
+from binpick.description.hand import FRANKA_HAND, HandGeometry
 from binpick.perception.graspvdn.checkpoint import load_tensors
-from binpick.spec.hand import FRANKA_HAND, HandGeometry
 
 CROP_PX = 32
 CROP_M = 0.16  # the hand's footprint (a 0.08 m stroke plus the fingers) with the surroundings it descends into

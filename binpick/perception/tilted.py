@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.core.geometry import project, snap, transform
+from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 from binpick.perception.analytic import (
     ANGLES,
     EDGE_TILT_MAX,
@@ -31,7 +32,6 @@ from binpick.perception.analytic import (
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import GRID_M, grasp_centres, height_map, heights_at, tote_bed
 from binpick.perception.proposers import ProposerConfig, register_proposer
-from binpick.spec.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 
 LEANS_RAD = tuple(np.deg2rad(d) for d in (30.0, 50.0))
 CLEAR_M = 0.004  # every sampled point of the hand this far above the height map

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from binpick.core.geometry import Frame, Intrinsics
 from binpick.core.wire import decode_request
+from binpick.description.hand import HandGeometry
+from binpick.description.tote import ToteShape
 from binpick.perception.factory import make_proposer, slot_of
 from binpick.perception.grasp import PerceptionRequest
 from binpick.remote.server import serve
-from binpick.spec.hand import HandGeometry
-from binpick.spec.tote import ToteShape
 
 
 def decode(fields: dict) -> PerceptionRequest:

@@ -6,8 +6,8 @@ import numpy as np
 import pybullet as p
 
 from binpick.core.geometry import Frame, Intrinsics, snap
+from binpick.description.hardware import CameraConfig
 from binpick.sim.depth_sensor import sense
-from binpick.spec.hardware import CameraConfig
 
 
 def intrinsics(cfg: CameraConfig) -> Intrinsics:

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from binpick.core.geometry import Frame, snap
-from binpick.spec.hardware import CameraConfig, DepthSensorConfig
+from binpick.description.hardware import CameraConfig, DepthSensorConfig
 
 OCCLUSION_TOLERANCE_PX = 0.5  # a slanted surface's disparity changes smoothly: only a jump of more hides pixels
 

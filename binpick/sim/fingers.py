@@ -58,7 +58,7 @@ PAD_SUFFIX = "_pad"
 
 def split_pads(root) -> None:
     """Each finger's rubber pad as a link of its own, fixed to the finger: Bullet gives friction per link, and
-    the pad is rubber where the finger and its bar are not (spec/materials.py)."""
+    the pad is rubber where the finger and its bar are not (description/materials.py)."""
     for link in list(root.iter("link")):
         name = link.get("name")
         if name not in FINGERS:

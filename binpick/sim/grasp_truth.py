@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from binpick.spec.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
+from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 
 MU_GRID = np.round(np.arange(0.2, 1.01, 0.1), 2)
 YAWS = 8

@@ -22,11 +22,11 @@ import trimesh
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
-from binpick.core.paths import ROOT
+from binpick.core.paths import OBJECTS_DIR
+from binpick.description.hardware import PhysicsConfig
+from binpick.description.materials import material
+from binpick.description.scene import SceneConfig
 from binpick.sim.mesh_check import check_mesh_file
-from binpick.spec.hardware import PhysicsConfig
-from binpick.spec.materials import material
-from binpick.spec.scene import SceneConfig
 
 MESH_SUFFIXES = (".obj", ".stl")
 CONVEX_ENOUGH = 0.85  # mesh volume / hull volume above which one hull is faithful
@@ -86,7 +86,7 @@ def list_object_set(name: str) -> list[ObjectSpec]:
     named = {"random": "all", "random_train": "train", "random_test": "test"}
     if name in named:
         return _random_urdfs(named[name])
-    builtin = ROOT / "objects" / name
+    builtin = OBJECTS_DIR / name
     if "/" not in name and builtin.is_dir():
         return _directory(builtin)
     path = Path(name).expanduser()

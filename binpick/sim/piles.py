@@ -2,9 +2,9 @@
 back instead of dropping and settling 30 parts again, about 3 s of every start-up.
 
 A pile is filed under everything it depends on: the physics, the tote, the scene, the seed's generator state, the
-code that forms it (binpick/sim, binpick/spec, the shipped convex parts), the libraries that draw and simulate it,
-and the object set's files. Anything else, and the entry is a miss: the pile is formed again. A damaged entry
-reads as a miss too.
+code that forms it (binpick/sim, binpick/description, the shipped convex parts), the libraries that draw and
+simulate it, and the object set's files. Anything else, and the entry is a miss: the pile is formed again. A
+damaged entry reads as a miss too.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import scipy
 
 from binpick.sim import objects as obj
 
-CODE = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "spec")
+CODE = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "description")
 FORMAT = 1
 
 

@@ -10,11 +10,11 @@ from scipy.spatial.transform import Rotation
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
+from binpick.description.hardware import PhysicsConfig
+from binpick.description.scene import SceneConfig
 from binpick.sim import objects as obj
 from binpick.sim import piles
 from binpick.sim.world import Tote, World
-from binpick.spec.hardware import PhysicsConfig
-from binpick.spec.scene import SceneConfig
 
 BATCH = 5
 REDROP_ROUNDS = 6

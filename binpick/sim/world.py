@@ -10,10 +10,10 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
+from binpick.description.hardware import PhysicsConfig, ToteConfig
+from binpick.description.materials import material
+from binpick.description.tote import ToteShape
 from binpick.sim.quiet import quiet_stdout
-from binpick.spec.hardware import PhysicsConfig, ToteConfig
-from binpick.spec.materials import material
-from binpick.spec.tote import ToteShape
 
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05
@@ -197,7 +197,7 @@ class World:
                 self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
-        """A tote built from boxes (binpick/spec/tote.py): exact, convex, and cheap to collide with. A shape array
+        """A tote built from boxes (description/tote.py): exact, convex, and cheap to collide with. A shape array
         holds at most 16 boxes (pybullet drops the rest, and overruns past 16 colours), so a tote of more is a
         base and fixed links of up to 16 each."""
         c = self.client

@@ -5,10 +5,10 @@ import pytest
 
 from binpick.cell.referee.forensics import CAUSES, cause
 from binpick.config import GraspCheckConfig, load_config
+from binpick.description.hardware import GripperConfig
 from binpick.experiments.bench import STRAIGHT_TOTE
 from binpick.experiments.runner import run_episode
 from binpick.perception.checks import CHECKS
-from binpick.spec.hardware import GripperConfig
 
 CONE, FORCE = 50.2, GripperConfig().force_n
 

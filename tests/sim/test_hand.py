@@ -12,17 +12,17 @@ from binpick.cell import Cell
 from binpick.cell.reflex import Reflex
 from binpick.cell.workcell import top_down_tcp
 from binpick.config import load_config
-from binpick.experiments.runner import make_proposer_from
-from binpick.planning.motion import plan
-from binpick.sim.fingers import robot_urdf
-from binpick.spec.hardware import (
+from binpick.description.hardware import (
     CARTESIAN_ACCEL_MPS2,
     HEAVIEST_PART_KG,
     GripperConfig,
     RobotConfig,
     grasp_force_rule_n,
 )
-from binpick.spec.materials import pair_friction
+from binpick.description.materials import pair_friction
+from binpick.experiments.runner import make_proposer_from
+from binpick.planning.motion import plan
+from binpick.sim.fingers import robot_urdf
 
 
 def _cell(*overrides):

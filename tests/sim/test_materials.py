@@ -1,4 +1,4 @@
-"""Materials (binpick/spec/materials.py): friction per material pair, restitution with a drop test, and mass
+"""Materials (binpick/description/materials.py): friction per material pair, restitution with a drop test, and mass
 and inertia from density times the mesh's volume (issue 37)."""
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 import trimesh
 
 from binpick.config import load_config
+from binpick.description.hardware import PhysicsConfig, ToteConfig
+from binpick.description.materials import MATERIALS, material, pair_friction
 from binpick.sim.objects import mass_properties
 from binpick.sim.world import World
-from binpick.spec.hardware import PhysicsConfig, ToteConfig
-from binpick.spec.materials import MATERIALS, material, pair_friction
 
 
 def test_a_pair_has_the_geometric_mean_of_the_two_materials_own_friction():

@@ -4,11 +4,11 @@ now, a damaged entry formed again, and a change to what a pile depends on is a m
 import numpy as np
 import pytest
 
+from binpick.description.hardware import PhysicsConfig, ToteConfig
+from binpick.description.scene import SceneConfig
 from binpick.sim import piles
 from binpick.sim.scene import build_pile
 from binpick.sim.world import World
-from binpick.spec.hardware import PhysicsConfig, ToteConfig
-from binpick.spec.scene import SceneConfig
 
 TOTE = ToteConfig(center_m=(0.5, 0, 0), inner_size_m=(0.44, 0.34, 0.15))
 SCENE = SceneConfig(objects=6, object_set="procedural")

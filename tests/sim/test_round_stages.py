@@ -9,6 +9,7 @@ import pytest
 from _helpers import benchmark
 
 from binpick.core.errors import BinpickError
+from binpick.core.paths import CONFIG_DIR
 
 
 def _tiny(tmp_path: Path) -> Path:
@@ -68,7 +69,7 @@ def _r38_copy(tmp_path: Path) -> Path:
 
     out = tmp_path / "out"
     shutil.copytree(R38, out, ignore=shutil.ignore_patterns("*.pt", "tuning", "*.md"))
-    src = (Path(__file__).resolve().parents[2] / "configs" / "round38.yaml").read_text()
+    src = (CONFIG_DIR / "round38.yaml").read_text()
     cfg = tmp_path / "r38.yaml"
     cfg.write_text(src.replace("records/rounds/r38", str(out)).replace("data/rounds/r38", str(tmp_path / "work")))
     return cfg

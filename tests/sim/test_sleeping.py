@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
+from binpick.description.hardware import PhysicsConfig, ToteConfig
 from binpick.sim import piles, scene
 from binpick.sim.scene import build_pile
 from binpick.sim.world import World
-from binpick.spec.hardware import PhysicsConfig, ToteConfig
 
 TOLERANCE_M = 0.005
 

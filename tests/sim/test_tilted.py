@@ -31,8 +31,8 @@ def test_nothing_tilted_in_an_empty_tote():
 
 
 def _hands():
-    from binpick.spec.hand import HandGeometry
-    from binpick.spec.hardware import GripperConfig
+    from binpick.description.hand import HandGeometry
+    from binpick.description.hardware import GripperConfig
 
     return HandGeometry.of(GripperConfig(fingers="franka")), HandGeometry.of(GripperConfig(fingers="long"))
 

@@ -7,13 +7,13 @@ import pytest
 
 from binpick.config import GraspCheckConfig, ToteConfig, load_config
 from binpick.core.errors import BinpickError
+from binpick.description.hand import HandGeometry
+from binpick.description.tote import ToteShape
 from binpick.perception import pile
 from binpick.perception.checks import assess, screen
 from binpick.perception.grasp import Grasp, top_down_rotation
 from binpick.sim.fingers import bar_mass_kg
 from binpick.sim.world import World
-from binpick.spec.hand import HandGeometry
-from binpick.spec.tote import ToteShape
 from tests._scenes import tote_view
 
 SHAPED = {"wall_slope_deg": 15.0, "corner_m": 0.06, "fillet_m": 0.02}

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from binpick.description.hardware import PhysicsConfig, ToteConfig
 from binpick.sim.world import Tote, World
-from binpick.spec.hardware import PhysicsConfig, ToteConfig
 
 SLOPED = ToteConfig(center_m=(0.5, 0.0, 0.0), inner_size_m=(0.4, 0.3, 0.15), wall_slope_deg=15.0)
 

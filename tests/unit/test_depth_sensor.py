@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from binpick.core.geometry import Frame, Intrinsics
+from binpick.description.hardware import CameraConfig, DepthSensorConfig
 from binpick.sim import depth_sensor as ds
-from binpick.spec.hardware import CameraConfig, DepthSensorConfig
 
 INTR = Intrinsics.symmetric(200, 150, 300.0)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from binpick.cell.reflex import Monitor, Reflex
-from binpick.spec.hardware import ReflexConfig
+from binpick.description.hardware import ReflexConfig
 
 DT = 1 / 240
 

@@ -9,6 +9,6 @@ __all__ = ["DETAILS", "GraspLabeller", "Referee", "contexts", "labeller", "lift_
 
 def labeller(wc):
     """The ground-truth grasp labeller (sim.grasp_truth) for a workcell's hand: training labels only."""
-    from binpick.spec.hand import HandGeometry
+    from binpick.description.hand import HandGeometry
 
     return GraspLabeller(wc.world.client, HandGeometry.of(wc.cfg.robot.gripper))

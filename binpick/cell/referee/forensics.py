@@ -13,8 +13,8 @@ import statistics
 
 import numpy as np
 
+from binpick.description.materials import material
 from binpick.sim import contacts as sim
-from binpick.spec.materials import material
 
 SAMPLE_S = 1 / 60  # 4 steps at the default 240 Hz
 WIDTH_EVERY = 3  # width trace at one sample in three (20 Hz)

@@ -225,7 +225,7 @@ class Referee:
         ]
         totes = {"source": self.wc.source, "destination": self.wc.destination}
         totes = {name: (t.center, t.shape, TOTE_RGBA[name]) for name, t in totes.items()}
-        from binpick.spec.hand import HandGeometry
+        from binpick.description.hand import HandGeometry
 
         hand = HandGeometry.of(self.wc.cfg.robot.gripper)
         return SceneInfo(totes, self.wc.robot.urdf, dict(self.wc.robot.links), objects, hand)

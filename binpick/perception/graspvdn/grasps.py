@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.core.geometry import deproject, transform
+from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 from binpick.perception.grasp import Grasp, PerceptionRequest
-from binpick.spec.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 
 GRASP_DEPTH_M = 0.015  # paper mode: TCP below the surface seen at m'
 STEP_M = 0.002

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from binpick.spec.hardware import GripperConfig
+    from binpick.description.hardware import GripperConfig
 
 
 @dataclass(frozen=True)

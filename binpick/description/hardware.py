@@ -9,8 +9,8 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from binpick.core.base_config import Strict
-from binpick.core.paths import ROOT
-from binpick.spec.materials import known_material, pair_friction
+from binpick.core.paths import asset
+from binpick.description.materials import known_material, pair_friction
 
 Vec3 = tuple[float, float, float]
 # The highest collision threshold the config accepts. libfranka documents no upper bound; the highest any library
@@ -96,7 +96,7 @@ MIN_FLOOR_M = 0.10  # the narrowest floor a tote may have: the open hand's 8 cm 
 
 
 class ToteConfig(Strict):
-    """A tote's place and shape; the shape itself is binpick/spec/tote.py."""
+    """A tote's place and shape; the shape itself is binpick/description/tote.py."""
 
     center_m: Vec3 = Field(description="Centre of the tote floor in the robot base frame.")
     inner_size_m: Vec3 = Field(description="Inner length and width at the rim, and the wall height.")
@@ -131,7 +131,7 @@ class ToteConfig(Strict):
 
     @model_validator(mode="after")
     def _fits(self) -> ToteConfig:
-        from binpick.spec.tote import ToteShape
+        from binpick.description.tote import ToteShape
 
         floor = min(ToteShape.of(self).floor)
         if floor < MIN_FLOOR_M / 2:
@@ -247,7 +247,7 @@ class CameraConfig(Strict):
 # The grasp force, chosen as an integrator sizes a friction grip (issue 45): Schunk's gripping-force rule for a
 # force-fit grip, F = m (g + a) S / (mu n), for the heaviest part the cell is built for (220 g), the Panda's
 # Cartesian acceleration limit (libfranka: 13 m/s^2 in translation), a safety factor S = 2 and n = 2 rubber pads
-# on ABS (spec/materials.py: mu = sqrt(2.0 * 0.675) = 1.16). That is 4.3 N, below the least a Franka Hand's
+# on ABS (description/materials.py: mu = sqrt(2.0 * 0.675) = 1.16). That is 4.3 N, below the least a Franka Hand's
 # grasp() applies (30 N), so the hand's least it is. 70 N, the continuous rating, is twice what any part needs and
 # presses a part pinned under one finger with 140 N, past the reflex's contact threshold.
 HEAVIEST_PART_KG = 0.22
@@ -297,16 +297,16 @@ class GripperConfig(Strict):
         ge=HAND_LEAST_GRASP_N,
         le=140,
         description="Grasp force, per finger: 30 N, the least the Franka Hand's grasp() applies, since the friction "
-        "a 220 g part needs through the carry is 4.3 N (Schunk's rule with S = 2: spec/hardware.py). 70 N is the "
+        "a 220 g part needs through the carry is 4.3 N (Schunk's rule with S = 2: this file). 70 N is the "
         "hand's continuous rating, 140 N its peak.",
     )
-    pad_material: str = Field("rubber_pad", description="The fingertip pads' material (spec/materials.py).")
+    pad_material: str = Field("rubber_pad", description="The fingertip pads' material (description/materials.py).")
     pad_stiffness_n_m: float | None = Field(
         default_factory=pad_stiffness_n_m,
         gt=0,
         le=1e8,
         description="The pads' contact stiffness: a Shore 60A pad 2 mm thick over an 18 x 20 mm patch (E A / t, "
-        "spec/hardware.py). null: Bullet's rigid contact (the cell before issue 45).",
+        "description/hardware.py). null: Bullet's rigid contact (the cell before issue 45).",
     )
     pad_damping_n_s_m: float = Field(
         default_factory=pad_damping_n_s_m,
@@ -414,7 +414,10 @@ PANDA_Q_RANGE = ((-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.07
 
 
 class RobotConfig(Strict):
-    urdf: str = Field("robots/franka_panda/panda_binpick.urdf", description="Relative to the repository, or absolute.")
+    urdf: str = Field(
+        "robots/franka_panda/panda_binpick.urdf",
+        description="A packaged robot (robots/...), a path relative to the working directory, or absolute.",
+    )
     base_m: Vec3 = Field((0.0, 0.0, 0.0), description="The base in the world, within 10 m of its origin.")
     arm_joints: list[str] = [f"panda_joint{i}" for i in range(1, 8)]
     finger_joints: list[str] = Field(
@@ -444,7 +447,7 @@ class RobotConfig(Strict):
     @property
     def stock_urdf(self) -> Path:
         """The description as configured, before any finger extension (sim.fingers.robot_urdf writes that)."""
-        return ROOT / self.urdf  # an absolute urdf replaces ROOT
+        return asset(self.urdf)
 
     @model_validator(mode="after")
     def _lengths(self) -> RobotConfig:

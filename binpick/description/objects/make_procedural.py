@@ -1,5 +1,6 @@
 """Regenerate objects/procedural/: simple household-sized solids in metres (boxes, cylinders, capsules,
-L-brackets and tees as two overlapping boxes), seeded so the set never changes unless this script does. Run: python objects/make_procedural.py
+L-brackets and tees as two overlapping boxes), seeded so the set never changes unless this script does.
+Run: python binpick/description/objects/make_procedural.py
 """
 
 from pathlib import Path

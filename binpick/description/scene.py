@@ -7,14 +7,14 @@ from typing import Literal
 from pydantic import Field, field_validator
 
 from binpick.core.base_config import Strict
-from binpick.spec.materials import known_material, material
+from binpick.description.materials import known_material, material
 
 
 class SceneConfig(Strict):
     objects: int = Field(30, ge=1, le=200, description="Objects dropped into the source tote.")
     object_set: str = Field("random", description="random, random_train, random_test, procedural, or a directory.")
     material: str = Field(
-        "abs", description="The parts' material (spec/materials.py): friction, restitution and density."
+        "abs", description="The parts' material (description/materials.py): friction, restitution and density."
     )
     mass_kg: float | None = Field(
         None,
