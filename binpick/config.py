@@ -5,208 +5,34 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
 
 import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from binpick.cell.clock import ComputeConfig, compute_slot_source, perception_budget_s
+from binpick.cell.episode import EpisodeConfig
+from binpick.cell.hold import HoldConfig
+from binpick.cell.motion import MotionConfig
+from binpick.cell.recovery import RecoveryConfig
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR
 from binpick.description.hardware import CameraConfig, GripperConfig, PhysicsConfig, RobotConfig, ToteConfig
-from binpick.description.motion import MotionConfig
 from binpick.description.scene import SceneConfig
 from binpick.perception import PROPOSERS
+from binpick.perception.checks import GraspCheckConfig
 from binpick.perception.graspvdn.config import GraspVDNConfig
 from binpick.perception.plugin import PluginConfig
 from binpick.perception.proposers import common_keys, perception_union, tags
-from binpick.perception.slots import slot_source
 
 PerceptionConfig = perception_union(PluginConfig)  # every registered proposer's config, else a plugin's
 DEFAULT_CONFIG = CONFIG_DIR / "cell_default.yaml"
-# The sections that live in their own modules, importable from here as from one place.
-__all__ = ["CONFIG_DIR", "CameraConfig", "Config", "GripperConfig", "MotionConfig", "PhysicsConfig",
-           "RobotConfig", "SceneConfig", "ToteConfig", "load_config", "load_yaml_model"]  # fmt: skip
-
-
-class RecoveryConfig(Strict):
-    """What the cell does when a look finds nothing it can pick, as real cells do, rung by rung."""
-
-    enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
-    rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
-        ["fallback", "tilted", "drag", "disturb"],
-        description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
-        "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
-        "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
-        "closer_look = look again from closer over each quarter of the tote; disturb = push the highest point of "
-        "the pile with the closed fingers, then look again. Behind GraspVDN, [fallback, drag] is faster and clears "
-        "less (README, the recovery ladder); the default also serves proposers without a fallback.",
-    )
-    close_height_m: float = Field(
-        0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
-    )
-    tilted_budget_s: float = Field(0.5, ge=0, le=10.0, description="Compute slot of the tilted proposer.")
-    drag_m: float = Field(0.08, gt=0, le=0.3, description="How far a drag slides a part off its wall.")
-    push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
-    push_guard_n: float | None = Field(
-        50.0,
-        gt=0,
-        le=200,
-        description="A drag or push stops where the external force the arm estimates passes this on any axis: half "
-        "the reflex's 100 N contact threshold, so the push stops before the reflex does (as the descent's guard "
-        "stops at half of 20 N). null: only the joints' lag stops it (before issue 45: pushes met the reflex at "
-        "200-500 N).",
-    )
-    max_passes: int = Field(
-        8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
-    )
-    moved_m: float = Field(
-        0.005, gt=0, le=0.05, description="Height change of a 3 mm cell that counts as movement (at most 5 cm)."
-    )
-    moved_area_m2: float = Field(
-        4e-4,
-        gt=0,
-        le=0.05,
-        description="Area that must change height for a push to count as having moved the pile (at most 0.05 m^2, "
-        "a quarter of the tote's floor).",
-    )
-
-
-class ComputeConfig(Strict):
-    """How measured compute (perception, planning) is charged to the cell clock."""
-
-    clock: Literal["budget", "measured"] = Field(
-        "budget",
-        description="budget: charge the budgeted slot, so the same seed gives the same picks and cell time on "
-        "every machine; compute that overruns it is reported (compute_overrun_s, mpph_with_overrun) and warned "
-        "about. measured: charge the measured compute (MPPH then varies with the machine and its load).",
-    )
-    perception_budget_s: float | None = Field(
-        None,
-        ge=0,
-        le=10.0,
-        description="Slot charged per perception call in budget mode; unset takes the proposer's own "
-        "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
-    )
-    planning_budget_s: float = Field(
-        0.2,
-        ge=0,
-        le=10.0,
-        description="Slot charged per planned pick in budget mode; measured here over 1073 picks: median 3 ms, "
-        "99th percentile 61 ms, most 106 ms (IK over failing grasps). 0.1 s would do; the default stays 0.2 s so "
-        "that the published seeds' picks stay as they were (a pile turns any change of timing into another episode).",
-    )
-    refine_budget_s: float = Field(
-        0.1,
-        ge=0,
-        le=10.0,
-        description="Slot charged per extra look for matching and re-solving IK, in budget mode; re-planning on "
-        "a new target measures up to ~0.08 s here.",
-    )
-
-
-def perception_budget_s(cfg: Config, proposer=None) -> float:
-    """The slot charged per perception call: the compute section's, else the proposer's own."""
-    if cfg.compute.perception_budget_s is not None:
-        return cfg.compute.perception_budget_s
-    return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
-
-
-def compute_slot_source(cfg: Config) -> str:
-    """Where the perception slot comes from, for the report."""
-    if cfg.compute.perception_budget_s is not None:
-        return "compute.perception_budget_s, as configured"
-    return slot_source(cfg.perception.proposer)
-
-
-class GraspCheckConfig(Strict):
-    """The checks every proposer's candidates pass before the cell plans them (perception/checks.py): what the
-    depth image tells of a top-down grasp. Their compute is part of perception's."""
-
-    mode: Literal["drop", "note", "none"] = Field(
-        "drop",
-        description="drop: candidates that fail a check are not planned; note: each candidate carries its verdict "
-        "(the executed grasp's is in the report as `check`) but none is dropped, to measure them; none: no checks.",
-    )
-    friction: float = Field(
-        1.2,
-        gt=0,
-        le=5.0,
-        description="Pad-on-part friction the cell is built for (its spec, not the simulator's state): the cone a "
-        "side's normal must lie in.",
-    )
-    cone_margin_deg: float = Field(
-        10.0, ge=0, le=45.0, description="Margin inside the friction cone, for the height map's 3 mm cells."
-    )
-    clearance_m: float = Field(
-        0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
-    )
-    preshape: bool = Field(
-        False,
-        description="Before the checks, centre each top-down grasp on the part's extent between the pads in the depth "
-        "image and open it just wider (perception/preshape.py), so that both fingers meet the part together.",
-    )
-    use: list[Literal["between", "depth", "walls", "camera", "fingers", "palm", "cone"]] = Field(
-        default_factory=lambda: ["between", "depth", "walls", "camera"],
-        description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "
-        "the pads), depth (overlap), walls (the palm's footprint against the tote's walls), camera (the wrist "
-        "camera's side, or the hand turns), fingers and palm (their footprints against the pile), cone (sides "
-        "inside the friction cone). Why these four: docs/tuning.md.",
-    )
-
-
-class HoldConfig(Strict):
-    """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/hold.py)."""
-
-    enabled: bool = Field(
-        False,
-        description="Watch the width in the lift and re-grasp once where it falls. Off since issue 45: under the "
-        "reflex's contact threshold the re-grasp's second descent lands a finger on a part that has moved, and the "
-        "width falls in the first millimetres of the lift as the grip settles, not only where a part slips "
-        "(docs/tuning.md, seeds 400-403).",
-    )
-    slip_width_m: float = Field(0.003, gt=0, le=0.04, description="A fall of the width this large is a slip.")
-    sense_m: float = Field(0.03, gt=0, le=0.25, description="How far above the grasp the lift is watched.")
-    deeper_m: float = Field(
-        0.005, ge=0, le=0.03, description="The re-grasp goes this much deeper along the approach than the first."
-    )
-
-
-class EpisodeConfig(Strict):
-    max_attempts_per_spot: int = Field(
-        3, ge=1, description="Failed grasps within avoid_radius_m of a spot before the spot is left alone."
-    )
-    max_consecutive_failures: int = Field(
-        5,
-        ge=1,
-        description="Failed picks in a row that end the episode when recovery is off (with recovery on, "
-        "failed spots are remembered and the ladder decides when the cell is stuck).",
-    )
-    stuck_after_failures: int = Field(
-        25,
-        ge=1,
-        le=1000,
-        description="With recovery on: failed picks in a row (no part felt at the release) after which the cell is "
-        "stuck and calls its operator, as the ladder's passes do; else a hand that holds nothing fails on to the "
-        "time budget. Far above any run of a working cell: the longest in the 61 episodes logged on tuning and "
-        "bench seeds during issue 45 was 16.",
-    )
-    time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
-    rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
-    avoid_radius_m: float = Field(
-        0.025,
-        ge=0,
-        le=0.2,
-        description="Skip proposals this close to a failed grasp while the depth image there is unchanged (at most 20 "
-        "cm).",
-    )
-    empty_check: Literal["reference", "floor"] = Field(
-        "reference",
-        description="How the cell tells the source tote is empty: reference = nothing stands above its own frames of "
-        "the empty tote, taken before the pile is tipped in (issue 38); floor = nothing above the floor and the "
-        "tote's designed surface (before issue 38: the sensor's flying pixels and the calibration error at the "
-        "corner inserts read as parts).",
-    )
+# Every section lives beside the code it configures; config.py composes them and loads YAML. They are
+# importable from here as from one place.
+__all__ = ["CONFIG_DIR", "CameraConfig", "ComputeConfig", "Config", "EpisodeConfig", "GraspCheckConfig",
+           "GripperConfig", "HoldConfig", "MotionConfig", "PhysicsConfig", "RecoveryConfig", "RobotConfig",
+           "SceneConfig", "ToteConfig", "compute_slot_source", "load_config", "load_yaml_model",
+           "perception_budget_s"]  # fmt: skip
 
 
 BASE_RADIUS_M = 0.11  # the Panda's base, link0, seen from above (Franka's datasheet drawing)

@@ -8,6 +8,12 @@ passes but is not billed: MPPH counts the time from each attempt's capture to it
 from __future__ import annotations
 
 from contextlib import contextmanager
+from typing import Literal
+
+from pydantic import Field
+
+from binpick.core.base_config import Strict
+from binpick.perception.slots import slot_source
 
 LOG_EVERY_S = 0.1
 
@@ -94,3 +100,50 @@ class Clock:
         self.unstepped_s += extra_s
         ph = self.ledger.phases_s
         ph[self.current] = ph.get(self.current, 0.0) + extra_s
+
+
+class ComputeConfig(Strict):
+    """How measured compute (perception, planning) is charged to the cell clock."""
+
+    clock: Literal["budget", "measured"] = Field(
+        "budget",
+        description="budget: charge the budgeted slot, so the same seed gives the same picks and cell time on "
+        "every machine; compute that overruns it is reported (compute_overrun_s, mpph_with_overrun) and warned "
+        "about. measured: charge the measured compute (MPPH then varies with the machine and its load).",
+    )
+    perception_budget_s: float | None = Field(
+        None,
+        ge=0,
+        le=10.0,
+        description="Slot charged per perception call in budget mode; unset takes the proposer's own "
+        "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
+    )
+    planning_budget_s: float = Field(
+        0.2,
+        ge=0,
+        le=10.0,
+        description="Slot charged per planned pick in budget mode; measured here over 1073 picks: median 3 ms, "
+        "99th percentile 61 ms, most 106 ms (IK over failing grasps). 0.1 s would do; the default stays 0.2 s so "
+        "that the published seeds' picks stay as they were (a pile turns any change of timing into another episode).",
+    )
+    refine_budget_s: float = Field(
+        0.1,
+        ge=0,
+        le=10.0,
+        description="Slot charged per extra look for matching and re-solving IK, in budget mode; re-planning on "
+        "a new target measures up to ~0.08 s here.",
+    )
+
+
+def perception_budget_s(cfg, proposer=None) -> float:
+    """The slot charged per perception call (cfg: the root config): the compute section's, else the proposer's."""
+    if cfg.compute.perception_budget_s is not None:
+        return cfg.compute.perception_budget_s
+    return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
+
+
+def compute_slot_source(cfg) -> str:
+    """Where the perception slot comes from, for the report."""
+    if cfg.compute.perception_budget_s is not None:
+        return "compute.perception_budget_s, as configured"
+    return slot_source(cfg.perception.proposer)

@@ -9,11 +9,13 @@ Like every decision of the cell, these use only what it senses; the simulator's 
 from __future__ import annotations
 
 import time
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from binpick.cell import cycle
-from binpick.cell.clock import Clock
+from binpick.cell.clock import Clock, perception_budget_s
 from binpick.cell.executor import Executor
 from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.planner import Planner
@@ -26,7 +28,7 @@ from binpick.cell.reperceive import Looks
 from binpick.cell.result import EpisodeResult, Progress
 from binpick.cell.view_reuse import Views
 from binpick.cell.workcell import Workcell
-from binpick.config import Config, perception_budget_s
+from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame
 from binpick.description.hand import FRANKA_HAND, HandGeometry
@@ -37,8 +39,8 @@ from binpick.perception.grasp import Grasp, Proposal, as_proposal
 from binpick.planning.motion import Limits
 
 
-def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg: Config, interrupted: bool) -> str | None:
-    """The rule that ends the episode before the next attempt, or None to go on."""
+def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg, interrupted: bool) -> str | None:
+    """The rule that ends the episode before the next attempt, or None to go on (cfg: the root config)."""
     ep = cfg.episode
     if looks_empty:
         return "source_empty"
@@ -69,7 +71,8 @@ def commissioned_heights(wc: Workcell) -> np.ndarray:
 class Cell:
     OPEN_MARGIN_M = FRANKA_HAND.open_margin_m
 
-    def __init__(self, cfg: Config, proposer, observers=(), gui: bool = False):
+    def __init__(self, cfg, proposer, observers=(), gui: bool = False):
+        """`cfg`: the root config (binpick.config.Config, which composes every room's section)."""
         self.cfg = cfg
         self.proposer = proposer
         self.perception_budget_s = perception_budget_s(cfg, proposer)
@@ -335,3 +338,40 @@ class Cell:
 
     def close(self) -> None:
         self.wc.close()
+
+
+class EpisodeConfig(Strict):
+    max_attempts_per_spot: int = Field(
+        3, ge=1, description="Failed grasps within avoid_radius_m of a spot before the spot is left alone."
+    )
+    max_consecutive_failures: int = Field(
+        5,
+        ge=1,
+        description="Failed picks in a row that end the episode when recovery is off (with recovery on, "
+        "failed spots are remembered and the ladder decides when the cell is stuck).",
+    )
+    stuck_after_failures: int = Field(
+        25,
+        ge=1,
+        le=1000,
+        description="With recovery on: failed picks in a row (no part felt at the release) after which the cell is "
+        "stuck and calls its operator, as the ladder's passes do; else a hand that holds nothing fails on to the "
+        "time budget. Far above any run of a working cell: the longest in the 61 episodes logged on tuning and "
+        "bench seeds during issue 45 was 16.",
+    )
+    time_budget_s: float = Field(3600.0, gt=0, description="Simulated cell time at which the episode stops.")
+    rest_timeout_s: float = Field(1.5, gt=0, le=60.0, description="Longest wait for a released object to come to rest.")
+    avoid_radius_m: float = Field(
+        0.025,
+        ge=0,
+        le=0.2,
+        description="Skip proposals this close to a failed grasp while the depth image there is unchanged (at most 20 "
+        "cm).",
+    )
+    empty_check: Literal["reference", "floor"] = Field(
+        "reference",
+        description="How the cell tells the source tote is empty: reference = nothing stands above its own frames of "
+        "the empty tote, taken before the pile is tipped in (issue 38); floor = nothing above the floor and the "
+        "tote's designed surface (before issue 38: the sensor's flying pixels and the calibration error at the "
+        "corner inserts read as parts).",
+    )

@@ -11,8 +11,10 @@ open, close, and lift again. Once per pick. Only the width and the arm's own joi
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
+from binpick.core.base_config import Strict
 from binpick.core.geometry import pose_matrix
 from binpick.description.hand import HandGeometry
 from binpick.planning.motion import plan
@@ -89,3 +91,20 @@ def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:
         return chosen.q_grasp
     q = wc.ik(T, chosen.q_grasp)
     return chosen.q_grasp if q is None else q
+
+
+class HoldConfig(Strict):
+    """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/hold.py)."""
+
+    enabled: bool = Field(
+        False,
+        description="Watch the width in the lift and re-grasp once where it falls. Off since issue 45: under the "
+        "reflex's contact threshold the re-grasp's second descent lands a finger on a part that has moved, and the "
+        "width falls in the first millimetres of the lift as the grip settles, not only where a part slips "
+        "(docs/tuning.md, seeds 400-403).",
+    )
+    slip_width_m: float = Field(0.003, gt=0, le=0.04, description="A fall of the width this large is a slip.")
+    sense_m: float = Field(0.03, gt=0, le=0.25, description="How far above the grasp the lift is watched.")
+    deeper_m: float = Field(
+        0.005, ge=0, le=0.03, description="The re-grasp goes this much deeper along the approach than the first."
+    )

@@ -17,11 +17,14 @@ rung is left to try (nothing found, and nowhere left to push).
 from __future__ import annotations
 
 from contextlib import contextmanager
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 from scipy.spatial.transform import Rotation
 
 from binpick.cell.reflex import Reflex
+from binpick.core.base_config import Strict
 from binpick.core.geometry import snap, top_down_camera
 from binpick.description.hand import HandGeometry
 from binpick.observe.events import RecoveryDone
@@ -389,3 +392,46 @@ class Ladder:
         finally:
             rec.end_s = clock.now_s
             self.cell.observers.notify(RecoveryDone(rec.end_s, rec))
+
+
+class RecoveryConfig(Strict):
+    """What the cell does when a look finds nothing it can pick, as real cells do, rung by rung."""
+
+    enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
+    rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
+        ["fallback", "tilted", "drag", "disturb"],
+        description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
+        "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
+        "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
+        "closer_look = look again from closer over each quarter of the tote; disturb = push the highest point of "
+        "the pile with the closed fingers, then look again. Behind GraspVDN, [fallback, drag] is faster and clears "
+        "less (README, the recovery ladder); the default also serves proposers without a fallback.",
+    )
+    close_height_m: float = Field(
+        0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
+    )
+    tilted_budget_s: float = Field(0.5, ge=0, le=10.0, description="Compute slot of the tilted proposer.")
+    drag_m: float = Field(0.08, gt=0, le=0.3, description="How far a drag slides a part off its wall.")
+    push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
+    push_guard_n: float | None = Field(
+        50.0,
+        gt=0,
+        le=200,
+        description="A drag or push stops where the external force the arm estimates passes this on any axis: half "
+        "the reflex's 100 N contact threshold, so the push stops before the reflex does (as the descent's guard "
+        "stops at half of 20 N). null: only the joints' lag stops it (before issue 45: pushes met the reflex at "
+        "200-500 N).",
+    )
+    max_passes: int = Field(
+        8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
+    )
+    moved_m: float = Field(
+        0.005, gt=0, le=0.05, description="Height change of a 3 mm cell that counts as movement (at most 5 cm)."
+    )
+    moved_area_m2: float = Field(
+        4e-4,
+        gt=0,
+        le=0.05,
+        description="Area that must change height for a push to count as having moved the pile (at most 0.05 m^2, "
+        "a quarter of the tote's floor).",
+    )

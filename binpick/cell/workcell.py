@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.config import Config
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame, pose_matrix, top_down_camera
 from binpick.planning.kinematics import Chain, solve_ik
@@ -74,7 +73,7 @@ def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
 
 
 class Workcell:
-    def __init__(self, cfg: Config, gui: bool = False, commission: bool = False):
+    def __init__(self, cfg, gui: bool = False, commission: bool = False):
         self.cfg = cfg
         scene_rng, self.rng, self.camera_rng, calibration_rng = (np.random.default_rng([cfg.seed, k]) for k in range(4))
         self.camera_error = calibration_error(cfg.camera.sensor, calibration_rng)

@@ -19,9 +19,12 @@ Sensing only: the depth image, as a height map, and the hand's geometry.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
+from binpick.core.base_config import Strict
 from binpick.perception.grasp import Grasp, PerceptionRequest
 from binpick.perception.heightmap import GRID_M, height_map, heights_at, tote_bed
 
@@ -205,3 +208,39 @@ def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp
                 info["camera_blocked"] = sides  # +1: the camera on the grasp's +x side would hit; -1: on its -x
             out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, info))
     return out, failed
+
+
+class GraspCheckConfig(Strict):
+    """The checks every proposer's candidates pass before the cell plans them (perception/checks.py): what the
+    depth image tells of a top-down grasp. Their compute is part of perception's."""
+
+    mode: Literal["drop", "note", "none"] = Field(
+        "drop",
+        description="drop: candidates that fail a check are not planned; note: each candidate carries its verdict "
+        "(the executed grasp's is in the report as `check`) but none is dropped, to measure them; none: no checks.",
+    )
+    friction: float = Field(
+        1.2,
+        gt=0,
+        le=5.0,
+        description="Pad-on-part friction the cell is built for (its spec, not the simulator's state): the cone a "
+        "side's normal must lie in.",
+    )
+    cone_margin_deg: float = Field(
+        10.0, ge=0, le=45.0, description="Margin inside the friction cone, for the height map's 3 mm cells."
+    )
+    clearance_m: float = Field(
+        0.002, ge=0, le=0.05, description="Least gap under the fingertips and the palm along the descent."
+    )
+    preshape: bool = Field(
+        False,
+        description="Before the checks, centre each top-down grasp on the part's extent between the pads in the depth "
+        "image and open it just wider (perception/preshape.py), so that both fingers meet the part together.",
+    )
+    use: list[Literal["between", "depth", "walls", "camera", "fingers", "palm", "cone"]] = Field(
+        default_factory=lambda: ["between", "depth", "walls", "camera"],
+        description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "
+        "the pads), depth (overlap), walls (the palm's footprint against the tote's walls), camera (the wrist "
+        "camera's side, or the hand turns), fingers and palm (their footprints against the pile), cone (sides "
+        "inside the friction cone). Why these four: docs/tuning.md.",
+    )

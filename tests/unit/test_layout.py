@@ -196,3 +196,10 @@ def test_code_outside_the_cell_uses_its_small_api():
     everything = set().union(*used.values())
     assert everything <= CELL_API, {m: sorted(a - CELL_API) for m, a in used.items() if a - CELL_API}
     assert len(CELL_API) <= 8
+
+
+def test_config_py_only_composes_and_loads():
+    """Every section sits beside the code it configures; config.py defines the root Config and nothing else."""
+    tree = ast.parse((BINPICK / "config.py").read_text())
+    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
+    assert classes == ["Config"]
