@@ -8,7 +8,7 @@ Prints how many executed labelled grasps delivered their object to the destinati
 import argparse
 
 from binpick.config import load_config
-from binpick.data.scenes import verify_labels
+from binpick.learn.scenes import verify_labels
 
 
 def main() -> None:

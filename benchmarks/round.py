@@ -24,9 +24,10 @@ from pathlib import Path
 from benchmarks.results import commit, headline_stats
 from binpick.core.errors import BinpickError, script_main
 from binpick.core.paths import CONFIG_DIR
-from binpick.data import round as rnd
 from binpick.experiments import outdir
 from binpick.experiments.bench import format_interval, machine
+from binpick.learn import rounds as rnd
+from binpick.learn import scene_file
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -110,13 +111,13 @@ def _cell_config():
 
 
 def _scene_spec(split: rnd.Split):
-    from binpick.data.scenes import DatasetSpec
+    from binpick.learn.scenes import DatasetSpec
 
     return DatasetSpec(split.object_set, split.min_objects, split.max_objects, split.seed_offset)
 
 
 def _scenes(rc, split: str) -> list[Path]:
-    from binpick.data.scenes import scene_path
+    from binpick.learn.scenes import scene_path
 
     work = _paths(rc)[1] / split
     return [scene_path(work, i) for i in range(getattr(rc, split).scenes)]
@@ -124,14 +125,14 @@ def _scenes(rc, split: str) -> list[Path]:
 
 def make_scenes(rc, split: str) -> None:
     """The split's scenes that are not on disk yet (resumable, one file per scene)."""
-    from binpick.data.scenes import build_dataset
+    from binpick.learn.scenes import build_dataset
 
     s = getattr(rc, split)
     build_dataset(_cell_config(), _scene_spec(s), _paths(rc)[1] / split, s.scenes, rc.workers, _bar(f"{split} scenes"))
 
 
 def stage_dataset(rc) -> None:
-    from binpick.data.scenes import summarize
+    from binpick.learn.scenes import summarize
 
     t0 = time.perf_counter()
     splits = {}
@@ -140,7 +141,7 @@ def stage_dataset(rc) -> None:
         files = _scenes(rc, split)
         splits[split] = getattr(rc, split).model_dump() | summarize(files[0].parent)
         splits[split]["labelled_parts"] = label_kinds(files)
-        splits[split]["hashes"] = [rnd.file_hash(f) for f in files]
+        splits[split]["hashes"] = [scene_file.file_hash(f) for f in files]
     _write(rc, "dataset", dict(splits=splits), t0)
 
 
@@ -176,20 +177,20 @@ def ensure_scenes(rc, split: str) -> list[Path]:
 
 
 def _trial_spec(rc):
-    from binpick.data.trials import TrialSpec
+    from binpick.learn.trials import TrialSpec
 
     s = rc.trials
     return TrialSpec(s.object_set, s.min_objects, s.max_objects, s.seed_offset, per_part=True)
 
 
 def _trial_files(rc) -> list[Path]:
-    from binpick.data.trials import trial_path
+    from binpick.learn.trials import trial_path
 
     return [trial_path(_paths(rc)[1] / "trials", i) for i in range(rc.trials.scenes)]
 
 
 def make_trials(rc) -> None:
-    from binpick.data.trials import build_trials
+    from binpick.learn.trials import build_trials
 
     spec = _trial_spec(rc)
     build_trials(_cell_config(), spec, _paths(rc)[1] / "trials", rc.trials.scenes * spec.per_scene, rc.workers,
@@ -199,7 +200,7 @@ def make_trials(rc) -> None:
 def stage_trials(rc) -> None:
     import numpy as np
 
-    from binpick.data.trials import cause_names, summarize_trials
+    from binpick.learn.trials import cause_names, summarize_trials
 
     t0 = time.perf_counter()
     make_trials(rc)
@@ -212,10 +213,10 @@ def stage_trials(rc) -> None:
     tmp.replace(out / "trials.npz")
     summary = summarize_trials(files[0].parent)
     doc = dict(split=rc.trials.model_dump(), per_part=True, summary=summary,
-               causes=rnd.causes(table, cause_names()), hashes=[rnd.file_hash(f) for f in files],
+               causes=rnd.causes(table, cause_names()), hashes=[scene_file.file_hash(f) for f in files],
                table_hash=rnd.columns_hash(table),
                table="trials.npz: one column per trial field (binpick/perception/trial_rows.py) and per visible "
-                     "part (binpick/data/trials.py VISIBLE_COLUMNS), each with its scene")  # fmt: skip
+                     "part (binpick/learn/trials.py VISIBLE_COLUMNS), each with its scene")  # fmt: skip
     _write(rc, "trials", doc, t0)
 
 
@@ -257,9 +258,8 @@ def _init(rc) -> Path:
 def stage_train(rc) -> None:
     import torch
 
-    from binpick.config import load_train_config
+    from binpick.learn.graspvdn_train import SceneImages, calibrate_threshold, export_fp16, load_train_config, train
     from binpick.perception.graspvdn.proposer import load_model
-    from binpick.perception.graspvdn.train import SceneImages, calibrate_threshold, export_fp16, train
 
     _read(rc, "labels")
     t0 = time.perf_counter()
@@ -286,7 +286,7 @@ def stage_train(rc) -> None:
 
 
 def _checkpoint_figures(checkpoint: Path | None, files: list[Path], thresholds: list[float | None]) -> list[dict]:
-    from binpick.perception.graspvdn.train import evaluate_checkpoint
+    from binpick.learn.graspvdn_train import evaluate_checkpoint
 
     out = []
     for t in thresholds:

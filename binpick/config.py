@@ -196,13 +196,6 @@ def load_config(path: str | Path | None = None, overrides: list[str] = (), field
     return load_yaml_model(Config, config_file(path) if path else DEFAULT_CONFIG, overrides, fields)
 
 
-def load_train_config(path: str | Path | None = None, overrides=(), fields: dict | None = None):
-    """GraspVDN's training config (default: the packaged train_cpu.yaml), as load_config loads the cell's."""
-    from binpick.perception.graspvdn.train import TrainConfig
-
-    return load_yaml_model(TrainConfig, config_file(path) if path else CONFIG_DIR / "train_cpu.yaml", overrides, fields)
-
-
 def _config_defaults() -> dict:
     # Only the keys every proposer shares: the chosen proposer's class supplies its own defaults.
     data = Config().model_dump(mode="json")

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from binpick.data.scenes import load_scenes
+from binpick.learn.graspvdn_train import SceneImages, TrainConfig, _batch
+from binpick.learn.scenes import load_scenes
 from binpick.perception.graspvdn import decode
 from binpick.perception.graspvdn.labels import apply_points, compose, input_to_map, invert, resize_matrix
 from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint
-from binpick.perception.graspvdn.train import SceneImages, TrainConfig, _batch
 
 
 def _landing(data: SceneImages, i: int, pred: np.ndarray, to_image: np.ndarray) -> list[str]:

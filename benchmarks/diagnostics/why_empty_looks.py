@@ -22,8 +22,8 @@ import numpy as np
 from binpick.cell.episode import Cell
 from binpick.cell.referee import labeller
 from binpick.config import load_config
-from binpick.data.trials import VISIBLE_PX
 from binpick.experiments.runner import make_proposer_from
+from binpick.learn.trials import VISIBLE_PX
 from binpick.perception.checks import screen
 from binpick.sim import camera
 

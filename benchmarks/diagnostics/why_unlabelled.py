@@ -19,8 +19,8 @@ from binpick.cell.referee import Referee
 from binpick.cell.referee import labeller as make_labeller
 from binpick.cell.workcell import Workcell
 from binpick.config import load_config
-from binpick.data.scenes import thin
-from binpick.data.trials import VISIBLE_PX
+from binpick.learn.scenes import thin
+from binpick.learn.trials import VISIBLE_PX
 from binpick.sim import camera
 from binpick.sim import grasp_truth as gt
 

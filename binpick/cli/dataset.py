@@ -20,7 +20,7 @@ def add(sub) -> None:
 
 def dataset(args) -> int:
     from binpick.config import load_config
-    from binpick.data.scenes import DatasetSpec, build_dataset
+    from binpick.learn.scenes import DatasetSpec, build_dataset
 
     cfg = load_config(args.config, args.set)
     spec = DatasetSpec(*pile_fields(args))

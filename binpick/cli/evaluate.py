@@ -27,8 +27,8 @@ def add(sub) -> None:
 
 
 def evaluate(args) -> int:
-    from binpick.data.scenes import load_scenes
-    from binpick.perception.graspvdn.train import evaluate_checkpoint
+    from binpick.learn.graspvdn_train import evaluate_checkpoint
+    from binpick.learn.scenes import load_scenes
 
     result = evaluate_checkpoint(args.checkpoint, args.modality, load_scenes(args.data), args.peak_threshold)
     print(

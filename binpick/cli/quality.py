@@ -29,8 +29,8 @@ def add(sub) -> None:
 
 
 def train_quality(args) -> int:
-    from binpick.data.trials import load_trials
-    from binpick.perception.quality_train import export, fit, predict, scores, split_scenes, trial_crops
+    from binpick.learn.quality_train import export, fit, predict, scores, split_scenes, trial_crops
+    from binpick.learn.trials import load_trials
 
     train, val = split_scenes(trial_crops(load_trials(args.trials)))
     if not len(val["y"]) or not len(train["y"]):

@@ -37,10 +37,9 @@ def add(sub) -> None:
 
 
 def train(args) -> int:
-    from binpick.config import load_train_config
-    from binpick.data.scenes import load_scenes
-    from binpick.perception.graspvdn.train import export_fp16
-    from binpick.perception.graspvdn.train import train as fit
+    from binpick.learn.graspvdn_train import export_fp16, load_train_config
+    from binpick.learn.graspvdn_train import train as fit
+    from binpick.learn.scenes import load_scenes
 
     fields = {"model.modality": args.modality, "epochs": args.epochs}
     cfg = load_train_config(args.config, args.set, fields)
@@ -54,8 +53,8 @@ def train(args) -> int:
     if stopped:
         return stopped
     if args.export:
+        from binpick.learn.graspvdn_train import SceneImages, calibrate_threshold
         from binpick.perception.graspvdn.proposer import load_model
-        from binpick.perception.graspvdn.train import SceneImages, calibrate_threshold
 
         src = args.out / f"{args.export_from}.pt"
         threshold, acc = calibrate_threshold(load_model(src), SceneImages(val_files, cfg.model.modality), cfg)

@@ -38,7 +38,7 @@ def add(sub) -> None:
 
 def trials(args) -> int:
     from binpick.config import load_config
-    from binpick.data.trials import TrialSpec, build_trials
+    from binpick.learn.trials import TrialSpec, build_trials
 
     cfg = load_config(args.config, args.set)
     spec = TrialSpec(*pile_fields(args), args.per_source, args.top_k, per_part=args.per_part)

@@ -5,7 +5,7 @@ Layout of a sweep directory:
   episodes.jsonl                  one line per finished or failed episode, appended as they end
   <config>/seed_<s>/report.json   each episode's report, and run.rrd its recording
 
-Episodes run on `binpick.experiments.parallel` worker processes, or on a Ray cluster with `ray=`. A rerun skips every
+Episodes run on `binpick.core.parallel` worker processes, or on a Ray cluster with `ray=`. A rerun skips every
 episode with an "ok" line; episodes that errored run again, and their newest line wins.
 """
 
@@ -20,8 +20,9 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from binpick.core import ray_backend
 from binpick.core.errors import BinpickError
-from binpick.experiments import outdir, ray_backend
+from binpick.experiments import outdir
 
 EPISODES = "episodes.jsonl"
 SPEC = "sweep.json"
@@ -359,7 +360,7 @@ def _run_claimed(spec, out: Path, episodes, workers, ray, progress, task) -> dic
         if ray:
             ray_backend.run_tasks(ray, tasks, on_outcome, task)
         else:
-            from binpick.experiments.parallel import run_tasks
+            from binpick.core.parallel import run_tasks
 
             run_tasks(task, tasks, workers, on_outcome)
     return counts

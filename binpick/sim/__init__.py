@@ -1,6 +1,6 @@
 """pybullet only: world, robot, camera, objects. Knows nothing of learning or planning."""
 
-from binpick.sim.quiet import quiet_stdout
+from binpick.core.quiet import quiet_stdout
 
 with quiet_stdout():  # pybullet prints its build time from C on first import
     import pybullet  # noqa: F401

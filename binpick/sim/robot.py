@@ -9,10 +9,10 @@ import pybullet as p
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import snap
+from binpick.core.quiet import quiet_stdout
 from binpick.description.hardware import RobotConfig
 from binpick.description.materials import material
 from binpick.sim.fingers import PAD_SUFFIX, robot_urdf
-from binpick.sim.quiet import quiet_stdout
 from binpick.sim.world import World
 
 # Motor gains of pybullet's velocity-constraint position controller: stiff enough to track a

@@ -10,10 +10,10 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
+from binpick.core.quiet import quiet_stdout
 from binpick.description.hardware import PhysicsConfig, ToteConfig
 from binpick.description.materials import material
 from binpick.description.tote import ToteShape
-from binpick.sim.quiet import quiet_stdout
 
 REST_SPEED_MPS = 0.005
 REST_SPIN_RADPS = 0.05

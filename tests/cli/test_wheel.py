@@ -47,7 +47,15 @@ def test_an_installed_copy_runs_outside_the_repository(tmp_path):
     wheel = next(wheels.glob("binpick-*.whl"))
     subprocess.run([*pip, "install", "--no-deps", "--target", str(site), str(wheel)], check=True)
     env = os.environ | {"PYTHONPATH": str(site)}
-    run = [sys.executable, "-c", "from binpick.cli import main; raise SystemExit(main())", "run", "--objects", "3", "--no-record"]
+    run = [
+        sys.executable,
+        "-c",
+        "from binpick.cli import main; raise SystemExit(main())",
+        "run",
+        "--objects",
+        "3",
+        "--no-record",
+    ]
     out = subprocess.run([*run, "--quiet"], cwd=work, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     reports = list((work / "logs").glob("*/report.json"))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
-from binpick.data.scenes import LABEL_COLUMNS, STAGES, VIEWS_PER_STAGE, DatasetSpec, build_dataset, scene_path
+from binpick.learn.scenes import LABEL_COLUMNS, STAGES, VIEWS_PER_STAGE, DatasetSpec, build_dataset, scene_path
 
 SPEC = DatasetSpec(object_set="procedural", min_objects=3, max_objects=4, seed_offset=9)
 
@@ -46,7 +46,7 @@ def test_generation_resumes_without_redoing_scenes(scenes):
 
 def test_scene_keeps_what_each_pixel_sees_for_the_breakdown(scenes):
     """The body mask and each object's context travel with the views: evaluate's per-class recall reads them."""
-    from binpick.data.scenes import CONTEXT_COLUMNS
+    from binpick.learn.scenes import CONTEXT_COLUMNS
 
     out, _, _ = scenes
     with np.load(scene_path(out, 0)) as d:
@@ -63,10 +63,10 @@ def test_scene_keeps_what_each_pixel_sees_for_the_breakdown(scenes):
 def test_training_resumed_after_an_epoch_ends_where_an_unbroken_run_does(scenes, tmp_path):
     import torch
 
-    from binpick.data.scenes import load_scenes
+    from binpick.learn.graspvdn_train import TrainConfig, train
+    from binpick.learn.scenes import load_scenes
     from binpick.perception.graspvdn import checkpoint
     from binpick.perception.graspvdn.model import ModelConfig
-    from binpick.perception.graspvdn.train import TrainConfig, train
 
     out, _, _ = scenes
     files = load_scenes(out)

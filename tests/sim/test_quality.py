@@ -5,10 +5,10 @@ import pytest
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame, Intrinsics
+from binpick.learn.quality_train import auc, export
 from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import Grasp, top_down_rotation
 from binpick.perception.quality import CROP_PX, QualityNet, crop, load_net, rerank
-from binpick.perception.quality_train import auc, export
 
 INTR = Intrinsics.symmetric(320, 240, 300.0)
 CAM = np.eye(4)

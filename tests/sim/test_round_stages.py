@@ -10,6 +10,7 @@ from _helpers import benchmark
 
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR
+from binpick.learn import scene_file
 
 
 def _tiny(tmp_path: Path) -> Path:
@@ -46,10 +47,10 @@ def test_stages_leave_their_outputs_resume_and_regenerate_by_hash(tmp_path, monk
 
     rc = rs.rnd.load_round(cfg)
     scene = tmp_path / "work" / "train" / "scene_00000.npz"
-    made = rs.rnd.file_hash(scene)
+    made = scene_file.file_hash(scene)
     scene.unlink()  # a new session: the work files are gone
     assert rs.ensure_scenes(rc, "train") == [scene]
-    assert rs.rnd.file_hash(scene) == made
+    assert scene_file.file_hash(scene) == made
 
     with np.load(scene) as d:
         data = {k: d[k] for k in d.files}
@@ -111,7 +112,7 @@ def test_a_stage_file_of_the_wrong_shape_is_one_line_naming_it(tmp_path, monkeyp
     cfg = _r38_copy(tmp_path)
     (tmp_path / "out" / f"{stage}.json").write_text(content)
     code, _, err = _round(rs, monkeypatch, capsys, "card", "--round", str(cfg))
-    assert code == 2 and f"{stage}.json is damaged ({why}" in err and f"round.py {stage}`" in err, err
+    assert code == 2 and f"{stage}.json is damaged ({why}" in err and f"benchmarks.round {stage}`" in err, err
 
 
 def test_a_forged_trial_table_is_refused_by_the_labels_stage(tmp_path, monkeypatch, capsys):

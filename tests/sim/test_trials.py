@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from binpick.config import load_config
-from binpick.data.trials import SOURCES, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
+from binpick.learn.trials import SOURCES, TrialSpec, build_trials, cause_names, summarize_trials, trial_path
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
 SPEC = TrialSpec(object_set="procedural", min_objects=5, max_objects=5, seed_offset=9, per_source=2, stages=1)
@@ -80,7 +80,7 @@ def test_trial_restores_the_pile():
 
 def test_trial_outcomes_feed_back_into_graspvdn_labels(trials):
     """A held grasp is a positive of its part, scored above every label; a failed one clears labels near it."""
-    from binpick.perception.graspvdn.train import VERIFIED_RADIUS_PX, VERIFIED_SCORE, SceneImages
+    from binpick.learn.graspvdn_train import VERIFIED_RADIUS_PX, VERIFIED_SCORE, SceneImages
 
     out, _, _, data = trials
     files = [trial_path(out, 0)]

@@ -126,8 +126,8 @@ def test_total_error_and_accuracy():
 
 
 def test_detection_recall_counts_each_labelled_object_once():
+    from binpick.learn.graspvdn_train import TrainConfig, detected
     from binpick.perception.graspvdn.labels import input_to_map
-    from binpick.perception.graspvdn.train import TrainConfig, detected
 
     cfg = TrainConfig()
     hw = (480, 640)

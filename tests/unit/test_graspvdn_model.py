@@ -5,9 +5,9 @@ import pytest
 import torch
 
 from binpick.core.errors import BinpickError
+from binpick.learn.graspvdn_train import TrainConfig, export_fp16, loss_fn, save
 from binpick.perception.graspvdn.model import GraspVDN, ModelConfig
 from binpick.perception.graspvdn.proposer import load_model, shipped_checkpoint
-from binpick.perception.graspvdn.train import TrainConfig, export_fp16, loss_fn, save
 
 TINY = ModelConfig(modality="rgbd", input_hw=(64, 96), base_width=8, deconv_width=16)
 
@@ -85,7 +85,7 @@ def test_checkpoint_round_trip_fp16_and_errors(tmp_path):
 
 
 def test_warm_start_keeps_the_shared_input_channels(tmp_path):
-    from binpick.perception.graspvdn.train import init_from
+    from binpick.learn.graspvdn_train import init_from
 
     src = GraspVDN(TINY)
     save(tmp_path / "rgbd.pt", src, TrainConfig(model=TINY), history=[], epoch=0)
@@ -108,7 +108,7 @@ def test_shipped_checkpoint_loads_runs_and_fits_the_size_limit():
 
 
 def test_a_resumed_run_follows_its_own_lr_steps():
-    from binpick.perception.graspvdn.train import follow_schedule
+    from binpick.learn.graspvdn_train import follow_schedule
 
     def resumed(epochs_before: int, done: int, epochs_now: int) -> list[float]:
         opt = torch.optim.Adam(GraspVDN(TINY).parameters(), lr=1e-3)

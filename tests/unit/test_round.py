@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from binpick.core.errors import BinpickError
-from binpick.data import round as rnd
-from binpick.data.trials import SOURCES
+from binpick.learn import rounds as rnd
+from binpick.learn import scene_file
+from binpick.learn.trials import SOURCES
 from binpick.perception.trial_rows import TRIAL_COLUMNS
 
 
@@ -22,29 +23,31 @@ def _scene(seed: int) -> dict:
 
 def test_the_hash_is_the_arrays_bit_for_bit(tmp_path):
     a = _scene(0)
-    assert rnd.array_hash(a) == rnd.array_hash({k: v.copy() for k, v in a.items()})
+    assert scene_file.array_hash(a) == scene_file.array_hash({k: v.copy() for k, v in a.items()})
     b = {k: v.copy() for k, v in a.items()}
     b["depth"][0, 0, 0] = np.float16(np.nextafter(np.float16(b["depth"][0, 0, 0]), np.float16(2)))  # one bit
-    assert rnd.array_hash(a) != rnd.array_hash(b)
+    assert scene_file.array_hash(a) != scene_file.array_hash(b)
     c = dict(a, labels=a["labels"].astype(np.float64))  # the same values, another dtype
-    assert rnd.array_hash(a) != rnd.array_hash(c)
+    assert scene_file.array_hash(a) != scene_file.array_hash(c)
     np.savez_compressed(tmp_path / "scene_00000.npz", **a)
-    assert rnd.file_hash(tmp_path / "scene_00000.npz") == rnd.array_hash(a)  # compression does not enter it
+    assert scene_file.file_hash(tmp_path / "scene_00000.npz") == scene_file.array_hash(
+        a
+    )  # compression does not enter it
 
 
 def test_a_scene_that_regenerates_differently_is_one_line(tmp_path):
     np.savez_compressed(tmp_path / "scene_00000.npz", **_scene(0))
-    rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(0))])
+    rnd.check_hashes([tmp_path / "scene_00000.npz"], [scene_file.array_hash(_scene(0))])
     made = frozenset([tmp_path / "scene_00000.npz"])
     with pytest.raises(BinpickError, match="regenerated differently .* rerun the round's stages") as err:
-        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))], regenerated=made)
+        rnd.check_hashes([tmp_path / "scene_00000.npz"], [scene_file.array_hash(_scene(1))], regenerated=made)
     assert "\n" not in str(err.value)
     # A file that was there already was changed since: one scene to delete, not the round to rerun (issue 46).
     with pytest.raises(BinpickError, match="is not the file the round made .* delete it and rerun this stage"):
-        rnd.check_hashes([tmp_path / "scene_00000.npz"], [rnd.array_hash(_scene(1))])
+        rnd.check_hashes([tmp_path / "scene_00000.npz"], [scene_file.array_hash(_scene(1))])
     (tmp_path / "scene_00001.npz").write_bytes(b"not a zip")
     with pytest.raises(BinpickError, match="delete it and rerun"):
-        rnd.file_hash(tmp_path / "scene_00001.npz")
+        scene_file.file_hash(tmp_path / "scene_00001.npz")
 
 
 def _table(trials: list[tuple], visible: list[tuple]) -> dict:
@@ -100,7 +103,7 @@ def test_a_manifest_with_fewer_hashes_than_files_checks_nothing_and_is_refused(t
     for i in range(2):
         np.savez_compressed(tmp_path / f"scene_{i:05d}.npz", **_scene(0))  # the second a copy of the first
         files.append(tmp_path / f"scene_{i:05d}.npz")
-    for want in ([], [rnd.array_hash(_scene(0))], "not a list"):
+    for want in ([], [scene_file.array_hash(_scene(0))], "not a list"):
         with pytest.raises(BinpickError, match="hashes for 2 files .* damaged"):
             rnd.check_hashes(files, want)
 

@@ -13,7 +13,7 @@ def run_tasks(address: str, tasks, on_outcome, task: str) -> None:
     running cluster (every node needs binpick installed and the sweep directory on a shared path)."""
     import ray
 
-    from binpick.experiments.parallel import Outcome, resolve
+    from binpick.core.parallel import Outcome, resolve
 
     connect(address)
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
@@ -52,7 +52,7 @@ def connect(address: str) -> None:
         raise BinpickError("--ray needs Ray: pip install 'binpick[ray]'") from None
     if ray.is_initialized():
         return
-    from binpick.sim.quiet import quiet_stdout
+    from binpick.core.quiet import quiet_stdout
 
     try:
         with quiet_stdout():  # Ray's C++ core logs every retry of a failing connection on stderr

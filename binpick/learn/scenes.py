@@ -9,7 +9,6 @@ resume where it was.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from binpick.config import Config
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import project, top_down_camera, transform
+from binpick.learn import scene_file
 
 VIEWS_PER_STAGE = 4
 STAGES = 3
@@ -198,23 +198,16 @@ class SceneViews:
         )
 
 
-def save_scene(data: dict, path: Path) -> None:
-    """Written whole or not at all: a stopped run leaves a .tmp_ file, which the next run deletes."""
-    tmp = path.parent / f".tmp_{path.stem}_{os.getpid()}.npz"
-    np.savez_compressed(tmp, **data)
-    tmp.replace(path)
-
-
 def write_scene(cfg: Config, spec: DatasetSpec, out: Path, index: int) -> int:
     """Generate and save one scene atomically; returns the number of labels."""
     data = generate_scene(cfg, spec, index)
-    save_scene(data, scene_path(out, index))
+    scene_file.save(data, scene_path(out, index))
     return len(data["labels"])
 
 
 def _work(args) -> tuple[int, int]:
     cfg, spec, out, index = args
-    from binpick.sim.quiet import quiet_stdout
+    from binpick.core.quiet import quiet_stdout
 
     with quiet_stdout():
         return index, write_scene(cfg, spec, out, index)
@@ -225,7 +218,9 @@ def build_dataset(cfg: Config, spec: DatasetSpec, out: Path, scenes: int, worker
     from binpick.sim.objects import list_object_set
 
     list_object_set(spec.object_set)  # a bad set fails here, in one line, not inside a worker
-    build_scenes("binpick.data.scenes:_work", out, scenes, scene_path, lambda i: (cfg, spec, out, i), workers, progress)
+    build_scenes(
+        "binpick.learn.scenes:_work", out, scenes, scene_path, lambda i: (cfg, spec, out, i), workers, progress
+    )
     return summarize(out)
 
 
@@ -233,7 +228,7 @@ def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: in
     """Run `task(payload(i))` for each scene i < count whose file `path_of(out, i)` is missing, over worker
     processes or, with `ray`, as Ray tasks (as the sweeps run them). A task returns (i, how many things it made);
     returns their sum. Scenes that failed are reported in one line once the others are done."""
-    from binpick.experiments.parallel import run_tasks
+    from binpick.core.parallel import run_tasks
 
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".tmp_*"):
@@ -256,7 +251,7 @@ def build_scenes(task: str, out: Path, count: int, path_of, payload, workers: in
 
     tasks = [(str(i), payload(i)) for i in todo]
     if ray and tasks:
-        from binpick.experiments import ray_backend
+        from binpick.core import ray_backend
 
         ray_backend.connect(ray)
         ray_backend.run_tasks(ray, tasks, tick, task)
@@ -279,14 +274,9 @@ def summarize(root: Path) -> dict:
     files = load_scenes(root)
     views = labels = 0
     for f in files:
-        try:
-            with np.load(f) as d:
-                views += len(d["rgb"])
-                labels += len(d["labels"])
-        except Exception as exc:
-            raise BinpickError(
-                f"cannot read scene {f} ({type(exc).__name__}); delete it and rerun to regenerate"
-            ) from None
+        d = scene_file.read(f, ("rgb", "labels"))
+        views += len(d["rgb"])
+        labels += len(d["labels"])
     size = sum(f.stat().st_size for f in files)
     return dict(scenes=len(files), images=views, labels=labels, size_mb=round(size / 1e6, 1))
 

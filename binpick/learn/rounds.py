@@ -8,7 +8,6 @@ later stage needs it and a new session lacks it; its hash must match the manifes
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +17,11 @@ from binpick.core import stats
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR
-from binpick.data.trials import PER_PART_SOURCES, SOURCES, VISIBLE_COLUMNS
+from binpick.learn.scene_file import array_hash, file_hash, read
+from binpick.learn.trials import PER_PART_SOURCES, SOURCES, VISIBLE_COLUMNS
 from binpick.perception.trial_rows import TRIAL_COLUMNS
 
 ROOT_CONFIG = CONFIG_DIR / "round38.yaml"  # the shipped round
-HASHED = ("rgb", "depth", "labels", "cam_to_world", "trials", "visible")  # what a scene's hash covers
 STAGES = ("dataset", "trials", "labels", "train", "evaluate")
 
 
@@ -71,26 +70,6 @@ def load_round(path: Path) -> RoundConfig:
     from binpick.config import load_model_file
 
     return load_model_file(RoundConfig, path)
-
-
-def array_hash(data: dict[str, np.ndarray], keys=HASHED) -> str:
-    """sha256 over the arrays named in `keys` that `data` has (a scene's HASHED ones unless told), in that order,
-    with their names, dtypes and shapes: the same arrays, bit for bit."""
-    h = hashlib.sha256()
-    for key in keys:
-        if key in data:
-            a = np.ascontiguousarray(data[key])
-            h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
-            h.update(a.tobytes())
-    return h.hexdigest()
-
-
-def file_hash(path: Path) -> str:
-    try:
-        with np.load(path) as d:
-            return array_hash({k: d[k] for k in HASHED if k in d.files})
-    except Exception as exc:
-        raise BinpickError(f"cannot read {path} ({type(exc).__name__}); delete it and rerun to regenerate it") from None
 
 
 def check_hashes(files: list[Path], want: list[str], regenerated: frozenset[Path] = frozenset()) -> None:
@@ -181,9 +160,9 @@ def trial_table(files: list[Path]) -> dict[str, np.ndarray]:
     vis: dict[str, list] = {"visible_scene": [], **{f"visible_{c}": [] for c in VISIBLE_COLUMNS}}
     for f in files:
         scene = int(f.stem.split("_")[-1])
-        with np.load(f) as d:
-            t = d["trials"]
-            v = d["visible"] if "visible" in d.files else np.zeros((0, len(VISIBLE_COLUMNS)), np.float32)
+        d = read(f, ("trials", "visible"))
+        t = d["trials"]
+        v = d.get("visible", np.zeros((0, len(VISIBLE_COLUMNS)), np.float32))
         cols["scene"].append(np.full(len(t), scene, np.int32))
         for i, c in enumerate(TRIAL_COLUMNS):
             cols[c].append(t[:, i])

@@ -24,7 +24,8 @@ import numpy as np
 
 from binpick.config import Config
 from binpick.core.errors import BinpickError
-from binpick.data.scenes import DatasetSpec
+from binpick.learn import scene_file
+from binpick.learn.scenes import DatasetSpec
 from binpick.perception.trial_rows import COL, TRIAL_COLUMNS
 
 # "unlabelled": the two proposers' candidates on objects the labeller marked nothing on (against a neighbour or a
@@ -65,7 +66,7 @@ def cause_names() -> tuple[str, ...]:
 
 def _truth_grasps(wc, rng):
     from binpick.cell.referee import labeller as make_labeller
-    from binpick.data.scenes import label_source, true_grasps
+    from binpick.learn.scenes import label_source, true_grasps
 
     labeller = make_labeller(wc)
     truth = label_source(wc, labeller, rng)
@@ -151,7 +152,7 @@ def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | 
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
     from binpick.cell.episode import perception_request
-    from binpick.data.scenes import SceneViews, context_rows, fitting, random_light, thin
+    from binpick.learn.scenes import SceneViews, context_rows, fitting, random_light, thin
     from binpick.perception import pipeline
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
@@ -202,16 +203,15 @@ _PROPOSERS: dict = {}
 
 def _work(args) -> tuple[int, int]:
     cfg, spec, out, index = args
-    from binpick.data.scenes import save_scene
+    from binpick.core.quiet import quiet_stdout
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer
-    from binpick.sim.quiet import quiet_stdout
 
     if not _PROPOSERS:  # one model load per worker process, not per scene
         _PROPOSERS.update(graspvdn=build_proposer(cfg.perception), analytic=build_proposer(AnalyticConfig()))
     with quiet_stdout():
         data = generate_trials(cfg, spec, index, _PROPOSERS)
-    save_scene(data, trial_path(out, index))
+    scene_file.save(data, trial_path(out, index))
     return index, len(data["trials"])
 
 
@@ -220,7 +220,7 @@ def build_trials(
 ) -> dict:
     """Run the scenes whose files are missing until about `trials` trials are on disk (resumable), over
     worker processes or, with `ray`, as Ray tasks (as the sweeps do)."""
-    from binpick.data.scenes import build_scenes
+    from binpick.learn.scenes import build_scenes
     from binpick.sim.objects import list_object_set
 
     if cfg.perception.proposer != "graspvdn":
@@ -229,7 +229,7 @@ def build_trials(
     t0 = time.perf_counter()
     scenes = math.ceil(trials / spec.per_scene)
     work = lambda i: (cfg, spec, out, i)  # noqa: E731  (each scene's payload, as build_dataset's)
-    made = build_scenes("binpick.data.trials:_work", out, scenes, trial_path, work, workers, progress, ray)
+    made = build_scenes("binpick.learn.trials:_work", out, scenes, trial_path, work, workers, progress, ray)
     elapsed = time.perf_counter() - t0
     summary = summarize_trials(out)
     summary["trials_per_s"] = round(made / elapsed, 2) if made else None
@@ -249,11 +249,7 @@ def summarize_trials(root: Path) -> dict:
     by_source = {s: [0, 0] for s in SOURCES}
     causes: dict[str, int] = {}
     for f in load_trials(root):
-        try:
-            with np.load(f) as d:
-                t = d["trials"]
-        except Exception as exc:
-            raise BinpickError(f"cannot read {f} ({type(exc).__name__}); delete it and rerun to redo it") from None
+        t = scene_file.read(f, ("trials",))["trials"]
         for row in t:
             s = SOURCES[int(row[COL["source"]])]
             by_source[s][0] += 1

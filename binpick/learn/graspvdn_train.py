@@ -16,6 +16,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from binpick.core.errors import BinpickError
+from binpick.learn import scene_file
 from binpick.perception.graspvdn import checkpoint, curve, decode
 from binpick.perception.graspvdn.inputs import normalise, warp
 from binpick.perception.graspvdn.labels import (
@@ -82,14 +83,11 @@ class SceneImages:
         self.verified = [0, 0]  # positives added, labels removed
         self.masks, self.context = [], []  # with truth: what each pixel sees, and each object's context
         for f in files:
-            try:
-                with np.load(f) as d:
-                    rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
-                    tried = d["trials"] if verified and "trials" in d.files else None
-                    poses, K = (d["cam_to_world"], d["K"]) if tried is not None else (None, None)
-                    masks, context = (d["masks"], d["context"]) if truth and "masks" in d.files else (None, None)
-            except Exception as exc:
-                raise BinpickError(f"cannot read scene {f}: {exc}") from None
+            d = scene_file.read(f)
+            rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
+            tried = d["trials"] if verified and "trials" in d else None
+            poses, K = (d["cam_to_world"], d["K"]) if tried is not None else (None, None)
+            masks, context = (d["masks"], d["context"]) if truth and "masks" in d else (None, None)
             for v in range(len(rgb)):
                 if truth:
                     self.masks.append(None if masks is None else masks[v])
@@ -406,3 +404,11 @@ def evaluate_checkpoint(checkpoint, modality: str, files: list[Path], peak_thres
         peak_threshold=threshold,
         ms_per_image=1e3 * seconds / max(len(data), 1),
     )
+
+
+def load_train_config(path=None, overrides=(), fields: dict | None = None) -> TrainConfig:
+    """GraspVDN's training config (default: the packaged train_cpu.yaml), as load_config loads the cell's."""
+    from binpick.config import config_file, load_yaml_model
+    from binpick.core.paths import CONFIG_DIR
+
+    return load_yaml_model(TrainConfig, config_file(path) if path else CONFIG_DIR / "train_cpu.yaml", overrides, fields)

@@ -15,6 +15,7 @@ from torch import nn
 
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Intrinsics
+from binpick.learn import scene_file
 from binpick.perception.quality import WIDTH_UNIT_M, QualityNet, inputs
 from binpick.perception.trial_rows import COL
 
@@ -25,11 +26,8 @@ def trial_crops(files: list[Path]) -> dict[str, np.ndarray]:
     """Every trial's network input, opening, outcome, source and scene."""
     crops, widths, ys, sources, scenes = [], [], [], [], []
     for k, f in enumerate(files):
-        try:
-            with np.load(f) as d:
-                depth, poses, K, trials = d["depth"], d["cam_to_world"], d["K"], d["trials"]
-        except Exception as exc:  # noqa: BLE001
-            raise BinpickError(f"cannot read trials {f} ({type(exc).__name__}); delete it and rerun") from None
+        d = scene_file.read(f, ("depth", "cam_to_world", "K", "trials"))
+        depth, poses, K, trials = d["depth"], d["cam_to_world"], d["K"], d["trials"]
         h, w = depth.shape[1:]
         intr = Intrinsics(w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
         for row in trials:
