@@ -11,9 +11,9 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from binpick.cell.clock import ComputeConfig, compute_slot_source, perception_budget_s
 from binpick.cell.episode import EpisodeConfig
-from binpick.cell.hold import HoldConfig
 from binpick.cell.motion import MotionConfig
 from binpick.cell.recovery import RecoveryConfig
+from binpick.cell.slip import HoldConfig
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.paths import CONFIG_DIR

@@ -5,9 +5,9 @@ destination tote.
 
 from __future__ import annotations
 
-from binpick.cell import hold
+from binpick.cell import slip
+from binpick.cell.legs import lift_legs
 from binpick.cell.reflex import Reflex
-from binpick.cell.reperceive import lift_legs
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.observe.metrics import PickEvent
 from binpick.perception import pile
@@ -159,7 +159,7 @@ def _lift(cell, ev: PickEvent, chosen):
     cell.reflex.stage = "lift"
     with cell.clock.phase("motion"):
         if chosen.blends or chosen.lift:
-            hold.out_straight(cell, hold.OUT_M, None)
+            slip.out_straight(cell, slip.OUT_M, None)
         if chosen.blends:
             clear, onward = lift_legs(cell, chosen)
             ex.through([clear])
@@ -169,7 +169,7 @@ def _lift(cell, ev: PickEvent, chosen):
         elif chosen.lift:
             ex.track(chosen.lift, cell.slow)
         else:
-            hold.lift(cell, chosen, ev)
+            slip.lift(cell, chosen, ev)
         cell.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)
     cell.referee.lifted(ev)
     return state

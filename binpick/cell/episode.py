@@ -16,8 +16,9 @@ from pydantic import Field
 
 from binpick.cell import cycle
 from binpick.cell.clock import Clock, perception_budget_s
+from binpick.cell.cycle_bounds import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.executor import Executor
-from binpick.cell.ideal import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
+from binpick.cell.picks_per_view import Views
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
 from binpick.cell.referee.drops import Drops
@@ -26,7 +27,6 @@ from binpick.cell.referee.truth import Referee
 from binpick.cell.reflex import Monitor
 from binpick.cell.reperceive import Looks
 from binpick.cell.result import EpisodeResult, Progress
-from binpick.cell.view_reuse import Views
 from binpick.cell.workcell import Workcell
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError

@@ -88,7 +88,7 @@ class PickEvent:
         metadata=doc(
             "The finger width fell early in the lift (the part slipping, as the cell felt it) and the cell grasped "
             "again from there: felt_above_grasp_mm, width_drop_mm, and felt_after (the fingers held something "
-            "after the re-grasp). See cell/hold.py.",
+            "after the re-grasp). See cell/slip.py.",
             since=1,
         ),
     )

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from binpick.cell.view_reuse import Views
+from binpick.cell.picks_per_view import Views
 from binpick.config import load_config
 from binpick.experiments.runner import run_episode
 

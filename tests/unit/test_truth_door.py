@@ -90,3 +90,13 @@ def test_the_check_catches_a_decision_by_truth(tmp_path):
     branched = ast.parse("def f(cell):\n    held = cell.referee.held_object()\n    if held:\n        return 1\n")
     told = {t.id for n in ast.walk(branched) if isinstance(n, ast.Assign) and _on_referee(n.value) for t in n.targets}
     assert any(isinstance(n, ast.Name) and n.id in told for c in _conditions(branched) for n in ast.walk(c))
+
+
+def test_the_contract_names_every_room_outside_the_door():
+    """import-linter's forbidden contract lists its sources by name: a new room must join it."""
+    import tomllib
+
+    contracts = tomllib.loads((BINPICK.parent / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    sources = next(c for c in contracts if c["type"] == "forbidden")["source_modules"]
+    rooms = {f"binpick.cell.{p.stem}" for p in CELL.glob("*.py") if p.stem != "__init__"}
+    assert rooms <= set(sources), sorted(rooms - set(sources))

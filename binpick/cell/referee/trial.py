@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.cell import hold
+from binpick.cell import slip
 from binpick.cell.cycle import holding
 from binpick.cell.referee import lift_failure
 from binpick.cell.referee.forensics import cause
@@ -69,7 +69,7 @@ def _attempt(cell, plan) -> dict:
     still = None
     if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
         cell.reflex.stage = "lift"
-        hold.out_straight(cell, hold.OUT_M, None)  # as the cell's lifts start
+        slip.out_straight(cell, slip.OUT_M, None)  # as the cell's lifts start
         if plan.lift:
             ex.track(plan.lift, cell.slow)
         else:

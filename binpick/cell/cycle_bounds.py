@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.cell.reperceive import descent_legs, heading, lift_legs
+from binpick.cell.legs import descent_legs, heading, lift_legs
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
 from binpick.planning.motion import plan, plan_legs

@@ -94,7 +94,7 @@ def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:
 
 
 class HoldConfig(Strict):
-    """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/hold.py)."""
+    """Sensing the hold in the lift by the finger width, and grasping again where the part slips (cell/slip.py)."""
 
     enabled: bool = Field(
         False,
