@@ -135,11 +135,17 @@ class ComputeConfig(Strict):
     )
 
 
+def charged_slot_s(compute: ComputeConfig, proposer_cfg, rerank_s: float, proposer=None) -> float:
+    """The slot rule, once: compute.perception_budget_s where it is set, else the proposer's own slot (its
+    config's, from the measured latency table) plus the re-ranking's."""
+    if compute.perception_budget_s is not None:
+        return compute.perception_budget_s
+    return proposer_cfg.slot_s(proposer) + rerank_s
+
+
 def perception_budget_s(cfg, proposer=None) -> float:
-    """The slot charged per perception call (cfg: the root config): the compute section's, else the proposer's."""
-    if cfg.compute.perception_budget_s is not None:
-        return cfg.compute.perception_budget_s
-    return cfg.perception.slot_s(proposer) + cfg.perception.rerank_slot_s()
+    """The slot charged per call of the configured proposer (cfg: the root config)."""
+    return charged_slot_s(cfg.compute, cfg.perception, cfg.perception.rerank_slot_s(), proposer)
 
 
 def compute_slot_source(cfg) -> str:

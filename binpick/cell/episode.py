@@ -18,6 +18,7 @@ from binpick.cell import cycle
 from binpick.cell.clock import Clock, perception_budget_s
 from binpick.cell.cycle_bounds import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
 from binpick.cell.executor import Executor
+from binpick.cell.motion import MotionLimits
 from binpick.cell.picks_per_view import Views
 from binpick.cell.planner import Planner
 from binpick.cell.recovery import STUCK, Ladder
@@ -36,7 +37,6 @@ from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDon
 from binpick.observe.metrics import EpisodeMetrics, PickEvent
 from binpick.perception import PerceptionRequest, pile, pipeline
 from binpick.perception.grasp import Grasp, Proposal, as_proposal
-from binpick.planning.motion import Limits
 
 
 def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg, interrupted: bool) -> str | None:
@@ -88,11 +88,8 @@ class Cell:
         self.metrics = EpisodeMetrics(objects=self.referee.spawned())
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
-        r = cfg.robot
-        self.limits = Limits.of(r)
-        self.fast = self.limits.scaled(cfg.motion.speed_frac)
-        self.slow = self.limits.scaled(cfg.motion.speed_frac * cfg.motion.approach_speed_frac)
-        self.carry = self.fast.gentle(cfg.motion.carry_accel_frac)  # the transfer, a part in the fingers
+        moves = MotionLimits.of(cfg.robot, cfg.motion)
+        self.limits, self.fast, self.slow, self.carry = moves.full, moves.fast, moves.slow, moves.carry
         self._links = sorted(set(self.wc.robot.links.values()))
         self.executor = Executor(self.wc, self.clock)
         self.planner = Planner(self.wc, self.referee)

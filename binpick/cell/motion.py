@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from pydantic import Field
 
 from binpick.core.base_config import Strict
+from binpick.planning.motion import Limits
 
 
 class MotionConfig(Strict):
@@ -117,3 +120,21 @@ class MotionConfig(Strict):
     ik_orientation_tol_rad: float = Field(
         0.02, gt=0, le=0.2, description="IK's orientation tolerance (at most 0.2 rad)."
     )
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """The cell's limits, computed once from the arm's and the motion section: the full limits (the physical
+    bound), fast (free space), slow (the descent and lift) and carry (the transfer, a part in the fingers)."""
+
+    full: Limits
+    fast: Limits
+    slow: Limits
+    carry: Limits
+
+    @classmethod
+    def of(cls, robot, motion: MotionConfig) -> MotionLimits:
+        full = Limits.of(robot)
+        fast = full.scaled(motion.speed_frac)
+        slow = full.scaled(motion.speed_frac * motion.approach_speed_frac)
+        return cls(full, fast, slow, fast.gentle(motion.carry_accel_frac))

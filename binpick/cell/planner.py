@@ -11,11 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from binpick.cell.motion import MotionLimits
 from binpick.core.geometry import snap
 from binpick.perception import Grasp
 from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.perception.heightmap import GRID_M
-from binpick.planning.motion import Limits, plan
+from binpick.planning.motion import plan
 from binpick.sim.scene import SceneObject
 
 UNMOVED_M = 0.01  # a cell of the depth image that changed less than this since a grasp there failed is as it was
@@ -69,8 +70,8 @@ class Planner:
         self.cfg = workcell.cfg
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
-        self.limits_fast = Limits.of(self.cfg.robot).scaled(self.cfg.motion.speed_frac)
-        self.limits_carry = self.limits_fast.gentle(self.cfg.motion.carry_accel_frac)  # as the cell's transfer
+        moves = MotionLimits.of(self.cfg.robot, self.cfg.motion)  # the cell's own (cell/motion.py)
+        self.limits_fast, self.limits_carry = moves.fast, moves.carry
 
     def release_point(self, grasp_z: float | None = None) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of

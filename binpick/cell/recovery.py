@@ -23,6 +23,7 @@ import numpy as np
 from pydantic import Field
 from scipy.spatial.transform import Rotation
 
+from binpick.cell.clock import charged_slot_s
 from binpick.cell.reflex import Reflex
 from binpick.core.base_config import Strict
 from binpick.core.geometry import snap, top_down_camera
@@ -78,10 +79,9 @@ class Ladder:
         self.rungs = rungs
         wants_fallback = "fallback" in rungs
         fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
-        slot = cell.cfg.compute.perception_budget_s  # when set, every proposer's slot
         extra = cell.cfg.perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
         self.fallbacks = [
-            (c.proposer, build_proposer(c), c.slot_s() + extra if slot is None else slot) for c in fallbacks
+            (c.proposer, build_proposer(c), charged_slot_s(cell.cfg.compute, c, extra)) for c in fallbacks
         ]
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
