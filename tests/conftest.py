@@ -3,7 +3,8 @@ import sys
 
 import pytest
 
-# The tests live in a folder per layer (unit: no pybullet; sim; cli: end to end); their shared helpers stay here.
+# The tests mirror the package (tests/cell/, tests/perception/, ...; tests/house/ for the layout rules); cost is the
+# slow marker, not a folder. Their shared helpers stay here.
 sys.path.insert(0, os.path.dirname(__file__))
 
 os.environ.setdefault("BINPICK_CACHE", os.path.join(os.path.dirname(__file__), "..", ".cache", "binpick"))

@@ -1,6 +1,6 @@
 """The door to the simulator's ground truth. Every question about where the parts really are, what the fingers
 really hold and what the hand really touched is asked here, and the answers go into the pick's event and the
-report, never into what the cell does next (tests/unit/test_truth_door.py checks both).
+report, never into what the cell does next (tests/house/test_truth_door.py checks both).
 
 The pick cycle tells the referee its moments (aim, close, lift, release); the referee notes what happened and
 writes its verdict into the event. The judge (a released part, once it rests), the drops and the forensics

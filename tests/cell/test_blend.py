@@ -6,7 +6,7 @@ import pytest
 
 from binpick.cell import Cell
 from binpick.cell.cycle_bounds import GRASP_HEIGHT_M
-from binpick.cell.reperceive import descent_legs, lift_legs
+from binpick.cell.legs import descent_legs, lift_legs
 from binpick.config import load_config
 from binpick.experiments.runner import make_proposer_from
 from binpick.perception import Grasp
