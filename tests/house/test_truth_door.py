@@ -99,4 +99,5 @@ def test_the_contract_names_every_room_outside_the_door():
     contracts = tomllib.loads((BINPICK.parent / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
     sources = next(c for c in contracts if c["type"] == "forbidden")["source_modules"]
     rooms = {f"binpick.cell.{p.stem}" for p in CELL.glob("*.py") if p.stem != "__init__"}
+    rooms |= {f"binpick.cell.{p.parent.name}" for p in CELL.glob("*/__init__.py") if p.parent != DOOR}
     assert rooms <= set(sources), sorted(rooms - set(sources))

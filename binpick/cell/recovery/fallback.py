@@ -1,0 +1,18 @@
+"""Rung fallback: the fallback proposers (perception.fallbacks) on the same image; no motion, their compute on
+the clock."""
+
+from __future__ import annotations
+
+from binpick.cell.recovery.rung import Rung, register_rung
+
+
+@register_rung("fallback")
+class Fallback(Rung):
+    def __call__(self, frame, reason):
+        for name, proposer, budget in self.ladder.fallbacks:
+            with self.ladder.record("fallback", reason, f"proposer {name}") as rec:
+                plan = self.ladder.plan_from(frame, [(proposer, budget)])
+                rec.found = plan is not None
+            if plan is not None:
+                return plan, rec
+        return None

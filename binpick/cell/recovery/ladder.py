@@ -1,0 +1,186 @@
+"""The ladder: which rungs run, in what order, how many passes before the cell is stuck, and what the rungs share
+(the passes' pushes and drags, planning from a frame, a stroke under the reflex's contact threshold, records on
+the clock). Its config is the recovery section."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from binpick.cell.clock import charged_slot_s
+from binpick.cell.recovery import closer_look, disturb, drag, fallback, tilted  # noqa: F401  (registers them)
+from binpick.cell.recovery.rung import LOOK_AGAIN, RUNGS, STUCK
+from binpick.cell.reflex import Reflex
+from binpick.core.base_config import Strict
+from binpick.observe.events import RecoveryDone
+from binpick.observe.metrics import Recovery
+from binpick.perception.factory import build_proposer
+
+
+class Ladder:
+    def __init__(self, cell):
+        self.cell = cell
+        self.cfg = cell.cfg.recovery
+        rungs = self.cfg.rungs if self.cfg.enabled else []
+        self.rungs = rungs
+        self.by_kind = {kind: RUNGS[kind](self) for kind in rungs}
+        wants_fallback = "fallback" in rungs
+        fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
+        extra = cell.cfg.perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
+        self.fallbacks = [
+            (c.proposer, build_proposer(c), charged_slot_s(cell.cfg.compute, c, extra)) for c in fallbacks
+        ]
+        self.passes = 0  # passes since the last delivered pick
+        self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
+        self.dragged: list[np.ndarray] = []  # and where they dragged
+        self.awaiting = None  # a push that moved the pile, until the next executed pick
+
+    def picked_after_push(self, ev) -> None:
+        """The first executed pick after a push that moved the pile is the push's pick."""
+        if self.awaiting is not None:
+            self.cell.judge.when_judged(ev, self.awaiting)
+            self.awaiting = None
+
+    def felt_a_pick(self) -> None:
+        """The fingers held a part to the destination: the ladder starts again from its first rung."""
+        self.passes, self.pushed, self.dragged = 0, [], []
+
+    def warm_up(self, request) -> None:
+        for _, proposer, _ in self.fallbacks:
+            proposer(request)
+        for rung in self.by_kind.values():
+            rung.warm_up(request)
+
+    def recover(self, frame, reason: str):
+        """One pass: (plan, record) when a rung found a grasp, None when the pile was disturbed (look
+        again), or STUCK."""
+        if not self.rungs:
+            return STUCK
+        self.passes += 1
+        if self.passes > self.cfg.max_passes:
+            return STUCK
+        for kind in self.rungs:
+            found = self.by_kind[kind](frame, reason)
+            if found == LOOK_AGAIN:
+                return None
+            if found is not None:
+                return found
+        # A push that moved nothing visible may still have loosened the pile: the next pass pushes elsewhere.
+        moved_something = self.pushed or self.dragged
+        return None if moved_something and self.passes < self.cfg.max_passes else STUCK
+
+    # ---- what the rungs share -------------------------------------------------------------------
+    def plan_from(self, frame, proposers):
+        """Each (proposer, budget) in turn on the frame, until one gives a plan; the plan or None. The last
+        proposal is shown to the observers. A proposer of None is the cell's own, at its own budget."""
+        c = self.cell
+        for proposer, budget in proposers:
+            proposal = c.perceive(frame, proposer, budget)
+            plan, _ = c.plan_pick(proposal.grasps)
+            if plan is not None:
+                break
+        c.notify_perceived(frame, proposal, plan)
+        return plan
+
+    def ik(self, R, p, seed):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        return self.cell.wc.ik(T, seed)
+
+    def tcp(self, q: np.ndarray) -> np.ndarray:
+        """The TCP pose (world) at joint positions q."""
+        wc = self.cell.wc
+        return np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q)
+
+    def tcp_moved(self, R, by) -> np.ndarray | None:
+        """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
+        q = self.cell.wc.robot.q()
+        return self.ik(R, self.tcp(q)[:3, 3] + by, q)
+
+    def in_contact(self, rec, q_back: np.ndarray, strokes) -> None:
+        """A push or drag from rest above the pile, under the collision reflex's contact threshold, back to free
+        space at rest where `strokes` ends. Where the reflex stops the arm, it holds while the error is cleared,
+        then backs away to q_back."""
+        c = self.cell
+        ex, reflex = c.executor, c.reflex
+        reflex.start()
+        reflex.stage = rec.kind
+        try:
+            c.reflex_phase("contact")
+            strokes()
+            c.reflex_phase("free")
+        except Reflex as stop:
+            reflex.disarm()
+            rec.reflex_n = round(stop.force_n, 1)
+            rec.detail += f" (the collision reflex stopped it at {stop.force_n:.0f} N)"
+            ex.q_target = c.wc.robot.q()
+            ex.hold(c.cfg.robot.reflex.recovery_s)
+            c.reflex_phase("free")
+            ex.move(q_back, c.slow)
+        finally:
+            reflex.stop()
+
+    def at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
+        """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
+        wc = self.cell.wc
+        T = self.tcp(q)
+        T[2, 3] = self.tcp(wc.robot.q())[2, 3] + above_m
+        return wc.ik(T, wc.robot.q())
+
+    @contextmanager
+    def record(self, kind: str, reason: str, detail: str):
+        """A recovery action on the clock, billed to the recovery phase and told to the observers."""
+        clock = self.cell.clock
+        rec = Recovery(len(self.cell.metrics.recoveries), kind, reason, clock.now_s, clock.now_s, detail=detail)
+        try:
+            with clock.attempt(rec), clock.phase("recovery"):
+                yield rec
+        finally:
+            rec.end_s = clock.now_s
+            self.cell.observers.notify(RecoveryDone(rec.end_s, rec))
+
+
+class RecoveryConfig(Strict):
+    """What the cell does when a look finds nothing it can pick, as real cells do, rung by rung."""
+
+    enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
+    rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
+        ["fallback", "tilted", "drag", "disturb"],
+        description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
+        "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
+        "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
+        "closer_look = look again from closer over each quarter of the tote; disturb = push the highest point of "
+        "the pile with the closed fingers, then look again. Behind GraspVDN, [fallback, drag] is faster and clears "
+        "less (README, the recovery ladder); the default also serves proposers without a fallback.",
+    )
+    close_height_m: float = Field(
+        0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."
+    )
+    tilted_budget_s: float = Field(0.5, ge=0, le=10.0, description="Compute slot of the tilted proposer.")
+    drag_m: float = Field(0.08, gt=0, le=0.3, description="How far a drag slides a part off its wall.")
+    push_m: float = Field(0.08, gt=0, le=0.3, description="How far a disturbing push moves the fingers.")
+    push_guard_n: float | None = Field(
+        50.0,
+        gt=0,
+        le=200,
+        description="A drag or push stops where the external force the arm estimates passes this on any axis: half "
+        "the reflex's 100 N contact threshold, so the push stops before the reflex does (as the descent's guard "
+        "stops at half of 20 N). null: only the joints' lag stops it (before issue 45: pushes met the reflex at "
+        "200-500 N).",
+    )
+    max_passes: int = Field(
+        8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
+    )
+    moved_m: float = Field(
+        0.005, gt=0, le=0.05, description="Height change of a 3 mm cell that counts as movement (at most 5 cm)."
+    )
+    moved_area_m2: float = Field(
+        4e-4,
+        gt=0,
+        le=0.05,
+        description="Area that must change height for a push to count as having moved the pile (at most 0.05 m^2, "
+        "a quarter of the tote's floor).",
+    )
