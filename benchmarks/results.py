@@ -15,7 +15,7 @@ how long the set took.
 
 It writes docs/results.md (its head gives the command as run), the result files behind it under records/results/
 (the episode rows, both bench.json and the speed runs), and the README's headline table between its markers.
-tests/unit/test_results.py checks that the README's figures are those of records/results/headline.json.
+tests/benchmarks/test_results.py checks that the README's figures are those of records/results/headline.json.
 """
 
 from __future__ import annotations

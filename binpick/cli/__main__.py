@@ -1,3 +1,5 @@
+"""`python -m binpick`: the command line."""
+
 import sys
 
 from binpick.cli import main

@@ -1,3 +1,4 @@
-"""Shared basics: geometry, the one error type, paths, the strict config base and the wire format.
+"""Shared basics: geometry, the one error type, paths, the strict config base, the intervals, the wire format,
+and the workers (processes, Ray) that sweeps and datasets run on.
 
 Imports nothing of binpick."""

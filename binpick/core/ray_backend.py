@@ -1,5 +1,5 @@
 """Sweeps and datasets on a Ray cluster (`--ray local|auto|ADDRESS`): each task one worker's payload, its outcome
-reported as the worker processes report theirs (experiments/parallel.py)."""
+reported as the worker processes report theirs (core/parallel.py)."""
 
 from __future__ import annotations
 

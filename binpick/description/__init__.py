@@ -1,2 +1,3 @@
-"""The cell described as plain data: its hardware (physics, totes, camera, gripper, arm), the hand, the tote shape,
-the motion and the scene. Imports only binpick.core."""
+"""The physical cell as plain data, the one owner of each fact: its hardware (physics, totes, camera, gripper,
+arm), the hand, the tote shape, the materials and the scene; the packaged assets beside it (robots/, objects/,
+configs/). Imports only binpick.core."""

@@ -1,1 +1,2 @@
-"""Data for learning: training scenes (scenes) and grasp trials (trials), built in resumable stages."""
+"""The learning wing: training scenes and grasp trials from the simulator, GraspVDN's and the quality net's
+training, and the learning round in resumable stages; one module (scene_file) owns the scene file's layout."""

@@ -203,3 +203,10 @@ def test_config_py_only_composes_and_loads():
     tree = ast.parse((BINPICK / "config.py").read_text())
     classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
     assert classes == ["Config"]
+
+
+def test_the_layers_page_is_current():
+    """docs/layers.md is generated (python -m benchmarks.layers) from the contract and the docstrings."""
+    from benchmarks import layers
+
+    assert layers.PAGE.read_text() == layers.render(), "run: python -m benchmarks.layers"

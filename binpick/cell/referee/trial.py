@@ -1,5 +1,5 @@
 """A grasp trial: the cell's own descent, close and lift from a candidate's pre-grasp, then a shake of the wrist,
-under the collision reflex; the world is restored afterwards (data/trials.py's rows). It sits behind the
+under the collision reflex; the world is restored afterwards (learn/trials.py's rows). It sits behind the
 referee's door because the simulator judges it: a trial is a measuring instrument, not the cell's decision.
 
 The arm is put at the pre-grasp (data, not the cell: the move there is skipped). Success: a part is still between
