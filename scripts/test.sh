@@ -7,6 +7,6 @@ cd "$(dirname "$0")/.."
 if ! command -v chromium >/dev/null && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
   apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q chromium >/dev/null 2>&1; } || echo "chromium not installed; its test will skip"
 fi
-.venv/bin/python -m ruff check binpick tests benchmarks
+.venv/bin/python -m ruff check binpick tests benchmarks scripts
 .venv/bin/lint-imports --no-cache  # the layers: pyproject.toml [tool.importlinter]
 .venv/bin/python -m pytest -q "$@"

@@ -72,7 +72,7 @@ class Cell:
     OPEN_MARGIN_M = FRANKA_HAND.open_margin_m
 
     def __init__(self, cfg, proposer, observers=(), gui: bool = False):
-        """`cfg`: the root config (binpick.config.Config, which composes every room's section)."""
+        """`cfg`: the root config (config.py's Config, which composes every room's section)."""
         self.cfg = cfg
         self.proposer = proposer
         self.perception_budget_s = perception_budget_s(cfg, proposer)

@@ -39,7 +39,7 @@ MIN_THICKNESS_M = 0.002
 MIN_SIZE_M = 0.01
 # random_urdfs meshes that load_mesh rejects (tests/sim/test_objects.py checks the list): never drawn into a pile.
 UNSIMULATABLE_RANDOM = frozenset({"168", "295", "297", "602", "824"})
-SHIPPED_PARTS = Path(__file__).resolve().parent / "convex_parts.npz"  # objects/make_convex_parts.py writes it
+SHIPPED_PARTS = Path(__file__).resolve().parent / "convex_parts.npz"  # scripts/make_convex_parts.py writes it
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ def _shipped() -> tuple[np.ndarray, dict[str, tuple[int, list[int]]]]:
 
 
 def shipped_parts(digest: str) -> list[np.ndarray] | None:
-    """The built-in sets' decompositions, made by objects/make_convex_parts.py and shipped with the package: a
+    """The built-in sets' decompositions, made by scripts/make_convex_parts.py and shipped with the package: a
     fresh machine skips V-HACD (about 0.45 s a shape), and every machine collides with the same parts."""
     vertices, index = _shipped()
     if digest not in index:

@@ -2,7 +2,7 @@
 sets (random, which holds random_train and random_test, and procedural), at the default scene scale, so that a
 fresh machine's first run skips the decomposition and every machine collides with the same parts.
 
-    .venv/bin/python binpick/description/objects/make_convex_parts.py [--workers 2]
+    .venv/bin/python scripts/make_convex_parts.py [--workers 2]
 
 Rerun it after changing a built-in set, V-HACD's settings in binpick/sim/objects.py, or the trimesh version
 (a changed mesh files under another digest; binpick then computes and caches that shape itself).

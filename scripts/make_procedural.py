@@ -1,6 +1,6 @@
-"""Regenerate objects/procedural/: simple household-sized solids in metres (boxes, cylinders, capsules,
-L-brackets and tees as two overlapping boxes), seeded so the set never changes unless this script does.
-Run: python binpick/description/objects/make_procedural.py
+"""Regenerate binpick/description/objects/procedural/: simple household-sized solids in metres (boxes, cylinders,
+capsules, L-brackets and tees as two overlapping boxes), seeded so the set never changes unless this script does.
+Run: python scripts/make_procedural.py
 """
 
 from pathlib import Path
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-OUT = Path(__file__).parent / "procedural"
+OUT = Path(__file__).resolve().parents[1] / "binpick" / "description" / "objects" / "procedural"
 
 
 def shapes(rng):
