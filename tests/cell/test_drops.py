@@ -69,7 +69,7 @@ def test_a_part_heaped_high_above_the_destination_is_reported_so(cell):
 
 def test_a_part_that_leaves_during_a_recovery_drag_is_blamed_on_the_drag(cell):
     part = cell.wc.objects[0]
-    with cell.ladder._record("drag", "no_grasp", ""):
+    with cell.ladder.record("drag", "no_grasp", ""):
         _throw(cell, part, cell.wc.source.center + [0.0, -0.4, 0.1])
     assert by_cause(cell.drops.report()) == {"moved out by the recovery's drag": 1}
 

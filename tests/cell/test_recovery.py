@@ -72,10 +72,10 @@ def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
 def test_a_drag_leans_its_fingertips_toward_the_wall_behind_the_part():
     import numpy as np
 
-    from binpick.cell.recovery import _drag_rotations
+    from binpick.cell.recovery.drag import drag_rotations
 
     u = np.array([1.0, 1.0]) / np.sqrt(2)  # off a corner, along the diagonal
-    rotations = list(_drag_rotations(u))
+    rotations = list(drag_rotations(u))
     assert len(rotations) == 6
     for R in rotations:
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-5)

@@ -210,3 +210,9 @@ def test_the_layers_page_is_current():
     from benchmarks import layers
 
     assert layers.PAGE.read_text() == layers.render(), "run: python -m benchmarks.layers"
+
+
+def test_docs_hold_guides_not_evidence():
+    """Weights, scene files and logs are evidence: they live under records/ (or ship in the package), not docs/."""
+    docs = BINPICK.parent / "docs"
+    assert [str(p.relative_to(docs)) for p in docs.rglob("*") if p.suffix in (".pt", ".npz", ".jsonl")] == []
