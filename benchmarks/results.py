@@ -187,7 +187,7 @@ def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
 
 
 def run_speed(runs: Path, objects: int) -> tuple[list[dict], float]:
-    import physics_speed
+    from benchmarks import physics_speed
 
     out = []
     for name in physics_speed.VARIANTS:

@@ -23,3 +23,16 @@ def test_the_readme_lists_every_benchmark():
     for path in _modules():
         name = ".".join(path.relative_to(BENCH).with_suffix("").parts)
         assert f"`{name}`" in readme, f"benchmarks/README.md does not list {name}"
+
+
+def test_no_benchmark_imports_a_sibling_by_its_bare_name():
+    """Run with python -m, `import speed` finds nothing: siblings are imported as benchmarks.NAME, lazy ones too."""
+    names = {p.stem for p in _modules()}
+    bare = []
+    for path in _modules():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                bare += [f"{path.name}:{node.lineno}" for a in node.names if a.name in names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module in names:
+                bare.append(f"{path.name}:{node.lineno}")
+    assert bare == []
