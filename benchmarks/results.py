@@ -235,6 +235,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument("--runs", type=Path, default=ROOT / "logs" / "results", help="where the episodes run")
+    ap.add_argument("--records", type=Path, default=ROOT / "records" / "results", help="where the result files go")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="episodes at a time (default: cores)")
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
     ap.add_argument("--bench-seeds", type=int, default=5, help="run the bench on its first N seeds (5: all)")
@@ -245,7 +246,7 @@ def main() -> None:
     info = {"commit": commit(), "machine": machine(), "started": datetime.now(UTC).isoformat(timespec="seconds")}
     info["code"] = code_id()
     runs = args.runs / info["code"]
-    files_dir = args.out.parent / "results"
+    files_dir = args.records
     files_dir.mkdir(parents=True, exist_ok=True)
     rows, headline_s = run_headline(runs, args.workers)
     headline = {**info, "seeds": REPORT_SEEDS, "objects": 30, "rows": rows, "wall_s": headline_s}

@@ -211,6 +211,7 @@ def main() -> None:
     ap.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     ap.add_argument("--object-set", default="random_test", help="the objects of norec, rec and alone")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    ap.add_argument("--records", type=Path, default=ROOT / "records" / "results", help="where speed_bench.json goes")
     ap.add_argument(
         "--agreement",
         default="records/speed/levers4-7_400-419.json:totes",
@@ -221,7 +222,7 @@ def main() -> None:
     args = ap.parse_args()
     path, config = args.agreement.rsplit(":", 1)
     if args.render:
-        result = json.loads((args.out.parent / "results" / "speed_bench.json").read_text())
+        result = json.loads((args.records / "speed_bench.json").read_text())
         result["agreement"] = agreement(ROOT / path, config)
         write_block(args.out, table(result))
         return
@@ -261,7 +262,7 @@ def main() -> None:
     }  # fmt: skip
     lines = table(result)
     print("\n".join(lines))
-    files = args.out.parent / "results"
+    files = args.records
     files.mkdir(parents=True, exist_ok=True)
     (files / "speed_bench.json").write_text(json.dumps(result, indent=1))
     write_block(args.out, lines)
