@@ -25,7 +25,7 @@ def test_the_readme_headline_equals_the_result_files():
 
 def test_every_result_in_docs_says_where_it_came_from():
     results_md = (ROOT / "docs" / "results.md").read_text()
-    assert "Written by `python -m benchmarks.results" in results_md or "Written by `benchmarks/results.py" in results_md
+    assert "Written by `python -m benchmarks.results" in results_md  # the command as it was run, at the head
     assert "min of wall time" in results_md
     for doc in sorted((ROOT / "docs").glob("*.md")):
         if doc.name != "results.md":  # every other file says at its head that the command did not write it
