@@ -224,6 +224,7 @@ def main() -> None:
     if args.render:
         result = json.loads((args.records / "speed_bench.json").read_text())
         result["agreement"] = agreement(ROOT / path, config)
+        (args.records / "speed_bench.json").write_text(json.dumps(result, indent=1))
         write_block(args.out, table(result))
         return
     a, b = (int(x) for x in args.seeds.split(":"))
@@ -249,8 +250,8 @@ def main() -> None:
                     rows.append(show(row))
             rows += [show(episode(j, args.objects, Path(tmp))) for j in alone]  # after the rest, one at a time
         finally:
-            for path in (base, here):
-                subprocess.run(["git", "worktree", "remove", "--force", str(path)], cwd=ROOT, check=False)
+            for tree in (base, here):  # not `path`: that names the agreement file, read below
+                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False)
     result = {
         "commits": {"baseline": git("rev-parse", "--short", args.baseline), "this tree": git("rev-parse", "--short", args.this)},  # noqa: E501
         "cpu": next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
