@@ -83,7 +83,9 @@ class SceneImages:
         self.verified = [0, 0]  # positives added, labels removed
         self.masks, self.context = [], []  # with truth: what each pixel sees, and each object's context
         for f in files:
-            d = scene_file.read(f)
+            wanted = ("trials", "cam_to_world", "K") if verified else ()
+            wanted += ("masks", "context") if truth else ()
+            d = scene_file.read(f, ("rgb", "depth", "labels"), optional=wanted)
             rgb, depth, lab = d["rgb"], d["depth"], d["labels"]
             tried = d["trials"] if verified and "trials" in d else None
             poses, K = (d["cam_to_world"], d["K"]) if tried is not None else (None, None)

@@ -160,7 +160,7 @@ def trial_table(files: list[Path]) -> dict[str, np.ndarray]:
     vis: dict[str, list] = {"visible_scene": [], **{f"visible_{c}": [] for c in VISIBLE_COLUMNS}}
     for f in files:
         scene = int(f.stem.split("_")[-1])
-        d = read(f, ("trials", "visible"))
+        d = read(f, ("trials",), optional=("visible",))
         t = d["trials"]
         v = d.get("visible", np.zeros((0, len(VISIBLE_COLUMNS)), np.float32))
         cols["scene"].append(np.full(len(t), scene, np.int32))

@@ -37,14 +37,18 @@ def save(data: dict, path: Path) -> None:
     tmp.replace(path)
 
 
-def read(path: Path, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
-    """The arrays named in `keys` that the file holds (all of them by default); one line naming the file and
-    what to do where it cannot be read, or where a required one ("rgb" in keys) is missing."""
+def read(path: Path, keys: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """The arrays named in `keys`, and those of `optional` that the file holds (older files lack some); one line
+    naming the file and what to do where it cannot be read or lacks one of `keys`."""
+    fix = "delete it and rerun to regenerate it"
     try:
         with np.load(path, allow_pickle=False) as d:
-            return {k: d[k] for k in (keys or d.files) if k in d.files}
+            missing = [k for k in keys if k not in d.files]
+            if not missing:
+                return {k: d[k] for k in (*keys, *optional) if k in d.files}
     except Exception as exc:  # noqa: BLE001  (BadZipFile, a truncated member: all the same to a user)
-        raise BinpickError(f"cannot read {path} ({type(exc).__name__}); delete it and rerun to regenerate it") from None
+        raise BinpickError(f"cannot read {path} ({type(exc).__name__}); {fix}") from None
+    raise BinpickError(f"{path} holds no {', '.join(missing)}: not a scene file of this layout; {fix}")
 
 
 def array_hash(data: dict[str, np.ndarray], keys=HASHED) -> str:
@@ -60,4 +64,4 @@ def array_hash(data: dict[str, np.ndarray], keys=HASHED) -> str:
 
 
 def file_hash(path: Path) -> str:
-    return array_hash(read(path, HASHED))
+    return array_hash(read(path, (), optional=HASHED))
