@@ -42,6 +42,15 @@ PALM_SAMPLES = 22
 SIDE_SLOPE_MAX = 0.6  # side tilt (tan) at which the steepness score reaches zero: a friction cone of mu = 0.6
 
 
+def blurred(hand) -> tuple[float, float, tuple[float, float]]:
+    """The configured hand's pad thickness, pad width and palm footprint, each with its height-map margin."""
+    return (
+        hand.finger_thick_m + PAD_BLUR_M,
+        hand.finger_width_m + PAD_BLUR_M,
+        tuple(s + PALM_BLUR_M for s in hand.palm_size_m),
+    )
+
+
 def propose_analytic(req: PerceptionRequest) -> list[Grasp]:
     with np.errstate(invalid="ignore"):  # inf - inf where a box leaves the bin: rejected below
         return _propose(req)
@@ -51,9 +60,8 @@ class Candidates:
     """Candidate centres x opening directions, with the height profile along each direction."""
 
     def __init__(self, hmap: np.ndarray, cells: np.ndarray, req: PerceptionRequest):
-        self.hmap, self.req, hand = hmap, req, req.hand
-        self.pad_thick, self.pad_width = hand.finger_thick_m + PAD_BLUR_M, hand.finger_width_m + PAD_BLUR_M
-        self.palm_size = tuple(s + PALM_BLUR_M for s in hand.palm_size_m)
+        self.hmap, self.req = hmap, req
+        self.pad_thick, self.pad_width, self.palm_size = blurred(req.hand)
         self.floor, self.wall = float(req.roi_min[2]), float(req.roi_max[2])
         theta = np.arange(ANGLES) * np.pi / ANGLES
         self.dirs = snap(np.stack([np.cos(theta), np.sin(theta)], axis=1))  # (A, 2) in grid (x, y) axes

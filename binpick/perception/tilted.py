@@ -19,15 +19,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.core.geometry import project, snap, transform
-from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
+from binpick.description.hand import OPEN_MARGINS_M, HandGeometry
 from binpick.perception.analytic import (
     ANGLES,
     EDGE_TILT_MAX,
     MAX_CANDIDATES,
     NMS_M,
-    PAD_BLUR_M,
-    PALM_BLUR_M,
     Candidates,
+    blurred,
 )
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import GRID_M, grasp_centres, height_map, heights_at, tote_bed
@@ -41,12 +40,11 @@ DEPTHS_M = (0.025, 0.015)  # TCP below the local top, deep first
 
 
 @cache
-def hand_points(hand: HandGeometry = FRANKA_HAND) -> tuple[np.ndarray, np.ndarray]:
+def hand_points(hand: HandGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Points on the configured hand in its own frame (x across the fingers, y opening, z approach; TCP at
     0) with the fingers closed, and per point the side its finger moves to as the hand opens (0 off the
     fingers). Long fingers put the palm, the body, the wrist and the camera further from the TCP."""
-    thick, width = hand.finger_thick_m + PAD_BLUR_M, hand.finger_width_m + PAD_BLUR_M
-    palm = tuple(s + PALM_BLUR_M for s in hand.palm_size_m)
+    thick, width, palm = blurred(hand)
     above = hand.palm_above_tcp_m
     fx = np.linspace(-width / 2, width / 2, 2)
     fz = np.linspace(-above, hand.finger_below_tcp_m, 4)

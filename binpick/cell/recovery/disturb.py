@@ -7,7 +7,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from binpick.cell.recovery.rung import GUARD_RAD, LOOK_AGAIN, PUSH_ABOVE_M, Rung, register_rung
-from binpick.description.hand import HandGeometry
 from binpick.perception import pile
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 
@@ -86,7 +85,7 @@ class Disturb(Rung):
         # Fingertips tilted toward the wall behind the top, the palm leaning back over the pile: the fingers
         # reach down beside a wall that the level palm would hit below the rim.
         R = Rotation.from_rotvec(PUSH_TILT_RAD * np.append(across, 0.0)).as_matrix() @ R
-        hand = HandGeometry.of(c.cfg.robot.gripper)
+        hand = request.hand  # the configured hand, as the request carries it
         reach = np.abs(across) * (hand.palm_size_m[1] / 2 + WALL_CLEARANCE_M) + np.abs(u) * FINGER_WALL_M
         inner = np.maximum(wc.source.half_inner - reach, 0.0)
         centre = wc.source.center[:2]
