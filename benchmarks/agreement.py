@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from benchmarks.results import headline_stats
+from benchmarks.same_picks import first_difference
 from binpick.core.errors import BinpickError, script_main
 from binpick.experiments import outdir
 from binpick.experiments.bench import format_interval
@@ -71,9 +72,7 @@ def compare(sweep: Path, full: str, only: list[str] | None = None) -> dict:
         diffs = {}
         for seed in seeds:
             a, b = picks(sweep, by[full][seed]), picks(sweep, by[c][seed])
-            first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), None)
-            if first is None and len(a) != len(b):
-                first = min(len(a), len(b))
+            first = first_difference(a, b)
             diffs[seed] = {"picks": [len(a), len(b)], "first_difference": first,
                            "at": [a[first] if first is not None and first < len(a) else None,
                                   b[first] if first is not None and first < len(b) else None]}  # fmt: skip

@@ -29,6 +29,12 @@ def fingerprint(p: dict) -> tuple:
             p.get("end_s"))  # fmt: skip
 
 
+def first_difference(a: list, b: list) -> int | None:
+    """The index of the first pick where two episodes part (a shorter one parts where it ends); None: the same."""
+    first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), None)
+    return min(len(a), len(b)) if first is None and len(a) != len(b) else first
+
+
 def _picks(sweep: Path, row: dict) -> list[tuple]:
     return [fingerprint(p) for p in json.loads((sweep / row["dir"] / "report.json").read_text())["picks"]]
 
@@ -44,9 +50,7 @@ def compare(before: Path, after: Path) -> dict:
     episodes = []
     for key in keys:
         a, b = _picks(before, rows["before"][key]), _picks(after, rows["after"][key])
-        first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), None)
-        if first is None and len(a) != len(b):
-            first = min(len(a), len(b))
+        first = first_difference(a, b)
         ra, rb = rows["before"][key], rows["after"][key]
         episodes.append({"config": key[0], "seed": key[1], "picks": [len(a), len(b)], "first_difference": first,
                          "successes": [ra["successes"], rb["successes"]], "mpph": [ra["mpph"], rb["mpph"]],

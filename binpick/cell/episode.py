@@ -92,7 +92,7 @@ class Cell:
         self.limits, self.fast, self.slow, self.carry = moves.full, moves.fast, moves.slow, moves.carry
         self._links = sorted(set(self.wc.robot.links.values()))
         self.executor = Executor(self.wc, self.clock)
-        self.planner = Planner(self.wc, self.referee)
+        self.planner = Planner(self.wc, self.referee, moves)
         self.looks = Looks(self)
         self.ladder = Ladder(self)
         self.views = Views(cfg, self.clock, self.executor, self.planner)

@@ -64,13 +64,14 @@ RELEASE_PATTERN = ((0, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (1, 0), (-1, 0), 
 
 
 class Planner:
-    def __init__(self, workcell, referee=None):
+    def __init__(self, workcell, referee=None, moves: MotionLimits | None = None):
+        """`moves`: the cell's limits (the Cell passes its own); alone, the planner computes the same."""
         self.wc = workcell
         self.referee = referee  # names each candidate's object, for the record only
         self.cfg = workcell.cfg
         self.failed: list[Failure] = []
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
-        moves = MotionLimits.of(self.cfg.robot, self.cfg.motion)  # the cell's own (cell/motion.py)
+        moves = moves or MotionLimits.of(self.cfg.robot, self.cfg.motion)
         self.limits_fast, self.limits_carry = moves.fast, moves.carry
 
     def release_point(self, grasp_z: float | None = None) -> np.ndarray:
