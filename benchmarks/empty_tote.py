@@ -16,8 +16,8 @@ from collections import Counter
 import cv2
 import numpy as np
 
-from binpick.cell.episode import commissioned_heights, perception_request
 from binpick.cell.referee import Referee
+from binpick.cell.sensing import commissioned_heights, perception_request
 from binpick.cell.workcell import Workcell
 from binpick.config import load_config
 from binpick.experiments.sweep import parse_seeds

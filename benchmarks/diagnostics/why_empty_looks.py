@@ -37,11 +37,14 @@ class Watched(Cell):
         super().__init__(*a, **kw)
         self.empty: list[dict] = []
         self._look: dict | None = None
+        # Every room reaches the cell's senses through the one Sensing: watching its two calls watches them all.
+        self._propose, self._plan_pick = self.sense.propose, self.sense.plan_pick
+        self.sense.propose, self.sense.plan_pick = self.propose, self.plan_pick
 
     def propose(self, frame, proposer=None):
-        proposal, measured = super().propose(frame, proposer)
+        proposal, measured = self._propose(frame, proposer)
         if self._look is not None and proposer is None:
-            req = self.request(frame, self.cfg.perception.max_grasps)
+            req = self.sense.request(frame, self.cfg.perception.max_grasps)
             raw = self.proposer(req).grasps
             _, failed = screen(req, raw, self.cfg.checks)
             heat = (proposal.maps or {}).get("heatmap")
@@ -53,7 +56,7 @@ class Watched(Cell):
         return proposal, measured
 
     def plan_pick(self, grasps, avoid_failures: bool = True):
-        result, reason = super().plan_pick(grasps, avoid_failures)
+        result, reason = self._plan_pick(grasps, avoid_failures)
         if self._look is not None and "planned" not in self._look:
             self._look.update(
                 offered=len(grasps), candidates=len(self.planner.candidates(grasps, avoid_failures)),

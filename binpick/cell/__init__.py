@@ -3,7 +3,8 @@
 The one package that joins sim, perception and planning.
 """
 
-from binpick.cell.episode import Cell, perception_request, stop_rule
+from binpick.cell.episode import Cell, stop_rule
 from binpick.cell.planner import Plan
+from binpick.cell.sensing import perception_request
 
 __all__ = ["Cell", "Plan", "perception_request", "stop_rule"]

@@ -21,199 +21,212 @@ def holding(width_m: float) -> bool:
     return width_m >= HELD_MIN_WIDTH_M
 
 
-def attempt(cell) -> PickEvent:
-    """One attempt of the pick cycle, recorded in the returned event."""
-    wc, ex, clock = cell.wc, cell.executor, cell.clock
-    t0 = clock.now_s
-    ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0)
-    with clock.attempt(ev):
-        cell.referee.count_pile(ev)
-        reused = cell.views.take()
-        if reused is not None:
-            there, frame = cell.views.check(reused)
-            cell.notify_perceived(frame, Proposal([reused.grasp]), reused if there else None)
-            if there:
-                ev.reused_view = True
-                return execute(cell, ev, reused)
-            with clock.phase("motion"):  # the target moved: look from the observation pose after all
-                ex.move(wc.q_observe, cell.fast)
-        with clock.phase("perception"):
-            frame = ex.capture()
-            heights, lo = pile.heights(cell.request(frame, 1))
-            cell.looks_empty = cell.tote_empty(heights, float(lo[2]))
-            cell.planner.look(heights, lo)
-            proposal = cell.perceive(frame)
-        cell.last_frame = frame
-        cell.views.seen(proposal.grasps)
-        ev.candidates = len(proposal.grasps)
-        with clock.phase("planning"):
-            chosen, reason = cell.plan_pick(proposal.grasps)
-        cell.notify_perceived(frame, proposal, chosen)
-        if chosen is None:
-            ev.reason = reason
-            return cell.finish(ev)
-        return execute(cell, ev, chosen)
+class Cycle:
+    """The pick cycle over the cell's ports (ports.py). `hold`: the hold section (slip.py); the release's lead
+    (motion.release_lead_s) and the reflex's recovery time; `finish` ends an attempt and `next_index` numbers
+    the next (the episode's tally)."""
 
+    def __init__(self, ports, views, looks, hold, release_lead_s: float, recovery_s: float, finish, next_index):
+        self.p, self.views, self.looks, self.hold = ports, views, looks, hold
+        self.release_lead_s, self.recovery_s = release_lead_s, recovery_s
+        self.finish, self.next_index = finish, next_index
+        self.last_frame = None  # the last top view: the ladder's rungs work from it
+        self.looks_empty = False  # the last top view showed nothing above the source tote's floor
 
-def attempt_from(cell, chosen, recovery) -> PickEvent:
-    """A pick whose grasp a recovery rung found: perceiving and planning were that rung's time."""
-    clock = cell.clock
-    t0 = clock.now_s
-    ev = PickEvent(cell.next_index(), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
-    cell.referee.count_pile(ev)
-    cell.views.forget()  # the rung moved the pile or looked from elsewhere
-    with clock.attempt(ev):
-        return execute(cell, ev, chosen)
+    def attempt(self) -> PickEvent:
+        """One attempt of the pick cycle, recorded in the returned event."""
+        p = self.p
+        wc, ex, clock = p.wc, p.executor, p.clock
+        t0 = clock.now_s
+        ev = PickEvent(self.next_index(), "failure", "no_grasp", t0, t0)
+        with clock.attempt(ev):
+            p.referee.count_pile(ev)
+            reused = self.views.take()
+            if reused is not None:
+                there, frame = self.views.check(reused)
+                p.sense.notify_perceived(frame, Proposal([reused.grasp]), reused if there else None)
+                if there:
+                    ev.reused_view = True
+                    return self.execute(ev, reused)
+                with clock.phase("motion"):  # the target moved: look from the observation pose after all
+                    ex.move(wc.q_observe, p.moves.fast)
+            with clock.phase("perception"):
+                frame = ex.capture()
+                heights, lo = pile.heights(p.sense.request(frame, 1))
+                self.looks_empty = p.sense.tote_empty(heights, float(lo[2]))
+                p.planner.look(heights, lo)
+                proposal = p.sense.perceive(frame)
+            self.last_frame = frame
+            self.views.seen(proposal.grasps)
+            ev.candidates = len(proposal.grasps)
+            with clock.phase("planning"):
+                chosen, reason = p.sense.plan_pick(proposal.grasps)
+            p.sense.notify_perceived(frame, proposal, chosen)
+            if chosen is None:
+                ev.reason = reason
+                return self.finish(ev)
+            return self.execute(ev, chosen)
 
+    def attempt_from(self, chosen, recovery) -> PickEvent:
+        """A pick whose grasp a recovery rung found: perceiving and planning were that rung's time."""
+        p = self.p
+        clock = p.clock
+        t0 = clock.now_s
+        ev = PickEvent(self.next_index(), "failure", "no_grasp", t0, t0, from_recovery=recovery.kind)
+        p.referee.count_pile(ev)
+        self.views.forget()  # the rung moved the pile or looked from elsewhere
+        with clock.attempt(ev):
+            return self.execute(ev, chosen)
 
-def execute(cell, ev: PickEvent, chosen) -> PickEvent:
-    """A chosen grasp carried out, watched by the collision reflex from the approach to the release."""
-    cell.reflex.start()
-    try:
-        return _carry_out(cell, ev, chosen)
-    except Reflex as stop:
-        return _after_reflex(cell, ev, chosen, stop)
-    finally:
-        ev.peak_force_n, ev.pressed_n = round(cell.reflex.peak_n, 1), round(cell.reflex.pressed_n, 1)
-        cell.reflex.stop()
+    def execute(self, ev: PickEvent, chosen) -> PickEvent:
+        """A chosen grasp carried out, watched by the collision reflex from the approach to the release."""
+        p = self.p
+        p.reflex.start()
+        try:
+            return self._carry_out(ev, chosen)
+        except Reflex as stop:
+            return self._after_reflex(ev, chosen, stop)
+        finally:
+            ev.peak_force_n, ev.pressed_n = round(p.reflex.peak_n, 1), round(p.reflex.pressed_n, 1)
+            p.reflex.stop()
 
-
-def _after_reflex(cell, ev: PickEvent, chosen, stop: Reflex) -> PickEvent:
-    """The arm stopped itself: it holds while the error is cleared, opens, and backs away to its pre-grasp
-    pose and on to the observation pose. The attempt failed."""
-    ex, clock, robot = cell.executor, cell.clock, cell.wc.robot
-    cell.referee.reflex_tripped(stop.stage)
-    cell.reflex.disarm()
-    ev.reflex_n = round(stop.force_n, 1)
-    ev.detail = (
-        f"the collision reflex stopped the arm during the {stop.stage} at {stop.force_n:.0f} N "
-        f"(threshold {stop.threshold_n:.0f} N)"
-    )
-    ev.reflex_threshold_n, ev.reflex_stage = round(stop.threshold_n, 1), stop.stage
-    ex.q_target = robot.q()
-    robot.grip(robot.gripper_width())  # the cell stops the hand too: it would squeeze on through the recovery
-    with clock.phase("recovery"):
-        ex.hold(cell.cfg.robot.reflex.recovery_s)
-        cell.reflex_phase("free")  # at rest after the recovery: the way out is in free space
-    cell.referee.reflexed(ev)
-    with clock.phase("gripper"):
-        ex.grip(cell.cfg.robot.gripper.max_width_m)
-    cell.views.forget()  # the press may have moved the pile
-    with clock.phase("motion"):
-        ex.move(chosen.q_pre, cell.slow)
-        ex.move(cell.wc.q_observe, cell.fast)
-    return cell.finish(ev)
-
-
-def _carry_out(cell, ev: PickEvent, chosen) -> PickEvent:
-    """Approach and close, lift, then carry and release, or give up empty."""
-    chosen = _approach_and_close(cell, ev, chosen)
-    state = _lift(cell, ev, chosen)
-    # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
-    if not holding(cell.wc.robot.gripper_width()):
-        return _empty_handed(cell, ev, state)
-    cell.reflex.stage = "carry"
-    held_m = _carry_and_release(cell, chosen, state)
-    cell.reflex.stop()  # let go over the destination: the attempt's contact is over
-    ev.felt_at_release = holding(held_m)
-    if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
-        cell.views.forget()
-    cell.planner.releases += 1
-    following = cell.views.next
-    with cell.clock.phase("motion"):
-        cell.executor.move(following.q_pre if following is not None else cell.wc.q_observe, cell.fast)
-    return cell.finish(ev, released=True)  # judged by the referee; the cell goes on
-
-
-def _approach_and_close(cell, ev: PickEvent, chosen):
-    """Down to the grasp (with the looks on the way, which may refine it) and close; returns the plan as
-    carried out."""
-    ex = cell.executor
-    ev.grasp = chosen.grasp.to_dict()
-    ev.check = chosen.grasp.info.get("check")
-    cell.views.tried_at(chosen.grasp.position)
-    ex.preopen(chosen.grasp.width_m + cell.OPEN_MARGIN_M)
-    cell.referee.aim(ev, chosen)
-    first = chosen.grasp
-    # A pick from the last pick's view already looked at the pre-grasp: no looks above it.
-    ok, chosen = cell.looks.approach(chosen, ev.looks, look=not ev.reused_view)
-    if ev.looks:
-        ev.refined = any(look["status"] in ("refined", "replanned") for look in ev.looks)
-        mm, deg = change(first, chosen.grasp)
-        ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
-        ev.grasp = chosen.grasp.to_dict()
-    ev.collision = not ok
-    cell.referee.touched_tote(ev)
-    cell.reflex.stage = "close"
-    with cell.clock.phase("gripper"):
-        ex.grip(0.0)
-    ev.closed_width_m = round(cell.wc.robot.gripper_width(), 4)
-    cell.referee.closed(ev)
-    return chosen
-
-
-def _lift(cell, ev: PickEvent, chosen):
-    """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else
-    None."""
-    ex, state = cell.executor, None
-    cell.reflex.stage = "lift"
-    with cell.clock.phase("motion"):
-        if chosen.blends or chosen.lift:
-            slip.out_straight(cell, slip.OUT_M, None)
-        if chosen.blends:
-            clear, onward = lift_legs(cell, chosen)
-            ex.through([clear])
-            ex.settle(chosen.q_clear)
-            cell.reflex_phase("free")  # clear of the pile, at rest
-            state = ex.through([onward])
-        elif chosen.lift:
-            ex.track(chosen.lift, cell.slow)
-        else:
-            slip.lift(cell, chosen, ev)
-        cell.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)
-    cell.referee.lifted(ev)
-    return state
-
-
-def _empty_handed(cell, ev: PickEvent, state) -> PickEvent:
-    """Nothing felt in the fingers after the lift: open, and back to the observation pose."""
-    ex, clock, wide = cell.executor, cell.clock, cell.cfg.robot.gripper.max_width_m
-    cell.referee.lost(ev)
-    if state is None:
+    def _after_reflex(self, ev: PickEvent, chosen, stop: Reflex) -> PickEvent:
+        """The arm stopped itself: it holds while the error is cleared, opens, and backs away to its pre-grasp
+        pose and on to the observation pose. The attempt failed."""
+        p = self.p
+        ex, clock, robot = p.executor, p.clock, p.wc.robot
+        p.referee.reflex_tripped(stop.stage)
+        p.reflex.disarm()
+        ev.reflex_n = round(stop.force_n, 1)
+        ev.detail = (
+            f"the collision reflex stopped the arm during the {stop.stage} at {stop.force_n:.0f} N "
+            f"(threshold {stop.threshold_n:.0f} N)"
+        )
+        ev.reflex_threshold_n, ev.reflex_stage = round(stop.threshold_n, 1), stop.stage
+        ex.q_target = robot.q()
+        robot.grip(robot.gripper_width())  # the cell stops the hand too: it would squeeze on through the recovery
+        with clock.phase("recovery"):
+            ex.hold(self.recovery_s)
+            p.reflex_phase("free")  # at rest after the recovery: the way out is in free space
+        p.referee.reflexed(ev)
         with clock.phase("gripper"):
-            ex.grip(wide)
-    else:  # the arm is moving on from the lift: the fingers open on the way back
-        ex.preopen(wide)
-    with clock.phase("motion"):
-        ex.move(cell.wc.q_observe, cell.fast)
-    return cell.finish(ev)
-
-
-def _carry_and_release(cell, chosen, state) -> float:
-    """To the release pose and open, planning the next pick during the carry; returns the width the fingers
-    held at the release."""
-    ex, clock, robot, wide = cell.executor, cell.clock, cell.wc.robot, cell.cfg.robot.gripper.max_width_m
-    if state is None:
-        seg = plan(robot.q(), chosen.q_release, cell.carry, dq0=robot.dq())
-        k = cell.views.plan_during(seg)
+            ex.grip(p.hand.max_width_m)
+        self.views.forget()  # the press may have moved the pile
         with clock.phase("motion"):
-            ex.execute(seg, k)
-        held_m = robot.gripper_width()
-        cell.referee.releasing()
-        with clock.phase("gripper"):
-            ex.grip(wide, release_from_m=held_m)
+            ex.move(chosen.q_pre, p.moves.slow)
+            ex.move(p.wc.q_observe, p.moves.fast)
+        return self.finish(ev)
+
+    def _carry_out(self, ev: PickEvent, chosen) -> PickEvent:
+        """Approach and close, lift, then carry and release, or give up empty."""
+        p = self.p
+        chosen = self._approach_and_close(ev, chosen)
+        state = self._lift(ev, chosen)
+        # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
+        if not holding(p.wc.robot.gripper_width()):
+            return self._empty_handed(ev, state)
+        p.reflex.stage = "carry"
+        held_m = self._carry_and_release(chosen, state)
+        p.reflex.stop()  # let go over the destination: the attempt's contact is over
+        ev.felt_at_release = holding(held_m)
+        if not ev.felt_at_release:  # lost on the way: it may have fallen back onto the pile the view shows
+            self.views.forget()
+        p.planner.releases += 1
+        following = self.views.next
+        with p.clock.phase("motion"):
+            p.executor.move(following.q_pre if following is not None else p.wc.q_observe, p.moves.fast)
+        return self.finish(ev, released=True)  # judged by the referee; the cell goes on
+
+    def _approach_and_close(self, ev: PickEvent, chosen):
+        """Down to the grasp (with the looks on the way, which may refine it) and close; returns the plan as
+        carried out."""
+        p = self.p
+        ex = p.executor
+        ev.grasp = chosen.grasp.to_dict()
+        ev.check = chosen.grasp.info.get("check")
+        self.views.tried_at(chosen.grasp.position)
+        ex.preopen(chosen.grasp.width_m + p.hand.open_margin_m)
+        p.referee.aim(ev, chosen)
+        first = chosen.grasp
+        # A pick from the last pick's view already looked at the pre-grasp: no looks above it.
+        ok, chosen = self.looks.approach(chosen, ev.looks, look=not ev.reused_view)
+        if ev.looks:
+            ev.refined = any(look["status"] in ("refined", "replanned") for look in ev.looks)
+            mm, deg = change(first, chosen.grasp)
+            ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
+            ev.grasp = chosen.grasp.to_dict()
+        ev.collision = not ok
+        p.referee.touched_tote(ev)
+        p.reflex.stage = "close"
+        with p.clock.phase("gripper"):
+            ex.grip(0.0)
+        ev.closed_width_m = round(p.wc.robot.gripper_width(), 4)
+        p.referee.closed(ev)
+        return chosen
+
+    def _lift(self, ev: PickEvent, chosen):
+        """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else
+        None."""
+        p = self.p
+        ex, state = p.executor, None
+        p.reflex.stage = "lift"
+        with p.clock.phase("motion"):
+            if chosen.blends or chosen.lift:
+                slip.out_straight(p, slip.OUT_M, None)
+            if chosen.blends:
+                clear, onward = lift_legs(p.moves, chosen)
+                ex.through([clear])
+                ex.settle(chosen.q_clear)
+                p.reflex_phase("free")  # clear of the pile, at rest
+                state = ex.through([onward])
+            elif chosen.lift:
+                ex.track(chosen.lift, p.moves.slow)
+            else:
+                slip.lift(p, self.hold, chosen, ev)
+            p.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)
+        p.referee.lifted(ev)
+        return state
+
+    def _empty_handed(self, ev: PickEvent, state) -> PickEvent:
+        """Nothing felt in the fingers after the lift: open, and back to the observation pose."""
+        p = self.p
+        ex, clock, wide = p.executor, p.clock, p.hand.max_width_m
+        p.referee.lost(ev)
+        if state is None:
+            with clock.phase("gripper"):
+                ex.grip(wide)
+        else:  # the arm is moving on from the lift: the fingers open on the way back
+            ex.preopen(wide)
+        with clock.phase("motion"):
+            ex.move(p.wc.q_observe, p.moves.fast)
+        return self.finish(ev)
+
+    def _carry_and_release(self, chosen, state) -> float:
+        """To the release pose and open, planning the next pick during the carry; returns the width the fingers
+        held at the release."""
+        p = self.p
+        ex, clock, robot, wide = p.executor, p.clock, p.wc.robot, p.hand.max_width_m
+        if state is None:
+            seg = plan(robot.q(), chosen.q_release, p.moves.carry, dq0=robot.dq())
+            k = self.views.plan_during(seg)
+            with clock.phase("motion"):
+                ex.execute(seg, k)
+            held_m = robot.gripper_width()
+            p.referee.releasing()
+            with clock.phase("gripper"):
+                ex.grip(wide, release_from_m=held_m)
+            return held_m
+        # On from the lift without a stop; the fingers start opening just before the arm stops.
+        q, dq, ddq = state
+        seg = plan(q, chosen.q_release, p.moves.carry, dq0=dq, ddq0=ddq)
+        k_open = max(0, seg.steps(clock.dt) - clock.steps(self.release_lead_s))
+        k = self.views.plan_during(seg)
+        with clock.phase("motion"):
+            k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
+            p.referee.releasing()
+            held_m = robot.gripper_width()
+            opened = ex.open_moving(seg, k, wide, held_m)
+        if not opened:
+            with clock.phase("gripper"):
+                ex.grip(wide, release_from_m=held_m)
         return held_m
-    # On from the lift without a stop; the fingers start opening just before the arm stops.
-    q, dq, ddq = state
-    seg = plan(q, chosen.q_release, cell.carry, dq0=dq, ddq0=ddq)
-    k_open = max(0, seg.steps(clock.dt) - clock.steps(cell.cfg.motion.release_lead_s))
-    k = cell.views.plan_during(seg)
-    with clock.phase("motion"):
-        k, _ = ex.follow(seg, k, steps=max(0, k_open - k))
-        cell.referee.releasing()
-        held_m = robot.gripper_width()
-        opened = ex.open_moving(seg, k, wide, held_m)
-    if not opened:
-        with clock.phase("gripper"):
-            ex.grip(wide, release_from_m=held_m)
-    return held_m

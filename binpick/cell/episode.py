@@ -11,16 +11,16 @@ from __future__ import annotations
 import time
 from typing import Literal
 
-import numpy as np
 from pydantic import Field
 
-from binpick.cell import cycle
 from binpick.cell.clock import Clock, perception_budget_s
-from binpick.cell.cycle_bounds import bound_cycle_s, ideal_and_bound_s, ideal_cycle_s
+from binpick.cell.cycle import Cycle
+from binpick.cell.cycle_bounds import Bounds, Nominal, ideal_and_bound_s
 from binpick.cell.executor import Executor
 from binpick.cell.motion import MotionLimits
 from binpick.cell.picks_per_view import Views
 from binpick.cell.planner import Planner
+from binpick.cell.ports import Ports
 from binpick.cell.recovery import STUCK, Ladder
 from binpick.cell.referee.drops import Drops
 from binpick.cell.referee.forensics import cause
@@ -28,15 +28,15 @@ from binpick.cell.referee.truth import Referee
 from binpick.cell.reflex import Monitor
 from binpick.cell.reperceive import Looks
 from binpick.cell.result import EpisodeResult, Progress
+from binpick.cell.sensing import Sensing, commissioned_heights
 from binpick.cell.workcell import Workcell
 from binpick.core.base_config import Strict
 from binpick.core.errors import BinpickError
 from binpick.core.geometry import Frame
-from binpick.description.hand import FRANKA_HAND, HandGeometry
-from binpick.observe.events import EpisodeStarted, Observers, Perceived, PickDone, StateTick
+from binpick.description.hand import HandGeometry
+from binpick.observe.events import EpisodeStarted, Observers, PickDone, StateTick
 from binpick.observe.metrics import EpisodeMetrics, PickEvent
-from binpick.perception import PerceptionRequest, pile, pipeline
-from binpick.perception.grasp import Grasp, Proposal, as_proposal
+from binpick.perception.grasp import Grasp, as_proposal
 
 
 def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg, interrupted: bool) -> str | None:
@@ -55,27 +55,19 @@ def stop_rule(looks_empty: bool, streak: int, cell_time_s: float, cfg, interrupt
     return None
 
 
-def perception_request(wc: Workcell, frame, max_grasps: int) -> PerceptionRequest:
-    """What a proposer may know: the image, the tote's interior box and the hand."""
-    lo, hi = wc.roi()
-    gripper = wc.cfg.robot.gripper
-    hand = HandGeometry.of(gripper)
-    return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, hand, wc.source.shape)
-
-
-def commissioned_heights(wc: Workcell) -> np.ndarray:
-    """The empty tote's heights through the cell's own camera, from the frames of its commissioning."""
-    return pile.empty_reference([pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames])
+def nominal(cfg, perception_s: float) -> Nominal:
+    """The cycle bounds' nominal costs, from the sections that set them."""
+    g = cfg.robot.gripper
+    return Nominal(g.speed_mps, g.settle_s, cfg.camera.frame_latency_s, perception_s, cfg.compute.planning_budget_s,
+                   cfg.compute.refine_budget_s, cfg.robot.reflex.switch_s, cfg.motion.release_lead_s,
+                   cfg.motion.picks_per_view, cfg.perception.reperceive)  # fmt: skip
 
 
 class Cell:
-    OPEN_MARGIN_M = FRANKA_HAND.open_margin_m
-
     def __init__(self, cfg, proposer, observers=(), gui: bool = False):
-        """`cfg`: the root config (config.py's Config, which composes every room's section)."""
+        """`cfg`: the root config (config.py's Config): the Cell hands each room its own sections."""
         self.cfg = cfg
         self.proposer = proposer
-        self.perception_budget_s = perception_budget_s(cfg, proposer)
         if cfg.perception.rerank == "quality":
             from binpick.perception.quality import scorer
 
@@ -88,22 +80,26 @@ class Cell:
         self.metrics = EpisodeMetrics(objects=self.referee.spawned())
         self.observers = Observers([self.metrics, *observers])  # the tally first: the stop rules read it
         self._check_looks()
-        moves = MotionLimits.of(cfg.robot, cfg.motion)
-        self.limits, self.fast, self.slow, self.carry = moves.full, moves.fast, moves.slow, moves.carry
+        self.moves = MotionLimits.of(cfg.robot, cfg.motion)
         self._links = sorted(set(self.wc.robot.links.values()))
         self.executor = Executor(self.wc, self.clock)
-        self.planner = Planner(self.wc, self.referee, moves)
-        self.looks = Looks(self)
-        self.ladder = Ladder(self)
-        self.views = Views(cfg, self.clock, self.executor, self.planner)
+        self.planner = Planner(self.wc, self.referee, self.moves)
+        empty = commissioned_heights(self.wc) if cfg.episode.empty_check == "reference" else None
+        self.sense = Sensing(self.wc, self.clock, self.executor, self.planner, self.observers, proposer,
+                             cfg.perception, cfg.checks, cfg.compute, perception_budget_s(cfg, proposer),
+                             cfg.motion.max_plan_grasps, empty)  # fmt: skip
+        self.ports = Ports(self.wc, HandGeometry.of(cfg.robot.gripper), self.clock, self.executor, self.moves,
+                           self.planner, self.sense, self.referee, self.reflex, self.observers)  # fmt: skip
+        self.looks = Looks(self.ports, cfg.perception.reperceive, cfg.motion.descent_speed_mps,
+                           cfg.compute.refine_budget_s)  # fmt: skip
+        self.ladder = Ladder(self.ports, cfg.recovery, cfg.perception, cfg.compute, cfg.robot.reflex.recovery_s)
+        self.views = Views(cfg.motion, cfg.compute.planning_budget_s, self.clock, self.executor, self.planner)
+        self.cycle = Cycle(self.ports, self.views, self.looks, cfg.hold, cfg.motion.release_lead_s,
+                           cfg.robot.reflex.recovery_s, self.finish, self.next_index)  # fmt: skip
+        self.bounds = Bounds(self.ports, self.looks, nominal(cfg, self.sense.budget_s))
         self.drops = Drops(self.wc, self.clock, self.forensics, self.referee)
-        self.last_frame = None
         self._view = None  # the observation view that execute() took last, for look()
         self.started_wall = None  # (perf_counter, unix time, physics and render wall s) at the first attempt
-        self.looks_empty = False  # the last top view showed nothing above the source tote's floor
-        self.empty_reference = None  # the empty tote's heights through this camera (episode.empty_check)
-        if cfg.episode.empty_check == "reference":
-            self.empty_reference = commissioned_heights(self.wc)
         if len(self.observers.all) > 1:
             self.observers.notify(EpisodeStarted(self.clock.now_s, self.referee.describe()))
             self._tick()
@@ -126,55 +122,9 @@ class Cell:
         links, objects = self.referee.poses(self._links)
         self.observers.notify(StateTick(self.clock.now_s, links, objects))
 
-    # ---- perception and planning, on the clock ----------------------------------------------------
-    def request(self, frame, max_grasps: int) -> PerceptionRequest:
-        return perception_request(self.wc, frame, max_grasps)
-
-    def propose(self, frame, proposer=None) -> tuple[Proposal, float]:
-        """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
-        req = self.request(frame, self.cfg.perception.max_grasps)
-        t0 = time.perf_counter()
-        proposal = pipeline.propose(req, proposer or self.proposer, self.cfg.perception, self.cfg.checks)
-        measured = time.perf_counter() - t0
-        self.clock.ledger.perception_measured_s += measured
-        return proposal, measured
-
-    def perceive(self, frame, proposer=None, budget_s: float | None = None) -> Proposal:
-        """Propose with the arm at rest, charging the compute to the clock."""
-        proposal, measured = self.propose(frame, proposer)
-        own = proposer is None or proposer is self.proposer
-        overrun = own and self.cfg.perception.charges_overrun  # a policy of unknown cost: what it took counts
-        self.executor.charge(measured, self.perception_budget_s if budget_s is None else budget_s, overrun)
-        return proposal
-
-    def tote_empty(self, heights, floor: float) -> bool:
-        """The stop rule's look (episode.empty_check): nothing above the cell's own frames of the empty tote, in
-        patches a part makes; or, as before issue 38, nothing above the floor at all."""
-        if self.empty_reference is None:
-            return pile.empty(heights, floor)
-        return pile.empty(heights, floor, self.empty_reference, pile.EMPTY_MIN_CELLS)
-
-    def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
-        grasp = plan.grasp if plan is not None else None
-        self.observers.notify(Perceived(self.clock.now_s, frame, proposal.grasps, grasp, proposal.maps))
-
-    def plan_pick(self, grasps, avoid_failures: bool = True):
-        t0 = time.perf_counter()
-        tries = self.planner.candidates(grasps, avoid_failures)
-        reason = "no_grasp" if not tries else "unreachable"
-        result = self.planner.plan(tries[: self.cfg.motion.max_plan_grasps])
-        measured = time.perf_counter() - t0
-        self.clock.ledger.planning_measured_s += measured
-        self.executor.charge(measured, self.cfg.compute.planning_budget_s)
-        return result, reason
-
-    # ---- the cycle ---------------------------------------------------------------------------------
-    def reflex_phase(self, phase: str) -> None:
-        """Set the collision thresholds of a phase ("free" or "contact"), with the arm at rest (reflex.py)."""
-        self.reflex.switch(phase, self.executor, self.cfg.robot.reflex.switch_s)
-
+    # ---- the tally -------------------------------------------------------------------------------
     def attempt(self) -> PickEvent:
-        return cycle.attempt(self)
+        return self.cycle.attempt()
 
     def finish(self, ev: PickEvent, released: bool = False) -> PickEvent:
         """End an attempt. Its outcome is known now, or, `released` over the destination, from the referee
@@ -203,20 +153,11 @@ class Cell:
         self.observers.notify(PickDone(self.clock.now_s, ev))
         return ev
 
-    def ideal_cycle_s(self) -> float:
-        return ideal_cycle_s(self)
-
-    def bound_cycle_s(self) -> float:
-        return bound_cycle_s(self)
-
-    def ideal_and_bound_s(self) -> tuple[float, float]:
-        return ideal_and_bound_s(self)
-
     # ---- the episode -----------------------------------------------------------------------------
     def _warm_up(self) -> None:
         """One untimed proposal before the clock starts, as a real cell loads its model before the shift:
         first calls pay for lazy initialisation that no later pick pays."""
-        request = self.request(self.wc.render(), 1)
+        request = self.sense.request(self.wc.render(), 1)
         grasps = as_proposal(self.proposer(request), request.max_width_m, request.max_grasps).grasps
         pc = self.cfg.perception
         if pc.rerank == "quality":
@@ -228,7 +169,7 @@ class Cell:
     def run(self, should_stop=None) -> str:
         """Loop attempts until a stop rule fires; returns the rule that ended the episode."""
         with self.clock.phase("motion"):
-            self.executor.move(self.wc.q_observe, self.fast)
+            self.executor.move(self.wc.q_observe, self.moves.fast)
         self._warm_up()
         self.started_wall = (time.perf_counter(), time.time(), self.wc.world.physics_wall_s, self.wc.render_wall_s)
         streak = 0
@@ -236,23 +177,23 @@ class Cell:
             self.judge.ready()
             interrupted = should_stop is not None and should_stop()
             spent_s = self.metrics.cell_time_s + self.judge.pending_s
-            rule = stop_rule(self.looks_empty, streak, spent_s, self.cfg, interrupted)
+            rule = stop_rule(self.cycle.looks_empty, streak, spent_s, self.cfg, interrupted)
             if rule is not None:
                 return rule
             ev = self.attempt()
-            if self.looks_empty:
+            if self.cycle.looks_empty:
                 continue
             if ev.executed:
                 self.ladder.picked_after_push(ev)
             else:
                 self.views.forget()
-                found = self.ladder.recover(self.last_frame, ev.reason)
+                found = self.ladder.recover(self.cycle.last_frame, ev.reason)
                 if found == STUCK:
                     return ev.reason if not self.ladder.rungs else "stuck"
                 if found is None:
                     continue  # the pile was disturbed: look again
                 plan, rung = found
-                ev = cycle.attempt_from(self, plan, rung)
+                ev = self.cycle.attempt_from(plan, rung)
                 self.judge.when_judged(ev, rung)
             # What the cell knows of the pick: the fingers held the part until they opened over the destination.
             streak = 0 if ev.felt_at_release else streak + 1
@@ -278,7 +219,7 @@ class Cell:
         or, before any, a new one (the arm moves there first, on the clock)."""
         if self._view is None:
             with self.clock.phase("motion"):
-                self.executor.move(self.wc.q_observe, self.fast)
+                self.executor.move(self.wc.q_observe, self.moves.fast)
             self._view = self.executor.capture()
         return self._view
 
@@ -292,12 +233,12 @@ class Cell:
         with clock.attempt(ev):
             ev.pile = len(self.referee.in_source())
             with clock.phase("planning"):
-                chosen, reason = self.plan_pick([grasp], avoid_failures=False)
+                chosen, reason = self.sense.plan_pick([grasp], avoid_failures=False)
             if chosen is None:
                 ev.reason = reason
                 self.finish(ev)
             else:
-                cycle.execute(self, ev, chosen)
+                self.cycle.execute(ev, chosen)
             with clock.phase("perception"):
                 self._view = self.executor.capture()  # the next look, from the observation pose
             ev.end_s = clock.now_s
@@ -313,7 +254,7 @@ class Cell:
         """The episode's result, once it is over: the parts still settling are judged first. `watched`: the
         observer whose wall time is the recording's."""
         self.wrap_up()
-        ideal, bound = self.ideal_and_bound_s()
+        ideal, bound = ideal_and_bound_s(self.bounds)
         return EpisodeResult(
             metrics=self.metrics,
             where=self.referee.accounting(),

@@ -18,9 +18,10 @@ from binpick.perception.refine import still_there, surface_offset
 
 
 class Views:
-    def __init__(self, cfg, clock, executor, planner):
-        self.cfg, self.clock, self.executor, self.planner = cfg, clock, executor, planner
-        self.m = cfg.motion
+    def __init__(self, motion, planning_budget_s: float, clock, executor, planner):
+        """`motion`: the motion section (picks_per_view, reuse_clearance_m, max_plan_grasps)."""
+        self.m, self.planning_budget_s = motion, planning_budget_s
+        self.clock, self.executor, self.planner = clock, executor, planner
         self.grasps: list = []
         self.tried: list[np.ndarray] = []
         self.left = 0  # picks still to plan from this view
@@ -55,7 +56,7 @@ class Views:
             self.left -= 1
         self.clock.ledger.planning_measured_s += measured
         with self.clock.phase("planning"):
-            return self.executor.charge_moving(seg, 0, measured, self.cfg.compute.planning_budget_s)
+            return self.executor.charge_moving(seg, 0, measured, self.planning_budget_s)
 
     def check(self, plan):
         """At the pre-grasp, at rest: a frame, and whether the depth at the target says it is still there."""

@@ -58,7 +58,7 @@ class Monitor:
     def stop(self) -> None:
         self.active = False
 
-    def switch(self, phase: str, executor, switch_s: float) -> None:
+    def switch(self, phase: str, executor) -> None:
         """Set the threshold of `phase` with the arm at rest (libfranka refuses a new setting during a motion):
         hold until the arm comes to rest, then through the switch. Nothing to do where it is set. The motion has
         ended when this is called; an arm that a part in the fingers still sways after REST_MAX_S of holding is
@@ -69,7 +69,7 @@ class Monitor:
             return
         if not executor.come_to_rest(STILL_RAD_S, REST_MAX_S):
             self.unsettled += 1
-        executor.hold(switch_s)
+        executor.hold(self.cfg.switch_s)
         self.phase = phase
         self.switches += 1
         self._recent.clear()  # a window of the old threshold's readings is not the new one's

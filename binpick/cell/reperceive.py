@@ -20,18 +20,19 @@ REPLAN_GRASPS = 3  # new-view grasps tried by IK when the target is gone: few, a
 
 
 class Looks:
-    def __init__(self, cell):
-        self.cell = cell
-        self.cfg = cell.cfg
-        self.rp = cell.cfg.perception.reperceive
+    def __init__(self, ports, rp, descent_speed_mps: float, refine_budget_s: float):
+        """`rp`: the perception.reperceive section; the descent's speed through the pre-grasp (motion) and the
+        refinement's compute slot (compute)."""
+        self.p, self.rp = ports, rp
+        self.descent_speed_mps, self.refine_budget_s = descent_speed_mps, refine_budget_s
 
     def approach(self, chosen, looks: list[dict], look: bool = True):
         """Pre-grasp, then descend; with re-perception (and `look`), through the look poses. Returns
         (arrived, plan)."""
-        c = self.cell
-        ex, clock, dt = c.executor, c.clock, c.clock.dt
-        robot = c.wc.robot
-        seg, k = plan(robot.q(), chosen.q_pre, c.fast, dq0=robot.dq()), 0
+        p = self.p
+        ex, clock, dt, fast = p.executor, p.clock, p.clock.dt, p.moves.fast
+        robot = p.wc.robot
+        seg, k = plan(robot.q(), chosen.q_pre, fast, dq0=robot.dq()), 0
         for height in self.rp.heights() if self.rp.enabled and look else []:
             waypoint = self.waypoint(chosen, height)
             if waypoint is None:
@@ -40,42 +41,46 @@ class Looks:
             q_look, dq_look = waypoint
             q, dq, ddq = seg.at(k * dt)
             with clock.phase("motion"):
-                ex.follow(plan(q, q_look, c.fast, dq0=dq, ddq0=ddq, dq1=dq_look))
-            onward = plan(q_look, chosen.q_pre, c.fast, dq0=dq_look)
-            chosen, seg, k = self._look(chosen, onward, 0, c.fast, height, looks)
+                ex.follow(plan(q, q_look, fast, dq0=dq, ddq0=ddq, dq1=dq_look))
+            onward = plan(q_look, chosen.q_pre, fast, dq0=dq_look)
+            chosen, seg, k = self._look(chosen, onward, 0, fast, height, looks)
         with clock.phase("motion"):
             if chosen.blends:
                 ok = self._descend(chosen, seg.at(k * dt))
             else:
                 ok = ex.execute(seg, k)
-                c.reflex_phase("contact")
-                c.reflex.stage = "descent"
+                p.reflex_phase("contact")
+                p.reflex.stage = "descent"
                 if chosen.descent:
-                    ok &= ex.track(chosen.descent, c.slow)
+                    ok &= ex.track(chosen.descent, p.moves.slow)
                 else:
-                    ok &= ex.descend(chosen.q_grasp, c.slow, chosen.rotation[:, 2])
+                    ok &= ex.descend(chosen.q_grasp, p.moves.slow, chosen.rotation[:, 2])
         return ok, chosen
 
     def _descend(self, chosen, state) -> bool:
         """Through the pre-grasp at speed, fast down to contact_m above the grasp and to rest there (the reflex's
         contact threshold is set only at rest), slowly the rest: that last leg guarded, so that a press stops
         the arm before its collision reflex would."""
-        c = self.cell
-        ex = c.executor
+        p = self.p
+        ex = p.executor
         guard = ex.press_guard(chosen.rotation[:, 2])
-        down, last = descent_legs(c, chosen)
+        down, last = self.descent_legs(chosen)
         ex.through(down, start=state)
         ex.settle(chosen.q_near)
-        c.reflex_phase("contact")
-        c.reflex.stage = "descent"
+        p.reflex_phase("contact")
+        p.reflex.stage = "descent"
         if ex.through([last], until=guard) is None:
             return False
         return ex.settle(chosen.q_grasp, until=guard)
 
+    def descent_legs(self, chosen):
+        """The descent's legs through the pre-grasp (legs.py), at this cell's descent speed."""
+        return descent_legs(self.p.moves, self.p.planner, self.descent_speed_mps, chosen)
+
     def waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Joint position and velocity that put the camera `height` above the target, looking straight
         down as in the first look, and moving straight down at the look speed (zero for capture "stop")."""
-        wc = self.cell.wc
+        wc = self.p.wc
         cam_in_tcp = wc.camera_in_tcp()
         T_cam = np.eye(4)
         T_cam[:3, :3] = chosen.rotation @ cam_in_tcp[:3, :3]
@@ -86,14 +91,14 @@ class Looks:
         if self.rp.capture == "stop":
             return q, np.zeros_like(q)
         # No rotation, so the camera moves as the TCP does.
-        return q, self.cell.planner.joint_velocity(q, [0.0, 0.0, -self.rp.look_speed_mps], self.cell.fast.velocity)
+        return q, self.p.planner.joint_velocity(q, [0.0, 0.0, -self.rp.look_speed_mps], self.p.moves.fast.velocity)
 
     def _look(self, chosen, seg: Segment, k: int, limits: Limits, height: float, looks: list[dict]):
         """One extra look: capture, propose, match the target, re-plan; returns the plan and the motion to
         follow from here, and the step to follow it from."""
-        c = self.cell
-        ex, clock, dt, robot = c.executor, c.clock, c.clock.dt, c.wc.robot
-        axis = c.wc.camera_pose()[:3, 2]
+        p, sense = self.p, self.p.sense
+        ex, clock, dt, robot = p.executor, p.clock, p.clock.dt, p.wc.robot
+        axis = p.wc.camera_pose()[:3, 2]
         look = {
             "height_m": round(height, 3),
             "camera_speed_mps": round(robot.camera_speed(), 3),
@@ -105,18 +110,18 @@ class Looks:
                 k, _ = ex.follow(seg)
                 ex.settle(seg.at(seg.duration_s)[0])
                 frame = ex.capture()
-                proposal = c.perceive(frame)
+                proposal = sense.perceive(frame)
             else:
                 frame, k = ex.capture_moving(seg, k)
-                proposal, measured = c.propose(frame)
-                k = ex.charge_moving(seg, k, measured, c.perception_budget_s)
+                proposal, measured = sense.propose(frame)
+                k = ex.charge_moving(seg, k, measured, sense.budget_s)
             t0 = time.perf_counter()
             refined, status, target = self._refine(chosen, proposal.grasps, frame)
-            k = ex.charge_moving(seg, k, time.perf_counter() - t0, self.cfg.compute.refine_budget_s)
+            k = ex.charge_moving(seg, k, time.perf_counter() - t0, self.refine_budget_s)
         before = chosen.grasp
         if refined is not None:
             chosen = refined
-            ex.preopen(chosen.grasp.width_m + c.OPEN_MARGIN_M)
+            ex.preopen(chosen.grasp.width_m + p.hand.open_margin_m)
             q, dq, ddq = seg.at(k * dt)
             seg, k = plan(q, chosen.q_pre, limits, dq0=dq, ddq0=ddq), 0
         moved_mm, moved_deg = change(before, chosen.grasp)
@@ -130,7 +135,7 @@ class Looks:
             after=chosen.grasp.to_dict(),
         )
         looks.append(look)
-        c.observers.notify(Looked(clock.now_s, frame, proposal.grasps, before, chosen.grasp, proposal.maps))
+        p.observers.notify(Looked(clock.now_s, frame, proposal.grasps, before, chosen.grasp, proposal.maps))
         return chosen, seg, k
 
     def _refine(self, chosen, grasps, frame):
@@ -139,7 +144,7 @@ class Looks:
         since a missed detection is not evidence against a grasp the first look found. If it moved or is
         covered, or its refined grasp is out of reach, the best grasp of the new view ("replanned").
         Returns (plan or None, status, what the depth shows at the target)."""
-        planner = self.cell.planner
+        planner = self.p.planner
         approach = chosen.grasp.rotation[:, 2]
         seed = chosen.q_pre
         offset = surface_offset(chosen.grasp, frame)

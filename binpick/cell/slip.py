@@ -20,13 +20,12 @@ from binpick.description.hand import HandGeometry
 from binpick.planning.motion import plan
 
 
-def lift(cell, chosen, ev) -> None:
+def lift(p, hc: HoldConfig, chosen, ev) -> None:
     """The lift from the grasp to the lift pose, watching the width; one re-grasp where the part slips (the
-    referee notes what the re-grasp holds)."""
-    hc = cell.cfg.hold
-    ex, robot = cell.executor, cell.wc.robot
+    referee notes what the re-grasp holds). `p`: the cell's ports; `hc`: the hold section."""
+    ex, robot, slow = p.executor, p.wc.robot, p.moves.slow
     if not hc.enabled or robot.gripper_width() < HELD_MIN_WIDTH_M:
-        ex.move(chosen.q_lift, cell.slow)
+        ex.move(chosen.q_lift, slow)
         return
     closed_m = robot.gripper_width()
     grasp_z = float(robot.tcp_pose()[0][2])
@@ -35,9 +34,9 @@ def lift(cell, chosen, ev) -> None:
         near = float(robot.tcp_pose()[0][2]) - grasp_z <= hc.sense_m
         return near and robot.gripper_width() < closed_m - hc.slip_width_m
 
-    felt = out_straight(cell, OUT_M, slipping)
+    felt = out_straight(p, OUT_M, slipping)
     if not felt:
-        _, felt = ex.follow(plan(robot.q(), chosen.q_lift, cell.slow, dq0=robot.dq()), until=slipping)
+        _, felt = ex.follow(plan(robot.q(), chosen.q_lift, slow, dq0=robot.dq()), until=slipping)
     if not felt:
         ex.settle(chosen.q_lift)
         return
@@ -46,47 +45,46 @@ def lift(cell, chosen, ev) -> None:
         "felt_above_grasp_mm": round((float(robot.tcp_pose()[0][2]) - grasp_z) * 1000, 1),
         "width_drop_mm": round((closed_m - width) * 1000, 1),
     }
-    q_again = _deeper(cell, chosen, hc.deeper_m)
-    gripper = cell.cfg.robot.gripper
-    with cell.clock.phase("gripper"):
-        ex.grip(min(chosen.grasp.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
-    with cell.clock.phase("motion"):
-        ex.descend(q_again, cell.slow, chosen.rotation[:, 2])
-    with cell.clock.phase("gripper"):
+    hand = p.hand
+    q_again = _deeper(p.wc, hand, chosen, hc.deeper_m)
+    with p.clock.phase("gripper"):
+        ex.grip(min(chosen.grasp.width_m + hand.open_margin_m, hand.max_width_m))
+    with p.clock.phase("motion"):
+        ex.descend(q_again, slow, chosen.rotation[:, 2])
+    with p.clock.phase("gripper"):
         ex.grip(0.0)
-    cell.referee.closed(ev)
+    p.referee.closed(ev)
     ev.regrasp["felt_after"] = robot.gripper_width() >= HELD_MIN_WIDTH_M
     ev.closed_width_m = round(robot.gripper_width(), 4)
-    with cell.clock.phase("motion"):
-        ex.move(chosen.q_lift, cell.slow)
+    with p.clock.phase("motion"):
+        ex.move(chosen.q_lift, slow)
 
 
 OUT_M = 0.005  # the first lift leg: along the joint-space line to a pose this far straight up
 
 
-def out_straight(cell, up_m: float, until) -> bool:
+def out_straight(p, up_m: float, until) -> bool:
     """Up out of the grasp by up_m along the straight line in joint space, watched by `until`; True where it
     fired. The lift to the lift pose, a time-synchronised joint move, starts by dipping the hand 0.2 mm: into a
     part squeezed against the floor that is a press of 38 N on rigid pads, where no real cell's Cartesian move
     out of a pile presses at all. Over 5 mm the joint line bows by microns (over 3 cm by 0.06 mm: 23 N)."""
-    ex, robot = cell.executor, cell.wc.robot
+    ex, robot = p.executor, p.wc.robot
     pos, quat = robot.tcp_pose()
     T0 = pose_matrix(pos, quat)
     T1 = T0.copy()
     T1[2, 3] += up_m
-    q_up = cell.wc.ik(T1, robot.q())
+    q_up = p.wc.ik(T1, robot.q())
     if q_up is None:
         return False
-    _, fired = ex.follow(plan(robot.q(), q_up, cell.slow, dq0=robot.dq(), straight=True), until=until)
+    _, fired = ex.follow(plan(robot.q(), q_up, p.moves.slow, dq0=robot.dq(), straight=True), until=until)
     return fired
 
 
-def _deeper(cell, chosen, deeper_m: float) -> np.ndarray:
+def _deeper(wc, hand: HandGeometry, chosen, deeper_m: float) -> np.ndarray:
     """The grasp pose lowered along the approach, where IK reaches it and the fingertips stay above the floor."""
-    wc = cell.wc
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = chosen.rotation, chosen.grasp.position + chosen.rotation[:, 2] * deeper_m
-    floor = float(wc.roi()[0][2]) + HandGeometry.of(cell.cfg.robot.gripper).finger_below_tcp_m + 0.003
+    floor = float(wc.roi()[0][2]) + hand.finger_below_tcp_m + 0.003
     if T[2, 3] < floor:
         return chosen.q_grasp
     q = wc.ik(T, chosen.q_grasp)

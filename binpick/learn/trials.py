@@ -151,7 +151,7 @@ def visible_rows(view: int, mask: np.ndarray, objects: list[int], truth) -> list
 def generate_trials(cfg: Config, spec: TrialSpec, index: int, proposers: dict | None = None) -> dict[str, np.ndarray]:
     """One scene's views, labels and trials."""
     from binpick.cell import Cell
-    from binpick.cell.episode import perception_request
+    from binpick.cell.sensing import perception_request
     from binpick.learn.scenes import SceneViews, context_rows, fitting, random_light, thin
     from binpick.perception import pipeline
     from binpick.perception.analytic import AnalyticConfig

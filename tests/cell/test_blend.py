@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from binpick.cell import Cell
-from binpick.cell.cycle_bounds import GRASP_HEIGHT_M
-from binpick.cell.legs import descent_legs, lift_legs
+from binpick.cell.cycle_bounds import GRASP_HEIGHT_M, bound_cycle_s, ideal_cycle_s
+from binpick.cell.legs import lift_legs
 from binpick.config import load_config
 from binpick.experiments.runner import make_proposer_from
 from binpick.perception import Grasp
@@ -40,18 +40,22 @@ def test_the_blended_ideal_is_quicker_and_the_bound_quicker_still(cells):
     new, old = cells["new"], cells["old"]
     # 0.13 s in the default cell of issue 23; 0.056 s since issue 45, as the blended cycle stops where the reflex's
     # thresholds change (contact_m above the grasp, both ways)
-    assert new.ideal_cycle_s() < old.ideal_cycle_s() - 0.03
-    assert new.bound_cycle_s() < new.ideal_cycle_s()
-    assert new.bound_cycle_s() == pytest.approx(old.bound_cycle_s())  # the bound is the layout's, not the cycle's
+    assert ideal_cycle_s(new.bounds) < ideal_cycle_s(old.bounds) - 0.03
+    assert bound_cycle_s(new.bounds) < ideal_cycle_s(new.bounds)
+    assert bound_cycle_s(new.bounds) == pytest.approx(
+        bound_cycle_s(old.bounds)
+    )  # the bound is the layout's, not the cycle's
 
 
 def test_a_second_pick_from_the_same_view_skips_the_top_view_and_the_bound_bounds_it(cells):
     old, view2 = cells["old"], cells["view2"]
     chosen = _plan(old)
     # The reused pick goes straight from the release to the pre-grasp and pays one frame, no inference slot.
-    full, both = old.ideal_cycle_s(), view2.ideal_cycle_s()
+    full, both = ideal_cycle_s(old.bounds), ideal_cycle_s(view2.bounds)
     assert both < full - 0.3
-    assert view2.bound_cycle_s() < both and view2.bound_cycle_s() == pytest.approx(old.bound_cycle_s())
+    assert bound_cycle_s(view2.bounds) < both and bound_cycle_s(view2.bounds) == pytest.approx(
+        bound_cycle_s(old.bounds)
+    )
     assert chosen is not None
 
 
@@ -59,14 +63,14 @@ def test_a_blended_plan_has_its_contact_poses_and_passes_the_pre_grasp_moving_do
     cell = cells["new"]
     chosen = _plan(cell)
     assert chosen.blends and not _plan(cells["old"]).blends
-    [(q_pre, dq_pre, _), (q_near, dq_near, _)], (q_grasp, dq_grasp, _) = descent_legs(cell, chosen)
+    [(q_pre, dq_pre, _), (q_near, dq_near, _)], (q_grasp, dq_grasp, _) = cell.looks.descent_legs(chosen)
     _, J = cell.wc.chain.jacobian(q_pre)
     v = cell.wc.base_from_world[:3, :3].T @ (J @ dq_pre)[:3]  # TCP velocity in the world frame
     m = cell.cfg.motion
     assert v[2] == pytest.approx(-m.descent_speed_mps, rel=0.05) and np.hypot(v[0], v[1]) < 0.02
     # At rest where the contact phase begins and ends: the reflex's thresholds change only there.
     assert not np.any(dq_near) and not np.any(dq_grasp)
-    (_, dq_clear, _), (_, dq_lift, _) = lift_legs(cell, chosen)
+    (_, dq_clear, _), (_, dq_lift, _) = lift_legs(cell.moves, chosen)
     assert not np.any(dq_clear)
     toward = chosen.q_release - chosen.q_lift
     assert float(dq_lift @ toward) > 0  # already heading for the release at the lift's end
@@ -76,8 +80,8 @@ def test_the_executor_carries_the_arm_through_a_waypoint_without_stopping(cells)
     cell = cells["new"]
     chosen = _plan(cell)
     ex = cell.executor
-    ex.move(cell.wc.q_observe, cell.fast)
-    legs = descent_legs(cell, chosen)[0][:1]  # observation pose -> pre-grasp, passing it moving down
+    ex.move(cell.wc.q_observe, cell.moves.fast)
+    legs = cell.looks.descent_legs(chosen)[0][:1]  # observation pose -> pre-grasp, passing it moving down
     ex.through(legs)
     speed = np.linalg.norm(cell.wc.robot.dq())
     assert speed > 0.5 * np.linalg.norm(legs[0][1])
@@ -99,7 +103,7 @@ def test_the_ideal_pays_for_the_looks_of_re_perception():
     ):
         cfg = load_config(overrides=[*one, *extra])
         cell = Cell(cfg, make_proposer_from(cfg))
-        ideals[name] = cell.ideal_cycle_s()
+        ideals[name] = ideal_cycle_s(cell.bounds)
         cell.close()
     # A look on the move costs its slots beyond the motion they overlap; one that stops costs them all, and the brake.
     assert ideals["none"] + 0.05 < ideals["move"] < ideals["stop"]

@@ -53,11 +53,11 @@ def _pinned_box(cell, y_offset_m: float):
     with cell.clock.phase("motion"):
         T = top_down_tcp([cx, cy + y_offset_m, floor + 0.15], (0.0, 1.0))
         q = wc.ik(T, wc.q_observe)
-        ex.move(q, cell.slow)
+        ex.move(q, cell.moves.slow)
         T[2, 3] = floor + 0.035
-        ex.move(wc.ik(T, q), cell.slow)
+        ex.move(wc.ik(T, q), cell.moves.slow)
         cell.reflex.start()
-        cell.reflex_phase("contact")
+        cell.ports.reflex_phase("contact")
     cell.reflex.stage = "close"
     return box
 
@@ -69,9 +69,9 @@ def test_the_reflex_stops_the_arm_driven_into_the_tote_wall_at_carry_speed():
     cx, cy = wc.source.center[:2]
     wall_x = cx + wc.source.half_inner[0]
     q0 = wc.ik(top_down_tcp([wall_x - 0.12, cy, floor + 0.10], (0.0, 1.0)), wc.q_observe)
-    ex.move(q0, cell.fast)
+    ex.move(q0, cell.moves.fast)
     q1 = wc.ik(top_down_tcp([wall_x + 0.03, cy, floor + 0.10], (0.0, 1.0)), q0)
-    seg = plan(wc.robot.q(), q1, cell.carry)
+    seg = plan(wc.robot.q(), q1, cell.moves.carry)
     cell.reflex.start()
     cell.reflex.stage = "carry"
     touched = []
@@ -110,7 +110,7 @@ def test_the_coupled_fingers_stall_on_a_pinned_part_and_the_contact_threshold_be
 def test_the_same_press_trips_the_free_space_threshold():
     cell = _cell()
     _pinned_box(cell, 0.02)
-    cell.reflex_phase("free")
+    cell.ports.reflex_phase("free")
     with pytest.raises(Reflex) as stop:
         cell.executor.grip(0.0)
     assert stop.value.threshold_n == 20.0 and stop.value.stage == "close"

@@ -61,7 +61,7 @@ def test_a_push_that_moved_the_pile_owns_the_next_executed_pick_only():
             record.next_pick = ev.outcome
 
     ladder = Ladder.__new__(Ladder)  # the bookkeeping alone, without a cell
-    ladder.cell = SimpleNamespace(judge=Judge())
+    ladder.p = SimpleNamespace(referee=SimpleNamespace(judge=Judge()))
     push = Recovery(0, "disturb", "no_grasp", 0.0, 1.0, moved=True)
     ladder.awaiting = push
     ladder.picked_after_push(SimpleNamespace(outcome="success"))

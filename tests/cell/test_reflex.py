@@ -71,29 +71,29 @@ class FakeExecutor:
 
 
 def test_the_contact_threshold_bears_what_the_free_one_stops():
-    m = Monitor(FakeRobot([60] * 8), ReflexConfig(), DT)
+    m = Monitor(FakeRobot([60] * 8), ReflexConfig(switch_s=0.05), DT)
     m.start()
     ex = FakeExecutor(still=True)
-    m.switch("contact", ex, 0.05)
+    m.switch("contact", ex)
     run(m, 4)  # 60 N held: under 100 N
     assert m.pressed_n == 60 and ex.held == [0.05] and m.switches == 1
-    m.switch("contact", ex, 0.05)  # set already: no second switch, nothing paid
+    m.switch("contact", ex)  # set already: no second switch, nothing paid
     assert ex.held == [0.05]
-    m.switch("free", ex, 0.05)
+    m.switch("free", ex)
     with pytest.raises(Reflex) as stop:
         run(m, 4)
     assert stop.value.threshold_n == 20 and m.switches == 2
 
 
 def test_it_holds_for_the_arm_to_rest_and_counts_a_switch_that_found_it_moving():
-    m = Monitor(FakeRobot([]), ReflexConfig(), DT)
+    m = Monitor(FakeRobot([]), ReflexConfig(switch_s=0.05), DT)
     ex = FakeExecutor(still=True)
-    m.switch("contact", ex, 0.05)
+    m.switch("contact", ex)
     assert m.unsettled == 0 and ex.held == [0.05]
-    m.switch("free", FakeExecutor(still=False), 0.05)
+    m.switch("free", FakeExecutor(still=False))
     assert m.phase == "free" and m.unsettled == 1 and m.switches == 2
     with pytest.raises(ValueError):
-        m.switch("pressing", FakeExecutor(still=True), 0.05)
+        m.switch("pressing", FakeExecutor(still=True))
 
 
 @pytest.mark.parametrize("key", ["free_n", "contact_n"])

@@ -41,7 +41,7 @@ class _Nothing:
 
 def test_the_next_pick_comes_from_grasps_away_from_every_grasp_tried_since_the_view():
     cell = FakeCell(picks_per_view=3)
-    views = Views(cell.cfg, cell.clock, cell.executor, cell.planner)
+    views = Views(cell.cfg.motion, cell.cfg.compute.planning_budget_s, cell.clock, cell.executor, cell.planner)
     near, far, farther = _grasp(0.05, 0.0), _grasp(0.2, 0.0), _grasp(-0.2, 0.1)
     views.seen([_grasp(0.0, 0.0), near, far, farther])
     views.tried_at([0.0, 0.0, 0.05])
@@ -59,7 +59,7 @@ def test_the_next_pick_comes_from_grasps_away_from_every_grasp_tried_since_the_v
 
 def test_one_pick_per_view_never_plans_during_the_transfer():
     cell = FakeCell(picks_per_view=1)
-    views = Views(cell.cfg, cell.clock, cell.executor, cell.planner)
+    views = Views(cell.cfg.motion, cell.cfg.compute.planning_budget_s, cell.clock, cell.executor, cell.planner)
     views.seen([_grasp(0.2, 0.0)])
     assert views.plan_during(seg=None) == 0 and cell.planned == []
 

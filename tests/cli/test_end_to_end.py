@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from binpick.cell.cycle_bounds import ideal_cycle_s
 from binpick.config import load_config
 from binpick.experiments.runner import REPORT_KEYS, run_episode
 from binpick.experiments.schema import executed as is_executed
@@ -160,7 +161,7 @@ def test_accounting_counts_a_knocked_out_object_as_dropped():
     cell.wc.world.step(240)
     where = cell.referee.accounting()
     assert where == {"source": 1, "destination": 0, "dropped": 1}
-    assert np.isfinite(cell.ideal_cycle_s())
+    assert np.isfinite(ideal_cycle_s(cell.bounds))
     cell.close()
 
 

@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium.utils.env_checker import check_env
 
 import binpick  # noqa: F401  (registers the environment)
-from binpick.cell.episode import perception_request
+from binpick.cell.sensing import perception_request
 from binpick.perception import make_proposer
 
 

@@ -198,6 +198,26 @@ def test_code_outside_the_cell_uses_its_small_api():
     assert len(CELL_API) <= 8
 
 
+ROOMS = ["cycle.py", "reperceive.py", "slip.py", "legs.py", "cycle_bounds.py", "picks_per_view.py", "recovery"]
+ROOT_SECTIONS = {"robot", "motion", "perception", "compute", "recovery", "hold", "camera", "episode", "checks"}
+
+
+def test_the_cycles_rooms_take_their_ports_and_sections_not_the_cell():
+    """The rooms inside cell/ get the ports record and their own config sections: no parameter is a whole cell
+    and nothing reaches a section through the root config (`x.cfg.motion`)."""
+    found = []
+    for room in ROOMS:
+        path = BINPICK / "cell" / room
+        for f in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            for node in ast.walk(ast.parse(f.read_text())):
+                if isinstance(node, ast.arg) and node.arg == "cell":
+                    found.append(f"{f.name}:{node.lineno} takes a cell")
+                chain = isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
+                if chain and node.value.attr == "cfg" and node.attr in ROOT_SECTIONS:
+                    found.append(f"{f.name}:{node.lineno} reads cfg.{node.attr}")
+    assert found == []
+
+
 def test_config_py_only_composes_and_loads():
     """Every section sits beside the code it configures; config.py defines the root Config and nothing else."""
     tree = ast.parse((BINPICK / "config.py").read_text())

@@ -53,8 +53,8 @@ def test_trials_resume_without_redoing_scenes(trials):
 def test_trial_restores_the_pile():
     """After a trial the world is put back: the next trial starts from the pile the image shows."""
     from binpick.cell import Cell
-    from binpick.cell.episode import perception_request
     from binpick.cell.referee.trial import trial
+    from binpick.cell.sensing import perception_request
     from binpick.perception import pipeline
     from binpick.perception.analytic import AnalyticConfig
     from binpick.perception.factory import build_proposer

@@ -109,11 +109,11 @@ def test_the_cell_reranks_every_proposers_candidates_on_the_clock(tmp_path):
         cell.wc.reset_arm(cell.wc.q_observe)
         ev = PickEvent(0, "failure", "no_grasp", 0.0, 0.0)
         with cell.clock.attempt(ev):
-            proposal, measured = cell.propose(cell.wc.render())
+            proposal, measured = cell.sense.propose(cell.wc.render())
         assert proposal.grasps and all("quality" in g.info for g in proposal.grasps)
         assert measured > 0 and ev.perception_measured_s == measured
         from binpick.perception.slots import measured_slot
 
-        assert cell.perception_budget_s == pytest.approx(measured_slot("analytic") + 0.05)
+        assert cell.sense.budget_s == pytest.approx(measured_slot("analytic") + 0.05)
     finally:
         cell.close()

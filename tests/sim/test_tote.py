@@ -126,7 +126,7 @@ def test_the_cells_own_frames_of_the_empty_tote_tell_it_empty_where_the_designed
     tote's design expects, so every frame of the empty tote showed parts to the floor check and the cell
     looked on until it was stuck (benchmarks/empty_tote.py). Its own frames of the empty tote, taken before
     the pile, know that edge; a part left in the same corner still shows."""
-    from binpick.cell.episode import commissioned_heights, perception_request
+    from binpick.cell.sensing import commissioned_heights, perception_request
     from binpick.cell.workcell import Workcell
 
     cfg = load_config(overrides=["scene.objects=1", "scene.object_set=random_test"])

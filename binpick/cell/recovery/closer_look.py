@@ -12,8 +12,8 @@ from binpick.core.geometry import top_down_camera
 @register_rung("closer_look")
 class CloserLook(Rung):
     def __call__(self, frame, reason):
-        c = self.cell
-        wc, ex = c.wc, c.executor
+        p = self.p
+        wc, ex = p.wc, p.executor
         hx, hy = wc.source.half_inner / 2
         for dx, dy in ((-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)):
             centre = wc.source.center + [dx, dy, 0.0]
@@ -22,13 +22,13 @@ class CloserLook(Rung):
                 if q is None:
                     rec.detail += ": out of reach"
                     continue
-                ex.move(q, c.fast)
+                ex.move(q, p.moves.fast)
                 plan = self.ladder.plan_from(
                     ex.capture(), [(None, None), *((p, b) for _, p, b in self.ladder.fallbacks)]
                 )
                 rec.found = plan is not None
                 if plan is None:
-                    ex.move(wc.q_observe, c.fast)
+                    ex.move(wc.q_observe, p.moves.fast)
             if plan is not None:
                 return plan, rec
         return None

@@ -21,10 +21,10 @@ PUSH_TILT_RAD = np.deg2rad(35.0)
 @register_rung("disturb")
 class Disturb(Rung):
     def __call__(self, frame, reason):
-        c = self.cell
-        wc, ex = c.wc, c.executor
+        p = self.p
+        wc, ex = p.wc, p.executor
         with self.ladder.record("disturb", reason, "") as rec:
-            before = c.request(frame, 1)
+            before = p.sense.request(frame, 1)
             top = pile.highest_point(before, avoid=self.ladder.pushed)
             if top is None:
                 rec.detail = "the tote looks empty" if not self.ladder.pushed else "nowhere left to push"
@@ -56,10 +56,10 @@ class Disturb(Rung):
                     ex.move(q_up if q_up is not None else q_above, slow)
 
                 self.ladder.in_contact(rec, q_above, strokes)
-                ex.grip(c.cfg.robot.gripper.max_width_m)
-                ex.move(wc.q_observe, c.fast)
+                ex.grip(p.hand.max_width_m)
+                ex.move(wc.q_observe, p.moves.fast)
                 after = ex.capture()
-                area = pile.changed_area_m2(before, c.request(after, 1), self.cfg.moved_m)
+                area = pile.changed_area_m2(before, p.sense.request(after, 1), self.cfg.moved_m)
                 rec.moved = area >= self.cfg.moved_area_m2
                 rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
         if rec.moved:
@@ -73,8 +73,7 @@ class Disturb(Rung):
         for the hand, so the start moves inward until the palm clears the wall below the rim: the fingers
         then come down on the object's flank, which knocks an object leaning on the wall flat, before the
         drag."""
-        c = self.cell
-        wc = c.wc
+        wc, moves = self.p.wc, self.p.moves
         floor = wc.source.center[2]
         toward = wc.source.center[:2] - top[:2]
         u = toward / np.linalg.norm(toward) if np.linalg.norm(toward) > 0.03 else np.array([1.0, 0.0])
@@ -94,11 +93,11 @@ class Disturb(Rung):
         start = np.array([*start_xy, z])
         end = np.array([*(centre + np.clip(start_xy + u * self.cfg.push_m - centre, -inner, inner)), z])
         above = [0.0, 0.0, PUSH_ABOVE_M]
-        poses = [(start + above, c.fast), (start, c.slow), (end, c.slow), (end + above, c.slow)]
+        poses = [(start + above, moves.fast), (start, moves.slow), (end, moves.slow), (end + above, moves.slow)]
         path, seed = [], wc.q_observe
-        for p, limits in poses:
+        for at, limits in poses:
             T = np.eye(4)
-            T[:3, :3], T[:3, 3] = R, p
+            T[:3, :3], T[:3, 3] = R, at
             q = wc.ik(T, seed)
             if q is None:
                 return None

@@ -38,10 +38,10 @@ def drag_rotations(u: np.ndarray):
 @register_rung("drag")
 class Drag(Rung):
     def __call__(self, frame, reason):
-        c = self.cell
-        wc, ex = c.wc, c.executor
+        p = self.p
+        wc, ex = p.wc, p.executor
         with self.ladder.record("drag", reason, "") as rec:
-            before = c.request(frame, 1)
+            before = p.sense.request(frame, 1)
             found = self.path(before)
             if found is None:
                 rec.detail, rec.moved = "no part at a wall the fingertips can reach", False
@@ -51,23 +51,23 @@ class Drag(Rung):
             rec.detail = f"dragged the part at {np.round(top, 3).tolist()} off the wall"
             (q_above, q_down), R = path
             ex.grip(0.0)
-            ex.move(q_above, c.fast)
+            ex.move(q_above, p.moves.fast)
 
             def strokes() -> None:
                 # Down onto the part's top until the fingertips meet it, then press a little and slide it
                 # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
-                if not ex.guarded(q_down, c.slow, GUARD_RAD, self.cfg.push_guard_n):
+                if not ex.guarded(q_down, p.moves.slow, GUARD_RAD, self.cfg.push_guard_n):
                     rec.detail += " (met nothing on the way down)"
                 q_end = self.ladder.tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
-                if q_end is not None and ex.guarded(q_end, c.slow, DRAG_GUARD_RAD, self.cfg.push_guard_n):
+                if q_end is not None and ex.guarded(q_end, p.moves.slow, DRAG_GUARD_RAD, self.cfg.push_guard_n):
                     rec.detail += " (blocked on the drag)"
                 q_up = self.ladder.at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
-                ex.move(q_up if q_up is not None else q_above, c.slow)
+                ex.move(q_up if q_up is not None else q_above, p.moves.slow)
 
             self.ladder.in_contact(rec, q_above, strokes)
-            ex.grip(c.cfg.robot.gripper.max_width_m)
-            ex.move(wc.q_observe, c.fast)
-            area = pile.changed_area_m2(before, c.request(ex.capture(), 1), self.cfg.moved_m)
+            ex.grip(p.hand.max_width_m)
+            ex.move(wc.q_observe, p.moves.fast)
+            area = pile.changed_area_m2(before, p.sense.request(ex.capture(), 1), self.cfg.moved_m)
             rec.moved = area >= self.cfg.moved_area_m2
             rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"
         if rec.moved:
@@ -79,8 +79,7 @@ class Drag(Rung):
         the direction away from its walls, and ((joint target above it, target below its top), rotation);
         None where there is none. The hand leans its fingertips toward the wall, with the palm back over
         the pile, either with the palm across the drag or (into corners) along it, its wall end raised."""
-        c = self.cell
-        wc = c.wc
+        wc = self.p.wc
         hmap, seen, lo = height_map(request)
         floor, rim = float(request.roi_min[2]), float(request.roi_max[2])
         inner = inner_heights(hmap, seen, floor, tote_bed(request, hmap.shape))  # as pile.heights, from one height map

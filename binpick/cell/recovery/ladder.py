@@ -21,18 +21,17 @@ from binpick.perception.factory import build_proposer
 
 
 class Ladder:
-    def __init__(self, cell):
-        self.cell = cell
-        self.cfg = cell.cfg.recovery
-        rungs = self.cfg.rungs if self.cfg.enabled else []
+    def __init__(self, ports, cfg: RecoveryConfig, perception, compute, recovery_s: float):
+        """`cfg`: the recovery section; `perception` and `compute`: those sections, for the fallback proposers
+        and their slots; `recovery_s`: what clearing a reflex's error costs (robot.reflex)."""
+        self.p, self.cfg, self.recovery_s = ports, cfg, recovery_s
+        rungs = cfg.rungs if cfg.enabled else []
         self.rungs = rungs
         self.by_kind = {kind: RUNGS[kind](self) for kind in rungs}
-        wants_fallback = "fallback" in rungs
-        fallbacks = cell.cfg.perception.fallbacks() if wants_fallback else []
-        extra = cell.cfg.perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
-        self.fallbacks = [
-            (c.proposer, build_proposer(c), charged_slot_s(cell.cfg.compute, c, extra)) for c in fallbacks
-        ]
+        fallbacks = perception.fallbacks() if "fallback" in rungs else []
+        extra = perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
+        self.fallbacks = [(c.proposer, build_proposer(c), charged_slot_s(compute, c, extra)) for c in fallbacks]
+        self.recorded = 0  # recovery actions so far: the next one's index
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
         self.dragged: list[np.ndarray] = []  # and where they dragged
@@ -41,7 +40,7 @@ class Ladder:
     def picked_after_push(self, ev) -> None:
         """The first executed pick after a push that moved the pile is the push's pick."""
         if self.awaiting is not None:
-            self.cell.judge.when_judged(ev, self.awaiting)
+            self.p.referee.judge.when_judged(ev, self.awaiting)
             self.awaiting = None
 
     def felt_a_pick(self) -> None:
@@ -76,56 +75,56 @@ class Ladder:
     def plan_from(self, frame, proposers):
         """Each (proposer, budget) in turn on the frame, until one gives a plan; the plan or None. The last
         proposal is shown to the observers. A proposer of None is the cell's own, at its own budget."""
-        c = self.cell
+        sense = self.p.sense
         for proposer, budget in proposers:
-            proposal = c.perceive(frame, proposer, budget)
-            plan, _ = c.plan_pick(proposal.grasps)
+            proposal = sense.perceive(frame, proposer, budget)
+            plan, _ = sense.plan_pick(proposal.grasps)
             if plan is not None:
                 break
-        c.notify_perceived(frame, proposal, plan)
+        sense.notify_perceived(frame, proposal, plan)
         return plan
 
     def ik(self, R, p, seed):
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, p
-        return self.cell.wc.ik(T, seed)
+        return self.p.wc.ik(T, seed)
 
     def tcp(self, q: np.ndarray) -> np.ndarray:
         """The TCP pose (world) at joint positions q."""
-        wc = self.cell.wc
+        wc = self.p.wc
         return np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q)
 
     def tcp_moved(self, R, by) -> np.ndarray | None:
         """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
-        q = self.cell.wc.robot.q()
+        q = self.p.wc.robot.q()
         return self.ik(R, self.tcp(q)[:3, 3] + by, q)
 
     def in_contact(self, rec, q_back: np.ndarray, strokes) -> None:
         """A push or drag from rest above the pile, under the collision reflex's contact threshold, back to free
         space at rest where `strokes` ends. Where the reflex stops the arm, it holds while the error is cleared,
         then backs away to q_back."""
-        c = self.cell
-        ex, reflex = c.executor, c.reflex
+        p = self.p
+        ex, reflex = p.executor, p.reflex
         reflex.start()
         reflex.stage = rec.kind
         try:
-            c.reflex_phase("contact")
+            p.reflex_phase("contact")
             strokes()
-            c.reflex_phase("free")
+            p.reflex_phase("free")
         except Reflex as stop:
             reflex.disarm()
             rec.reflex_n = round(stop.force_n, 1)
             rec.detail += f" (the collision reflex stopped it at {stop.force_n:.0f} N)"
-            ex.q_target = c.wc.robot.q()
-            ex.hold(c.cfg.robot.reflex.recovery_s)
-            c.reflex_phase("free")
-            ex.move(q_back, c.slow)
+            ex.q_target = p.wc.robot.q()
+            ex.hold(self.recovery_s)
+            p.reflex_phase("free")
+            ex.move(q_back, p.moves.slow)
         finally:
             reflex.stop()
 
     def at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
         """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
-        wc = self.cell.wc
+        wc = self.p.wc
         T = self.tcp(q)
         T[2, 3] = self.tcp(wc.robot.q())[2, 3] + above_m
         return wc.ik(T, wc.robot.q())
@@ -133,14 +132,15 @@ class Ladder:
     @contextmanager
     def record(self, kind: str, reason: str, detail: str):
         """A recovery action on the clock, billed to the recovery phase and told to the observers."""
-        clock = self.cell.clock
-        rec = Recovery(len(self.cell.metrics.recoveries), kind, reason, clock.now_s, clock.now_s, detail=detail)
+        clock = self.p.clock
+        rec = Recovery(self.recorded, kind, reason, clock.now_s, clock.now_s, detail=detail)
+        self.recorded += 1
         try:
             with clock.attempt(rec), clock.phase("recovery"):
                 yield rec
         finally:
             rec.end_s = clock.now_s
-            self.cell.observers.notify(RecoveryDone(rec.end_s, rec))
+            self.p.observers.notify(RecoveryDone(rec.end_s, rec))
 
 
 class RecoveryConfig(Strict):

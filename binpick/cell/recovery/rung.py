@@ -25,14 +25,15 @@ def register_rung(kind: str):
 
 class Rung:
     """One way to recover; `__call__(frame, reason)` returns (plan, record) where it found a grasp, LOOK_AGAIN
-    where it changed the pile, or None. It reads the ladder's shared state and helpers through `ladder`."""
+    where it changed the pile, or None. It reads the ladder's shared state and helpers through `ladder`, the
+    cell through its ports `p`."""
 
     kind: ClassVar[str]
 
     def __init__(self, ladder):
         self.ladder = ladder
-        self.cell = ladder.cell
-        self.cfg = ladder.cfg
+        self.p = ladder.p  # the cell's ports
+        self.cfg = ladder.cfg  # the recovery section
 
     def warm_up(self, request) -> None:
         """Load what the rung needs before the clock starts (a model, a proposer's first call)."""

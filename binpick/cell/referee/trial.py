@@ -54,12 +54,13 @@ def _attempt(cell, plan) -> dict:
     wc, ex = cell.wc, cell.executor
     gripper = cell.cfg.robot.gripper
     g = plan.grasp
-    wc.reset_arm(plan.q_pre, min(g.width_m + cell.OPEN_MARGIN_M, gripper.max_width_m))
+    wc.reset_arm(plan.q_pre, min(g.width_m + cell.ports.hand.open_margin_m, gripper.max_width_m))
     ex.q_target = plan.q_pre
     cell.reflex.phase = "contact"  # as the cell sets it at the pre-grasp; a reset arm is at rest, and pays nothing
     cell.reflex.stage = "descent"
     cell.forensics.aim(plan.target, g)
-    ok = ex.track(plan.descent, cell.slow) if plan.descent else ex.descend(plan.q_grasp, cell.slow, plan.rotation[:, 2])
+    slow = cell.moves.slow
+    ok = ex.track(plan.descent, slow) if plan.descent else ex.descend(plan.q_grasp, slow, plan.rotation[:, 2])
     referee = cell.referee
     collision = not ok or referee.arm_hits_tote()
     cell.reflex.stage = "close"
@@ -69,17 +70,17 @@ def _attempt(cell, plan) -> dict:
     still = None
     if held is not None:  # nothing between the fingers: the outcome is known, the lift would cost time alone
         cell.reflex.stage = "lift"
-        slip.out_straight(cell, slip.OUT_M, None)  # as the cell's lifts start
+        slip.out_straight(cell.ports, slip.OUT_M, None)  # as the cell's lifts start
         if plan.lift:
-            ex.track(plan.lift, cell.slow)
+            ex.track(plan.lift, cell.moves.slow)
         else:
-            ex.move(plan.q_lift, cell.slow)
+            ex.move(plan.q_lift, cell.moves.slow)
         cell.forensics.lifted()
         cell.reflex.stop()  # the shake is the trial's own test, harder than the cell's carry, not the cell's motion
         for turn in (SHAKE_RAD, -SHAKE_RAD, 0.0):
             q = np.array(plan.q_lift, dtype=float)
             q[-1] += turn
-            ex.move(q, cell.fast)
+            ex.move(q, cell.moves.fast)
         still = referee.held_object()
     success = still is not None and holding(wc.robot.gripper_width())
     reason = lift_failure(held is not None, still is not None, collision)

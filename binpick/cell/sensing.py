@@ -1,0 +1,80 @@
+"""What the cell senses and how it picks a grasp from it, on the clock: the image as a proposer may know it, the
+proposer's grasps (their measured compute billed in its slot), the plan among them, and the empty-tote check."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from binpick.description.hand import HandGeometry
+from binpick.observe.events import Perceived
+from binpick.perception import PerceptionRequest, pile, pipeline
+from binpick.perception.grasp import Proposal
+
+
+def perception_request(wc, frame, max_grasps: int) -> PerceptionRequest:
+    """What a proposer may know: the image, the tote's interior box and the hand."""
+    lo, hi = wc.roi()
+    gripper = wc.cfg.robot.gripper
+    hand = HandGeometry.of(gripper)
+    return PerceptionRequest(frame, lo, hi, gripper.max_width_m, max_grasps, hand, wc.source.shape)
+
+
+def commissioned_heights(wc) -> np.ndarray:
+    """The empty tote's heights through the cell's own camera, from the frames of its commissioning."""
+    return pile.empty_reference([pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames])
+
+
+class Sensing:
+    """`perception`, `checks` and `compute`: those config sections; `budget_s`: the slot of the cell's own
+    proposer; `max_plan_grasps`: how many candidates one plan tries; `empty_reference`: the commissioned heights
+    of the empty tote, or None to check against the floor alone (episode.empty_check)."""
+
+    def __init__(self, wc, clock, executor, planner, observers, proposer, perception, checks, compute,
+                 budget_s: float, max_plan_grasps: int, empty_reference=None):  # fmt: skip
+        self.wc, self.clock, self.executor, self.planner, self.observers = wc, clock, executor, planner, observers
+        self.proposer, self.perception, self.checks, self.compute = proposer, perception, checks, compute
+        self.budget_s, self.max_plan_grasps, self.empty_reference = budget_s, max_plan_grasps, empty_reference
+
+    def request(self, frame, max_grasps: int) -> PerceptionRequest:
+        return perception_request(self.wc, frame, max_grasps)
+
+    def propose(self, frame, proposer=None) -> tuple[Proposal, float]:
+        """Run the proposer on a frame; returns its ranked grasps and the measured compute (also billed)."""
+        req = self.request(frame, self.perception.max_grasps)
+        t0 = time.perf_counter()
+        proposal = pipeline.propose(req, proposer or self.proposer, self.perception, self.checks)
+        measured = time.perf_counter() - t0
+        self.clock.ledger.perception_measured_s += measured
+        return proposal, measured
+
+    def perceive(self, frame, proposer=None, budget_s: float | None = None) -> Proposal:
+        """Propose with the arm at rest, charging the compute to the clock."""
+        proposal, measured = self.propose(frame, proposer)
+        own = proposer is None or proposer is self.proposer
+        overrun = own and self.perception.charges_overrun  # a policy of unknown cost: what it took counts
+        self.executor.charge(measured, self.budget_s if budget_s is None else budget_s, overrun)
+        return proposal
+
+    def plan_pick(self, grasps, avoid_failures: bool = True):
+        """The plan for the first reachable grasp among the proposal's, or None; and the reason where None."""
+        t0 = time.perf_counter()
+        tries = self.planner.candidates(grasps, avoid_failures)
+        reason = "no_grasp" if not tries else "unreachable"
+        result = self.planner.plan(tries[: self.max_plan_grasps])
+        measured = time.perf_counter() - t0
+        self.clock.ledger.planning_measured_s += measured
+        self.executor.charge(measured, self.compute.planning_budget_s)
+        return result, reason
+
+    def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
+        grasp = plan.grasp if plan is not None else None
+        self.observers.notify(Perceived(self.clock.now_s, frame, proposal.grasps, grasp, proposal.maps))
+
+    def tote_empty(self, heights, floor: float) -> bool:
+        """The stop rule's look (episode.empty_check): nothing above the cell's own frames of the empty tote, in
+        patches a part makes; or, as before issue 38, nothing above the floor at all."""
+        if self.empty_reference is None:
+            return pile.empty(heights, floor)
+        return pile.empty(heights, floor, self.empty_reference, pile.EMPTY_MIN_CELLS)
