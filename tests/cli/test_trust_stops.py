@@ -46,6 +46,9 @@ KILL_AT = textwrap.dedent("""
     which = getattr(signal, os.environ.get("STOP_SIGNAL", "SIGTERM"))
     import binpick.cli as cli
     target = importlib.import_module(module)
+    *owners, name = name.split(".")  # a module's function, or a class's method ("Cycle.attempt")
+    for owner in owners:
+        target = getattr(target, owner)
     original, calls = getattr(target, name), [0]
     def wrapped(*a, **k):
         calls[0] += 1
@@ -62,7 +65,7 @@ KILL_AT = textwrap.dedent("""
     [
         ("binpick.perception.graspvdn.proposer", "load_model", 1, "setup"),  # the network's load
         ("binpick.sim.scene", "_place", 1, "setup"),  # the scene build (formed or read back), the recording open
-        ("binpick.cell.cycle", "attempt", 2, "pick"),  # mid-pick
+        ("binpick.cell.cycle", "Cycle.attempt", 2, "pick"),  # mid-pick
     ],
 )
 def test_sigterm_at_any_moment_leaves_a_report_or_a_line_and_nothing_broken(tmp_path, module, name, nth, moment):
@@ -92,7 +95,7 @@ def test_sighup_mid_pick_saves_the_report_and_a_recording_that_verifies(tmp_path
     out = tmp_path / "run"
     args = ["run", "--objects", "4", "--seed", "0", "--quiet", "--out", str(out)]
     env = os.environ | {"STOP_SIGNAL": "SIGHUP"}
-    result = subprocess.run([sys.executable, "-c", KILL_AT, "binpick.cell.cycle", "attempt", "2", *args],
+    result = subprocess.run([sys.executable, "-c", KILL_AT, "binpick.cell.cycle", "Cycle.attempt", "2", *args],
                             capture_output=True, text=True, timeout=300, env=env)  # fmt: skip
     assert result.returncode == 143, result.stderr
     report = json.loads((out / "report.json").read_text())
