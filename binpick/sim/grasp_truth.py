@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
+from scipy.spatial.transform import Rotation
 
 from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 
@@ -82,6 +83,7 @@ class TrueGrasp:
     score: float  # 1.1 - mu; NUDGE_PENALTY less where a finger lands against a neighbour
     mu: float
     nudges: bool = False  # a finger lands against a neighbour and must push it aside
+    lean_rad: float = 0.0  # the approach leans this far from the vertical, about the opening axis (signed)
 
 
 class GraspLabeller:
@@ -94,8 +96,12 @@ class GraspLabeller:
         self.finger_shape = client.createCollisionShape(p.GEOM_BOX, halfExtents=self.finger_half.tolist())
         self.palm_shape = client.createCollisionShape(p.GEOM_BOX, halfExtents=self.palm_half.tolist())
 
-    def label(self, objects: list[int], obstacles: list[int], rng: np.random.Generator) -> list[TrueGrasp]:
-        """Valid grasps on every object, best first per object."""
+    def label(self, objects: list[int], obstacles: list[int], rng: np.random.Generator, leans=()) -> list[TrueGrasp]:
+        """Valid grasps on every object, best first per object. With `leans` (radians), where no level hand fits
+        a centre and closing line, the hand leaning about the opening axis by each, either way, is tried too (as
+        the tilted proposer leans it): the fingers still close horizontally, the palm swings back over the pile.
+        Leaning draws nothing from `rng`, so the level labels are the same with or without it."""
+        self._leans = [sign * float(a) for a in leans for sign in (1.0, -1.0)]
         bodies = list(objects) + list(obstacles)
         self._objects = set(objects)
         aabbs = {b: np.array(self.c.getAABB(b)) for b in bodies}
@@ -145,9 +151,16 @@ class GraspLabeller:
             for k, g in zip(todo, self._antipodal(body, c, d[todo], aabbs, bodies)):
                 if g is not None:
                     found[k] = g
+        if self._leans:  # a leaning hand is not held up by the level palm's floor: as deep as the object allows
+            for depth in self.hand.grasp_depths_m:
+                todo = np.flatnonzero(~np.isin(np.arange(len(tops)), list(found)))
+                c = np.column_stack([tops[todo, :2], tops[todo, 2] - depth])
+                for k, g in zip(todo, self._antipodal(body, c, d[todo], aabbs, bodies, self._leans)):
+                    if g is not None:
+                        found[k] = g
         return list(found.values())
 
-    def _antipodal(self, body, c, d, aabbs, bodies) -> list[TrueGrasp | None]:
+    def _antipodal(self, body, c, d, aabbs, bodies, leans=(0.0,)) -> list[TrueGrasp | None]:
         if len(c) == 0:
             return []
         reach = self.hand.max_width_m / 2 + 0.01
@@ -176,13 +189,15 @@ class GraspLabeller:
             centre = (p1 + p2) / 2
             # The narrowest opening whose fingers descend clear of everything; failing that, the narrowest whose
             # fingers meet only neighbours (the palm clear, nothing on the part itself or the tote).
-            clash = {o: self._clash(body, centre, d[i], o, bodies) for o in self._openings(width)}
-            clear = [o for o, hit in clash.items() if not hit]
-            nudge = [o for o, hit in clash.items() if hit == {"finger_other"}]
-            if clear or nudge:
-                score = round(1.1 - mu, 2) - (0.0 if clear else NUDGE_PENALTY)
-                opening = (clear or nudge)[0]
-                out[-1] = TrueGrasp(body, centre, d[i].copy(), width, opening, score, mu, nudges=not clear)
+            for lean in leans:
+                clash = {o: self._clash(body, centre, d[i], o, bodies, lean) for o in self._openings(width)}
+                clear = [o for o, hit in clash.items() if not hit]
+                nudge = [o for o, hit in clash.items() if hit == {"finger_other"}]
+                if clear or nudge:
+                    score = round(1.1 - mu, 2) - (0.0 if clear else NUDGE_PENALTY)
+                    opening = (clear or nudge)[0]
+                    out[-1] = TrueGrasp(body, centre, d[i].copy(), width, opening, score, mu, not clear, lean)
+                    break
         return out
 
     def _palm_floor(self, tops: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -206,23 +221,31 @@ class GraspLabeller:
         limit = self.hand.max_width_m
         return sorted({min(width + m, limit) for m in OPEN_MARGINS_M if width + OPEN_MARGINS_M[0] <= limit})
 
-    def _clash(self, body, centre, direction, opening_m, bodies) -> set[str]:
+    def _clash(self, body, centre, direction, opening_m, bodies, lean: float = 0.0) -> set[str]:
         """What the open hand at this grasp touches: finger_self, finger_other, finger_tote, palm_... (empty:
-        nothing). The palm box includes the column above it for the descent."""
+        nothing). The palm box includes the column above it for the descent. `lean`: the hand turned by this
+        about the opening direction (0: level)."""
         h = self.hand
         o = opening_m / 2 + h.finger_thick_m / 2
         yaw = float(np.arctan2(direction[1], direction[0]))
-        quat = p.getQuaternionFromEuler([0, 0, yaw])
-        z_finger = centre[2] - h.finger_below_tcp_m + self.finger_half[2]
+        if lean:
+            turn = Rotation.from_rotvec(lean * np.asarray(direction, dtype=float))
+            quat = (turn * Rotation.from_euler("z", yaw)).as_quat()
+            up = turn.apply([0.0, 0.0, 1.0])  # the hand's back, leaning
+            fingers = centre + (self.finger_half[2] - h.finger_below_tcp_m) * up
+            palm = centre + (h.palm_above_tcp_m + self.palm_half[2]) * up
+        else:
+            quat = p.getQuaternionFromEuler([0, 0, yaw])
+            fingers = np.array([centre[0], centre[1], centre[2] - h.finger_below_tcp_m + self.finger_half[2]])
+            palm = np.array([centre[0], centre[1], centre[2] + h.palm_above_tcp_m + self.palm_half[2]])
         boxes = [
-            ("finger", self.finger_shape, centre + o * direction, z_finger, self.finger_half),
-            ("finger", self.finger_shape, centre - o * direction, z_finger, self.finger_half),
-            ("palm", self.palm_shape, centre, centre[2] + h.palm_above_tcp_m + self.palm_half[2], self.palm_half),
+            ("finger", self.finger_shape, fingers + o * direction, self.finger_half),
+            ("finger", self.finger_shape, fingers - o * direction, self.finger_half),
+            ("palm", self.palm_shape, palm, self.palm_half),
         ]
         lo, hi = self._bounds
         found: set[str] = set()
-        for part, shape, pos, z, half in boxes:
-            where = np.array([pos[0], pos[1], z])
+        for part, shape, where, half in boxes:
             r = float(np.linalg.norm(half)) + CLEARANCE_M
             near = np.flatnonzero(np.all((where + r >= lo) & (where - r <= hi), axis=1))
             for other in (bodies[k] for k in near):

@@ -88,3 +88,25 @@ def test_contexts_from_geometry_while_the_pile_sleeps(world):
     ctx = {c.body: c for c in contexts(w.client, [low, high, side], tote.bodies)}
     assert ctx[low].pinned and ctx[low].touching and not ctx[high].pinned and ctx[high].touching
     assert not ctx[side].touching and ctx[side].shape == "flat" and ctx[low].shape == "compact"
+
+
+def test_a_box_against_a_wall_has_only_leaning_grasps(world):
+    """Against the tote's +y wall a level hand fits neither way (a finger between box and wall, or the palm on
+    the wall below the rim); leaning about the opening axis, the palm swings back over the tote and it fits.
+    Leaning adds grasps only where no level one fits, and draws nothing from the generator."""
+    from binpick.description.hand import HandGeometry
+    from binpick.description.hardware import GripperConfig
+
+    w, tote = world
+    body = _box(w, [0.02, 0.02, 0.03], [0.52, 0.158, 0.03])
+    w.step(120)
+    hand = HandGeometry.of(GripperConfig())  # the default long fingers
+    level = GraspLabeller(w.client, hand).label([body], [tote.body], np.random.default_rng(0))
+    both = GraspLabeller(w.client, hand).label([body], [tote.body], np.random.default_rng(0), leans=np.deg2rad([30, 50]))
+    assert level == []
+    assert both and all(abs(g.lean_rad) > 0.4 for g in both)
+    assert all(abs(g.opening[0]) > 0.9 for g in both)  # the fingers close along the wall
+    # The palm leans away from the wall: the hand's back points to -y.
+    for g in both:
+        up = np.cos(g.lean_rad) * np.array([0, 0, 1.0]) + np.sin(g.lean_rad) * np.cross(g.opening, [0, 0, 1.0])
+        assert up[1] < 0

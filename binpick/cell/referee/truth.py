@@ -130,7 +130,7 @@ class Referee:
         lies flat, for the review of why it was left."""
         out = []
         for o in sorted(self.in_source(), key=lambda o: o.name):
-            gaps, place, top = self._place(o)
+            gaps, place, top = self.place(o)
             entry = {
                 "name": o.name,
                 "position_m": [round(float(x), 3) for x in self.wc.world.body_position(o.body) - self.wc.source.center],
@@ -143,7 +143,7 @@ class Referee:
             out.append(entry)
         return out
 
-    def _place(self, o: SceneObject) -> tuple[np.ndarray, str, float]:
+    def place(self, o: SceneObject) -> tuple[np.ndarray, str, float]:
         """An object's bounding box's gaps to the foot of the nearest wall along x and y, whether that puts it in
         the open, at a wall or in a corner, and its top above the floor."""
         shape = self.wc.source.shape
@@ -159,7 +159,7 @@ class Referee:
     def surroundings(self, o: SceneObject) -> dict:
         """Where the target of a grasp lies as the hand sets off: its place and gap to the walls, and the gap to
         its nearest neighbour (at most 5 cm looked for), for the causes' tables."""
-        gaps, place, _ = self._place(o)
+        gaps, place, _ = self.place(o)
         c = self.wc.world.client
         gap = min((min((cp[8] for cp in c.getClosestPoints(o.body, other.body, 0.05)), default=0.05)
                    for other in self.wc.objects if other.body != o.body), default=0.05)  # fmt: skip
