@@ -27,6 +27,7 @@ from binpick.cell.referee import contexts, labeller
 from binpick.config import load_config
 from binpick.experiments.runner import make_proposer_from
 from binpick.learn.trials import VISIBLE_PX
+from binpick.perception.checks import screen
 from binpick.perception.tilted import LEANS_RAD
 from binpick.sim import camera
 
@@ -62,6 +63,9 @@ class Traced(Watched):
         proposal, measured = super().propose(frame, proposer)
         if self._look is not None and proposer is None:
             self._look["screened_pixels"] = [g.pixel for g in proposal.grasps if g.pixel is not None]
+            req = self.sense.request(frame, self.cfg.perception.max_grasps)
+            noted, _ = screen(req, self.proposer(req).grasps, self.cfg.checks.model_copy(update={"mode": "note"}))
+            self._look["verdicts"] = [(g.pixel, g.info["check"]) for g in noted if g.pixel is not None]
         return proposal, measured
 
     def plan_pick(self, grasps, avoid_failures: bool = True):
@@ -96,6 +100,8 @@ class Traced(Watched):
             by_body[g.body].append(g)
         look = look or {}
         pixels = {key: _bodies(mask, look.get(f"{key}_pixels", [])) for key in ("raw", "screened", "candidates")}
+        verdicts = [v for _, v in look.get("verdicts", [])]
+        verdict_bodies = _bodies(mask, [px for px, _ in look.get("verdicts", [])])
         out = []
         for o in parts:
             gaps, place, _ = self.referee.place(o)
@@ -106,6 +112,8 @@ class Traced(Watched):
                        wall_m=round(float(max(np.min(gaps), 0.0)), 3), in_view=o.body in seen, grasps=kind)  # fmt: skip
             if look and o.body in seen:
                 row["stage"] = stage_of_part(o.body, pixels)
+                if row["stage"] == STAGES[1]:
+                    row["checks"] = sorted({v for b, v in zip(verdict_bodies, verdicts) if b == o.body})
             out.append(row)
         return out
 
@@ -140,6 +148,11 @@ def table(rows: list[dict], key: str, cols: tuple[str, ...]) -> list[str]:
     return out
 
 
+def checks_table(rows: list[dict]) -> list[str]:
+    count = Counter(c for r in rows for c in {c for v in r.get("checks", []) for c in v.split("; ")})
+    return ["| check | parts |", "|---|---|", *(f"| {c} | {n} |" for c, n in count.most_common())]
+
+
 def report(results: list[dict], label: str) -> str:
     seen = [p for r in results for look in r["empty"] for p in look["parts"] if p["in_view"]]
     left = [p for r in results for p in r["left"]]
@@ -151,6 +164,8 @@ def report(results: list[dict], label: str) -> str:
              "Parts in view at the looks that found nothing, by place and by the grasps that exist for them:", "",
              *table(seen, "grasps", GRASPS), "",
              "The same parts by the first stage that kept no grasp on them:", "", *table(seen, "stage", STAGES), "",
+             "The checks that dropped the grasps on the parts whose grasps all failed them (a grasp may fail "
+             "several):", "", *checks_table(seen), "",
              "Parts left when the episodes ended (in view at the end, by the grasps that exist for them):", "",
              *table([p | {"grasps": p["grasps"] or "not in view"} for p in left], "grasps", (*GRASPS, "not in view")),
              ""]  # fmt: skip
