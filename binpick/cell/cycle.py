@@ -46,7 +46,7 @@ class Cycle:
                 there, frame = self.views.check(reused)
                 p.sense.notify_perceived(frame, Proposal([reused.grasp]), reused if there else None)
                 if there:
-                    ev.reused_view = True
+                    ev.reused_view, ev.proposed_by = True, p.sense.name
                     return self.execute(ev, reused)
                 with clock.phase("motion"):  # the target moved: look from the observation pose after all
                     ex.move(wc.q_observe, p.moves.fast)
@@ -61,11 +61,26 @@ class Cycle:
             ev.candidates = len(proposal.grasps)
             with clock.phase("planning"):
                 chosen, reason = p.sense.plan_pick(proposal.grasps)
+            ev.proposed_by = p.sense.name if chosen is not None else None
+            if chosen is None and not self.looks_empty:
+                proposal, chosen, reason, ev.candidates = self.next_tiers(frame, proposal, chosen, reason, ev)
             p.sense.notify_perceived(frame, proposal, chosen)
             if chosen is None:
                 ev.reason = reason
                 return self.finish(ev)
             return self.execute(ev, chosen)
+
+    def next_tiers(self, frame, proposal, chosen, reason, ev):
+        """The look's later tiers where the cell's own grasps gave no plan; the proposal to show (the tier's that
+        planned, else the cell's own), the plan, the reason and the grasps proposed in all."""
+        found = self.p.sense.next_tiers(frame)
+        if found is None:
+            return proposal, chosen, reason, ev.candidates
+        tier_proposal, plan, name, proposed, unreachable = found
+        if plan is None:
+            return proposal, None, "unreachable" if unreachable else reason, ev.candidates + proposed
+        ev.proposed_by = name
+        return tier_proposal, plan, reason, ev.candidates + proposed
 
     def attempt_from(self, chosen, recovery) -> PickEvent:
         """A pick whose grasp a recovery rung found: perceiving and planning were that rung's time."""

@@ -7,10 +7,13 @@ import time
 
 import numpy as np
 
+from binpick.cell.clock import charged_slot_s
 from binpick.description.hand import HandGeometry
 from binpick.observe.events import Perceived
 from binpick.perception import PerceptionRequest, pile, pipeline
+from binpick.perception.factory import build_proposer
 from binpick.perception.grasp import Proposal
+from binpick.perception.tilted import TiltedConfig
 
 
 def perception_request(wc, frame, max_grasps: int) -> PerceptionRequest:
@@ -26,6 +29,21 @@ def commissioned_heights(wc) -> np.ndarray:
     return pile.empty_reference([pile.heights(perception_request(wc, f, 1))[0] for f in wc.empty_frames])
 
 
+def asked(configs, perception, compute) -> list[tuple[str, object, float]]:
+    """(name, proposer, charged slot) for each proposer config: the look's tiers and the ladder's fallbacks. The
+    cell re-ranks their candidates as its own, so the re-ranking's slot is theirs too."""
+    extra = perception.rerank_slot_s()
+    return [(c.proposer, build_proposer(c), charged_slot_s(compute, c, extra)) for c in configs]
+
+
+def tier_proposers(perception, compute) -> list[tuple[str, object, float]]:
+    """The proposers the look asks after the cell's own, in order (perception.tiers)."""
+    configs = []
+    for tier in perception.tiers:
+        configs += perception.fallbacks() if tier == "fallback" else [TiltedConfig()]
+    return asked(configs, perception, compute)
+
+
 class Sensing:
     """`perception`, `checks` and `compute`: those config sections; `budget_s`: the slot of the cell's own
     proposer; `max_plan_grasps`: how many candidates one plan tries; `empty_reference`: the commissioned heights
@@ -36,6 +54,8 @@ class Sensing:
         self.wc, self.clock, self.executor, self.planner, self.observers = wc, clock, executor, planner, observers
         self.proposer, self.perception, self.checks, self.compute = proposer, perception, checks, compute
         self.budget_s, self.max_plan_grasps, self.empty_reference = budget_s, max_plan_grasps, empty_reference
+        self.name = perception.proposer  # the cell's own proposer, as the config names it
+        self.tiers = tier_proposers(perception, compute)
 
     def request(self, frame, max_grasps: int) -> PerceptionRequest:
         return perception_request(self.wc, frame, max_grasps)
@@ -67,6 +87,23 @@ class Sensing:
         self.clock.ledger.planning_measured_s += measured
         self.executor.charge(measured, self.compute.planning_budget_s)
         return result, reason
+
+    def next_tiers(self, frame):
+        """The look's later tiers on the same frame (perception.tiers), each asked only where those before it
+        gave no plan: (proposal, plan, the proposer's name, grasps proposed, whether any tier had candidates that
+        none reached), the last asked where none planned; None where there are no tiers."""
+        found, proposed, unreachable = None, 0, False
+        for name, proposer, slot in self.tiers:
+            with self.clock.phase("perception"):
+                proposal = self.perceive(frame, proposer, slot)
+            with self.clock.phase("planning"):
+                plan, reason = self.plan_pick(proposal.grasps)
+            proposed += len(proposal.grasps)
+            unreachable |= reason == "unreachable"
+            found = (proposal, plan, name, proposed, unreachable)
+            if plan is not None:
+                break
+        return found
 
     def notify_perceived(self, frame, proposal: Proposal, plan) -> None:
         grasp = plan.grasp if plan is not None else None

@@ -72,6 +72,14 @@ class PickEvent:
     from_recovery: str | None = field(
         default=None, metadata=doc("The recovery rung that found this grasp (RECOVERIES).", since=1)
     )
+    proposed_by: str | None = field(
+        default=None,
+        metadata=doc(
+            "The proposer whose grasp the look planned: the cell's own, or a later tier's (perception.tiers: a "
+            "fallback, or tilted); null where a recovery rung found it (from_recovery) or no grasp was planned.",
+            since=1,
+        ),
+    )
     reused_view: bool = field(
         default=False, metadata=doc("Planned from an earlier pick's top view (motion.picks_per_view).", since=1)
     )

@@ -123,7 +123,17 @@ class ProposerConfig(Strict):
     fallback: list[str] = Field(
         default_factory=list,
         description="Proposers asked in turn, on the same image, when this one finds nothing to pick "
-        "(the recovery ladder's first rung); each with its default options and budget.",
+        "(perception.tiers' fallback, or the recovery ladder's rung of that name); each with its default options "
+        "and budget.",
+    )
+    tiers: list[Literal["fallback", "tilted"]] = Field(
+        ["fallback", "tilted"],
+        description="What the look asks next, on the same image and in order, where this proposer's grasps give no "
+        "plan: fallback = the fallback proposers in turn; tilted = grasps whose approach leans away from the "
+        "vertical, for parts against walls and in corners (perception/tilted.py, the configured hand). One list "
+        "ranked in tiers: a tier is asked, and its compute charged at its slot, only where those before it gave "
+        "nothing. So a protocol without recovery (pile5) takes wall parts too. []: the proposer's alone (before "
+        "issue 49; the recovery rungs of the same names ask them after the look instead).",
     )
 
     @model_validator(mode="after")

@@ -102,7 +102,8 @@ def test_a_box_against_a_wall_has_only_leaning_grasps(world):
     w.step(120)
     hand = HandGeometry.of(GripperConfig())  # the default long fingers
     level = GraspLabeller(w.client, hand).label([body], [tote.body], np.random.default_rng(0))
-    both = GraspLabeller(w.client, hand).label([body], [tote.body], np.random.default_rng(0), leans=np.deg2rad([30, 50]))
+    leaning = GraspLabeller(w.client, hand)
+    both = leaning.label([body], [tote.body], np.random.default_rng(0), leans=np.deg2rad([30, 50]))
     assert level == []
     assert both and all(abs(g.lean_rad) > 0.4 for g in both)
     assert all(abs(g.opening[0]) > 0.9 for g in both)  # the fingers close along the wall

@@ -10,14 +10,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from binpick.cell.clock import charged_slot_s
 from binpick.cell.recovery import closer_look, disturb, drag, fallback, tilted  # noqa: F401  (registers them)
 from binpick.cell.recovery.rung import LOOK_AGAIN, RUNGS, STUCK
 from binpick.cell.reflex import Reflex
+from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
-from binpick.perception.factory import build_proposer
 
 
 class Ladder:
@@ -28,9 +27,7 @@ class Ladder:
         rungs = cfg.rungs if cfg.enabled else []
         self.rungs = rungs
         self.by_kind = {kind: RUNGS[kind](self) for kind in rungs}
-        fallbacks = perception.fallbacks() if "fallback" in rungs else []
-        extra = perception.rerank_slot_s()  # the cell re-ranks the fallbacks' candidates too
-        self.fallbacks = [(c.proposer, build_proposer(c), charged_slot_s(compute, c, extra)) for c in fallbacks]
+        self.fallbacks = asked(perception.fallbacks() if "fallback" in rungs else [], perception, compute)
         self.recorded = 0  # recovery actions so far: the next one's index
         self.passes = 0  # passes since the last delivered pick
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
@@ -148,13 +145,15 @@ class RecoveryConfig(Strict):
 
     enabled: bool = Field(True, description="Recover instead of ending the episode at the first empty look.")
     rungs: list[Literal["fallback", "tilted", "drag", "closer_look", "disturb"]] = Field(
-        ["fallback", "tilted", "drag", "disturb"],
+        ["drag", "disturb"],
         description="In order: fallback = the fallback proposers on the same image; tilted = grasps leaning "
         "away from the vertical on the same image, for parts against walls and in corners; drag = press the closed "
         "fingertips on a part at a wall or in a corner and slide it toward the centre, then look again; "
         "closer_look = look again from closer over each quarter of the tote; disturb = push the highest point of "
-        "the pile with the closed fingers, then look again. Behind GraspVDN, [fallback, drag] is faster and clears "
-        "less (README, the recovery ladder); the default also serves proposers without a fallback.",
+        "the pile with the closed fingers, then look again. The look itself asks the fallbacks and the tilted "
+        "proposer first (perception.tiers, since issue 49): their rungs would ask them again on the same image and "
+        "find the same nothing, so the default ladder is the rungs that move the pile; before issue 49 it was "
+        "[fallback, tilted, drag, disturb], with perception.tiers=[].",
     )
     close_height_m: float = Field(
         0.35, gt=0.15, le=1.0, description="Camera height above the tote floor, closer looks."

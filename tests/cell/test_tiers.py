@@ -1,0 +1,47 @@
+"""The look's tiers (perception.tiers): where the cell's own proposer finds nothing it can plan, the look asks the
+fallbacks and the tilted proposer on the same image, so a part against a wall is taken without the ladder."""
+
+import numpy as np
+
+from binpick.cell import Cell
+from binpick.config import load_config
+from binpick.experiments.runner import make_proposer_from
+
+
+def _against_the_wall(overrides):
+    # seed 6: a capsule, which no level hand takes at the wall (other seeds draw parts that fit level, or none)
+    cfg = load_config(overrides=["scene.objects=1", "scene.object_set=procedural", "seed=6",
+                                 "perception.proposer=analytic", "compute.perception_budget_s=0.3",
+                                 "recovery.enabled=false", *overrides])  # fmt: skip
+    cell = Cell(cfg, make_proposer_from(cfg))
+    wc, c = cell.workcell, cell.workcell.world.client
+    body = wc.objects[0].body
+    pos, orn = c.getBasePositionAndOrientation(body)
+    lo, hi = (np.asarray(v) for v in c.getAABB(body))
+    floor_y = float(wc.source.center[1] + wc.source.shape.floor[1])  # the +y wall's foot
+    shift = np.array([wc.source.center[0] - pos[0], floor_y - 0.004 - hi[1], 0.0])
+    c.resetBasePositionAndOrientation(body, (np.asarray(pos) + shift).tolist(), orn)
+    wc.world.step(240)
+    return cell
+
+
+def test_a_part_at_a_wall_is_taken_by_the_looks_tilted_tier():
+    cell = _against_the_wall([])
+    try:
+        cell.look()
+        ev = cell.attempt()
+        assert ev.executed and ev.proposed_by == "tilted"
+        approach = np.asarray(ev.grasp["approach"])
+        assert np.degrees(np.arccos(-approach[2])) > 20  # leaning: the level hand does not fit there
+    finally:
+        cell.close()
+
+
+def test_without_tiers_the_look_finds_nothing_there():
+    cell = _against_the_wall(["perception.tiers=[]"])
+    try:
+        cell.look()
+        ev = cell.attempt()
+        assert not ev.executed and ev.reason in ("no_grasp", "unreachable") and ev.proposed_by is None
+    finally:
+        cell.close()
