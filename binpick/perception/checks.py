@@ -237,6 +237,12 @@ class GraspCheckConfig(Strict):
         description="Before the checks, centre each top-down grasp on the part's extent between the pads in the depth "
         "image and open it just wider (perception/preshape.py), so that both fingers meet the part together.",
     )
+    along_walls: bool = Field(
+        False,
+        description="Before the checks, add for each top-down grasp near a wall a copy turned to close along that "
+        "wall, re-centred and sized from the depth image (perception/along_walls.py), ranked just below it: the "
+        "palm's short side then faces the wall its long side would meet.",
+    )
     use: list[Literal["between", "depth", "walls", "camera", "fingers", "palm", "cone"]] = Field(
         default_factory=lambda: ["between", "depth", "walls", "camera"],
         description="The checks that drop a grasp in mode drop (mode note notes them all): between (part between "

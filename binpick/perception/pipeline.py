@@ -3,6 +3,7 @@ the shared checks, re-ranked by the quality net where configured, weighed by the
 
 from __future__ import annotations
 
+from binpick.perception.along_walls import along_walls
 from binpick.perception.checks import screen
 from binpick.perception.grasp import PerceptionRequest, Proposal, as_proposal, rank
 from binpick.perception.preference import preferred
@@ -12,7 +13,8 @@ from binpick.perception.preshape import preshape
 def propose(req: PerceptionRequest, proposer, perception, checks) -> Proposal:
     """`perception` is the config's perception section, `checks` its checks section."""
     result = as_proposal(proposer(req), req.max_width_m, req.max_grasps)
-    grasps = preshape(req, result.grasps) if checks.preshape else result.grasps
+    grasps = result.grasps + along_walls(req, result.grasps) if checks.along_walls else result.grasps
+    grasps = preshape(req, grasps) if checks.preshape else grasps
     grasps, _ = screen(req, grasps, checks)
     if perception.rerank == "quality":
         from binpick.perception.quality import rerank
