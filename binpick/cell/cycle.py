@@ -159,6 +159,7 @@ class Cycle:
         ex = p.executor
         ev.grasp = chosen.grasp.to_dict()
         ev.check = chosen.grasp.info.get("check")
+        ev.turned = "turned" in chosen.grasp.info
         self.views.tried_at(chosen.grasp.position)
         ex.preopen(chosen.grasp.width_m + p.hand.open_margin_m)
         p.referee.aim(ev, chosen)

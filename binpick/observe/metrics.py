@@ -80,6 +80,10 @@ class PickEvent:
             since=1,
         ),
     )
+    turned: bool = field(
+        default=False,
+        metadata=doc("The grasp is a copy turned to close along the wall beside it (checks.along_walls).", since=1),
+    )
     reused_view: bool = field(
         default=False, metadata=doc("Planned from an earlier pick's top view (motion.picks_per_view).", since=1)
     )
