@@ -1,0 +1,109 @@
+"""Issue 49's figures for sweeps side by side: the targets' measures (success per attempt, clearance, MPPH, looks that
+found nothing, recovery's share of the cell's time), every class of pick on its own (the cell's own proposer's,
+a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
+of failure), and each recovery rung's picks per minute of its own time beside the cell's rate.
+
+    .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR ... [--out FILE.md]
+
+It reads the sweeps' reports only (the report's picks carry proposed_by, from_recovery, turned and the grasp).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.results import format_interval, headline_stats
+
+TILTED_DEG = 25.0  # an approach this far from the vertical is a tilted grasp (perception/checks.py TOP_DOWN_COS)
+
+
+def reports(sweep: Path) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted(sweep.glob("*/seed_*/report.json"))]
+
+
+def rows(sweep: Path) -> list[dict]:
+    return [json.loads(line) for line in (sweep / "episodes.jsonl").read_text().splitlines() if line.strip()]
+
+
+def pick_class(p: dict) -> str:
+    if p.get("from_recovery"):
+        source = f"rung {p['from_recovery']}"
+    else:
+        source = f"look: {p.get('proposed_by') or 'own'}"
+    g = p.get("grasp") or {}
+    lean = np.degrees(np.arccos(np.clip(-g["approach"][2], -1.0, 1.0))) if g.get("approach") else 0.0
+    shape = "tilted" if lean > TILTED_DEG else "turned along a wall" if p.get("turned") else "top-down"
+    return f"{source}, {shape}"
+
+
+def targets(name: str, sweep: Path) -> str:
+    s = headline_stats(rows(sweep))
+    reps = reports(sweep)
+    empty = sum(r["empty_looks"] for r in reps)
+    attempts = sum(r["attempts"] for r in reps)
+    sim = sum(r["sim_time_s"] for r in reps)
+    recovery = sum(r["cycle_breakdown_s"]["recovery"] for r in reps)
+    return (f"| {name} | {s['episodes']} | {attempts} | {format_interval(s['success'], 3)} | "
+            f"{format_interval(s['clearance'], 3)} | {format_interval(s['mpph'], 0)} | "
+            f"{empty / max(empty + attempts, 1):.3f} | {recovery / max(sim, 1e-9):.3f} |")  # fmt: skip
+
+
+def classes(name: str, sweep: Path) -> list[str]:
+    by = defaultdict(list)
+    for r in reports(sweep):
+        for p in r["picks"]:
+            if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
+                by[pick_class(p)].append(p)
+    out = []
+    for cls, picks in sorted(by.items(), key=lambda kv: -len(kv[1])):
+        ok = sum(p["outcome"] == "success" for p in picks)
+        reflex = sum(p.get("reflex_n") is not None for p in picks)
+        slips = sum(p.get("reason") == "slipped" for p in picks)
+        causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
+        top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
+        out.append(f"| {name} | {cls} | {len(picks)} | {ok / len(picks):.3f} | {reflex} | {slips} | {top} |")
+    return out
+
+
+def rungs(name: str, sweep: Path) -> list[str]:
+    total = Counter()
+    reps = reports(sweep)
+    for r in reps:
+        for kind, v in r["recoveries"].items():
+            total.update({f"{kind}.{k}": x for k, x in v.items()})
+    delivered = sum(r["delivered"] for r in reps)
+    rate = delivered / max(sum(r["sim_time_s"] for r in reps), 1e-9) * 60
+    out = [f"| {name} | the cell | - | - | {delivered} | {rate:.2f} |"]
+    for kind in sorted({k.split(".")[0] for k in total}):
+        n, t, d = total[f"{kind}.count"], total[f"{kind}.time_s"], total[f"{kind}.delivered"]
+        if n:
+            out.append(f"| {name} | {kind} | {n} | {t:.0f} | {d} | {d / max(t, 1e-9) * 60:.2f} |")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sweeps", nargs="+", help="NAME=DIR, each a binpick sweep's output directory")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    named = [(s.split("=", 1)[0], Path(s.split("=", 1)[1])) for s in args.sweeps]
+    lines = ["| sweep | episodes | attempts | success per attempt | clearance | MPPH | looks that found nothing / "
+             "(looks + attempts) | recovery share of cell time |", "|---|---|---|---|---|---|---|---|",
+             *(targets(n, d) for n, d in named), "",
+             "| sweep | class of pick | attempts | success | reflexes | slips | causes of failure (top 3) |",
+             "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
+             "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
+             "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d))]  # fmt: skip
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        args.out.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
