@@ -61,6 +61,8 @@ class Traced(Watched):
 
     def propose(self, frame, proposer=None):
         proposal, measured = super().propose(frame, proposer)
+        if self._look is not None and proposer is not None:  # a later tier of the look (perception.tiers)
+            self._look.setdefault("tiers_pixels", []).extend(g.pixel for g in proposal.grasps if g.pixel is not None)
         if self._look is not None and proposer is None:
             self._look["screened_pixels"] = [g.pixel for g in proposal.grasps if g.pixel is not None]
             req = self.sense.request(frame, self.cfg.perception.max_grasps)
@@ -99,7 +101,8 @@ class Traced(Watched):
         for g in found:
             by_body[g.body].append(g)
         look = look or {}
-        pixels = {key: _bodies(mask, look.get(f"{key}_pixels", [])) for key in ("raw", "screened", "candidates")}
+        keys = ("raw", "screened", "candidates", "tiers")
+        pixels = {key: _bodies(mask, look.get(f"{key}_pixels", [])) for key in keys}
         verdicts = [v for _, v in look.get("verdicts", [])]
         verdict_bodies = _bodies(mask, [px for px, _ in look.get("verdicts", [])])
         out = []
@@ -112,6 +115,7 @@ class Traced(Watched):
                        wall_m=round(float(max(np.min(gaps), 0.0)), 3), in_view=o.body in seen, grasps=kind)  # fmt: skip
             if look and o.body in seen:
                 row["stage"] = stage_of_part(o.body, pixels)
+                row["tier_proposed"] = o.body in pixels["tiers"]
                 if row["stage"] == STAGES[1]:
                     row["checks"] = sorted({v for b, v in zip(verdict_bodies, verdicts) if b == o.body})
             out.append(row)
@@ -163,7 +167,10 @@ def report(results: list[dict], label: str) -> str:
              f"looking empty), {len(left)} parts left at the end.", "",
              "Parts in view at the looks that found nothing, by place and by the grasps that exist for them:", "",
              *table(seen, "grasps", GRASPS), "",
-             "The same parts by the first stage that kept no grasp on them:", "", *table(seen, "stage", STAGES), "",
+             "The same parts by the first stage of the cell's own proposer that kept no grasp on them:", "",
+             *table(seen, "stage", STAGES), "",
+             f"Of them, {sum(p.get('tier_proposed', False) for p in seen)} had a grasp from a later tier of the look "
+             "(perception.tiers) that passed the checks but was not planned.", "",
              "The checks that dropped the grasps on the parts whose grasps all failed them (a grasp may fail "
              "several):", "", *checks_table(seen), "",
              "Parts left when the episodes ended (in view at the end, by the grasps that exist for them):", "",
