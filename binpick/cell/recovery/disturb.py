@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.cell.recovery.rung import GUARD_RAD, LOOK_AGAIN, PUSH_ABOVE_M, Rung, register_rung
+from binpick.cell.recovery.rung import CONTACT_LEG_M, GUARD_RAD, LOOK_AGAIN, PUSH_ABOVE_M, Rung, register_rung
 from binpick.perception import pile
 from binpick.perception.grasp import HALF_TURN, top_down_rotation, turn_nearer
 
@@ -38,13 +38,14 @@ class Disturb(Rung):
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.ladder.pushed.append(top[:2])
                 ex.grip(0.0)
-                (q_above, fast), (q_start, slow), (q_end, _), _ = path
+                (q_above, fast), (q_near, _), (q_start, slow), (q_end, _), _ = path
                 ex.move(q_above, fast)
 
                 def strokes(q_end=q_end) -> None:
-                    # Down onto the pile as a guarded move: pressing on past contact would drive parts into the
-                    # floor. Blocked, the drag runs at the height where the fingers met the pile.
-                    if ex.guarded(q_start, slow, GUARD_RAD, self.cfg.push_guard_n):
+                    # Down onto the pile as a guarded move, its last leg at the contact speed: pressing on past
+                    # contact would drive parts into the floor. Blocked, the drag runs at the height where the
+                    # fingers met the pile.
+                    if self.ladder.guarded_down(q_near, q_start):
                         rec.detail += " (met the pile on the way down)"
                         q_end = self.ladder.at_tcp_height(q_end)
                     # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
@@ -67,7 +68,8 @@ class Disturb(Rung):
         return LOOK_AGAIN if rec.moved else None
 
     def path(self, top: np.ndarray, request):
-        """Joint targets: above the start, down to it, along the push, and up again; None if unreachable.
+        """Joint targets: above the start, above the pile there (the guarded leg's slow part ends), down to it, along
+        the push, and up again; None if unreachable.
 
         The push runs toward the tote's centre. Where the top lies near a wall there is no room behind it
         for the hand, so the start moves inward until the palm clears the wall below the rim: the fingers
@@ -93,7 +95,9 @@ class Disturb(Rung):
         start = np.array([*start_xy, z])
         end = np.array([*(centre + np.clip(start_xy + u * self.cfg.push_m - centre, -inner, inner)), z])
         above = [0.0, 0.0, PUSH_ABOVE_M]
-        poses = [(start + above, moves.fast), (start, moves.slow), (end, moves.slow), (end + above, moves.slow)]
+        near = start + [0.0, 0.0, PUSH_DEPTH_M + CONTACT_LEG_M]  # above the pile's top there, where the slow leg ends
+        poses = [(start + above, moves.fast), (near, moves.slow), (start, moves.slow), (end, moves.slow),
+                 (end + above, moves.slow)]  # fmt: skip
         path, seed = [], wc.q_observe
         for at, limits in poses:
             T = np.eye(4)

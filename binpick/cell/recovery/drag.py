@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from binpick.cell.recovery.rung import GUARD_RAD, LOOK_AGAIN, PUSH_ABOVE_M, Rung, register_rung
+from binpick.cell.recovery.rung import CONTACT_LEG_M, LOOK_AGAIN, PUSH_ABOVE_M, Rung, register_rung
 from binpick.core.geometry import snap
 from binpick.perception import pile, tilted
 from binpick.perception.grasp import top_down_rotation
@@ -50,13 +50,15 @@ class Drag(Rung):
             self.ladder.dragged.append(top[:2])
             rec.detail = f"dragged the part at {np.round(top, 3).tolist()} off the wall"
             (q_above, q_down), R = path
+            q_near = self.ladder.ik(R, top + [0.0, 0.0, CONTACT_LEG_M], q_above)
             ex.grip(0.0)
             ex.move(q_above, p.moves.fast)
 
             def strokes() -> None:
-                # Down onto the part's top until the fingertips meet it, then press a little and slide it
-                # toward the tote's centre: the rubber pads grip it better than the tote floor holds it.
-                if not ex.guarded(q_down, p.moves.slow, GUARD_RAD, self.cfg.push_guard_n):
+                # Down onto the part's top until the fingertips meet it, the last leg at the contact speed, then
+                # press a little and slide it toward the tote's centre: the rubber pads grip it better than the
+                # tote floor holds it.
+                if not self.ladder.guarded_down(q_near, q_down):
                     rec.detail += " (met nothing on the way down)"
                 q_end = self.ladder.tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
                 if q_end is not None and ex.guarded(q_end, p.moves.slow, DRAG_GUARD_RAD, self.cfg.push_guard_n):

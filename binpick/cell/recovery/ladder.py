@@ -11,12 +11,13 @@ import numpy as np
 from pydantic import Field
 
 from binpick.cell.recovery import closer_look, disturb, drag, fallback, tilted  # noqa: F401  (registers them)
-from binpick.cell.recovery.rung import LOOK_AGAIN, RUNGS, STUCK
+from binpick.cell.recovery.rung import CONTACT_SPEED_MPS, GUARD_RAD, LOOK_AGAIN, RUNGS, STUCK
 from binpick.cell.reflex import Reflex
 from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
+from binpick.planning.motion import Limits
 
 
 class Ladder:
@@ -95,6 +96,23 @@ class Ladder:
         """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
         q = self.p.wc.robot.q()
         return self.ik(R, self.tcp(q)[:3, 3] + by, q)
+
+    def contact_limits(self, q: np.ndarray, direction) -> Limits:
+        """The slow limits with each joint capped at its share of a TCP speed of CONTACT_SPEED_MPS along
+        `direction` (world) from q: a guarded leg that meets the pile gently enough for its guard to stop the arm
+        before the reflex does."""
+        slow = self.p.moves.slow
+        dq = self.p.planner.joint_velocity(q, np.asarray(direction, dtype=float) * CONTACT_SPEED_MPS, slow.velocity)
+        return Limits(np.clip(np.abs(dq), 0.05 * slow.velocity, slow.velocity), slow.acceleration, slow.jerk)
+
+    def guarded_down(self, q_near: np.ndarray | None, q_down: np.ndarray) -> bool:
+        """Down at the slow limits to q_near (CONTACT_LEG_M above the expected contact), then on to q_down at the
+        contact speed, both guarded (the joints' lag, and the push guard's force); True where it met something."""
+        p, guard_n = self.p, self.cfg.push_guard_n
+        if q_near is not None and p.executor.guarded(q_near, p.moves.slow, GUARD_RAD, guard_n):
+            return True
+        limits = self.contact_limits(p.wc.robot.q(), (0.0, 0.0, -1.0))
+        return p.executor.guarded(q_down, limits, GUARD_RAD, guard_n)
 
     def in_contact(self, rec, q_back: np.ndarray, strokes) -> None:
         """A push or drag from rest above the pile, under the collision reflex's contact threshold, back to free
