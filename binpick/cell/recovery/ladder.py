@@ -15,6 +15,7 @@ from binpick.cell.recovery.rung import CONTACT_SPEED_MPS, GUARD_RAD, LOOK_AGAIN,
 from binpick.cell.reflex import Reflex
 from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
+from binpick.core.geometry import snap
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
 from binpick.planning.motion import Limits
@@ -103,7 +104,8 @@ class Ladder:
         before the reflex does."""
         slow = self.p.moves.slow
         dq = self.p.planner.joint_velocity(q, np.asarray(direction, dtype=float) * CONTACT_SPEED_MPS, slow.velocity)
-        return Limits(np.clip(np.abs(dq), 0.05 * slow.velocity, slow.velocity), slow.acceleration, slow.jerk)
+        cap = snap(np.clip(np.abs(dq), 0.05 * slow.velocity, slow.velocity))  # the same limits on every CPU
+        return Limits(cap, slow.acceleration, slow.jerk)
 
     def guarded_down(self, q_near: np.ndarray | None, q_down: np.ndarray) -> bool:
         """Down at the slow limits to q_near (CONTACT_LEG_M above the expected contact), then on to q_down at the
