@@ -45,3 +45,19 @@ def test_without_tiers_the_look_finds_nothing_there():
         assert not ev.executed and ev.reason in ("no_grasp", "unreachable") and ev.proposed_by is None
     finally:
         cell.close()
+
+
+def test_a_gentle_contact_leg_lets_the_drags_guard_stop_the_arm_before_the_reflex():
+    """Down at the slow limits the fingertips meet the part at 0.25-0.3 m/s and the impact trips the reflex; with
+    recovery.contact_speed_mps the last 3 cm come at that speed and the 50 N guard stops the arm first (seed 0: an
+    L-bracket at the wall)."""
+    found = {}
+    for gentle in ([], ["recovery.contact_speed_mps=0.05"]):
+        cell = _against_the_wall(["seed=0", "recovery.enabled=true", "recovery.rungs=[drag]", *gentle])
+        try:
+            cell.ladder.by_kind["drag"](cell.look(), "no_grasp")
+            found[bool(gentle)] = cell.metrics.recoveries[-1]
+        finally:
+            cell.close()
+    assert found[False].reflex_n is not None and found[False].reflex_n > 100
+    assert found[True].reflex_n is None and found[True].moved

@@ -38,7 +38,8 @@ class Disturb(Rung):
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.ladder.pushed.append(top[:2])
                 ex.grip(0.0)
-                (q_above, fast), (q_near, _), (q_start, slow), (q_end, _), _ = path
+                q_near = path.pop(1)[0] if len(path) == 5 else None
+                (q_above, fast), (q_start, slow), (q_end, _), _ = path
                 ex.move(q_above, fast)
 
                 def strokes(q_end=q_end) -> None:
@@ -96,8 +97,9 @@ class Disturb(Rung):
         end = np.array([*(centre + np.clip(start_xy + u * self.cfg.push_m - centre, -inner, inner)), z])
         above = [0.0, 0.0, PUSH_ABOVE_M]
         near = start + [0.0, 0.0, PUSH_DEPTH_M + CONTACT_LEG_M]  # above the pile's top there, where the slow leg ends
-        poses = [(start + above, moves.fast), (near, moves.slow), (start, moves.slow), (end, moves.slow),
-                 (end + above, moves.slow)]  # fmt: skip
+        poses = [(start + above, moves.fast), (start, moves.slow), (end, moves.slow), (end + above, moves.slow)]
+        if self.cfg.contact_speed_mps is not None:
+            poses.insert(1, (near, moves.slow))
         path, seed = [], wc.q_observe
         for at, limits in poses:
             T = np.eye(4)

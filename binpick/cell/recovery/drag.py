@@ -50,14 +50,15 @@ class Drag(Rung):
             self.ladder.dragged.append(top[:2])
             rec.detail = f"dragged the part at {np.round(top, 3).tolist()} off the wall"
             (q_above, q_down), R = path
-            q_near = self.ladder.ik(R, top + [0.0, 0.0, CONTACT_LEG_M], q_above)
+            gentle = self.cfg.contact_speed_mps is not None
+            q_near = self.ladder.ik(R, top + [0.0, 0.0, CONTACT_LEG_M], q_above) if gentle else None
             ex.grip(0.0)
             ex.move(q_above, p.moves.fast)
 
             def strokes() -> None:
-                # Down onto the part's top until the fingertips meet it, the last leg at the contact speed, then
-                # press a little and slide it toward the tote's centre: the rubber pads grip it better than the
-                # tote floor holds it.
+                # Down onto the part's top until the fingertips meet it (the last leg gently, with
+                # recovery.contact_speed_mps), then press a little and slide it toward the tote's centre: the rubber
+                # pads grip it better than the tote floor holds it.
                 if not self.ladder.guarded_down(q_near, q_down):
                     rec.detail += " (met nothing on the way down)"
                 q_end = self.ladder.tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))

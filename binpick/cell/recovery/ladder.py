@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field
 
 from binpick.cell.recovery import closer_look, disturb, drag, fallback, tilted  # noqa: F401  (registers them)
-from binpick.cell.recovery.rung import CONTACT_SPEED_MPS, GUARD_RAD, LOOK_AGAIN, RUNGS, STUCK
+from binpick.cell.recovery.rung import GUARD_RAD, LOOK_AGAIN, RUNGS, STUCK
 from binpick.cell.reflex import Reflex
 from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
@@ -99,11 +99,12 @@ class Ladder:
         return self.ik(R, self.tcp(q)[:3, 3] + by, q)
 
     def contact_limits(self, q: np.ndarray, direction) -> Limits:
-        """The slow limits with each joint capped at its share of a TCP speed of CONTACT_SPEED_MPS along
+        """The slow limits with each joint capped at its share of a TCP speed of recovery.contact_speed_mps along
         `direction` (world) from q: a guarded leg that meets the pile gently enough for its guard to stop the arm
         before the reflex does."""
         slow = self.p.moves.slow
-        dq = self.p.planner.joint_velocity(q, np.asarray(direction, dtype=float) * CONTACT_SPEED_MPS, slow.velocity)
+        v = np.asarray(direction, dtype=float) * self.cfg.contact_speed_mps
+        dq = self.p.planner.joint_velocity(q, v, slow.velocity)
         cap = snap(np.clip(np.abs(dq), 0.05 * slow.velocity, slow.velocity))  # the same limits on every CPU
         return Limits(cap, slow.acceleration, slow.jerk)
 
@@ -111,6 +112,8 @@ class Ladder:
         """Down at the slow limits to q_near (CONTACT_LEG_M above the expected contact), then on to q_down at the
         contact speed, both guarded (the joints' lag, and the push guard's force); True where it met something."""
         p, guard_n = self.p, self.cfg.push_guard_n
+        if self.cfg.contact_speed_mps is None:  # at the slow limits all the way (the default: see its field)
+            return p.executor.guarded(q_down, p.moves.slow, GUARD_RAD, guard_n)
         if q_near is not None and p.executor.guarded(q_near, p.moves.slow, GUARD_RAD, guard_n):
             return True
         limits = self.contact_limits(p.wc.robot.q(), (0.0, 0.0, -1.0))
@@ -189,6 +192,16 @@ class RecoveryConfig(Strict):
         "the reflex's 100 N contact threshold, so the push stops before the reflex does (as the descent's guard "
         "stops at half of 20 N). null: only the joints' lag stops it (before issue 45: pushes met the reflex at "
         "200-500 N).",
+    )
+    contact_speed_mps: float | None = Field(
+        None,
+        gt=0,
+        le=0.5,
+        description="The drag's and the push's guarded descent ends in a leg at this TCP speed from 3 cm above where "
+        "the image puts the contact (the pick's own contact speed is 0.05). null: the slow limits all the way, "
+        "which meet the part at 0.25-0.3 m/s: 135 of 185 drags on 400-419 ended in the reflex. At 0.05 it was 46 "
+        "of 94 (the rest on the way up from a blocked drag), but each drag took longer than the reflexes saved: on "
+        "400-409 MPPH 457 against 485, clearance 0.960 both (records/issue49/). So it stays off.",
     )
     max_passes: int = Field(
         8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."

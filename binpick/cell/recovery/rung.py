@@ -10,12 +10,7 @@ LOOK_AGAIN = "look again"  # a rung changed the pile: the next look sees somethi
 # What the drag and the push share:
 PUSH_ABOVE_M = 0.12  # approach and leave a push or drag this far above it
 GUARD_RAD = 0.008  # a joint this far behind its reference on the way down: the fingers met the pile
-# The guarded leg onto the pile: it starts this far above where the image says the contact is, and meets it at the
-# speed of the pick's own last leg (motion.contact_speed_mps). Down from 12 cm at the slow limits the fingertips hit
-# the part at 0.25-0.3 m/s, and the impact passed the reflex's 100 N for two steps before any guard could stop the
-# arm: 135 of 185 drags on 400-419 ended in the reflex (issue 49).
-CONTACT_LEG_M = 0.03
-CONTACT_SPEED_MPS = 0.05
+CONTACT_LEG_M = 0.03  # with recovery.contact_speed_mps, the guarded leg's gentle part starts this far above the contact
 
 RUNGS: dict[str, type[Rung]] = {}
 
