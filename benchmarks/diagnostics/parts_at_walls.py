@@ -21,11 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.diagnostics.why_empty_looks import Watched
+from benchmarks.diagnostics.why_empty_looks import Watched, watch
 from binpick.cell import Cell
 from binpick.cell.referee import contexts, labeller
-from binpick.config import load_config
-from binpick.experiments.runner import make_proposer_from
 from binpick.learn.trials import VISIBLE_PX
 from binpick.perception.checks import screen
 from binpick.perception.tilted import LEANS_RAD
@@ -128,16 +126,8 @@ def _bodies(mask: np.ndarray, pixels) -> list[int]:
 
 
 def run_seed(seed: int, overrides: list[str]) -> dict:
-    cfg = load_config(overrides=overrides)
-    cfg.seed = seed
-    cell = Traced(cfg, make_proposer_from(cfg))
-    try:
-        stop = cell.run()
-        cell.wrap_up()
-        left = cell.parts(None)
-        m = cell.metrics
-    finally:
-        cell.close()
+    cell, stop, left = watch(Traced, seed, overrides, lambda c: c.parts(None))
+    m = cell.metrics
     return dict(seed=seed, stop=stop, attempts=m.attempts, successes=m.successes, empty=cell.empty, left=left)
 
 

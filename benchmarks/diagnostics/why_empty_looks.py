@@ -102,6 +102,20 @@ class Watched(Cell):
                     nudge_only=len(nudge))  # fmt: skip
 
 
+def watch(cls, seed: int, overrides: list[str], at_end):
+    """One episode of a watching cell class: (the closed cell, the stop rule, at_end(cell) before it closed)."""
+    cfg = load_config(overrides=overrides)
+    cfg.seed = seed
+    cell = cls(cfg, make_proposer_from(cfg))
+    try:
+        stop = cell.run()
+        cell.wrap_up()
+        found = at_end(cell)
+    finally:
+        cell.close()
+    return cell, stop, found
+
+
 def stage_of(look: dict) -> str:
     """The first stage that left nothing."""
     if look["in_view"] == 0:
@@ -130,15 +144,7 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     rows = []
     for seed in args.seeds:
-        cfg = load_config(overrides=overrides)
-        cfg.seed = seed
-        cell = Watched(cfg, make_proposer_from(cfg))
-        try:
-            stop = cell.run()
-            cell.wrap_up()
-            left = len(cell.referee.in_source())
-        finally:
-            cell.close()
+        cell, stop, left = watch(Watched, seed, overrides, lambda c: len(c.referee.in_source()))
         m = cell.metrics
         for look in cell.empty:
             rows.append(dict(seed=seed, stage=stage_of(look), **look))
