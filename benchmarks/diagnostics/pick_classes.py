@@ -3,7 +3,7 @@ found nothing, recovery's share of the cell's time), every class of pick on its 
 a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
 of failure), and each recovery rung's picks per minute of its own time beside the cell's rate.
 
-    .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR ... [--out FILE.md]
+    .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
 It reads the sweeps' reports only (the report's picks carry proposed_by, from_recovery, turned and the grasp).
 """
@@ -22,12 +22,21 @@ from benchmarks.results import format_interval, headline_stats
 TILTED_DEG = 25.0  # an approach this far from the vertical is a tilted grasp (perception/checks.py TOP_DOWN_COS)
 
 
+def split(sweep: Path) -> tuple[Path, str]:
+    """A sweep directory, or DIR#CONFIG for one configuration of a sweep of several."""
+    base, _, config = str(sweep).partition("#")
+    return Path(base), config or "*"
+
+
 def reports(sweep: Path) -> list[dict]:
-    return [json.loads(p.read_text()) for p in sorted(sweep.glob("*/seed_*/report.json"))]
+    base, config = split(sweep)
+    return [json.loads(p.read_text()) for p in sorted(base.glob(f"{config}/seed_*/report.json"))]
 
 
 def rows(sweep: Path) -> list[dict]:
-    return [json.loads(line) for line in (sweep / "episodes.jsonl").read_text().splitlines() if line.strip()]
+    base, config = split(sweep)
+    found = [json.loads(line) for line in (base / "episodes.jsonl").read_text().splitlines() if line.strip()]
+    return [r for r in found if config == "*" or r["config"] == config]
 
 
 def pick_class(p: dict) -> str:
