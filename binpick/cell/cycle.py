@@ -63,19 +63,19 @@ class Cycle:
                 chosen, reason = p.sense.plan_pick(proposal.grasps)
             ev.proposed_by = p.sense.name if chosen is not None else None
             if chosen is None and not self.looks_empty:
-                proposal, chosen, reason, ev.candidates = self.next_tiers(frame, proposal, chosen, reason, ev)
+                proposal, chosen, reason, ev.candidates = self.next_tiers(frame, proposal, reason, ev)
             p.sense.notify_perceived(frame, proposal, chosen)
             if chosen is None:
                 ev.reason = reason
                 return self.finish(ev)
             return self.execute(ev, chosen)
 
-    def next_tiers(self, frame, proposal, chosen, reason, ev):
+    def next_tiers(self, frame, proposal, reason, ev):
         """The look's later tiers where the cell's own grasps gave no plan; the proposal to show (the tier's that
-        planned, else the cell's own), the plan, the reason and the grasps proposed in all."""
+        planned, else the cell's own), the plan or None, the reason and the grasps proposed in all."""
         found = self.p.sense.next_tiers(frame)
         if found is None:
-            return proposal, chosen, reason, ev.candidates
+            return proposal, None, reason, ev.candidates
         tier_proposal, plan, name, proposed, unreachable = found
         if plan is None:
             return proposal, None, "unreachable" if unreachable else reason, ev.candidates + proposed
