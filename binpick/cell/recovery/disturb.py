@@ -38,7 +38,7 @@ class Disturb(Rung):
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.ladder.pushed.append(top[:2])
                 ex.grip(0.0)
-                q_near = path.pop(1)[0] if len(path) == 5 else None
+                q_near = path.pop(1)[0] if self.cfg.contact_speed_mps is not None else None  # the gentle leg's start
                 (q_above, fast), (q_start, slow), (q_end, _), _ = path
                 ex.move(q_above, fast)
 
@@ -69,8 +69,8 @@ class Disturb(Rung):
         return LOOK_AGAIN if rec.moved else None
 
     def path(self, top: np.ndarray, request):
-        """Joint targets: above the start, above the pile there (the guarded leg's slow part ends), down to it, along
-        the push, and up again; None if unreachable.
+        """Joint targets: above the start, (with recovery.contact_speed_mps) above the pile there where the gentle
+        leg starts, down to it, along the push, and up again; None if unreachable.
 
         The push runs toward the tote's centre. Where the top lies near a wall there is no room behind it
         for the hand, so the start moves inward until the palm clears the wall below the rim: the fingers
