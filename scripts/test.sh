@@ -9,4 +9,5 @@ if ! command -v chromium >/dev/null && command -v apt-get >/dev/null && [ "$(id 
 fi
 .venv/bin/python -m ruff check binpick tests benchmarks scripts
 .venv/bin/lint-imports --no-cache  # the layers: pyproject.toml [tool.importlinter]
-.venv/bin/python -m pytest -q "$@"
+# Two workers, one per core of the CI machine: most tests are one process each (pass -n N after to change it).
+.venv/bin/python -m pytest -q -n 2 "$@"

@@ -65,7 +65,8 @@ def test_one_pick_per_view_never_plans_during_the_transfer():
 
 
 def test_an_episode_picks_from_a_reused_view_with_one_frame_and_no_inference(tmp_path):
-    overrides = ["scene.objects=10", "seed=3", "motion.picks_per_view=3"]
+    # No ladder: the reused views come from the first picks, the stuck tail after them only costs time.
+    overrides = ["scene.objects=10", "seed=3", "motion.picks_per_view=3", "recovery.enabled=false"]
     report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
     picks = report["picks"]
     reused = [i for i, p in enumerate(picks) if p["reused_view"]]

@@ -170,7 +170,7 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
     the report says how far each look moved the grasp; the look's cost is charged to perception."""
     from rerun.chunk import RrdReader
 
-    overrides = [*SMALL, "perception.reperceive.enabled=true"]
+    overrides = [*SMALL, "perception.reperceive.enabled=true", "recovery.enabled=false"]  # the looks, not the ladder
     report = run_episode(load_config(overrides=overrides), tmp_path, record=True)
     executed = [p for p in report["picks"] if is_executed(p)]
     assert executed and report["successes"] >= 1
@@ -198,7 +198,8 @@ def test_small_episode_with_reperception_looks_again_on_the_move(tmp_path):
 
 
 def test_reperception_stop_capture_brakes_and_looks_at_rest(tmp_path):
-    overrides = [*SMALL, "scene.objects=2", "perception.reperceive.enabled=true", "perception.reperceive.capture=stop"]
+    overrides = [*SMALL, "scene.objects=2", "perception.reperceive.enabled=true", "perception.reperceive.capture=stop",
+                 "recovery.enabled=false"]  # fmt: skip
     report = run_episode(load_config(overrides=overrides), tmp_path, record=False)
     looks = [look for p in report["picks"] for look in p["looks"]]
     assert looks and all(look["status"] in ("refined", "replanned", "kept") for look in looks)

@@ -69,7 +69,8 @@ def test_the_default_recording_shows_the_cell_and_its_plots(tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
     import cv2
 
-    cfg = load_config(overrides=["scene.objects=4", "scene.object_set=procedural", "seed=1"])
+    # No ladder: the stuck tail's drags after the two picks would only lengthen the recording the viewer loads.
+    cfg = load_config(overrides=["scene.objects=4", "scene.object_set=procedural", "seed=1", "recovery.enabled=false"])
     report = run_episode(cfg, tmp_path / "run", record=True)
     assert report["successes"] >= 2, "the plots need two picks to draw a line"
     web, grpc = _port(), _port()
