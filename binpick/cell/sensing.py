@@ -4,6 +4,7 @@ proposer's grasps (their measured compute billed in its slot), the plan among th
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -89,14 +90,21 @@ class Sensing:
         return result, reason
 
     def next_tiers(self, frame):
-        """The look's later tiers on the same frame (perception.tiers), each asked only where those before it
-        gave no plan: (proposal, plan, the proposer's name, grasps proposed, whether any tier had candidates that
-        none reached), the last asked where none planned; None where there are no tiers."""
+        """The look's later tiers on the same frame (perception.tiers), each billed to the perception and planning
+        phases: first_plan's answer."""
+        return self.first_plan(frame, self.tiers, phases=True)
+
+    def first_plan(self, frame, proposers, phases: bool):
+        """Each (name, proposer, slot) in turn on the frame, each asked only where those before it gave no plan
+        (the look's tiers, and the ladder's rungs that perceive): (proposal, plan, the proposer's name, grasps
+        proposed, whether any had candidates that none reached), the last asked where none planned; None where
+        none were asked. A proposer of None is the cell's own. `phases`: bill each to the perception and planning
+        phases; without, the time stays in the phase around the call (a rung's recovery)."""
         found, proposed, unreachable = None, 0, False
-        for name, proposer, slot in self.tiers:
-            with self.clock.phase("perception"):
+        for name, proposer, slot in proposers:
+            with self.clock.phase("perception") if phases else nullcontext():
                 proposal = self.perceive(frame, proposer, slot)
-            with self.clock.phase("planning"):
+            with self.clock.phase("planning") if phases else nullcontext():
                 plan, reason = self.plan_pick(proposal.grasps)
             proposed += len(proposal.grasps)
             unreachable |= reason == "unreachable"

@@ -23,9 +23,7 @@ class CloserLook(Rung):
                     rec.detail += ": out of reach"
                     continue
                 ex.move(q, p.moves.fast)
-                plan = self.ladder.plan_from(
-                    ex.capture(), [(None, None), *((p, b) for _, p, b in self.ladder.fallbacks)]
-                )
+                plan = self.ladder.plan_from(ex.capture(), [(p.sense.name, None, None), *self.ladder.fallbacks])
                 rec.found = plan is not None
                 if plan is None:
                     ex.move(wc.q_observe, p.moves.fast)

@@ -9,9 +9,9 @@ from binpick.cell.recovery.rung import Rung, register_rung
 @register_rung("fallback")
 class Fallback(Rung):
     def __call__(self, frame, reason):
-        for name, proposer, budget in self.ladder.fallbacks:
-            with self.ladder.record("fallback", reason, f"proposer {name}") as rec:
-                plan = self.ladder.plan_from(frame, [(proposer, budget)])
+        for asked in self.ladder.fallbacks:
+            with self.ladder.record("fallback", reason, f"proposer {asked[0]}") as rec:
+                plan = self.ladder.plan_from(frame, [asked])
                 rec.found = plan is not None
             if plan is not None:
                 return plan, rec

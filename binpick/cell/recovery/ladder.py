@@ -72,14 +72,10 @@ class Ladder:
 
     # ---- what the rungs share -------------------------------------------------------------------
     def plan_from(self, frame, proposers):
-        """Each (proposer, budget) in turn on the frame, until one gives a plan; the plan or None. The last
-        proposal is shown to the observers. A proposer of None is the cell's own, at its own budget."""
+        """Each (name, proposer, slot) in turn on the frame, until one gives a plan (Sensing.first_plan, in the
+        rung's recovery time); the plan or None. The last proposal is shown to the observers."""
         sense = self.p.sense
-        for proposer, budget in proposers:
-            proposal = sense.perceive(frame, proposer, budget)
-            plan, _ = sense.plan_pick(proposal.grasps)
-            if plan is not None:
-                break
+        proposal, plan, *_ = sense.first_plan(frame, proposers, phases=False)
         sense.notify_perceived(frame, proposal, plan)
         return plan
 

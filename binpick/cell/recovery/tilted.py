@@ -11,6 +11,6 @@ from binpick.perception.tilted import propose_tilted
 class Tilted(Rung):
     def __call__(self, frame, reason):
         with self.ladder.record("tilted", reason, "proposer tilted") as rec:
-            plan = self.ladder.plan_from(frame, [(propose_tilted, self.cfg.tilted_budget_s)])
+            plan = self.ladder.plan_from(frame, [("tilted", propose_tilted, self.cfg.tilted_budget_s)])
             rec.found = plan is not None
         return (plan, rec) if plan is not None else None
