@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from binpick.core.geometry import snap
 from binpick.planning.motion import Limits, Segment, plan, plan_legs
 from binpick.sim import camera
 from binpick.sim.depth_sensor import sense
@@ -16,6 +17,10 @@ SETTLE_MAX_S = 0.3
 GUARD_HOLD_S = 0.004  # a guarded move stops on a press that lasts this long: one step, ahead of the reflex
 GRIP_STALL_WINDOW = 6  # steps over which a finger width that no longer changes has stalled on an object
 RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far past the held width
+# A pressing stroke's vertical admittance: stable on a stiff contact while k dt / b < 1 (the pads' 6.5e5 N/m at
+# 240 Hz: b > 2.7e3), and 20 N of error moves the reference 4 mm/s. It gives or takes at most PRESS_TRAVEL_M.
+PRESS_ADMITTANCE_NS_M = 5.0e3
+PRESS_TRAVEL_M = 0.02
 
 
 class Executor:
@@ -115,6 +120,33 @@ class Executor:
         pressed = self.force_guard(force_n) if force_n is not None else (lambda: False)
         _, blocked = self.follow(seg, until=lambda: self._behind() > guard_rad or pressed())
         self.settle(self.robot.q() if blocked else q_goal)
+        return blocked
+
+    def pressing(self, q_goal, limits: Limits, press_n: float, guard_rad: float, guard_n: float) -> bool:
+        """Move toward q_goal while pressing down on what the hand touches with about press_n, as a force-controlled
+        stroke does (libfranka's force_control example regulates the sensed external force): each step the
+        reference rises or sinks along the world's vertical by (F_z - press_n) dt / PRESS_ADMITTANCE_NS_M. A
+        position-controlled press into a rigid part is all or nothing: 0.1 mm of a pad's travel is 65 N.
+        Stops where the arm falls guard_rad behind or the horizontal force passes guard_n for GUARD_HOLD_S; True
+        when it stopped early. Ends at rest, still pressing."""
+        seg = plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq())
+        dt, chain = self.clock.dt, self.wc.chain
+        up = self.wc.base_from_world[:3, :3] @ np.array([0.0, 0.0, 1.0])
+        resisted = self._held_above(lambda: float(np.linalg.norm(self.robot.external_force()[:2])), guard_n)
+        rise, blocked = 0.0, False
+        for k in range(1, seg.steps(dt) + 1):
+            q, dq, _ = seg.at(k * dt)
+            force_z = float(self.robot.external_force()[2])
+            rise += (force_z - press_n) * dt / PRESS_ADMITTANCE_NS_M
+            rise = float(np.clip(rise, -PRESS_TRAVEL_M, PRESS_TRAVEL_M))
+            offset = np.linalg.pinv(chain.jacobian(q)[1]) @ np.concatenate([up * rise, np.zeros(3)])
+            self._reference = snap(q + offset)  # the same reference on every CPU
+            self.robot.command(self._reference, dq)
+            self.clock.step()
+            if self._behind() > guard_rad or resisted():
+                blocked = True
+                break
+        self.settle(self.robot.q() if blocked else self._reference)
         return blocked
 
     def _behind(self) -> float:

@@ -61,3 +61,41 @@ def test_a_gentle_contact_leg_lets_the_drags_guard_stop_the_arm_before_the_refle
             cell.close()
     assert found[False].reflex_n is not None and found[False].reflex_n > 100
     assert found[True].reflex_n is None and found[True].moved
+
+
+def _drag_watching_the_press(overrides):
+    """One drag on the part at the wall: its record and the sensed vertical force at each step of a pressing
+    stroke (none where the stroke is position-controlled)."""
+    cell = _against_the_wall(["seed=0", "recovery.enabled=true", "recovery.rungs=[drag]", *overrides])
+    forces, stroke, reflex = [], cell.executor.pressing, cell.clock.after_step
+
+    def step():  # the reflex still watches every step
+        forces.append(float(cell.workcell.robot.external_force()[2]))
+        reflex()
+
+    def watched(*a, **k):
+        cell.clock.after_step = step
+        try:
+            return stroke(*a, **k)
+        finally:
+            cell.clock.after_step = reflex
+
+    cell.executor.pressing = watched
+    try:
+        cell.ladder.by_kind["drag"](cell.look(), "no_grasp")
+        return cell.metrics.recoveries[-1], forces
+    finally:
+        cell.close()
+
+
+def test_a_pressing_drag_is_not_stopped_by_its_own_press():
+    """After the gentle leg the fingertips rest on the part at about the 50 N guard's force. A reference 3 mm lower
+    under position control presses harder still, and the drag's own 50 N guard stops it at once (seed 0: an
+    L-bracket at the wall). With recovery.drag_press_n the stroke regulates the press from the sensed force: it
+    starts from the guard's force, never reaches the reflex's, and is not blocked."""
+    gentle = ["recovery.contact_speed_mps=0.05"]
+    held, none = _drag_watching_the_press(gentle)
+    rec, forces = _drag_watching_the_press([*gentle, "recovery.drag_press_n=20"])
+    assert "blocked on the drag" in held.detail and not none
+    assert rec.reflex_n is None and "blocked on the drag" not in rec.detail
+    assert forces[0] > 30 and max(forces) < 100

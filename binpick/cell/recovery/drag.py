@@ -61,8 +61,7 @@ class Drag(Rung):
                 # pads grip it better than the tote floor holds it.
                 if not self.ladder.guarded_down(q_near, q_down):
                     rec.detail += " (met nothing on the way down)"
-                q_end = self.ladder.tcp_moved(R, np.append(u * self.cfg.drag_m, -DRAG_PRESS_M))
-                if q_end is not None and ex.guarded(q_end, p.moves.slow, DRAG_GUARD_RAD, self.cfg.push_guard_n):
+                if self.stroke(R, u):
                     rec.detail += " (blocked on the drag)"
                 q_up = self.ladder.at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
                 ex.move(q_up if q_up is not None else q_above, p.moves.slow)
@@ -76,6 +75,21 @@ class Drag(Rung):
         if rec.moved:
             self.ladder.awaiting = rec
         return LOOK_AGAIN if rec.moved else None
+
+    def stroke(self, R, u) -> bool:
+        """Slide along u from where the fingertips met the part; True where it was blocked. With
+        recovery.drag_press_n, at the contact height pressing with that force (Executor.pressing); else
+        DRAG_PRESS_M below it under position control."""
+        p, press_n = self.p, self.cfg.drag_press_n
+        guard_n = self.cfg.push_guard_n
+        down = 0.0 if press_n is not None else -DRAG_PRESS_M
+        q_end = self.ladder.tcp_moved(R, np.append(u * self.cfg.drag_m, down))
+        if q_end is None:
+            return False
+        if press_n is None:
+            return p.executor.guarded(q_end, p.moves.slow, DRAG_GUARD_RAD, guard_n)
+        resisted_n = guard_n if guard_n is not None else np.inf
+        return p.executor.pressing(q_end, p.moves.slow, press_n, DRAG_GUARD_RAD, resisted_n)
 
     def path(self, request):
         """The highest point on a part at a wall or in a corner whose top the closed fingertips can reach,

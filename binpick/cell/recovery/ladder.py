@@ -199,6 +199,17 @@ class RecoveryConfig(Strict):
         "of 94 (the rest on the way up from a blocked drag), but each drag took longer than the reflexes saved: on "
         "400-409 MPPH 457 against 485, clearance 0.960 both (records/issue49/). So it stays off.",
     )
+    drag_press_n: float | None = Field(
+        None,
+        gt=0,
+        lt=100,
+        description="The drag slides the part at the height where the fingertips met it, pressing down with this "
+        "force, regulated from the sensed external force as a force-controlled stroke is (libfranka's "
+        "force_control example). null: the drag's reference runs 3 mm below the contact under position control, "
+        "which presses a rigid part with all or nothing (a pad's 0.1 mm is 65 N). At 20 with contact_speed_mps=0.05 "
+        "on 400-409, drag reflexes fell from 63 to 17 of about 85, but the drags moved no more parts (57 against 70) "
+        "and took longer: MPPH 462 against 485, clearance 0.963 against 0.960 (records/issue49/). So it stays off.",
+    )
     max_passes: int = Field(
         8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
     )
