@@ -5,8 +5,6 @@ destination tote.
 
 from __future__ import annotations
 
-import numpy as np
-
 from binpick.cell import slip
 from binpick.cell.legs import lift_legs
 from binpick.cell.reflex import Reflex
@@ -16,13 +14,6 @@ from binpick.perception import pile
 from binpick.perception.grasp import Proposal
 from binpick.perception.refine import change
 from binpick.planning.motion import plan
-
-
-def stopped_short_m(wc, chosen) -> float:
-    """How far short of the grasp, along its approach, the TCP stands (the joint encoders through the arm's
-    model)."""
-    tcp = np.linalg.inv(wc.base_from_world) @ wc.chain.fk(wc.robot.q())
-    return float((np.asarray(chosen.grasp.position) - tcp[:3, 3]) @ chosen.rotation[:, 2])
 
 
 def holding(width_m: float) -> bool:
@@ -35,10 +26,9 @@ class Cycle:
     (motion.release_lead_s) and the reflex's recovery time; `finish` ends an attempt and `next_index` numbers
     the next (the episode's tally)."""
 
-    def __init__(self, ports, views, looks, hold, release_lead_s: float, recovery_s: float, finish, next_index,
-                 withdraw_m: float | None = None):  # fmt: skip
+    def __init__(self, ports, views, looks, hold, release_lead_s: float, recovery_s: float, finish, next_index):
         self.p, self.views, self.looks, self.hold = ports, views, looks, hold
-        self.release_lead_s, self.recovery_s, self.withdraw_m = release_lead_s, recovery_s, withdraw_m
+        self.release_lead_s, self.recovery_s = release_lead_s, recovery_s
         self.finish, self.next_index = finish, next_index
         self.last_frame = None  # the last top view: the ladder's rungs work from it
         self.looks_empty = False  # the last top view showed nothing above the source tote's floor
@@ -145,10 +135,7 @@ class Cycle:
     def _carry_out(self, ev: PickEvent, chosen) -> PickEvent:
         """Approach and close, lift, then carry and release, or give up empty."""
         p = self.p
-        closed = self._approach_and_close(ev, chosen)
-        if closed is None:
-            return self._withdraw(ev, chosen)
-        chosen = closed
+        chosen = self._approach_and_close(ev, chosen)
         state = self._lift(ev, chosen)
         # The cell's own view: fingers that stopped apart hold something. It carries on by that alone.
         if not holding(p.wc.robot.gripper_width()):
@@ -186,43 +173,12 @@ class Cycle:
             ev.grasp = chosen.grasp.to_dict()
         ev.collision = not ok
         p.referee.touched_tote(ev)
-        if not ok and self.withdraw_m is not None:
-            short_m = stopped_short_m(p.wc, chosen)
-            if short_m > self.withdraw_m:
-                ev.detail = f"the descent stopped {short_m * 1000:.0f} mm short of the grasp: withdrawn unclosed"
-                return None
         p.reflex.stage = "close"
         with p.clock.phase("gripper"):
             ex.grip(0.0)
         ev.closed_width_m = round(p.wc.robot.gripper_width(), 4)
         p.referee.closed(ev)
         return chosen
-
-    def _withdraw(self, ev: PickEvent, chosen) -> PickEvent:
-        """The descent stopped well short of the grasp: the fingers stand on a part or the tote, where a close
-        presses it (the close's collision reflex) or takes it by an edge. Up open to the pre-grasp, still under
-        the contact threshold, then on; the spot is remembered as failed."""
-        p = self.p
-        p.referee.withdrawn(ev)
-        self.views.forget()  # the fingers pressed on the pile
-        p.reflex.stage = "lift"
-        with p.clock.phase("motion"):
-            # Straight back out along the approach, as the lift leaves a grasp: a joint move to the pre-grasp bows
-            # 1-2 cm sideways and drags the fingers through the pile (the lift's reflex, 22 times on 400-409).
-            slip.out_straight(p, slip.OUT_M, None)
-            wc = p.wc
-            q = wc.robot.q()
-            T0 = np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q)
-            T1 = T0.copy()
-            T1[:3, 3] = (np.linalg.inv(wc.base_from_world) @ wc.chain.fk(chosen.q_pre))[:3, 3]
-            path = p.planner.straight(q, T0, T1)
-            if path is not None:
-                p.executor.track(path, p.moves.slow)
-            else:
-                p.executor.move(chosen.q_pre, p.moves.slow)
-            p.reflex_phase("free")  # at rest above the pile
-            p.executor.move(p.wc.q_observe, p.moves.fast)
-        return self.finish(ev)
 
     def _lift(self, ev: PickEvent, chosen):
         """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else

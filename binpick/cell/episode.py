@@ -95,8 +95,7 @@ class Cell:
         self.ladder = Ladder(self.ports, cfg.recovery, cfg.perception, cfg.compute, cfg.robot.reflex.recovery_s)
         self.views = Views(cfg.motion, cfg.compute.planning_budget_s, self.clock, self.executor, self.planner)
         self.cycle = Cycle(self.ports, self.views, self.looks, cfg.hold, cfg.motion.release_lead_s,
-                           cfg.robot.reflex.recovery_s, self.finish, self.next_index,
-                           withdraw_m=cfg.motion.withdraw_short_m)  # fmt: skip
+                           cfg.robot.reflex.recovery_s, self.finish, self.next_index)  # fmt: skip
         self.bounds = Bounds(self.ports, self.looks, nominal(cfg, self.sense.budget_s))
         self.drops = Drops(self.wc, self.clock, self.forensics, self.referee)
         self._view = None  # the observation view that execute() took last, for look()

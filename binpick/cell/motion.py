@@ -109,14 +109,6 @@ class MotionConfig(Strict):
     contact_speed_mps: float = Field(
         0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
     )
-    withdraw_short_m: float | None = Field(
-        None,
-        gt=0,
-        le=0.15,
-        description="Where the guarded descent stops more than this short of the grasp along its approach (the "
-        "joint encoders through the arm's model), the fingers stand on a part or the tote: the cell withdraws "
-        "without closing, and the spot counts as a failed grasp. null: it closes wherever the descent stopped.",
-    )
     release_lead_s: float = Field(
         0.0,
         ge=0,

@@ -90,12 +90,6 @@ class Referee:
         ev.reason = self.reason or "empty_grasp"
         ev.detail = DETAILS[ev.reason] if self.reason else "the fingers closed on nothing the cell could feel"
 
-    def withdrawn(self, ev) -> None:
-        """The cell withdrew without closing (its descent stopped short): an approach blocked, with the cell's
-        own reading kept in the detail."""
-        ev.reason = "collision"
-        ev.detail = f"{DETAILS['collision']}; {ev.detail}" if ev.detail else DETAILS["collision"]
-
     def reflex_tripped(self, stage: str) -> None:
         """The reflex stopped the arm this step: the forensics note what it pressed on."""
         self.forensics.reflex(stage)
