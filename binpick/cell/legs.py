@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from binpick.core.geometry import snap
+from binpick.planning.motion import Limits
+
 
 def descent_legs(moves, planner, descent_speed_mps: float, chosen) -> tuple[list, tuple]:
     """(position, velocity, limits) targets from the observation pose down to rest at contact_m above the grasp,
@@ -31,3 +34,12 @@ def heading(q_from: np.ndarray, q_to: np.ndarray, cap: np.ndarray, frac: float) 
     second to get there, if slower)."""
     toward = q_to - q_from
     return toward * min(frac * float(np.min(cap / np.maximum(np.abs(toward), 1e-9))), 1.0)
+
+
+def timed(limits: Limits, q_from: np.ndarray, q_to: np.ndarray, duration_s: float) -> Limits:
+    """`limits` with each joint's speed capped by its own travel over duration_s: the joints arrive together and
+    the TCP keeps about the leg's mean speed (a cap by each joint's share of the TCP's speed lets a joint that the
+    two IK solutions set apart crawl)."""
+    travel = np.abs(np.asarray(q_to) - np.asarray(q_from))
+    cap = np.clip(travel / duration_s, 0.02 * limits.velocity, limits.velocity)
+    return Limits(snap(cap), limits.acceleration, limits.jerk)

@@ -107,7 +107,16 @@ class MotionConfig(Strict):
         "shorter is quicker and disturbs more parts.",
     )
     contact_speed_mps: float = Field(
-        0.05, gt=0, le=0.5, description="TCP speed at contact_m above the grasp, down and up (blend)."
+        0.05,
+        gt=0,
+        le=0.5,
+        description="The descent's last contact_m takes as long as this TCP speed would: blending, or with "
+        "gentle_contact.",
+    )
+    gentle_contact: bool = Field(
+        False,
+        description="The stop-and-go descent (no blend) slows for its last contact_m, at contact_speed_mps. Off: "
+        "it runs at the slow limits (approach_speed_frac of the joints' limits) all the way down.",
     )
     release_lead_s: float = Field(
         0.0,

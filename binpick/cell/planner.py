@@ -161,6 +161,8 @@ class Planner:
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
                     if m.blend:
                         plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp)
+                    elif m.gentle_contact:  # where the descent slows (not a blend: no q_clear)
+                        plan.q_near = self._contact_poses(T, q_grasp)[0]
                     return plan
         return None
 

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from binpick.cell.legs import descent_legs
+from binpick.cell.legs import descent_legs, timed
 from binpick.observe.events import Looked
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
 from binpick.planning.motion import Limits, Segment, brake, plan
@@ -20,11 +20,12 @@ REPLAN_GRASPS = 3  # new-view grasps tried by IK when the target is gone: few, a
 
 
 class Looks:
-    def __init__(self, ports, rp, descent_speed_mps: float, refine_budget_s: float):
+    def __init__(self, ports, rp, descent_speed_mps: float, refine_budget_s: float, contact_s: float | None = None):
         """`rp`: the perception.reperceive section; the descent's speed through the pre-grasp (motion) and the
-        refinement's compute slot (compute)."""
+        refinement's compute slot (compute); `contact_s`: how long the stop-and-go descent's last contact_m takes
+        (motion.gentle_contact), None for the slow limits all the way."""
         self.p, self.rp = ports, rp
-        self.descent_speed_mps, self.refine_budget_s = descent_speed_mps, refine_budget_s
+        self.descent_speed_mps, self.refine_budget_s, self.contact_s = descent_speed_mps, refine_budget_s, contact_s
 
     def approach(self, chosen, looks: list[dict], look: bool = True):
         """Pre-grasp, then descend; with re-perception (and `look`), through the look poses. Returns
@@ -53,6 +54,12 @@ class Looks:
                 p.reflex.stage = "descent"
                 if chosen.descent:
                     ok &= ex.track(chosen.descent, p.moves.slow)
+                elif self.contact_s is not None and chosen.q_near is not None:  # slowing for the last contact_m
+                    gentle = timed(p.moves.slow, chosen.q_near, chosen.q_grasp, self.contact_s)
+                    approach = chosen.rotation[:, 2]
+                    ok &= ex.descend(chosen.q_near, p.moves.slow, approach) and ex.descend(
+                        chosen.q_grasp, gentle, approach
+                    )
                 else:
                     ok &= ex.descend(chosen.q_grasp, p.moves.slow, chosen.rotation[:, 2])
         return ok, chosen

@@ -1,0 +1,48 @@
+"""motion.gentle_contact: the stop-and-go descent slows for its last contact_m, at contact_speed_mps."""
+
+import numpy as np
+import pytest
+
+from binpick.cell import Cell
+from binpick.cell.legs import timed
+from binpick.config import load_config
+from binpick.experiments.runner import make_proposer_from
+from binpick.perception import pipeline
+from binpick.planning.motion import plan
+
+
+def _tcp_speeds(wc, seg, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    """The planned TCP's speed along a segment, and its distance to the segment's end."""
+    ts = np.linspace(0.0, seg.duration_s, n)
+    ps = np.array([(np.linalg.inv(wc.base_from_world) @ wc.chain.fk(seg.at(t)[0]))[:3, 3] for t in ts])
+    return np.linalg.norm(np.diff(ps, axis=0), axis=1) / np.diff(ts), np.linalg.norm(ps[1:] - ps[-1], axis=1)
+
+
+@pytest.fixture(scope="module")
+def gentle_cell():
+    cfg = load_config(overrides=["scene.objects=10", "scene.object_set=random_test", "seed=400",
+                                 "motion.gentle_contact=true"])  # fmt: skip
+    cell = Cell(cfg, make_proposer_from(cfg))
+    yield cfg, cell
+    cell.close()
+
+
+def test_the_last_leg_meets_the_pile_at_the_contact_speed_where_the_slow_limits_meet_it_fast(gentle_cell):
+    cfg, cell = gentle_cell
+    frame = cell.look()
+    request = cell.sense.request(frame, cfg.perception.max_grasps)
+    grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
+    chosen = cell.planner.plan(cell.planner.candidates(grasps)[:8])
+    assert chosen is not None and chosen.q_near is not None and not chosen.blends
+    m = cfg.motion
+    fast, near = _tcp_speeds(cell.workcell, plan(chosen.q_pre, chosen.q_grasp, cell.moves.slow))
+    gentle_limits = timed(cell.moves.slow, chosen.q_near, chosen.q_grasp, m.contact_m / m.contact_speed_mps)
+    gentle, near_g = _tcp_speeds(cell.workcell, plan(chosen.q_near, chosen.q_grasp, gentle_limits))
+    assert fast[near < 0.02].max() > 3 * m.contact_speed_mps  # the slow limits, all the way down
+    assert gentle.max() < 1.3 * m.contact_speed_mps and gentle[near_g < 0.02].max() > 0.5 * m.contact_speed_mps
+    assert cell.looks.contact_s == pytest.approx(m.contact_m / m.contact_speed_mps)
+
+
+def test_without_it_the_descent_has_no_gentle_leg():
+    cfg = load_config()
+    assert not cfg.motion.gentle_contact and not cfg.motion.blend
