@@ -116,7 +116,9 @@ class MotionConfig(Strict):
     gentle_contact: bool = Field(
         False,
         description="The stop-and-go descent (no blend) slows for its last contact_m, at contact_speed_mps. Off: "
-        "it runs at the slow limits (approach_speed_frac of the joints' limits) all the way down.",
+        "it runs at the slow limits (approach_speed_frac of the joints' limits) all the way down, and meets the "
+        "pile at 0.18-0.20 m/s. On 400-409 at 5 cm/s over 8 cm: close reflexes 21 -> 7, success 0.865 against "
+        "0.830, MPPH 420 against 485; at 10 cm/s or over 3 cm success fell (records/issue49/). So it stays off.",
     )
     release_lead_s: float = Field(
         0.0,

@@ -132,8 +132,12 @@ def real_sweep(tmp_path_factory):
     spec = SweepSpec(
         objects=3,
         # No ladder: the sweep's files and pages are under test, and the stuck tail after the picks only costs time.
-        base=["scene.object_set=procedural", "compute.perception_budget_s=1.0", "compute.planning_budget_s=1.0",
-              "recovery.enabled=false"],  # fmt: skip
+        base=[
+            "scene.object_set=procedural",
+            "compute.perception_budget_s=1.0",
+            "compute.planning_budget_s=1.0",
+            "recovery.enabled=false",
+        ],  # fmt: skip
         grid={"motion.speed_frac": ["0.6", "1.0"]},
         seeds=[1],
     )
