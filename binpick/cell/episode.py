@@ -91,9 +91,9 @@ class Cell:
         self.ports = Ports(self.wc, HandGeometry.of(cfg.robot.gripper), self.clock, self.executor, self.moves,
                            self.planner, self.sense, self.referee, self.reflex, self.observers)  # fmt: skip
         m = cfg.motion
-        contact_s = m.contact_m / m.contact_speed_mps if m.gentle_contact and not m.blend else None
+        gentle = m.contact_speed_mps if m.gentle_contact and not m.blend else None
         self.looks = Looks(self.ports, cfg.perception.reperceive, m.descent_speed_mps, cfg.compute.refine_budget_s,
-                           contact_s)  # fmt: skip
+                           gentle, m.contact_from == "surface")  # fmt: skip
         self.ladder = Ladder(self.ports, cfg.recovery, cfg.perception, cfg.compute, cfg.robot.reflex.recovery_s)
         self.views = Views(cfg.motion, cfg.compute.planning_budget_s, self.clock, self.executor, self.planner)
         self.cycle = Cycle(self.ports, self.views, self.looks, cfg.hold, cfg.motion.release_lead_s,

@@ -89,14 +89,17 @@ class Executor:
         self.through([(q, dq, limits) for q, dq in waypoints])
         return self.settle(waypoints[-1][0])
 
-    def through(self, legs, start=None, until=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def through(
+        self, legs, start=None, until=None, guard_all: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Through (position, velocity, limits) targets in turn without stopping at any (`plan_legs`), from
         `start` or the arm's state. Returns the state reached; the caller settles where the last is at rest.
-        `until` guards the last leg: where it fires the arm stops and holds, and the state is None."""
+        `until` guards the last leg (every leg with `guard_all`): where it fires the arm stops and holds, and the
+        state is None."""
         q, dq, ddq = start if start is not None else (self.robot.q(), self.robot.dq(), None)
         segments, state = plan_legs(q, legs, dq, ddq)
         for i, seg in enumerate(segments):
-            _, stopped = self.follow(seg, until=until if i == len(segments) - 1 else None)
+            _, stopped = self.follow(seg, until=until if guard_all or i == len(segments) - 1 else None)
             if stopped:
                 self.q_target = self.robot.q()
                 self.robot.command(self.q_target, np.zeros(self.robot.n))

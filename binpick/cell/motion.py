@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from pydantic import Field
 
@@ -119,6 +120,21 @@ class MotionConfig(Strict):
         "it runs at the slow limits (approach_speed_frac of the joints' limits) all the way down, and meets the "
         "pile at 0.18-0.20 m/s. On 400-409 at 5 cm/s over 8 cm: close reflexes 21 -> 7, success 0.865 against "
         "0.830, MPPH 420 against 485; at 10 cm/s or over 3 cm success fell (records/issue49/). So it stays off.",
+    )
+    contact_from: Literal["grasp", "surface"] = Field(
+        "grasp",
+        description="Where gentle_contact's slow leg starts. grasp: contact_m above the grasp, stopping there. "
+        "surface: contact_margin_m above the first surface the depth image shows under the hand (the checks' "
+        "first_contact_m; contact_m above the grasp for a tilted grasp, at most contact_m), passed at the contact "
+        "speed without a stop, the whole descent guarded.",
+    )
+    contact_margin_m: float = Field(
+        0.02,
+        ge=0.005,
+        le=0.1,
+        description="How far above the first surface the image shows the gentle leg starts (contact_from: "
+        "surface): covers the image's error (the D435 model's about 1.3 mm at 0.6 m, its 1 mm calibration), the 3 mm "
+        "height map and the hand's lag behind its reference at the slow limits.",
     )
     release_lead_s: float = Field(
         0.0,

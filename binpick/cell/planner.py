@@ -46,6 +46,7 @@ class Plan:
     # Blending (motion.blend): contact_m above the grasp on the way down, and straight up on the way out.
     q_near: np.ndarray | None = None
     q_clear: np.ndarray | None = None
+    near_m: float | None = None  # how far above the grasp q_near lies
 
     @property
     def blends(self) -> bool:
@@ -160,9 +161,11 @@ class Planner:
                     descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
                     if m.blend:
-                        plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp)
+                        plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp, m.contact_m)
+                        plan.near_m = m.contact_m
                     elif m.gentle_contact:  # where the descent slows (not a blend: no q_clear)
-                        plan.q_near = self._contact_poses(T, q_grasp)[0]
+                        plan.near_m = self.slows_at(g)
+                        plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]
                     return plan
         return None
 
@@ -201,10 +204,18 @@ class Planner:
         carry, back = self.limits_carry, self.limits_fast
         return plan(q_lift, q_rel, carry).duration_s + plan(q_rel, self.wc.q_observe, back).duration_s
 
-    def _contact_poses(self, T: np.ndarray, q_grasp: np.ndarray):
-        """The poses contact_m above the grasp: back along the approach (the descent slows there) and
-        straight up (the lift speeds up there); None where IK fails."""
-        d = self.cfg.motion.contact_m
+    def slows_at(self, g: Grasp) -> float:
+        """How far above the grasp the gentle descent starts: contact_m, or with contact_from "surface"
+        contact_margin_m above the first surface the image shows under the hand (never more than contact_m)."""
+        m = self.cfg.motion
+        first = g.info.get("first_contact_m")
+        if m.contact_from == "grasp" or first is None:
+            return m.contact_m
+        return round(min(max(first + m.contact_margin_m, m.contact_margin_m), m.contact_m), 4)
+
+    def _contact_poses(self, T: np.ndarray, q_grasp: np.ndarray, d: float):
+        """The poses d above the grasp: back along the approach (the descent slows there) and straight up (the
+        lift speeds up there); None where IK fails."""
         T_near, T_clear = T.copy(), T.copy()
         T_near[:3, 3] -= T[:3, 2] * d
         T_clear[2, 3] += d

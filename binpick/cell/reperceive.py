@@ -20,12 +20,15 @@ REPLAN_GRASPS = 3  # new-view grasps tried by IK when the target is gone: few, a
 
 
 class Looks:
-    def __init__(self, ports, rp, descent_speed_mps: float, refine_budget_s: float, contact_s: float | None = None):
+    def __init__(self, ports, rp, descent_speed_mps: float, refine_budget_s: float,
+                 contact_speed_mps: float | None = None, pass_near: bool = False):  # fmt: skip
         """`rp`: the perception.reperceive section; the descent's speed through the pre-grasp (motion) and the
-        refinement's compute slot (compute); `contact_s`: how long the stop-and-go descent's last contact_m takes
-        (motion.gentle_contact), None for the slow limits all the way."""
+        refinement's compute slot (compute); `contact_speed_mps`: the TCP's speed on the stop-and-go descent's
+        last leg, from the plan's q_near (motion.gentle_contact), None for the slow limits all the way;
+        `pass_near`: pass q_near at that speed rather than stop there (motion.contact_from "surface")."""
         self.p, self.rp = ports, rp
-        self.descent_speed_mps, self.refine_budget_s, self.contact_s = descent_speed_mps, refine_budget_s, contact_s
+        self.descent_speed_mps, self.refine_budget_s = descent_speed_mps, refine_budget_s
+        self.contact_speed_mps, self.pass_near = contact_speed_mps, pass_near
 
     def approach(self, chosen, looks: list[dict], look: bool = True):
         """Pre-grasp, then descend; with re-perception (and `look`), through the look poses. Returns
@@ -54,15 +57,26 @@ class Looks:
                 p.reflex.stage = "descent"
                 if chosen.descent:
                     ok &= ex.track(chosen.descent, p.moves.slow)
-                elif self.contact_s is not None and chosen.q_near is not None:  # slowing for the last contact_m
-                    gentle = timed(p.moves.slow, chosen.q_near, chosen.q_grasp, self.contact_s)
-                    approach = chosen.rotation[:, 2]
-                    ok &= ex.descend(chosen.q_near, p.moves.slow, approach) and ex.descend(
-                        chosen.q_grasp, gentle, approach
-                    )
+                elif self.contact_speed_mps is not None and chosen.q_near is not None:
+                    ok &= self._gentle(chosen)
                 else:
                     ok &= ex.descend(chosen.q_grasp, p.moves.slow, chosen.rotation[:, 2])
         return ok, chosen
+
+    def _gentle(self, chosen) -> bool:
+        """From the pre-grasp at the slow limits to q_near, then at the contact speed to the grasp: stopping at
+        q_near, or passing it at that speed with both legs guarded (pass_near)."""
+        ex, slow, approach = self.p.executor, self.p.moves.slow, chosen.rotation[:, 2]
+        speed = self.contact_speed_mps
+        gentle = timed(slow, chosen.q_near, chosen.q_grasp, chosen.near_m / speed)
+        if not self.pass_near:
+            return ex.descend(chosen.q_near, slow, approach) and ex.descend(chosen.q_grasp, gentle, approach)
+        guard = ex.press_guard(approach)
+        dq_near = self.p.planner.joint_velocity(chosen.q_near, approach * speed, slow.velocity)
+        legs = [(chosen.q_near, dq_near, slow), (chosen.q_grasp, np.zeros_like(dq_near), gentle)]
+        if ex.through(legs, until=guard, guard_all=True) is None:
+            return False
+        return ex.settle(chosen.q_grasp, until=guard)
 
     def _descend(self, chosen, state) -> bool:
         """Through the pre-grasp at speed, fast down to contact_m above the grasp and to rest there (the reflex's

@@ -55,10 +55,11 @@ def _box_max(hmap, wall: float, centres, d, q, across: tuple[float, float], half
 
 
 def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_deg: float, clearance_m: float):
-    """Per grasp: the checks it fails (all of them, in the order above; none when it passes), and the sides of its
-    own x on which the camera would meet something."""
+    """Per grasp: the checks it fails (all of them, in the order above; none when it passes), the sides of its
+    own x on which the camera would meet something, and how far above the grasp the hand first meets a surface
+    the image shows (`first_contact`)."""
     if not grasps:
-        return [], []
+        return [], [], []
     hmap, _, lo = height_map(req)
     wall = float(req.roi_max[2])
     pose = _poses(grasps, req.hand)
@@ -72,7 +73,21 @@ def assess(req: PerceptionRequest, grasps: list[Grasp], friction: float, margin_
         top_k = pose["pos"][k, 2] + req.hand.camera_above_tcp_m - clearance_m
         sides = [side * pose["q_sign"][k] for side, c in zip((1.0, -1.0), room["camera"]) if c[k] > top_k]
         blocked.append(sorted(int(round(x)) for x in sides))
-    return reasons, blocked
+    return reasons, blocked, first_contact(req.hand, pose, jaw, room)
+
+
+def first_contact(hand, pose: dict, jaw: dict, room: dict) -> list[float | None]:
+    """Per top-down grasp, how far above the grasp (m, along the descent) the hand first meets a surface the image
+    shows: the fingertips on the part between them or on what lies under their own paths, or the palm or the
+    camera on the pile or a wall (the lower of the camera's two sides: the planner turns the hand away from the
+    other); None for a tilted grasp, which the checks do not see. The gentle descent starts above it
+    (motion.contact_from)."""
+    z = pose["pos"][:, 2]
+    fingers = np.maximum(jaw["top"], jaw["finger"]) - jaw["tip"]
+    palm = np.maximum(room["palm"], room["walls"]) - (z + hand.palm_above_tcp_m)
+    camera = np.minimum(room["camera"][0], room["camera"][1]) - (z + hand.camera_above_tcp_m)
+    above = np.maximum(np.maximum(fingers, palm), camera)
+    return [float(a) if down >= TOP_DOWN_COS and np.isfinite(a) else None for a, down in zip(above, pose["down"])]
 
 
 def _poses(grasps: list[Grasp], hand) -> dict:
@@ -195,17 +210,19 @@ def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp
     many grasps failed each check."""
     if cfg.mode == "none" or not grasps:
         return grasps, {}
-    reasons, blocked = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
+    reasons, blocked, contact = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
     used = {CHECKS[name] for name in cfg.use}
     failed: dict[str, int] = {}
     out = []
-    for g, why, sides in zip(grasps, reasons, blocked):
+    for g, why, sides, above in zip(grasps, reasons, blocked, contact):
         for w in why:
             failed[w] = failed.get(w, 0) + 1
         if cfg.mode == "note" or not used.intersection(why):
             info = {**g.info, "check": "; ".join(why) or "pass"}
             if sides and cfg.mode == "drop" and "camera" in cfg.use:
                 info["camera_blocked"] = sides  # +1: the camera on the grasp's +x side would hit; -1: on its -x
+            if above is not None:
+                info["first_contact_m"] = round(above, 4)
             out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, info))
     return out, failed
 

@@ -40,9 +40,46 @@ def test_the_last_leg_meets_the_pile_at_the_contact_speed_where_the_slow_limits_
     gentle, near_g = _tcp_speeds(cell.workcell, plan(chosen.q_near, chosen.q_grasp, gentle_limits))
     assert fast[near < 0.02].max() > 3 * m.contact_speed_mps  # the slow limits, all the way down
     assert gentle.max() < 1.3 * m.contact_speed_mps and gentle[near_g < 0.02].max() > 0.5 * m.contact_speed_mps
-    assert cell.looks.contact_s == pytest.approx(m.contact_m / m.contact_speed_mps)
+    assert cell.looks.contact_speed_mps == m.contact_speed_mps and chosen.near_m == m.contact_m
 
 
 def test_without_it_the_descent_has_no_gentle_leg():
     cfg = load_config()
     assert not cfg.motion.gentle_contact and not cfg.motion.blend
+
+
+def test_from_the_surface_the_slow_leg_starts_above_what_the_image_shows_and_is_passed_at_the_contact_speed():
+    """motion.contact_from "surface": q_near lies contact_margin_m above the checks' first contact (at most
+    contact_m), and the descent passes it at the contact speed, both legs guarded."""
+    from binpick.planning.motion import plan_legs
+
+    cfg = load_config(overrides=["scene.objects=10", "scene.object_set=random_test", "seed=400",
+                                 "motion.gentle_contact=true", "motion.contact_from=surface"])  # fmt: skip
+    cell = Cell(cfg, make_proposer_from(cfg))
+    try:
+        frame = cell.look()
+        request = cell.sense.request(frame, cfg.perception.max_grasps)
+        grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
+        chosen = cell.planner.plan(cell.planner.candidates(grasps)[:8])
+        m = cfg.motion
+        first = chosen.grasp.info["first_contact_m"]
+        assert chosen.near_m == pytest.approx(min(max(first + m.contact_margin_m, m.contact_margin_m), m.contact_m))
+        assert chosen.near_m < m.contact_m  # the part's top lies well under 6 cm above the fingertips
+        calls = []
+        through = cell.executor.through
+
+        def spy(legs, start=None, until=None, guard_all=False):
+            calls.append((legs, until, guard_all))
+            return through(legs, start, until, guard_all)
+
+        cell.executor.through = spy
+        with cell.clock.phase("motion"):
+            cell.looks.approach(chosen, [])
+        ((legs, until, guard_all),) = calls
+        assert until is not None and guard_all and len(legs) == 2
+        segs, _ = plan_legs(chosen.q_pre, legs)
+        speed, near = _tcp_speeds(cell.workcell, segs[1])
+        assert speed[0] == pytest.approx(m.contact_speed_mps, rel=0.3)  # passed at speed, not from rest
+        assert speed.max() < 1.3 * m.contact_speed_mps
+    finally:
+        cell.close()

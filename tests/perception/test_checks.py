@@ -17,7 +17,7 @@ def grasp_at(x, y, z, width, opening=(0.0, 1.0)) -> Grasp:
 
 def verdict(boxes, grasp) -> str:
     req = tote_view(boxes)
-    reasons, _ = assess(req, [grasp], MU, MARGIN, CLEAR)
+    reasons, *_ = assess(req, [grasp], MU, MARGIN, CLEAR)
     return "; ".join(reasons[0])
 
 
@@ -103,3 +103,23 @@ def test_the_preshape_centres_a_grasp_on_the_part_and_opens_just_wider():
     assert 0.027 <= g.width_m <= 0.036 and g.info["preshape_mm"][1] == pytest.approx(g.width_m * 1000, abs=0.1)
     (far,) = preshape(req, [grasp_at(0.6, 0.1, 0.02, 0.05)])  # nothing at its centre: left as it was
     assert np.allclose(far.position, [0.6, 0.1, 0.02]) and far.width_m == 0.05
+
+
+def test_the_first_contact_is_where_the_hand_first_meets_what_the_image_shows():
+    """The gentle descent starts above it (motion.contact_from "surface"): the part's top between the fingers,
+    or a taller neighbour under a finger's path; a tilted grasp has none."""
+    part = (0.5, 0.0, (0.03, 0.015, 0.02), 0.0)  # 4 cm tall
+    grasp = grasp_at(0.5, 0.0, 0.025, 0.05)
+    req = tote_view([part])
+    tip = 0.025 - req.hand.finger_below_tcp_m
+    (alone,) = assess(req, [grasp], MU, MARGIN, CLEAR)[2]
+    assert alone == pytest.approx(0.04 - tip, abs=0.004)
+    neighbour = (0.5, 0.032, (0.03, 0.008, 0.03), 0.0)  # 6 cm tall, under a finger
+    (beside,) = assess(tote_view([part, neighbour]), [grasp], MU, MARGIN, CLEAR)[2]
+    assert beside == pytest.approx(0.06 - tip, abs=0.004)
+    tilt = np.deg2rad(40)
+    R = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
+    tilted = Grasp(grasp.position, R @ grasp.rotation, grasp.width_m, grasp.score)
+    assert assess(req, [tilted], MU, MARGIN, CLEAR)[2] == [None]
+    kept, _ = screen(req, [grasp], GraspCheckConfig())
+    assert kept[0].info["first_contact_m"] == pytest.approx(alone, abs=1e-4)
