@@ -17,12 +17,15 @@ class MotionConfig(Strict):
         0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
     )
     guard_force_n: float | None = Field(
-        10.0,
+        50.0,
         gt=0,
         le=500,
         description="The descent to the grasp is a guarded move: it stops and holds where the hand presses along its "
         "approach harder than this, read from the external force the Panda estimates (the signal its collision "
-        "reflex reads). Half the reflex's 20 N, so that a press stops before the reflex trips. null: no guard.",
+        "reflex reads). Half the reflex's 100 N contact threshold, under which the whole descent from the "
+        "pre-grasp runs (as the drag's guard, recovery.push_guard_n). It was half the free-space 20 N: at 10 N the "
+        "gentle descent stopped on a part's top and closed there (records/issue49/surface_contact_400-419.md). "
+        "null: no guard.",
     )
     observe_height_m: float = Field(
         0.6, gt=0.1, le=1.0, description="Camera height above the source tote floor; at most 1 m (the Panda's reach)."
@@ -115,18 +118,19 @@ class MotionConfig(Strict):
         "gentle_contact.",
     )
     gentle_contact: bool = Field(
-        False,
-        description="The stop-and-go descent (no blend) slows for its last contact_m, at contact_speed_mps. Off: "
-        "it runs at the slow limits (approach_speed_frac of the joints' limits) all the way down, and meets the "
-        "pile at 0.18-0.20 m/s. On 400-409 at 5 cm/s over 8 cm: close reflexes 21 -> 7, success 0.865 against "
-        "0.830, MPPH 420 against 485; at 10 cm/s or over 3 cm success fell (records/issue49/). So it stays off.",
+        True,
+        description="The stop-and-go descent (no blend) slows for its last leg (contact_from), at "
+        "contact_speed_mps. Off: it runs at the slow limits (approach_speed_frac of the joints' limits) all the way "
+        "down and meets the pile at 0.18-0.20 m/s, where a rigid contact gains 100 N in one 4 ms step and no "
+        "guard stops the arm before its reflex (records/issue49/gentle_contact_400-409.md).",
     )
     contact_from: Literal["grasp", "surface"] = Field(
-        "grasp",
+        "surface",
         description="Where gentle_contact's slow leg starts. grasp: contact_m above the grasp, stopping there. "
         "surface: contact_margin_m above the first surface the depth image shows under the hand (the checks' "
         "first_contact_m; contact_m above the grasp for a tilted grasp, at most contact_m), passed at the contact "
-        "speed without a stop, the whole descent guarded.",
+        "speed without a stop, the whole descent guarded. Chosen on 400-419 (records/issue49/"
+        "surface_contact_400-419.md).",
     )
     contact_margin_m: float = Field(
         0.02,

@@ -21,7 +21,7 @@ def _tcp_speeds(wc, seg, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
 @pytest.fixture(scope="module")
 def gentle_cell():
     cfg = load_config(overrides=["scene.objects=10", "scene.object_set=random_test", "seed=400",
-                                 "motion.gentle_contact=true"])  # fmt: skip
+                                 "motion.contact_from=grasp"])  # fmt: skip
     cell = Cell(cfg, make_proposer_from(cfg))
     yield cfg, cell
     cell.close()
@@ -43,9 +43,9 @@ def test_the_last_leg_meets_the_pile_at_the_contact_speed_where_the_slow_limits_
     assert cell.looks.contact_speed_mps == m.contact_speed_mps and chosen.near_m == m.contact_m
 
 
-def test_without_it_the_descent_has_no_gentle_leg():
-    cfg = load_config()
-    assert not cfg.motion.gentle_contact and not cfg.motion.blend
+def test_the_default_descent_slows_above_the_surface_the_image_shows():
+    m = load_config().motion
+    assert m.gentle_contact and m.contact_from == "surface" and not m.blend
 
 
 def test_from_the_surface_the_slow_leg_starts_above_what_the_image_shows_and_is_passed_at_the_contact_speed():
