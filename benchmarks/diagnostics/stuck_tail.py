@@ -21,13 +21,17 @@ from pathlib import Path
 from benchmarks.diagnostics.pick_classes import reports
 
 
-def events(report: dict) -> list[tuple]:
-    """(start, end, kind, outcome, felt) for every look, attempt and recovery action, in time order."""
-    picks = [
-        (p["start_s"], p["end_s"], p["kind"], p["outcome"], bool(p.get("felt_at_release"))) for p in report["picks"]
-    ]
-    rungs = [(a["start_s"], a["end_s"], "rung", a["kind"], False) for a in report["recovery_actions"]]
-    return sorted(picks + rungs)
+def passes(report: dict):
+    """The episode's ladder passes and felt picks in time order: ("pass", k, start, end), k the pass's place since
+    the last pick the fingers felt, and ("felt", 0, start, end). A pass starts at a look that found nothing."""
+    k = 0
+    for p in sorted(report["picks"], key=lambda p: (p["start_s"], p["end_s"])):
+        if p["kind"] == "look" and p["outcome"] == "failure":
+            k += 1
+            yield "pass", k, p["start_s"], p["end_s"]
+        elif p["kind"] == "attempt" and p.get("felt_at_release"):
+            k = 0
+            yield "felt", 0, p["start_s"], p["end_s"]
 
 
 def pass_yield(reps: list[dict], last: int = 9) -> dict[int, list]:
@@ -35,37 +39,26 @@ def pass_yield(reps: list[dict], last: int = 9) -> dict[int, list]:
     that pick's end]."""
     stat: dict[int, list] = defaultdict(lambda: [0, 0, 0.0])
     for r in reps:
-        k, cur = 0, None
-        for start, end, kind, outcome, felt in events(r):
-            if kind == "look" and outcome == "failure":
+        cur = None
+        for what, k, start, end in passes(r):
+            if what == "pass":
                 if cur is not None:
                     stat[cur[0]][2] += start - cur[1]
-                k += 1
                 cur = (min(k, last), start)
                 stat[cur[0]][0] += 1
-            elif kind == "attempt" and felt:
-                if cur is not None:
-                    stat[cur[0]][1] += 1
-                    stat[cur[0]][2] += end - cur[1]
-                    cur = None
-                k = 0
+            elif cur is not None:
+                stat[cur[0]][1] += 1
+                stat[cur[0]][2] += end - cur[1]
+                cur = None
         if cur is not None:
             stat[cur[0]][2] += r["sim_time_s"] - cur[1]
     return dict(stat)
 
 
-def cut(report: dict, passes: int) -> tuple[int, float]:
-    """(delivered picks, cell seconds) had the cell been stuck after `passes` passes in a row."""
-    k = 0
-    for _, stop, kind, outcome, felt in events(report):
-        if kind == "look" and outcome == "failure":
-            k += 1
-            if k > passes:
-                end = stop
-                break
-        elif kind == "attempt" and felt:
-            k = 0
-    else:
+def cut(report: dict, most: int) -> tuple[int, float]:
+    """(delivered picks, cell seconds) had the cell been stuck after `most` passes in a row."""
+    end = next((stop for what, k, _, stop in passes(report) if what == "pass" and k > most), None)
+    if end is None:
         return report["delivered"], report["sim_time_s"]
     later = sum(1 for p in report["picks"] if p["outcome"] == "success" and p["end_s"] > end + 1e-6)
     return report["delivered"] - later, end

@@ -114,8 +114,8 @@ class MotionConfig(Strict):
         0.05,
         gt=0,
         le=0.5,
-        description="The descent's last contact_m takes as long as this TCP speed would: blending, or with "
-        "gentle_contact.",
+        description="The TCP's speed on the descent's last leg: over contact_m when blending, and from where "
+        "contact_from puts the leg's start with gentle_contact.",
     )
     gentle_contact: bool = Field(
         True,

@@ -8,7 +8,8 @@ def _pick(start, end, kind="attempt", outcome="success", felt=True):
 
 
 def _episode():
-    """Two picks, two empty looks (each with a drag) and a pick, then three empty looks until the run ended."""
+    """Two picks, two empty looks (each followed by a drag, which the report lists apart) and a pick, then three
+    empty looks until the run ended."""
     looks = [_pick(t, t + 1, "look", "failure", False) for t in (10, 17, 29, 36, 43)]
     picks = [_pick(0, 5), _pick(5, 10), *looks[:2], _pick(24, 29), *looks[2:]]
     drags = [{"start_s": t + 1, "end_s": t + 6, "kind": "drag"} for t in (10, 17, 29, 36, 43)]
