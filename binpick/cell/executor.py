@@ -184,15 +184,21 @@ class Executor:
         return self._held_above(lambda: -self.robot.external_force() @ approach, guard_n)
 
     def descend(self, q_goal, limits: Limits, approach: np.ndarray) -> bool:
-        """A guarded move down to the grasp: where the hand presses along its approach harder than
-        motion.guard_force_n for GUARD_HOLD_S on end (the external force the Panda estimates, as its reflex reads
-        it; a rigid contact's one-step spike as a finger brushes a part is not a press) it stops and holds where
-        it is. True when it arrived."""
+        """A guarded move down to the grasp (`arrive` with one leg). True when it arrived."""
+        return self.arrive([(q_goal, np.zeros(self.robot.n), limits)], approach)
+
+    def arrive(self, legs, approach: np.ndarray, start=None) -> bool:
+        """Through (position, velocity, limits) legs without a stop, to rest at the last, every leg and the settle
+        guarded: where the hand presses along its approach harder than motion.guard_force_n for GUARD_HOLD_S on
+        end (the external force the Panda estimates, as its reflex reads it; a rigid contact's one-step spike as a
+        finger brushes a part is not a press) the arm stops and holds where it is, so the close that follows
+        does not push on. True when it arrived."""
         pressing = self.press_guard(approach)
         if pressing is None:
-            return self.move(q_goal, limits)
-        _, stopped = self.follow(plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq()), until=pressing)
-        if not stopped and self.settle(q_goal, until=pressing):
+            self.through(legs, start=start)
+            return self.settle(legs[-1][0])
+        reached = self.through(legs, start=start, until=pressing, guard_all=True)
+        if reached is not None and self.settle(legs[-1][0], until=pressing):
             return True
         self.q_target = self.robot.q()
         self.robot.command(self.q_target, np.zeros(self.robot.n))

@@ -71,12 +71,8 @@ class Looks:
         gentle = timed(slow, chosen.q_near, chosen.q_grasp, chosen.near_m / speed)
         if not self.pass_near:
             return ex.descend(chosen.q_near, slow, approach) and ex.descend(chosen.q_grasp, gentle, approach)
-        guard = ex.press_guard(approach)
         dq_near = self.p.planner.joint_velocity(chosen.q_near, approach * speed, slow.velocity)
-        legs = [(chosen.q_near, dq_near, slow), (chosen.q_grasp, np.zeros_like(dq_near), gentle)]
-        if ex.through(legs, until=guard, guard_all=True) is None:
-            return False
-        return ex.settle(chosen.q_grasp, until=guard)
+        return ex.arrive([(chosen.q_near, dq_near, slow), (chosen.q_grasp, np.zeros_like(dq_near), gentle)], approach)
 
     def _descend(self, chosen, state) -> bool:
         """Through the pre-grasp at speed, fast down to contact_m above the grasp and to rest there (the reflex's
@@ -84,15 +80,12 @@ class Looks:
         the arm before its collision reflex would."""
         p = self.p
         ex = p.executor
-        guard = ex.press_guard(chosen.rotation[:, 2])
         down, last = self.descent_legs(chosen)
         ex.through(down, start=state)
         ex.settle(chosen.q_near)
         p.reflex_phase("contact")
         p.reflex.stage = "descent"
-        if ex.through([last], until=guard) is None:
-            return False
-        return ex.settle(chosen.q_grasp, until=guard)
+        return ex.arrive([last], chosen.rotation[:, 2])
 
     def descent_legs(self, chosen):
         """The descent's legs through the pre-grasp (legs.py), at this cell's descent speed."""
