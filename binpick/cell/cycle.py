@@ -5,7 +5,7 @@ destination tote.
 
 from __future__ import annotations
 
-from binpick.cell import slip
+from binpick.cell import rim, slip
 from binpick.cell.legs import lift_legs
 from binpick.cell.reflex import Reflex
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
@@ -149,7 +149,10 @@ class Cycle:
         p.planner.releases += 1
         following = self.views.next
         with p.clock.phase("motion"):
-            p.executor.move(following.q_pre if following is not None else p.wc.q_observe, p.moves.fast)
+            if following is None:
+                p.executor.move(p.wc.q_observe, p.moves.fast)
+            else:
+                p.executor.execute(rim.to_pregrasp(p, following, p.moves.fast))
         return self.finish(ev, released=True)  # judged by the referee; the cell goes on
 
     def _approach_and_close(self, ev: PickEvent, chosen):

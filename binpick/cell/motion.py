@@ -132,6 +132,12 @@ class MotionConfig(Strict):
         "speed without a stop, the whole descent guarded. Chosen on 400-419 (records/issue49/"
         "surface_contact_400-419.md).",
     )
+    rim_check: bool = Field(
+        False,
+        description="Check the fingers' sweep on the fast move to each pre-grasp against the source tote as "
+        "installed; where it comes within 2 cm of a wall, go through a pose straight above the pre-grasp with the "
+        "fingertips 2 cm over the rim (cell/rim.py). Off: the move is checked against nothing.",
+    )
     contact_margin_m: float = Field(
         0.02,
         ge=0.005,

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from binpick.cell import rim
 from binpick.cell.legs import descent_legs, timed
 from binpick.observe.events import Looked
 from binpick.perception.refine import change, match, reapproach, still_there, surface_offset
@@ -36,8 +37,14 @@ class Looks:
         p = self.p
         ex, clock, dt, fast = p.executor, p.clock, p.clock.dt, p.moves.fast
         robot = p.wc.robot
-        seg, k = plan(robot.q(), chosen.q_pre, fast, dq0=robot.dq()), 0
-        for height in self.rp.heights() if self.rp.enabled and look else []:
+        heights = self.rp.heights() if self.rp.enabled and look else []
+        if heights:  # the look poses lie above the target
+            seg = plan(robot.q(), chosen.q_pre, fast, dq0=robot.dq())
+        else:
+            with clock.phase("motion"):
+                seg = rim.to_pregrasp(p, chosen, fast)
+        k = 0
+        for height in heights:
             waypoint = self.waypoint(chosen, height)
             if waypoint is None:
                 looks.append({"height_m": height, "status": "skipped", "detail": "look pose out of reach"})
