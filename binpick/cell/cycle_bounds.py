@@ -63,13 +63,18 @@ def _best(bounds, *cycles) -> list[float]:
     """For each cycle function, its quickest over grasps spread across the source tote."""
     source, planner = bounds.p.wc.source, bounds.p.planner
     hx, hy = source.half_inner * 0.5
+    # The part's top between the fingers, as the checks would see it (motion.contact_from "surface"): the cell's
+    # grasps go this deep first (as the labels were made), and the fingertips reach below the TCP.
+    hand = bounds.p.hand
+    first_contact = hand.grasp_depths_m[0] + hand.finger_below_tcp_m
     best = [float("nan")] * len(cycles)
     # Always the first release spot: the layout's figure, not one that depends on how many parts went before.
     releases, planner.releases = planner.releases, 0
     try:
         for dx, dy in ((0, 0), (-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy)):
             for yaw in ((1.0, 0.0), (0.0, 1.0)):
-                grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0)
+                grasp = Grasp(source.center + [dx, dy, GRASP_HEIGHT_M], top_down_rotation(yaw), 0.05, 1.0,
+                              info={"first_contact_m": first_contact})  # fmt: skip
                 chosen = planner.plan([(grasp, None)])
                 if chosen is not None:
                     best = [float(np.nanmin([was, cycle(bounds, chosen)])) for was, cycle in zip(best, cycles)]
@@ -126,13 +131,23 @@ def _cycle_s(bounds, chosen, reused: bool) -> float:
     to_pre = 0.0 if reused else plan(start[0], chosen.q_pre, moves.fast, dq0=start[1], ddq0=start[2]).duration_s
     first = 0.0 if reused else looks_s + to_pre
     legs = [
-        (chosen.q_pre, chosen.q_grasp, moves.slow),
         (chosen.q_grasp, chosen.q_lift, moves.slow),
         (chosen.q_lift, chosen.q_release, moves.carry),
         (chosen.q_release, back_to, moves.fast),
     ]
-    motion = first + sum(plan(q0, q1, lim).duration_s for q0, q1, lim in legs)
+    motion = first + _descent_s(bounds, chosen) + sum(plan(q0, q1, lim).duration_s for q0, q1, lim in legs)
     return motion + close + open_ + compute + switches
+
+
+def _descent_s(bounds, chosen) -> float:
+    """From the pre-grasp to the grasp as the stop-and-go descent runs it: the gentle moves (motion.gentle_contact),
+    else at the slow limits all the way."""
+    looks = bounds.looks
+    if looks.contact_speed_mps is None or chosen.q_near is None:
+        return plan(chosen.q_pre, chosen.q_grasp, bounds.p.moves.slow).duration_s
+    moves = looks.gentle_moves(chosen)
+    starts = [chosen.q_pre] + [legs[-1][0] for legs in moves[:-1]]
+    return sum(chain_s(q, legs) for q, legs in zip(starts, moves))
 
 
 def _looks(bounds, chosen) -> tuple[float, tuple]:

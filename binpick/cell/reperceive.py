@@ -71,15 +71,21 @@ class Looks:
         return ok, chosen
 
     def _gentle(self, chosen) -> bool:
-        """From the pre-grasp at the slow limits to q_near, then at the contact speed to the grasp: stopping at
-        q_near, or passing it at that speed with both legs guarded (pass_near)."""
-        ex, slow, approach = self.p.executor, self.p.moves.slow, chosen.rotation[:, 2]
-        speed = self.contact_speed_mps
+        """From the pre-grasp down the gentle descent's moves (gentle_moves), each guarded."""
+        ex, approach = self.p.executor, chosen.rotation[:, 2]
+        return all(ex.arrive(legs, approach) for legs in self.gentle_moves(chosen))
+
+    def gentle_moves(self, chosen) -> list[list[tuple]]:
+        """The gentle descent from the pre-grasp as moves of (position, velocity, limits) legs, at rest between
+        moves: to q_near at the slow limits and on at the contact speed to the grasp, passing q_near at that
+        speed (pass_near: one move) or stopping there (two)."""
+        slow, speed = self.p.moves.slow, self.contact_speed_mps
         gentle = timed(slow, chosen.q_near, chosen.q_grasp, chosen.near_m / speed)
+        rest = np.zeros(len(chosen.q_grasp))
         if not self.pass_near:
-            return ex.descend(chosen.q_near, slow, approach) and ex.descend(chosen.q_grasp, gentle, approach)
-        dq_near = self.p.planner.joint_velocity(chosen.q_near, approach * speed, slow.velocity)
-        return ex.arrive([(chosen.q_near, dq_near, slow), (chosen.q_grasp, np.zeros_like(dq_near), gentle)], approach)
+            return [[(chosen.q_near, rest, slow)], [(chosen.q_grasp, rest, gentle)]]
+        dq_near = self.p.planner.joint_velocity(chosen.q_near, chosen.rotation[:, 2] * speed, slow.velocity)
+        return [[(chosen.q_near, dq_near, slow), (chosen.q_grasp, rest, gentle)]]
 
     def _descend(self, chosen, state) -> bool:
         """Through the pre-grasp at speed, fast down to contact_m above the grasp and to rest there (the reflex's

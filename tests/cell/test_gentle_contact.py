@@ -83,3 +83,31 @@ def test_from_the_surface_the_slow_leg_starts_above_what_the_image_shows_and_is_
         assert speed.max() < 1.3 * m.contact_speed_mps
     finally:
         cell.close()
+
+
+def test_the_ideal_cycle_times_the_gentle_descent_from_the_part_top_the_checks_would_see():
+    """The ideal's grasp carries the first contact a deep grasp has (grasp depth plus the fingertips below the
+    TCP), so its slow leg starts contact_margin_m above that, and it is timed at the contact speed."""
+    from binpick.cell.cycle_bounds import GRASP_HEIGHT_M, ideal_cycle_s
+    from binpick.perception import Grasp
+    from binpick.perception.grasp import top_down_rotation
+
+    ideals = {}
+    for on in (True, False):
+        cfg = load_config(overrides=["scene.objects=1", "scene.object_set=procedural", f"motion.gentle_contact={on}"])
+        cell = Cell(cfg, make_proposer_from(cfg))
+        try:
+            ideals[on] = ideal_cycle_s(cell.bounds)
+            if on:
+                hand, m = cell.ports.hand, cfg.motion
+                first = hand.grasp_depths_m[0] + hand.finger_below_tcp_m
+                s = cell.workcell.source
+                g = Grasp(s.center + [0.0, 0.0, GRASP_HEIGHT_M], top_down_rotation((1.0, 0.0)), 0.05, 1.0,
+                          info={"first_contact_m": first})  # fmt: skip
+                chosen = cell.planner.plan([(g, None)])
+                assert chosen.near_m == pytest.approx(first + m.contact_margin_m)
+                (legs,) = cell.looks.gentle_moves(chosen)  # passed at speed: one move
+                slow_leg_s = chosen.near_m / m.contact_speed_mps
+        finally:
+            cell.close()
+    assert ideals[True] > ideals[False] + 0.5 * slow_leg_s
