@@ -1,5 +1,5 @@
-"""What several test files share: the CLI in a subprocess, its one-line errors, fake policy servers, and the
-benchmark scripts as modules."""
+"""What several test files share: the CLI in a subprocess, its one-line errors, fake policy servers, the
+benchmark scripts as modules, a fake world to step, and a cell's first plan."""
 
 import importlib.util
 import socket
@@ -52,3 +52,27 @@ def fake_server(reply: bytes, replies: int = 1) -> str:
 def benchmark(name: str):
     """benchmarks.<name> (the repository root is on the test path: pyproject's pythonpath)."""
     return importlib.import_module(f"benchmarks.{name}")
+
+
+class FakeWorld:
+    """A world that only counts its steps."""
+
+    def __init__(self, dt: float = 0.01):
+        self.dt, self.steps = dt, 0
+
+    @property
+    def sim_time_s(self):
+        return self.steps * self.dt
+
+    def step(self):
+        self.steps += 1
+
+
+def first_plan(cell, cfg, tries: int = 8):
+    """The plan the cell would make from its first top view: look, propose, check, plan the first reachable."""
+    from binpick.perception import pipeline
+
+    frame = cell.look()
+    request = cell.sense.request(frame, cfg.perception.max_grasps)
+    grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
+    return cell.planner.plan(cell.planner.candidates(grasps)[:tries])

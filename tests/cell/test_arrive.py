@@ -3,6 +3,7 @@ settles at the last target, the arm holds where it stopped, so the close that fo
 
 import numpy as np
 import pytest
+from _helpers import FakeWorld
 
 from binpick.cell.clock import Clock
 from binpick.cell.executor import Executor
@@ -11,20 +12,6 @@ from binpick.planning.motion import Limits
 
 STOP_RAD = 0.02  # joint 0 meets a rigid part here
 STIFF_N_PER_RAD = 1.0e5
-
-
-class FakeWorld:
-    dt = 1.0 / 240.0
-
-    def __init__(self):
-        self.steps = 0
-
-    @property
-    def sim_time_s(self):
-        return self.steps * self.dt
-
-    def step(self):
-        self.steps += 1
 
 
 class BlockedRobot:
@@ -65,7 +52,7 @@ def _limits() -> Limits:
 def ex():
     cfg = load_config()
     assert cfg.motion.guard_force_n is not None
-    return Executor(FakeWorkcell(cfg), Clock(FakeWorld(), "budget"))
+    return Executor(FakeWorkcell(cfg), Clock(FakeWorld(1.0 / 240.0), "budget"))
 
 
 def _goal(past_rad: float) -> np.ndarray:

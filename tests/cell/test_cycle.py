@@ -3,6 +3,7 @@ attempt's outcome is classified, and the stop rules."""
 
 import numpy as np
 import pytest
+from _helpers import FakeWorld
 
 from binpick.cell import stop_rule
 from binpick.cell.clock import Clock
@@ -11,20 +12,6 @@ from binpick.cell.referee import lift_failure
 from binpick.cell.referee.judge import transfer_failure
 from binpick.config import load_config
 from binpick.observe.metrics import PickEvent
-
-
-class FakeWorld:
-    dt = 0.01
-
-    def __init__(self):
-        self.steps = 0
-
-    @property
-    def sim_time_s(self):
-        return self.steps * self.dt
-
-    def step(self):
-        self.steps += 1
 
 
 class FakeRobot:

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from _helpers import first_plan
 
 from binpick.cell import Cell
 from binpick.cell.legs import timed
 from binpick.config import load_config
 from binpick.experiments.runner import make_proposer_from
-from binpick.perception import pipeline
 from binpick.planning.motion import plan
 
 
@@ -29,10 +29,7 @@ def gentle_cell():
 
 def test_the_last_leg_meets_the_pile_at_the_contact_speed_where_the_slow_limits_meet_it_fast(gentle_cell):
     cfg, cell = gentle_cell
-    frame = cell.look()
-    request = cell.sense.request(frame, cfg.perception.max_grasps)
-    grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
-    chosen = cell.planner.plan(cell.planner.candidates(grasps)[:8])
+    chosen = first_plan(cell, cfg)
     assert chosen is not None and chosen.q_near is not None and not chosen.blends
     m = cfg.motion
     fast, near = _tcp_speeds(cell.workcell, plan(chosen.q_pre, chosen.q_grasp, cell.moves.slow))
@@ -57,10 +54,7 @@ def test_from_the_surface_the_slow_leg_starts_above_what_the_image_shows_and_is_
                                  "motion.gentle_contact=true", "motion.contact_from=surface"])  # fmt: skip
     cell = Cell(cfg, make_proposer_from(cfg))
     try:
-        frame = cell.look()
-        request = cell.sense.request(frame, cfg.perception.max_grasps)
-        grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
-        chosen = cell.planner.plan(cell.planner.candidates(grasps)[:8])
+        chosen = first_plan(cell, cfg)
         m = cfg.motion
         first = chosen.grasp.info["first_contact_m"]
         assert chosen.near_m == pytest.approx(min(max(first + m.contact_margin_m, m.contact_margin_m), m.contact_m))

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from _helpers import first_plan
 
 from binpick.cell import rim
 from binpick.config import load_config
@@ -53,16 +54,12 @@ def test_a_move_from_the_release_that_sweeps_the_rim_goes_clear_of_it_through_th
     pick's view makes it) brings the fingers within 2 cm of the source tote's wall; the way over the rim does not."""
     from binpick.cell import Cell
     from binpick.experiments.runner import make_proposer_from
-    from binpick.perception import pipeline
     from binpick.planning.motion import plan
 
     cfg = load_config(overrides=["scene.objects=5", "scene.object_set=random_test", "seed=402"])
     cell = Cell(cfg, make_proposer_from(cfg))
     try:
-        frame = cell.look()
-        request = cell.sense.request(frame, cfg.perception.max_grasps)
-        grasps = pipeline.propose(request, cell.sense.proposer, cfg.perception, cfg.checks).grasps
-        chosen = cell.planner.plan(cell.planner.candidates(grasps)[:8])
+        chosen = first_plan(cell, cfg)
         p, wc, fast = cell.ports, cell.workcell, cell.moves.fast
         wide = p.hand.max_width_m
         assert rim.sweeps_into(wc, p.hand, plan(chosen.q_release, chosen.q_pre, fast), wide, wc.source)
