@@ -133,10 +133,11 @@ class MotionConfig(Strict):
         "surface_contact_400-419.md).",
     )
     rim_check: bool = Field(
-        False,
+        True,
         description="Check the fingers' sweep on the fast move to each pre-grasp against the source tote as "
         "installed; where it comes within 2 cm of a wall, go through a pose straight above the pre-grasp with the "
-        "fingertips 2 cm over the rim (cell/rim.py). Off: the move is checked against nothing.",
+        "fingertips 2 cm over the rim (cell/rim.py). Off: the move is checked against nothing, and on 400-419 three "
+        "such moves met the rim in 20 episodes, one in 20 piles of pile5 (records/issue49/rim_check_400-419.md).",
     )
     contact_margin_m: float = Field(
         0.02,
