@@ -49,9 +49,8 @@ def into_tote(tote, points_world: np.ndarray, margin_m: float = RIM_MARGIN_M) ->
 def sweeps_into(wc, hand, seg, width_m: float, tote) -> bool:
     """Whether the fingers, opened to width_m, come within RIM_MARGIN_M of the tote anywhere on seg."""
     pts = finger_points(hand, width_m)
-    world_from_base = np.linalg.inv(wc.base_from_world)
     for t in np.linspace(0.0, seg.duration_s, SAMPLES):
-        T = world_from_base @ wc.chain.fk(seg.at(t)[0])
+        T = wc.fk(seg.at(t)[0])
         if into_tote(tote, pts @ T[:3, :3].T + T[:3, 3]):
             return True
     return False

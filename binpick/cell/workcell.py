@@ -121,6 +121,10 @@ class Workcell:
     def tcp_for_camera(self, T_cam: np.ndarray) -> np.ndarray:
         return T_cam @ np.linalg.inv(self.cam_in_tcp)
 
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """The TCP pose (world) at joint positions q: ik's inverse."""
+        return np.linalg.inv(self.base_from_world) @ self.chain.fk(q)
+
     def ik(self, T_world: np.ndarray, seed: np.ndarray) -> np.ndarray | None:
         m = self.cfg.motion
         return solve_ik(

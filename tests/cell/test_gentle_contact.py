@@ -14,7 +14,7 @@ from binpick.planning.motion import plan
 def _tcp_speeds(wc, seg, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
     """The planned TCP's speed along a segment, and its distance to the segment's end."""
     ts = np.linspace(0.0, seg.duration_s, n)
-    ps = np.array([(np.linalg.inv(wc.base_from_world) @ wc.chain.fk(seg.at(t)[0]))[:3, 3] for t in ts])
+    ps = np.array([wc.fk(seg.at(t)[0])[:3, 3] for t in ts])
     return np.linalg.norm(np.diff(ps, axis=0), axis=1) / np.diff(ts), np.linalg.norm(ps[1:] - ps[-1], axis=1)
 
 

@@ -145,8 +145,7 @@ def test_a_straight_lift_keeps_the_tcp_on_its_line_and_ends_at_rest():
         T1 = T.copy()
         T1[2, 3] += 0.25
         path = Planner(wc).straight(q0, T, T1)
-        world_from_base = np.linalg.inv(wc.base_from_world)
-        tcp = np.array([(world_from_base @ wc.chain.fk(q))[:3, 3] for q, _ in path])
+        tcp = np.array([wc.fk(q)[:3, 3] for q, _ in path])
         assert np.max(np.linalg.norm(tcp[:, :2] - T[:2, 3], axis=1)) < 0.003
         assert tcp[-1] == pytest.approx(T1[:3, 3], abs=0.003)
         assert np.all(np.diff(tcp[:, 2]) > 0)  # upward all the way

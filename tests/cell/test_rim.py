@@ -65,7 +65,7 @@ def test_a_move_from_the_release_that_sweeps_the_rim_goes_clear_of_it_through_th
         assert rim.sweeps_into(wc, p.hand, plan(chosen.q_release, chosen.q_pre, fast), wide, wc.source)
         q_over, dq_over = rim.over_rim(wc, p.planner, p.hand, chosen, wc.source, fast.velocity)
         lowest = rim.finger_points(p.hand, 0.0) @ chosen.rotation.T
-        T = np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q_over)
+        T = wc.fk(q_over)
         assert T[2, 3] + lowest[:, 2].min() == pytest.approx(
             wc.source.center[2] + wc.source.shape.height_m + rim.RIM_MARGIN_M, abs=1e-3
         )

@@ -84,15 +84,10 @@ class Ladder:
         T[:3, :3], T[:3, 3] = R, p
         return self.p.wc.ik(T, seed)
 
-    def tcp(self, q: np.ndarray) -> np.ndarray:
-        """The TCP pose (world) at joint positions q."""
-        wc = self.p.wc
-        return np.linalg.inv(wc.base_from_world) @ wc.chain.fk(q)
-
     def tcp_moved(self, R, by) -> np.ndarray | None:
         """The joint target that moves the TCP by `by` (world) from where it is now, at rotation R."""
         q = self.p.wc.robot.q()
-        return self.ik(R, self.tcp(q)[:3, 3] + by, q)
+        return self.ik(R, self.p.wc.fk(q)[:3, 3] + by, q)
 
     def contact_limits(self, q: np.ndarray, direction) -> Limits:
         """The slow limits with each joint capped at its share of a TCP speed of recovery.contact_speed_mps along
@@ -141,8 +136,8 @@ class Ladder:
     def at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
         """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
         wc = self.p.wc
-        T = self.tcp(q)
-        T[2, 3] = self.tcp(wc.robot.q())[2, 3] + above_m
+        T = wc.fk(q)
+        T[2, 3] = wc.fk(wc.robot.q())[2, 3] + above_m
         return wc.ik(T, wc.robot.q())
 
     @contextmanager
