@@ -14,6 +14,7 @@ from binpick.sim import camera
 from binpick.sim.depth_sensor import sense
 
 SETTLE_MAX_S = 0.3
+STOPPED_RAD_S = 0.02  # a guarded move has stopped once no joint moves faster than this (the reflex's "at rest")
 GUARD_HOLD_S = 0.004  # a guarded move stops on a press that lasts this long: one step, ahead of the reflex
 GRIP_STALL_WINDOW = 6  # steps over which a finger width that no longer changes has stalled on an object
 RELEASE_PAST_M = 0.02  # on release, go on once the fingers have opened this far past the held width
@@ -43,6 +44,14 @@ class Executor:
                 return True
             self.clock.step()
         return float(np.max(np.abs(self.robot.dq()))) <= still_rad_s
+
+    def stop(self) -> bool:
+        """A guarded move's stop: hold where the arm is now at zero velocity until it is still (at most SETTLE_MAX_S),
+        as a motion generator that sensed contact brakes; True at rest. settle() at the arm's own position would
+        find it there at once and leave the last command's velocity on: the arm ran on into what it met, and the
+        next move set off with that velocity (a drag's stroke met the part at 150-450 N)."""
+        self.q_target = self.robot.q()
+        return self.come_to_rest(STOPPED_RAD_S, SETTLE_MAX_S)
 
     def follow(self, seg: Segment, k: int = 0, until=None, steps: int | None = None) -> tuple[int, bool]:
         """Track seg's reference under motor control from step k (past its end: hold its final point).
@@ -122,7 +131,10 @@ class Executor:
         seg = plan(self.robot.q(), q_goal, limits, dq0=self.robot.dq())
         pressed = self.force_guard(force_n) if force_n is not None else (lambda: False)
         _, blocked = self.follow(seg, until=lambda: self._behind() > guard_rad or pressed())
-        self.settle(self.robot.q() if blocked else q_goal)
+        if blocked:
+            self.stop()
+        else:
+            self.settle(q_goal)
         return blocked
 
     def pressing(self, q_goal, limits: Limits, press_n: float, guard_rad: float, guard_n: float) -> bool:
@@ -149,7 +161,10 @@ class Executor:
             if self._behind() > guard_rad or resisted():
                 blocked = True
                 break
-        self.settle(self.robot.q() if blocked else self._reference)
+        if blocked:
+            self.stop()
+        else:
+            self.settle(self._reference)
         return blocked
 
     def _behind(self) -> float:

@@ -46,14 +46,17 @@ class Disturb(Rung):
                     # Down onto the pile as a guarded move, its last leg at the contact speed: pressing on past
                     # contact would drive parts into the floor. Blocked, the drag runs at the height where the
                     # fingers met the pile.
+                    self.ladder.leg = "way down"
                     if self.ladder.guarded_down(q_near, q_start):
                         rec.detail += " (met the pile on the way down)"
                         q_end = self.ladder.at_tcp_height(q_end)
                     # The drag is guarded too: against a part that does not give, the tilted fingertips wedge it
                     # down with the arm's full torque, which no real hand survives (and Bullet answers by pushing
                     # the part through the floor). Then straight up from wherever the drag ended.
+                    self.ladder.leg = "push"
                     if q_end is not None and ex.guarded(q_end, slow, GUARD_RAD, self.cfg.push_guard_n):
                         rec.detail += " (blocked on the drag)"
+                    self.ladder.leg = "way up"
                     q_up = self.ladder.at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
                     ex.move(q_up if q_up is not None else q_above, slow)
 

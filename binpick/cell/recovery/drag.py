@@ -59,10 +59,13 @@ class Drag(Rung):
                 # Down onto the part's top until the fingertips meet it (the last leg gently, with
                 # recovery.contact_speed_mps), then press a little and slide it toward the tote's centre: the rubber
                 # pads grip it better than the tote floor holds it.
+                self.ladder.leg = "way down"
                 if not self.ladder.guarded_down(q_near, q_down):
                     rec.detail += " (met nothing on the way down)"
+                self.ladder.leg = "drag"
                 if self.stroke(R, u):
                     rec.detail += " (blocked on the drag)"
+                self.ladder.leg = "way up"
                 q_up = self.ladder.at_tcp_height(wc.robot.q(), PUSH_ABOVE_M)
                 ex.move(q_up if q_up is not None else q_above, p.moves.slow)
 

@@ -35,6 +35,7 @@ class Ladder:
         self.pushed: list[np.ndarray] = []  # where those passes pushed: the next push goes elsewhere
         self.dragged: list[np.ndarray] = []  # and where they dragged
         self.awaiting = None  # a push that moved the pile, until the next executed pick
+        self.leg = ""  # the leg of a push or drag under way (way down, drag, push, way up): a reflex's record names it
 
     def picked_after_push(self, ev) -> None:
         """The first executed pick after a push that moved the pile is the push's pick."""
@@ -125,7 +126,7 @@ class Ladder:
         except Reflex as stop:
             reflex.disarm()
             rec.reflex_n = round(stop.force_n, 1)
-            rec.detail += f" (the collision reflex stopped it at {stop.force_n:.0f} N)"
+            rec.detail += f" (the collision reflex stopped it at {stop.force_n:.0f} N on the {self.leg})"
             ex.q_target = p.wc.robot.q()
             ex.hold(self.recovery_s)
             p.reflex_phase("free")
