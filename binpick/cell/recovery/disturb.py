@@ -37,10 +37,9 @@ class Disturb(Rung):
             else:
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.ladder.pushed.append(top[:2])
-                ex.grip(0.0)
                 q_near = path.pop(1)[0] if self.cfg.contact_speed_mps is not None else None  # the gentle leg's start
                 (q_above, fast), (q_start, slow), (q_end, _), _ = path
-                ex.move(q_above, fast)
+                self.ladder.closed_above(q_above, fast)
 
                 def strokes(q_end=q_end) -> None:
                     # Down onto the pile as a guarded move, its last leg at the contact speed: pressing on past
@@ -61,8 +60,7 @@ class Disturb(Rung):
                     ex.move(q_up if q_up is not None else q_above, slow)
 
                 self.ladder.in_contact(rec, q_above, strokes)
-                ex.grip(p.hand.max_width_m)
-                ex.move(wc.q_observe, p.moves.fast)
+                self.ladder.open_back()
                 after = ex.capture()
                 area = pile.changed_area_m2(before, p.sense.request(after, 1), self.cfg.moved_m)
                 rec.moved = area >= self.cfg.moved_area_m2

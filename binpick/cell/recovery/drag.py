@@ -52,8 +52,7 @@ class Drag(Rung):
             (q_above, q_down), R = path
             gentle = self.cfg.contact_speed_mps is not None
             q_near = self.ladder.ik(R, top + [0.0, 0.0, CONTACT_LEG_M], q_above) if gentle else None
-            ex.grip(0.0)
-            ex.move(q_above, p.moves.fast)
+            self.ladder.closed_above(q_above, p.moves.fast)
 
             def strokes() -> None:
                 # Down onto the part's top until the fingertips meet it (the last leg gently, with
@@ -70,8 +69,7 @@ class Drag(Rung):
                 ex.move(q_up if q_up is not None else q_above, p.moves.slow)
 
             self.ladder.in_contact(rec, q_above, strokes)
-            ex.grip(p.hand.max_width_m)
-            ex.move(wc.q_observe, p.moves.fast)
+            self.ladder.open_back()
             area = pile.changed_area_m2(before, p.sense.request(ex.capture(), 1), self.cfg.moved_m)
             rec.moved = area >= self.cfg.moved_area_m2
             rec.detail += f"; {area * 1e4:.1f} cm2 of the pile changed height"

@@ -134,6 +134,22 @@ class Ladder:
         finally:
             reflex.stop()
 
+    def closed_above(self, q_above: np.ndarray, fast: Limits) -> None:
+        """To q_above at the fast limits with the fingers closing on the way, as a cell overlaps its gripper with
+        the arm (the hand's 0.1 m/s takes 0.8 s from open); closed before anything touches the pile."""
+        ex = self.p.executor
+        ex.preopen(0.0)
+        ex.move(q_above, fast)
+        ex.grip(0.0)
+
+    def open_back(self) -> None:
+        """Back to the observation pose at the fast limits with the fingers opening on the way; open before the
+        camera looks."""
+        p = self.p
+        p.executor.preopen(p.hand.max_width_m)
+        p.executor.move(p.wc.q_observe, p.moves.fast)
+        p.executor.grip(p.hand.max_width_m)
+
     def at_tcp_height(self, q: np.ndarray, above_m: float = 0.0) -> np.ndarray | None:
         """The joint target reaching q's TCP pose, moved to `above_m` over the TCP's height now."""
         wc = self.p.wc
