@@ -10,12 +10,12 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from binpick.cell.legs import timed
 from binpick.cell.recovery import closer_look, disturb, drag, fallback, tilted  # noqa: F401  (registers them)
 from binpick.cell.recovery.rung import GUARD_RAD, LOOK_AGAIN, RUNGS, STUCK
 from binpick.cell.reflex import Reflex
 from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
-from binpick.core.geometry import snap
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
 from binpick.planning.motion import Limits
@@ -90,16 +90,6 @@ class Ladder:
         q = self.p.wc.robot.q()
         return self.ik(R, self.p.wc.fk(q)[:3, 3] + by, q)
 
-    def contact_limits(self, q: np.ndarray, direction) -> Limits:
-        """The slow limits with each joint capped at its share of a TCP speed of recovery.contact_speed_mps along
-        `direction` (world) from q: a guarded leg that meets the pile gently enough for its guard to stop the arm
-        before the reflex does."""
-        slow = self.p.moves.slow
-        v = np.asarray(direction, dtype=float) * self.cfg.contact_speed_mps
-        dq = self.p.planner.joint_velocity(q, v, slow.velocity)
-        cap = snap(np.clip(np.abs(dq), 0.05 * slow.velocity, slow.velocity))  # the same limits on every CPU
-        return Limits(cap, slow.acceleration, slow.jerk)
-
     def guarded_down(self, q_near: np.ndarray | None, q_down: np.ndarray) -> bool:
         """Down at the slow limits to q_near (CONTACT_LEG_M above the expected contact), then on to q_down at the
         contact speed, both guarded (the joints' lag, and the push guard's force); True where it met something."""
@@ -108,7 +98,9 @@ class Ladder:
             return p.executor.guarded(q_down, p.moves.slow, GUARD_RAD, guard_n)
         if q_near is not None and p.executor.guarded(q_near, p.moves.slow, GUARD_RAD, guard_n):
             return True
-        limits = self.contact_limits(p.wc.robot.q(), (0.0, 0.0, -1.0))
+        q, fk = p.wc.robot.q(), p.wc.fk
+        travel_m = float(np.linalg.norm(fk(q_down)[:3, 3] - fk(q)[:3, 3]))
+        limits = timed(p.moves.slow, q, q_down, travel_m / self.cfg.contact_speed_mps)
         return p.executor.guarded(q_down, limits, GUARD_RAD, guard_n)
 
     def in_contact(self, rec, q_back: np.ndarray, strokes) -> None:
