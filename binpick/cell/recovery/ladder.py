@@ -194,14 +194,13 @@ class RecoveryConfig(Strict):
         "200-500 N).",
     )
     contact_speed_mps: float | None = Field(
-        None,
+        0.1,
         gt=0,
         le=0.5,
         description="The drag's and the push's guarded descent ends in a leg at this TCP speed from 3 cm above where "
-        "the image puts the contact (the pick's own contact speed is 0.05). null: the slow limits all the way, "
-        "which meet the part at 0.25-0.3 m/s: 135 of 185 drags on 400-419 ended in the reflex. At 0.05 it was 46 "
-        "of 94 (the rest on the way up from a blocked drag), but each drag took longer than the reflexes saved: on "
-        "400-409 MPPH 457 against 485, clearance 0.960 both (records/issue49/). So it stays off.",
+        "the image puts the contact (the pick's own contact speed is 0.05), each joint timed by its own travel "
+        "(legs.timed). null: the slow limits all the way, which meet the part at 0.25-0.3 m/s, and the stop at the "
+        "contact trips the reflex at 100-400 N (docs/tuning.md has the measurements).",
     )
     drag_press_n: float | None = Field(
         None,
