@@ -10,14 +10,13 @@ fingertips reach, the tote looks empty) takes no time and is counted apart.
 
 from __future__ import annotations
 
-import argparse
 import re
 from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.diagnostics.pick_classes import reports
+from benchmarks.diagnostics.pick_classes import emit, named_sweeps, reports
 
 LEG = re.compile(r"N on the ([a-z ]+)\)")
 
@@ -58,21 +57,14 @@ def share_row(name: str, sweep: Path) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("sweeps", nargs="+", help="NAME=DIR[#CONFIG], each a binpick sweep's output directory")
-    ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args()
-    named = [(s.split("=", 1)[0], Path(s.split("=", 1)[1])) for s in args.sweeps]
+    named, out = named_sweeps(__doc__)
     lines = ["| sweep | episodes | cell time (s) | recovery (s) | recovery share |", "|---|---|---|---|---|",
              *(share_row(n, d) for n, d in named), "",
              "| sweep | rung | ended | actions | moved the pile | followed by a pick | time (s) | mean (s) | "
              "reflex force, median [min, max] (N) |", "|---|---|---|---|---|---|---|---|---|",
              *(line for n, d in named for line in rung_rows(n, d)), "",
              "| sweep | reflexes by rung and leg |", "|---|---|", *(leg_row(n, d) for n, d in named)]  # fmt: skip
-    text = "\n".join(lines) + "\n"
-    if args.out:
-        args.out.write_text(text)
-    print(text)
+    emit(lines, out)
 
 
 if __name__ == "__main__":

@@ -95,12 +95,24 @@ def rungs(name: str, sweep: Path) -> list[str]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("sweeps", nargs="+", help="NAME=DIR, each a binpick sweep's output directory")
+def named_sweeps(doc: str) -> tuple[list[tuple[str, Path]], Path | None]:
+    """The command line a sweep diagnostic takes: NAME=DIR[#CONFIG] ..., and --out."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("sweeps", nargs="+", help="NAME=DIR[#CONFIG], each a binpick sweep's output directory")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    named = [(s.split("=", 1)[0], Path(s.split("=", 1)[1])) for s in args.sweeps]
+    return [(s.split("=", 1)[0], Path(s.split("=", 1)[1])) for s in args.sweeps], args.out
+
+
+def emit(lines: list[str], out: Path | None) -> None:
+    text = "\n".join(lines) + "\n"
+    if out:
+        out.write_text(text)
+    print(text)
+
+
+def main() -> None:
+    named, out = named_sweeps(__doc__)
     lines = ["| sweep | episodes | attempts | success per attempt | clearance | MPPH | looks that found nothing / "
              "(looks + attempts) | recovery share of cell time |", "|---|---|---|---|---|---|---|---|",
              *(targets(n, d) for n, d in named), "",
@@ -108,10 +120,7 @@ def main() -> None:
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d))]  # fmt: skip
-    text = "\n".join(lines) + "\n"
-    if args.out:
-        args.out.write_text(text)
-    print(text)
+    emit(lines, out)
 
 
 if __name__ == "__main__":
