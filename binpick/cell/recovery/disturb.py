@@ -38,8 +38,8 @@ class Disturb(Rung):
                 rec.detail = f"pushed the top of the pile at {np.round(top, 3).tolist()}"
                 self.ladder.pushed.append(top[:2])
                 q_near = path.pop(1)[0] if self.cfg.contact_speed_mps is not None else None  # the gentle leg's start
-                (q_above, fast), (q_start, slow), (q_end, _), _ = path
-                self.ladder.closed_above(q_above, fast)
+                (q_above, _), (q_start, slow), (q_end, _), _ = path
+                self.ladder.closed_above(q_above)  # the path's first leg is at the fast limits
 
                 def strokes(q_end=q_end) -> None:
                     # Down onto the pile as a guarded move, its last leg at the contact speed: pressing on past

@@ -52,7 +52,7 @@ class Drag(Rung):
             (q_above, q_down), R = path
             gentle = self.cfg.contact_speed_mps is not None
             q_near = self.ladder.ik(R, top + [0.0, 0.0, CONTACT_LEG_M], q_above) if gentle else None
-            self.ladder.closed_above(q_above, p.moves.fast)
+            self.ladder.closed_above(q_above)
 
             def strokes() -> None:
                 # Down onto the part's top until the fingertips meet it (the last leg gently, with

@@ -18,7 +18,6 @@ from binpick.cell.sensing import asked
 from binpick.core.base_config import Strict
 from binpick.observe.events import RecoveryDone
 from binpick.observe.metrics import Recovery
-from binpick.planning.motion import Limits
 
 
 class Ladder:
@@ -126,13 +125,13 @@ class Ladder:
         finally:
             reflex.stop()
 
-    def closed_above(self, q_above: np.ndarray, fast: Limits) -> None:
+    def closed_above(self, q_above: np.ndarray) -> None:
         """To q_above at the fast limits with the fingers closing on the way, as a cell overlaps its gripper with
         the arm (the hand's 0.1 m/s takes 0.8 s from open); closed before anything touches the pile."""
-        ex = self.p.executor
-        ex.preopen(0.0)
-        ex.move(q_above, fast)
-        ex.grip(0.0)
+        p = self.p
+        p.executor.preopen(0.0)
+        p.executor.move(q_above, p.moves.fast)
+        p.executor.grip(0.0)
 
     def open_back(self) -> None:
         """Back to the observation pose at the fast limits with the fingers opening on the way; open before the
