@@ -199,7 +199,7 @@ class Cycle:
                 p.reflex_phase("free")  # clear of the pile, at rest
                 state = ex.through([onward])
             elif chosen.lift:
-                ex.track(chosen.lift, p.moves.slow)
+                ex.track(chosen.lift, p.moves.lift)
             else:
                 slip.lift(p, self.hold, chosen, ev)
             p.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)

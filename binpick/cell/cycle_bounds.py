@@ -131,7 +131,7 @@ def _cycle_s(bounds, chosen, reused: bool) -> float:
     to_pre = 0.0 if reused else plan(start[0], chosen.q_pre, moves.fast, dq0=start[1], ddq0=start[2]).duration_s
     first = 0.0 if reused else looks_s + to_pre
     legs = [
-        (chosen.q_grasp, chosen.q_lift, moves.slow),
+        (chosen.q_grasp, chosen.q_lift, moves.lift),
         (chosen.q_lift, chosen.q_release, moves.carry),
         (chosen.q_release, back_to, moves.fast),
     ]

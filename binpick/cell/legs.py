@@ -26,7 +26,7 @@ def lift_legs(moves, chosen) -> tuple[tuple, tuple]:
     release."""
     # Half speed toward the release at the lift's end: ruckig carries the arm on without a stop.
     dq_lift = heading(chosen.q_lift, chosen.q_release, moves.fast.velocity, 0.5)
-    return (chosen.q_clear, np.zeros_like(chosen.q_clear), moves.slow), (chosen.q_lift, dq_lift, moves.fast)
+    return (chosen.q_clear, np.zeros_like(chosen.q_clear), moves.lift), (chosen.q_lift, dq_lift, moves.fast)
 
 
 def heading(q_from: np.ndarray, q_to: np.ndarray, cap: np.ndarray, frac: float) -> np.ndarray:

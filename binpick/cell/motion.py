@@ -16,6 +16,14 @@ class MotionConfig(Strict):
     approach_speed_frac: float = Field(
         0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
     )
+    lift_speed_frac: float | None = Field(
+        None,
+        gt=0,
+        le=1,
+        description="The lift's own speed fraction, where it differs from approach_speed_frac's: a held part slips "
+        "out of the fingers under the lift's acceleration, while the descent and the recovery's moves carry "
+        "nothing. null: approach_speed_frac.",
+    )
     guard_force_n: float | None = Field(
         50.0,
         gt=0,
@@ -163,16 +171,20 @@ class MotionConfig(Strict):
 @dataclass(frozen=True)
 class MotionLimits:
     """The cell's limits, computed once from the arm's and the motion section: the full limits (the physical
-    bound), fast (free space), slow (the descent and lift) and carry (the transfer, a part in the fingers)."""
+    bound), fast (free space), slow (the descent, and the moves near the pile), lift (out of the pile with the
+    part) and carry (the transfer, a part in the fingers)."""
 
     full: Limits
     fast: Limits
     slow: Limits
     carry: Limits
+    lift: Limits
 
     @classmethod
     def of(cls, robot, motion: MotionConfig) -> MotionLimits:
         full = Limits.of(robot)
         fast = full.scaled(motion.speed_frac)
         slow = full.scaled(motion.speed_frac * motion.approach_speed_frac)
-        return cls(full, fast, slow, fast.gentle(motion.carry_accel_frac))
+        lift_frac = motion.approach_speed_frac if motion.lift_speed_frac is None else motion.lift_speed_frac
+        lift = full.scaled(motion.speed_frac * lift_frac)
+        return cls(full, fast, slow, fast.gentle(motion.carry_accel_frac), lift)

@@ -23,9 +23,9 @@ from binpick.planning.motion import plan
 def lift(p, hc: HoldConfig, chosen, ev) -> None:
     """The lift from the grasp to the lift pose, watching the width; one re-grasp where the part slips (the
     referee notes what the re-grasp holds). `p`: the cell's ports; `hc`: the hold section."""
-    ex, robot, slow = p.executor, p.wc.robot, p.moves.slow
+    ex, robot, slow, up = p.executor, p.wc.robot, p.moves.slow, p.moves.lift
     if not hc.enabled or robot.gripper_width() < HELD_MIN_WIDTH_M:
-        ex.move(chosen.q_lift, slow)
+        ex.move(chosen.q_lift, up)
         return
     closed_m = robot.gripper_width()
     grasp_z = float(robot.tcp_pose()[0][2])
@@ -36,7 +36,7 @@ def lift(p, hc: HoldConfig, chosen, ev) -> None:
 
     felt = out_straight(p, OUT_M, slipping)
     if not felt:
-        _, felt = ex.follow(plan(robot.q(), chosen.q_lift, slow, dq0=robot.dq()), until=slipping)
+        _, felt = ex.follow(plan(robot.q(), chosen.q_lift, up, dq0=robot.dq()), until=slipping)
     if not felt:
         ex.settle(chosen.q_lift)
         return
@@ -57,7 +57,7 @@ def lift(p, hc: HoldConfig, chosen, ev) -> None:
     ev.regrasp["felt_after"] = robot.gripper_width() >= HELD_MIN_WIDTH_M
     ev.closed_width_m = round(robot.gripper_width(), 4)
     with p.clock.phase("motion"):
-        ex.move(chosen.q_lift, slow)
+        ex.move(chosen.q_lift, up)
 
 
 OUT_M = 0.005  # the first lift leg: along the joint-space line to a pose this far straight up
@@ -76,7 +76,7 @@ def out_straight(p, up_m: float, until) -> bool:
     q_up = p.wc.ik(T1, robot.q())
     if q_up is None:
         return False
-    _, fired = ex.follow(plan(robot.q(), q_up, p.moves.slow, dq0=robot.dq(), straight=True), until=until)
+    _, fired = ex.follow(plan(robot.q(), q_up, p.moves.lift, dq0=robot.dq(), straight=True), until=until)
     return fired
 
 

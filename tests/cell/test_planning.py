@@ -211,3 +211,15 @@ def test_a_gentle_transfer_keeps_the_top_speed_and_brakes_within_its_scaled_limi
     ts = np.linspace(0.0, seg_gentle.duration_s, 200)
     acc = np.array([seg_gentle.at(t)[2] for t in ts])
     assert np.all(np.abs(acc) <= gentle.acceleration + 1e-6)
+
+
+def test_the_lift_has_its_own_speed_fraction_and_follows_the_descent_without_one():
+    from binpick.cell.motion import MotionConfig, MotionLimits
+
+    same = MotionLimits.of(CFG, MotionConfig(approach_speed_frac=0.5))
+    assert np.array_equal(same.lift.acceleration, same.slow.acceleration)
+    own = MotionLimits.of(CFG, MotionConfig(approach_speed_frac=0.5, lift_speed_frac=0.3))
+    assert np.allclose(own.lift.velocity, LIMITS.velocity * 0.3) and np.allclose(own.lift.jerk, LIMITS.jerk * 0.3)
+    assert np.allclose(own.slow.acceleration, LIMITS.acceleration * 0.5)
+    q0, q1 = np.array(CFG.home_q), np.array(CFG.home_q) + 0.2
+    assert plan(q0, q1, own.lift).duration_s > plan(q0, q1, own.slow).duration_s
