@@ -14,15 +14,19 @@ from binpick.planning.motion import Limits
 class MotionConfig(Strict):
     speed_frac: float = Field(1.0, gt=0, le=1, description="Fraction of the velocity/acceleration/jerk limits.")
     approach_speed_frac: float = Field(
-        0.3, gt=0, le=1, description="Speed fraction for the descent and lift; gentler lifts lose fewer objects."
-    )
-    lift_speed_frac: float | None = Field(
-        None,
+        0.5,
         gt=0,
         le=1,
-        description="The lift's own speed fraction, where it differs from approach_speed_frac's: a held part slips "
-        "out of the fingers under the lift's acceleration, while the descent and the recovery's moves carry "
-        "nothing. null: approach_speed_frac.",
+        description="Speed fraction (of the joints' velocity, acceleration and jerk limits) for the moves near the "
+        "pile: the descent from the pre-grasp to where its gentle leg starts, the retreat after a reflex and the "
+        "recovery's moves. 0.5 since issue 49, chosen on 400-419 with lift_speed_frac 0.4 (docs/tuning.md).",
+    )
+    lift_speed_frac: float | None = Field(
+        0.4,
+        gt=0,
+        le=1,
+        description="The lift's own speed fraction: a held part slips out of the fingers under the lift's "
+        "acceleration, while the descent and the recovery's moves carry nothing. null: approach_speed_frac.",
     )
     guard_force_n: float | None = Field(
         50.0,

@@ -216,7 +216,7 @@ def test_a_gentle_transfer_keeps_the_top_speed_and_brakes_within_its_scaled_limi
 def test_the_lift_has_its_own_speed_fraction_and_follows_the_descent_without_one():
     from binpick.cell.motion import MotionConfig, MotionLimits
 
-    same = MotionLimits.of(CFG, MotionConfig(approach_speed_frac=0.5))
+    same = MotionLimits.of(CFG, MotionConfig(approach_speed_frac=0.5, lift_speed_frac=None))
     assert np.array_equal(same.lift.acceleration, same.slow.acceleration)
     own = MotionLimits.of(CFG, MotionConfig(approach_speed_frac=0.5, lift_speed_frac=0.3))
     assert np.allclose(own.lift.velocity, LIMITS.velocity * 0.3) and np.allclose(own.lift.jerk, LIMITS.jerk * 0.3)
