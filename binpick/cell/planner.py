@@ -16,7 +16,7 @@ from binpick.core.geometry import snap
 from binpick.perception import Grasp
 from binpick.perception.grasp import HALF_TURN, turn_nearer
 from binpick.perception.heightmap import GRID_M
-from binpick.planning.motion import plan
+from binpick.planning.motion import Limits, plan
 from binpick.sim.scene import SceneObject
 
 UNMOVED_M = 0.01  # a cell of the depth image that changed less than this since a grasp there failed is as it was
@@ -74,6 +74,7 @@ class Planner:
         self.releases = 0  # objects let go so far: the next one goes to the next release spot
         moves = moves or MotionLimits.of(self.cfg.robot, self.cfg.motion)
         self.limits_fast, self.limits_carry = moves.fast, moves.carry
+        self.limits_slow, self.limits_lift = moves.slow, moves.lift
 
     def release_point(self, grasp_z: float | None = None) -> np.ndarray:
         """Where the TCP lets go: the destination's centre, or with motion.release_spread > 0 the next of
@@ -158,7 +159,8 @@ class Planner:
                 if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
                     q_rel = self._release_q(T_lift, q_lift, np.append(wc.destination.center[:2], spot[2]))
                 if q_rel is not None:
-                    descent, lift = self.straight(q_pre, T_pre, T), self.straight(q_grasp, T, T_lift)
+                    descent = self.straight(q_pre, T_pre, T, self.limits_slow)
+                    lift = self.straight(q_grasp, T, T_lift, self.limits_lift)
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
                     if m.blend:
                         plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp, m.contact_m)
@@ -228,9 +230,10 @@ class Planner:
         dq = np.linalg.pinv(self.wc.chain.jacobian(q)[1]) @ twist
         return dq * min(1.0, float(np.min(0.5 * cap / np.maximum(np.abs(dq), 1e-9))))
 
-    def straight(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray):
+    def straight(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, limits: Limits):
         """Waypoints that keep the TCP on the line from T0 to T1 at `motion.straight_speed_mps`, ending at
-        rest, or None where IK leaves the line or jumps between solutions. A joint-space move between the
+        rest, no joint above half its `limits` velocity (the descent's or the lift's), or None where IK leaves the
+        line or jumps between solutions. A joint-space move between the
         same ends bows out by 1-2 cm, and by several cm where the wrist is near a limit: it drags a held
         part sideways through the pile."""
         m, wc = self.cfg.motion, self.wc
@@ -250,9 +253,8 @@ class Planner:
                 return None
             qs.append(q)
         v = d / length * m.straight_speed_mps
-        slow = np.asarray(self.cfg.robot.max_velocity) * m.speed_frac * m.approach_speed_frac
         out = []
         for k, q in enumerate(qs[1:], 1):
-            dq = self.joint_velocity(q, v, slow) if k < n else np.zeros_like(q)
+            dq = self.joint_velocity(q, v, limits.velocity) if k < n else np.zeros_like(q)
             out.append((q, snap(dq)))
         return out

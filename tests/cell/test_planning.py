@@ -144,7 +144,8 @@ def test_a_straight_lift_keeps_the_tcp_on_its_line_and_ends_at_rest():
         q0 = wc.ik(T, wc.q_observe)
         T1 = T.copy()
         T1[2, 3] += 0.25
-        path = Planner(wc).straight(q0, T, T1)
+        planner = Planner(wc)
+        path = planner.straight(q0, T, T1, planner.limits_lift)
         tcp = np.array([wc.fk(q)[:3, 3] for q, _ in path])
         assert np.max(np.linalg.norm(tcp[:, :2] - T[:2, 3], axis=1)) < 0.003
         assert tcp[-1] == pytest.approx(T1[:3, 3], abs=0.003)
