@@ -91,7 +91,7 @@ class Cell:
         self.ports = Ports(self.wc, HandGeometry.of(cfg.robot.gripper), self.clock, self.executor, self.moves,
                            self.planner, self.sense, self.referee, self.reflex, self.observers)  # fmt: skip
         m = cfg.motion
-        gentle = m.contact_speed_mps if m.gentle_contact and not m.blend else None
+        gentle = m.contact_speed_mps if m.gentle_contact else None
         self.looks = Looks(self.ports, cfg.perception.reperceive, m.descent_speed_mps, cfg.compute.refine_budget_s,
                            gentle, m.contact_from == "surface")  # fmt: skip
         self.ladder = Ladder(self.ports, cfg.recovery, cfg.perception, cfg.compute, cfg.robot.reflex.recovery_s)

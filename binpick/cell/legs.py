@@ -10,14 +10,18 @@ from binpick.core.geometry import snap
 from binpick.planning.motion import Limits
 
 
-def descent_legs(moves, planner, descent_speed_mps: float, chosen) -> tuple[list, tuple]:
-    """(position, velocity, limits) targets from the observation pose down to rest at contact_m above the grasp,
-    blended through the pre-grasp; and the last leg, to the grasp, on its own (the reflex's thresholds change
-    between the two, with the arm at rest). `moves`: the cell's MotionLimits."""
+def descent_legs(moves, planner, descent_speed_mps: float, chosen, contact_speed_mps: float | None = None):
+    """(position, velocity, limits) targets from the observation pose down to rest at q_near (near_m above the
+    grasp), blended through the pre-grasp; and the last leg, to the grasp, on its own (the reflex's thresholds
+    change between the two, with the arm at rest): at the TCP's contact_speed_mps where given (gentle_contact),
+    else at the slow limits. `moves`: the cell's MotionLimits."""
     approach, fast = chosen.rotation[:, 2], moves.fast
     dq_pre = planner.joint_velocity(chosen.q_pre, approach * descent_speed_mps, fast.velocity)
     zero = np.zeros_like(chosen.q_grasp)
-    return [(chosen.q_pre, dq_pre, fast), (chosen.q_near, zero, fast)], (chosen.q_grasp, zero, moves.slow)
+    last = moves.slow
+    if contact_speed_mps is not None:
+        last = timed(moves.slow, chosen.q_near, chosen.q_grasp, chosen.near_m / contact_speed_mps)
+    return [(chosen.q_pre, dq_pre, fast), (chosen.q_near, zero, fast)], (chosen.q_grasp, zero, last)
 
 
 def lift_legs(moves, chosen) -> tuple[tuple, tuple]:

@@ -90,8 +90,9 @@ class MotionConfig(Strict):
     max_plan_grasps: int = Field(8, ge=1, description="Ranked grasps tried by IK before the pick counts unreachable.")
     blend: bool = Field(
         False,
-        description="Pass the pre-grasp and the lift's end at speed instead of stopping there, at the gentle limits "
-        "only within contact_m of the grasp: a quicker cycle that clears fewer parts (docs/tuning.md).",
+        description="Pass the pre-grasp and the lift's end at speed instead of stopping there: down to rest where "
+        "the gentle descent starts (contact_from), the last leg as gentle_contact sets it, and out of the pile at the "
+        "lift's limits for contact_m (docs/tuning.md).",
     )
     release_turn: bool = Field(
         False,
@@ -126,12 +127,12 @@ class MotionConfig(Strict):
         0.05,
         gt=0,
         le=0.5,
-        description="The TCP's speed on the descent's last leg: over contact_m when blending, and from where "
-        "contact_from puts the leg's start with gentle_contact.",
+        description="The TCP's speed on the descent's last leg, from where contact_from puts the leg's start, with "
+        "gentle_contact (blended or not).",
     )
     gentle_contact: bool = Field(
         True,
-        description="The stop-and-go descent (no blend) slows for its last leg (contact_from), at "
+        description="The descent slows for its last leg (contact_from), at "
         "contact_speed_mps. Off: it runs at the slow limits (approach_speed_frac of the joints' limits) all the way "
         "down and meets the pile at 0.18-0.20 m/s, where a rigid contact gains 100 N in one 4 ms step and no "
         "guard stops the arm before its reflex (records/issue49/gentle_contact_400-409.md).",

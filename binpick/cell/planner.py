@@ -162,9 +162,10 @@ class Planner:
                     descent = self.straight(q_pre, T_pre, T, self.limits_slow)
                     lift = self.straight(q_grasp, T, T_lift, self.limits_lift)
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
-                    if m.blend:
-                        plan.q_near, plan.q_clear = self._contact_poses(T, q_grasp, m.contact_m)
-                        plan.near_m = m.contact_m
+                    if m.blend:  # at rest where the descent slows (contact_from), and contact_m up on the way out
+                        plan.near_m = self.slows_at(g) if m.gentle_contact else m.contact_m
+                        plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]
+                        plan.q_clear = self._contact_poses(T, q_grasp, m.contact_m)[1]
                     elif m.gentle_contact:  # where the descent slows (not a blend: no q_clear)
                         plan.near_m = self.slows_at(g)
                         plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]

@@ -102,7 +102,7 @@ class Looks:
 
     def descent_legs(self, chosen):
         """The descent's legs through the pre-grasp (legs.py), at this cell's descent speed."""
-        return descent_legs(self.p.moves, self.p.planner, self.descent_speed_mps, chosen)
+        return descent_legs(self.p.moves, self.p.planner, self.descent_speed_mps, chosen, self.contact_speed_mps)
 
     def waypoint(self, chosen, height: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Joint position and velocity that put the camera `height` above the target, looking straight

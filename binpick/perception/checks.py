@@ -207,11 +207,13 @@ CHECKS = {  # config name: the verdict of a grasp that fails it
 def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp], dict[str, int]]:
     """The grasps that pass the checks in cfg.use (mode drop), or all of them (mode note), each with its verdict
     in info["check"]: "pass" or every check it fails, the ones not in use included, joined by "; "; and how
-    many grasps failed each check."""
+    many grasps failed each check. In mode drop, a grasp loses cfg.demote_weight of its score for each check in
+    cfg.demote that it fails."""
     if cfg.mode == "none" or not grasps:
         return grasps, {}
     reasons, blocked, contact = assess(req, grasps, cfg.friction, cfg.cone_margin_deg, cfg.clearance_m)
     used = {CHECKS[name] for name in cfg.use}
+    demoted = {CHECKS[name] for name in cfg.demote} - used if cfg.mode == "drop" else set()
     failed: dict[str, int] = {}
     out = []
     for g, why, sides, above in zip(grasps, reasons, blocked, contact):
@@ -223,7 +225,8 @@ def screen(req: PerceptionRequest, grasps: list[Grasp], cfg) -> tuple[list[Grasp
                 info["camera_blocked"] = sides  # +1: the camera on the grasp's +x side would hit; -1: on its -x
             if above is not None:
                 info["first_contact_m"] = round(above, 4)
-            out.append(Grasp(g.position, g.rotation, g.width_m, g.score, g.pixel, info))
+            score = g.score - cfg.demote_weight * len(demoted.intersection(why))
+            out.append(Grasp(g.position, g.rotation, g.width_m, score, g.pixel, info))
     return out, failed
 
 
@@ -266,4 +269,12 @@ class GraspCheckConfig(Strict):
         "the pads), depth (overlap), walls (the palm's footprint against the tote's walls), camera (the wrist "
         "camera's side, or the hand turns), fingers and palm (their footprints against the pile), cone (sides "
         "inside the friction cone). Why these four: docs/tuning.md.",
+    )
+    demote: list[Literal["fingers", "palm", "cone"]] = Field(
+        default_factory=list,
+        description="Checks (of those not in use) whose failure takes demote_weight off a grasp's score, each, "
+        "in mode drop: the grasp is still tried where nothing that passes them is left.",
+    )
+    demote_weight: float = Field(
+        0.0, ge=0, le=2.0, description="Score taken off a grasp for each check in demote that it fails."
     )

@@ -11,6 +11,7 @@ from binpick.config import load_config
 from binpick.experiments.runner import make_proposer_from
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
+from binpick.planning.motion import plan
 
 
 @pytest.fixture(scope="module")
@@ -63,13 +64,16 @@ def test_a_blended_plan_has_its_contact_poses_and_passes_the_pre_grasp_moving_do
     cell = cells["new"]
     chosen = _plan(cell)
     assert chosen.blends and not _plan(cells["old"]).blends
-    [(q_pre, dq_pre, _), (q_near, dq_near, _)], (q_grasp, dq_grasp, _) = cell.looks.descent_legs(chosen)
+    [(q_pre, dq_pre, _), (q_near, dq_near, _)], (q_grasp, dq_grasp, last) = cell.looks.descent_legs(chosen)
     _, J = cell.wc.chain.jacobian(q_pre)
     v = cell.wc.base_from_world[:3, :3].T @ (J @ dq_pre)[:3]  # TCP velocity in the world frame
     m = cell.cfg.motion
     assert v[2] == pytest.approx(-m.descent_speed_mps, rel=0.05) and np.hypot(v[0], v[1]) < 0.02
     # At rest where the contact phase begins and ends: the reflex's thresholds change only there.
     assert not np.any(dq_near) and not np.any(dq_grasp)
+    # The last leg at the gentle descent's speed (motion.gentle_contact), from where it slows (contact_from).
+    assert chosen.near_m == cell.planner.slows_at(chosen.grasp)
+    assert plan(q_near, q_grasp, last).duration_s >= 0.95 * chosen.near_m / m.contact_speed_mps
     (_, dq_clear, _), (_, dq_lift, _) = lift_legs(cell.moves, chosen)
     assert not np.any(dq_clear)
     toward = chosen.q_release - chosen.q_lift

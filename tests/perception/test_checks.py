@@ -77,6 +77,22 @@ def test_only_the_checks_in_use_drop_a_grasp_but_every_failure_is_noted():
     assert screen(req, [g], GraspCheckConfig(use=["fingers"]))[0] == []
 
 
+def test_a_demoted_check_lowers_the_score_and_keeps_the_grasp():
+    part = (0.5, 0.0, (0.03, 0.012, 0.015), 0.0)
+    neighbour = (0.5, 0.032, (0.03, 0.008, 0.03), 0.0)
+    req = tote_view([part, neighbour])
+    blocked = grasp_at(0.5, 0.0, 0.02, 0.04)
+    cfg = GraspCheckConfig(demote=["fingers", "cone"], demote_weight=0.4)
+    kept, _ = screen(req, [blocked], cfg)
+    assert kept[0].info["check"].startswith("fingers blocked") and "cone" not in kept[0].info["check"]
+    assert kept[0].score == pytest.approx(0.6)
+    upright = tote_view([(0.5, 0.0, (0.03, 0.015, 0.02), 0.0)])
+    assert screen(upright, [grasp_at(0.5, 0.0, 0.025, 0.05)], cfg)[0][0].score == 1.0  # passes: kept as it was
+    # A check in use drops the grasp instead; mode note measures and changes nothing.
+    assert len(screen(req, [blocked], cfg.model_copy(update={"use": ["fingers"]}))[0]) == 0
+    assert screen(req, [blocked], cfg.model_copy(update={"mode": "note"}))[0][0].score == 1.0
+
+
 def test_a_palm_that_would_meet_the_wall_top_is_dropped_by_default():
     # 4 cm from the wall, opening toward it: the 20 cm palm reaches over the wall below its top.
     req = tote_view([(0.5, 0.13, (0.012, 0.015, 0.015), 0.0)])
