@@ -1,7 +1,8 @@
 """Issue 49's figures for sweeps side by side: the targets' measures (success per attempt, clearance, MPPH, looks that
 found nothing, recovery's share of the cell's time), every class of pick on its own (the cell's own proposer's,
 a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
-of failure), and each recovery rung's picks per minute of its own time beside the cell's rate.
+of failure), each recovery rung's picks per minute of its own time beside the cell's rate, and each sweep against
+the first paired by seed (the mean difference in MPPH and clearance over the seeds both ran, with its t-interval).
 
     .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
@@ -16,6 +17,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from benchmarks.results import format_interval, headline_stats
 
@@ -95,6 +97,18 @@ def rungs(name: str, sweep: Path) -> list[str]:
     return out
 
 
+def paired(name: str, sweep: Path, base: Path) -> str:
+    """MPPH and clearance against the base sweep, seed by seed, over the seeds both ran."""
+    ours, theirs = ({r["seed"]: r for r in rows(d) if r.get("status") == "ok"} for d in (sweep, base))
+    seeds = sorted(set(ours) & set(theirs))
+    cells = [f"| {name} | {len(seeds)} |"]
+    for key, digits in (("mpph", 1), ("clearance", 3)):
+        d = np.array([ours[s][key] - theirs[s][key] for s in seeds], dtype=float)
+        half = float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else float("nan")
+        cells.append(f" {d.mean():+.{digits}f} ± {half:.{digits}f} |" if len(d) else " - |")
+    return "".join(cells)
+
+
 def named_sweeps(doc: str) -> tuple[list[tuple[str, Path]], Path | None]:
     """The command line a sweep diagnostic takes: NAME=DIR[#CONFIG] ..., and --out."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
@@ -119,7 +133,9 @@ def main() -> None:
              "| sweep | class of pick | attempts | success | reflexes | slips | causes of failure (top 3) |",
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
-             "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d))]  # fmt: skip
+             "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d)), "",
+             f"| sweep, against {named[0][0]} by seed | seeds | MPPH | clearance |", "|---|---|---|---|",
+             *(paired(n, d, named[0][1]) for n, d in named[1:])]  # fmt: skip
     emit(lines, out)
 
 
