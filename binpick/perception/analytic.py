@@ -19,6 +19,7 @@ from binpick.core.geometry import project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import (
     GRID_M,
+    MIN_OBJECT_M,
     box_max,
     grasp_centres,
     height_map,
@@ -86,9 +87,13 @@ class Candidates:
         # The palm every 1 cm along and at five lines across: five samples along 21 cm miss the parts and the
         # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
         self.palm = self.box(centres, -half, half, self.palm_size[0] / 2, n_s=PALM_SAMPLES, n_t=5)
+        # Under the fingertips, the floor's noise (a few mm at this range) is floor, as everywhere in the cell
+        # (MIN_OBJECT_M): its highest speck would hold fingertips 4 mm above the floor back from every flat part.
+        self.solid = np.where(hmap < self.floor + MIN_OBJECT_M, self.floor, hmap)
 
-    def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3):
-        return box_max(self.hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
+    def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3, hmap=None):
+        hmap = self.hmap if hmap is None else hmap
+        return box_max(hmap, self.wall, centres, self.d, self.q, s0, s1, half_across, n_s, n_t)
 
     def run(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Extent [a, b] of the material above height z that contains the centre, whether it ends, and how
@@ -110,14 +115,28 @@ class Candidates:
             tilt = np.maximum(tilt, np.where(both, spread / step, 0.0))
         return a, b, closed & filled[..., 1], tilt
 
+    def lowest(self) -> float:
+        """The lowest TCP height: the fingertips 3 mm above the floor, as GraspVDN's grasps (graspvdn/grasps.py)."""
+        return self.floor + self.req.hand.finger_below_tcp_m + 0.003
+
+    def deep_enough(self, z_grasp: np.ndarray, tip: np.ndarray) -> np.ndarray:
+        """The TCP min_depth below the top; or, where the floor sets the grasp's height, the pads over min_depth of
+        the part: a part lower than the fingertips' reach below the TCP (a flat one, 1-2 cm) is held by the pads'
+        lower band."""
+        depth = self.req.hand.min_depth_m
+        floored = z_grasp <= self.lowest() + 1e-6
+        return (self.top - z_grasp >= depth) | (floored & (self.top - tip >= depth))
+
     def evaluate(self, z_grasp: np.ndarray) -> dict[str, np.ndarray]:
         """At a grasp height per candidate: the object's extent, the best opening and the finger clearance."""
-        a, b, closed_run, tilt = self.run(z_grasp)
+        # Where the pads meet the part: at the TCP, or within the part where the floor holds the TCP above it.
+        z_meet = np.minimum(z_grasp, self.top - self.req.hand.min_depth_m / 2)
+        a, b, closed_run, tilt = self.run(z_meet)
         width = b - a
         max_w = self.req.max_width_m
         # Friction cone: the sides the pads squeeze must be steep, or the object pops out of the grasp.
-        dz = np.clip(self.top - z_grasp - 0.002, 0.002, 0.01)
-        a_hi, b_hi, _, _ = self.run(z_grasp + dz)
+        dz = np.clip(self.top - z_meet - 0.002, 0.002, 0.01)
+        a_hi, b_hi, _, _ = self.run(z_meet + dz)
         slope = np.maximum(a_hi - a, b - b_hi) / dz
         fits = closed_run & (width + 0.01 <= max_w) & (width > 0.004)
         fits &= tilt < EDGE_TILT_MAX  # pads press flat on edges square to the closing direction
@@ -129,14 +148,14 @@ class Candidates:
         for margin in OPEN_MARGINS_M:  # keep the opening whose fingers clear the pile by the most
             o = np.minimum(width + margin, max_w) / 2
             finger = np.maximum(
-                self.box(centre, o, o + self.pad_thick, self.pad_width / 2),
-                self.box(centre, -o - self.pad_thick, -o, self.pad_width / 2),
+                self.box(centre, o, o + self.pad_thick, self.pad_width / 2, hmap=self.solid),
+                self.box(centre, -o - self.pad_thick, -o, self.pad_width / 2, hmap=self.solid),
             )
             better = tip - finger > clearance
             clearance = np.where(better, tip - finger, clearance)
             obstacle = np.where(better, finger, obstacle)
             opening = np.where(better, 2 * o, opening)
-        ok = fits & (clearance > 0.002) & (self.top - z_grasp >= self.req.hand.min_depth_m)
+        ok = fits & (clearance > 0.002) & self.deep_enough(z_grasp, tip)
         slope = np.nan_to_num(slope, nan=SIDE_SLOPE_MAX, posinf=SIDE_SLOPE_MAX, neginf=0.0)
         return dict(
             ok=ok,
@@ -172,7 +191,7 @@ def _propose(req: PerceptionRequest) -> list[Grasp]:
     # As deep as the palm allows (it must stay above everything under the hand), and above the floor.
     z0 = np.maximum(c.top - depth, c.palm - req.hand.palm_above_tcp_m + 0.004)
     below_tcp = req.hand.finger_below_tcp_m
-    z0 = np.maximum(z0, c.floor + below_tcp + 0.004)
+    z0 = np.maximum(z0, c.lowest())
     result = c.evaluate(z0)
     # In dense clutter the fingertips may land on a neighbour: grasp shallower so they clear it.
     raised = np.maximum(z0, result["obstacle"] + below_tcp + 0.003)

@@ -31,3 +31,15 @@ def test_nothing_to_grasp_in_an_empty_tote():
 def test_too_wide_for_the_stroke_is_refused():
     req = _scene_with_a_box([0.07, 0.07, 0.03], 0.0)
     assert propose_analytic(req) == []
+
+
+def test_a_flat_part_is_held_by_the_pads_lower_band_with_the_fingertips_just_above_the_floor():
+    # A 1.1 cm tall bar: the TCP cannot go 6 mm below its top without the fingertips in the floor, but the pads'
+    # lower 8 mm overlap it with the fingertips 3 mm up (docs/cell.md, flat parts).
+    req = _scene_with_a_box([0.045, 0.01, 0.0055], 0.0)
+    grasps = propose_analytic(req)
+    assert grasps, "a flat bar in the open must be graspable"
+    best = grasps[0]
+    tip = best.position[2] - req.hand.finger_below_tcp_m
+    assert 0.002 < tip < 0.0045
+    assert abs(best.rotation[:2, 1] @ [0.0, 1.0]) > np.cos(np.radians(45))  # across the bar, not along it
