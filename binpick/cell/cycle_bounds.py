@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.cell.legs import heading, lift_legs
+from binpick.cell.legs import heading, lift_legs, out_legs
 from binpick.perception import Grasp
 from binpick.perception.grasp import top_down_rotation
 from binpick.planning.motion import plan, plan_legs
@@ -131,11 +131,14 @@ def _cycle_s(bounds, chosen, reused: bool) -> float:
     to_pre = 0.0 if reused else plan(start[0], chosen.q_pre, moves.fast, dq0=start[1], ddq0=start[2]).duration_s
     first = 0.0 if reused else looks_s + to_pre
     legs = [
-        (chosen.q_grasp, chosen.q_lift, moves.lift),
         (chosen.q_lift, chosen.q_release, moves.carry),
         (chosen.q_release, back_to, moves.fast),
     ]
-    motion = first + _descent_s(bounds, chosen) + sum(plan(q0, q1, lim).duration_s for q0, q1, lim in legs)
+    if chosen.q_out is None:
+        lift = plan(chosen.q_grasp, chosen.q_lift, moves.lift).duration_s
+    else:
+        lift = chain_s(chosen.q_grasp, out_legs(moves, bounds.p.planner, chosen))
+    motion = first + _descent_s(bounds, chosen) + lift + sum(plan(q0, q1, lim).duration_s for q0, q1, lim in legs)
     return motion + close + open_ + compute + switches
 
 

@@ -33,6 +33,16 @@ def lift_legs(moves, chosen) -> tuple[tuple, tuple]:
     return (chosen.q_clear, np.zeros_like(chosen.q_clear), moves.lift), (chosen.q_lift, dq_lift, moves.fast)
 
 
+OUT_SPEED_MPS = 0.2  # the TCP's speed up through q_out: well inside what the lift's limits reach over a few cm
+
+
+def out_legs(moves, planner, chosen) -> list[tuple]:
+    """The stop-and-go lift with motion.lift_slow_m: at the lift's limits up to q_out, passed moving straight up,
+    then at the carry's limits to rest at the lift's end."""
+    dq_out = planner.joint_velocity(chosen.q_out, [0.0, 0.0, OUT_SPEED_MPS], moves.lift.velocity)
+    return [(chosen.q_out, dq_out, moves.lift), (chosen.q_lift, np.zeros_like(chosen.q_lift), moves.carry)]
+
+
 def heading(q_from: np.ndarray, q_to: np.ndarray, cap: np.ndarray, frac: float) -> np.ndarray:
     """A joint velocity from q_from straight toward q_to, its fastest joint at `frac` of its cap (or one
     second to get there, if slower)."""

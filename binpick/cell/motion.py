@@ -53,6 +53,15 @@ class MotionConfig(Strict):
         "unchanged): a part resting on the held one is not flung on when the arm brakes. 1: the fast limits.",
     )
     lift_m: float = Field(0.25, gt=0, le=0.5, description="Lift above the grasp before transfer (at most 50 cm).")
+    lift_slow_m: float | None = Field(
+        None,
+        gt=0,
+        le=0.25,
+        description="The lift runs at the lift's limits (lift_speed_frac) only this far straight up out of the "
+        "grasp, then on at the carry's limits to the lift's end, passing the point at speed: the pile is where parts "
+        "slip (95 % of the slips on 400-419 within 8 cm of the grasp), and the carry already moves the part at those "
+        "limits. null: the whole lift at the lift's limits. Not with blend, whose lift has its own legs.",
+    )
     lift_inward_m: float = Field(
         0.08,
         ge=0,

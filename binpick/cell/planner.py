@@ -47,6 +47,7 @@ class Plan:
     q_near: np.ndarray | None = None
     q_clear: np.ndarray | None = None
     near_m: float | None = None  # how far above the grasp q_near lies
+    q_out: np.ndarray | None = None  # motion.lift_slow_m straight up: where the stop-and-go lift speeds up
 
     @property
     def blends(self) -> bool:
@@ -169,6 +170,8 @@ class Planner:
                     elif m.gentle_contact:  # where the descent slows (not a blend: no q_clear)
                         plan.near_m = self.slows_at(g)
                         plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]
+                    if not m.blend and m.lift_slow_m is not None:
+                        plan.q_out = self._contact_poses(T, q_grasp, m.lift_slow_m)[1]
                     return plan
         return None
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from binpick.cell.legs import out_legs
 from binpick.cell.workcell import HELD_MIN_WIDTH_M
 from binpick.core.base_config import Strict
 from binpick.core.geometry import pose_matrix
@@ -25,7 +26,11 @@ def lift(p, hc: HoldConfig, chosen, ev) -> None:
     referee notes what the re-grasp holds). `p`: the cell's ports; `hc`: the hold section."""
     ex, robot, slow, up = p.executor, p.wc.robot, p.moves.slow, p.moves.lift
     if not hc.enabled or robot.gripper_width() < HELD_MIN_WIDTH_M:
-        ex.move(chosen.q_lift, up)
+        if chosen.q_out is None:
+            ex.move(chosen.q_lift, up)
+        else:
+            ex.through(out_legs(p.moves, p.planner, chosen))
+            ex.settle(chosen.q_lift)
         return
     closed_m = robot.gripper_width()
     grasp_z = float(robot.tcp_pose()[0][2])

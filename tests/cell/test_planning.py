@@ -224,3 +224,28 @@ def test_the_lift_has_its_own_speed_fraction_and_follows_the_descent_without_one
     assert np.allclose(own.slow.acceleration, LIMITS.acceleration * 0.5)
     q0, q1 = np.array(CFG.home_q), np.array(CFG.home_q) + 0.2
     assert plan(q0, q1, own.lift).duration_s > plan(q0, q1, own.slow).duration_s
+
+
+def test_a_lift_that_speeds_up_above_the_pile_rises_all_the_way_and_is_quicker():
+    from binpick.cell.legs import out_legs
+    from binpick.cell.motion import MotionLimits
+    from binpick.cell.planner import Planner
+    from binpick.cell.workcell import Workcell
+    from binpick.config import load_config
+    from binpick.perception.grasp import Grasp, top_down_rotation
+    from binpick.planning.motion import plan_legs
+
+    cfg = load_config(overrides=["scene.objects=1", "motion.lift_slow_m=0.05"])
+    wc = Workcell(cfg)
+    try:
+        moves = MotionLimits.of(cfg.robot, cfg.motion)
+        planner = Planner(wc, None, moves)
+        chosen = planner.plan([(Grasp(wc.source.center + [0.0, 0.0, 0.03], top_down_rotation((1.0, 0.0)), 0.05, 1.0),
+                                None)])  # fmt: skip
+        assert chosen.q_out is not None and wc.fk(chosen.q_out)[2, 3] == pytest.approx(0.08, abs=0.002)
+        segments, _ = plan_legs(chosen.q_grasp, out_legs(moves, planner, chosen))
+        z = [wc.fk(seg.at(t)[0])[2, 3] for seg in segments for t in np.linspace(0, seg.duration_s, 40)]
+        assert np.all(np.diff(z) > -1e-4)  # never back down into the pile
+        assert sum(s.duration_s for s in segments) < plan(chosen.q_grasp, chosen.q_lift, moves.lift).duration_s - 0.05
+    finally:
+        wc.close()
