@@ -2,7 +2,9 @@
 found nothing, recovery's share of the cell's time), every class of pick on its own (the cell's own proposer's,
 a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
 of failure), each recovery rung's picks per minute of its own time beside the cell's rate, and each sweep against
-the first paired by seed (the mean difference in MPPH and clearance over the seeds both ran, with its t-interval).
+the first paired by seed: the difference in pooled success per attempt, with an interval from resampling whole seeds
+(an episode's attempts share its pile, so Wilson's interval, which takes them as independent, is too narrow for a
+comparison), and the mean difference in MPPH and clearance over the seeds both ran, with its t-interval.
 
     .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
@@ -97,11 +99,27 @@ def rungs(name: str, sweep: Path) -> list[str]:
     return out
 
 
+BOOTSTRAP = 4000  # resamples of the seeds for the paired success interval
+
+
+def paired_success(ours: dict, theirs: dict, seeds: list) -> str:
+    """Pooled success per attempt less the base's, with a 95% interval from resampling whole seeds: attempts in
+    one episode share its pile, so an interval that takes them as independent (Wilson's) is too narrow."""
+    k = np.array([[ours[s]["successes"], ours[s]["attempts"], theirs[s]["successes"], theirs[s]["attempts"]]
+                  for s in seeds], dtype=float)  # fmt: skip
+    if len(k) < 2:
+        return " - |"
+    draws = np.random.default_rng(0).integers(0, len(k), (BOOTSTRAP, len(k)))
+    t = k[draws].sum(axis=1)
+    lo, hi = np.percentile(t[:, 0] / t[:, 1] - t[:, 2] / t[:, 3], [2.5, 97.5])
+    return f" {k[:, 0].sum() / k[:, 1].sum() - k[:, 2].sum() / k[:, 3].sum():+.3f} [{lo:+.3f}, {hi:+.3f}] |"
+
+
 def paired(name: str, sweep: Path, base: Path) -> str:
-    """MPPH and clearance against the base sweep, seed by seed, over the seeds both ran."""
+    """Success, MPPH and clearance against the base sweep, seed by seed, over the seeds both ran."""
     ours, theirs = ({r["seed"]: r for r in rows(d) if r.get("status") == "ok"} for d in (sweep, base))
     seeds = sorted(set(ours) & set(theirs))
-    cells = [f"| {name} | {len(seeds)} |"]
+    cells = [f"| {name} | {len(seeds)} |", paired_success(ours, theirs, seeds)]
     for key, digits in (("mpph", 1), ("clearance", 3)):
         d = np.array([ours[s][key] - theirs[s][key] for s in seeds], dtype=float)
         half = float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else float("nan")
@@ -134,7 +152,8 @@ def main() -> None:
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d)), "",
-             f"| sweep, against {named[0][0]} by seed | seeds | MPPH | clearance |", "|---|---|---|---|",
+             f"| sweep, against {named[0][0]} by seed | seeds | success per attempt (seeds resampled) | MPPH | "
+             "clearance |", "|---|---|---|---|---|",
              *(paired(n, d, named[0][1]) for n, d in named[1:])]  # fmt: skip
     emit(lines, out)
 
