@@ -18,8 +18,8 @@ import numpy as np
 from binpick.core.geometry import project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import (
-    FLOOR_NOISE_M,
     GRID_M,
+    MIN_OBJECT_M,
     box_max,
     grasp_centres,
     height_map,
@@ -87,9 +87,9 @@ class Candidates:
         # The palm every 1 cm along and at five lines across: five samples along 21 cm miss the parts and the
         # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
         self.palm = self.box(centres, -half, half, self.palm_size[0] / 2, n_s=PALM_SAMPLES, n_t=5)
-        # Under the fingertips, the floor's noise is floor: its highest speck would hold fingertips 3 mm above the
-        # floor back from every flat part. Not up to MIN_OBJECT_M: a low part's own edge cells read 4-8 mm.
-        self.solid = np.where(hmap < self.floor + FLOOR_NOISE_M, self.floor, hmap)
+        # Under the fingertips, the floor's noise (a few mm at this range) is floor, as everywhere in the cell
+        # (MIN_OBJECT_M): its highest speck would hold fingertips 4 mm above the floor back from every flat part.
+        self.solid = np.where(hmap < self.floor + MIN_OBJECT_M, self.floor, hmap)
 
     def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3, hmap=None):
         hmap = self.hmap if hmap is None else hmap

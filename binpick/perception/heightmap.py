@@ -11,9 +11,6 @@ from binpick.perception.grasp import PerceptionRequest
 
 GRID_M = 0.003
 MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
-# The depth image's noise on the empty floor at the observation range reads 0-2.7 mm (25th-75th percentile): under a
-# fingertip that goes down to 3 mm above the floor, heights below this are noise, not a part's edge.
-FLOOR_NOISE_M = 0.004
 CANDIDATE_STRIDE_M = 0.012
 WALL_BORDER_CELLS = int(0.015 / GRID_M)
 ABOVE_RIM_M = 0.1  # a pile may heap this far above the rim
