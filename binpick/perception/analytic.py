@@ -88,7 +88,7 @@ class Candidates:
         # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
         self.palm = self.box(centres, -half, half, self.palm_size[0] / 2, n_s=PALM_SAMPLES, n_t=5)
         # Under the fingertips, the floor's noise (a few mm at this range) is floor, as everywhere in the cell
-        # (MIN_OBJECT_M): its highest speck would hold fingertips 4 mm above the floor back from every flat part.
+        # (MIN_OBJECT_M): its highest speck would hold fingertips 3 mm above the floor back from every flat part.
         self.solid = np.where(hmap < self.floor + MIN_OBJECT_M, self.floor, hmap)
 
     def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3, hmap=None):
