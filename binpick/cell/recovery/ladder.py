@@ -213,7 +213,11 @@ class RecoveryConfig(Strict):
         "and took longer: MPPH 462 against 485, clearance 0.963 against 0.960 (records/issue49/). So it stays off.",
     )
     max_passes: int = Field(
-        8, ge=1, le=20, description="Ladder passes in a row without a delivered pick before the cell is stuck."
+        4,
+        ge=1,
+        le=20,
+        description="Ladder passes in a row without a delivered pick before the cell is stuck. 4 since issue 49: "
+        "passes 5-8 gave 1 pick in 20 episodes on 400-419 (docs/tuning.md).",
     )
     moved_m: float = Field(
         0.005, gt=0, le=0.05, description="Height change of a 3 mm cell that counts as movement (at most 5 cm)."
