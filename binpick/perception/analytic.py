@@ -18,9 +18,10 @@ import numpy as np
 from binpick.core.geometry import project, snap, transform
 from binpick.perception.grasp import Grasp, PerceptionRequest, top_down_rotation
 from binpick.perception.heightmap import (
+    FINGERTIP_ABOVE_FLOOR_M,
     GRID_M,
-    MIN_OBJECT_M,
     box_max,
+    floor_flattened,
     grasp_centres,
     height_map,
     heights_at,
@@ -87,9 +88,7 @@ class Candidates:
         # The palm every 1 cm along and at five lines across: five samples along 21 cm miss the parts and the
         # walls it meets (the shared checks found a palm blocked on a quarter of these grasps).
         self.palm = self.box(centres, -half, half, self.palm_size[0] / 2, n_s=PALM_SAMPLES, n_t=5)
-        # Under the fingertips, the floor's noise (a few mm at this range) is floor, as everywhere in the cell
-        # (MIN_OBJECT_M): its highest speck would hold fingertips 3 mm above the floor back from every flat part.
-        self.solid = np.where(hmap < self.floor + MIN_OBJECT_M, self.floor, hmap)
+        self.solid = floor_flattened(hmap, self.floor)  # under the fingertips
 
     def box(self, centres, s0, s1, half_across, n_s: int = 5, n_t: int = 3, hmap=None):
         hmap = self.hmap if hmap is None else hmap
@@ -116,8 +115,8 @@ class Candidates:
         return a, b, closed & filled[..., 1], tilt
 
     def lowest(self) -> float:
-        """The lowest TCP height: the fingertips 3 mm above the floor, as GraspVDN's grasps (graspvdn/grasps.py)."""
-        return self.floor + self.req.hand.finger_below_tcp_m + 0.003
+        """The lowest TCP height: the fingertips FINGERTIP_ABOVE_FLOOR_M above the floor, as GraspVDN's grasps."""
+        return self.floor + self.req.hand.finger_below_tcp_m + FINGERTIP_ABOVE_FLOOR_M
 
     def deep_enough(self, z_grasp: np.ndarray, tip: np.ndarray) -> np.ndarray:
         """The TCP min_depth below the top; or, where the floor sets the grasp's height, the pads over min_depth of

@@ -26,7 +26,7 @@ from pydantic import Field
 
 from binpick.core.base_config import Strict
 from binpick.perception.grasp import Grasp, PerceptionRequest
-from binpick.perception.heightmap import GRID_M, MIN_OBJECT_M, height_map, heights_at, tote_bed
+from binpick.perception.heightmap import GRID_M, floor_flattened, height_map, heights_at, tote_bed
 
 TOP_DOWN_COS = math.cos(math.radians(25))  # steeper approaches are checked; tilted ones pass unchecked
 LINES = np.array([-0.4, 0.0, 0.4])  # lines under the pad's width, as shares of it
@@ -130,9 +130,8 @@ def _jaw(req: PerceptionRequest, pose: dict, hmap, lo, wall: float) -> dict:
         both = filled[:, i] & filled[:, j]
         spread = np.maximum(np.abs(a0[:, i] - a0[:, j]), np.abs(b0[:, i] - b0[:, j])) / step
         turn = np.maximum(turn, np.where(both, spread, 0.0))
-    # Fingers: their footprints at the opening, prism down to the tips; the floor's noise is floor (MIN_OBJECT_M).
-    floor = float(req.roi_min[2])
-    solid = np.where(prof < floor + MIN_OBJECT_M, floor, prof)
+    # Fingers: their footprints at the opening, prism down to the tips; the floor's noise is floor.
+    solid = floor_flattened(prof, float(req.roi_min[2]))
     finger = np.full(len(pos), -np.inf)
     for sign in (-1.0, 1.0):
         band = (np.abs(s)[None, :] >= pose["half_open"][:, None]) & (np.abs(s)[None, :] <= pose["half_open"][:, None] +

@@ -11,6 +11,15 @@ from binpick.perception.grasp import PerceptionRequest
 
 GRID_M = 0.003
 MIN_OBJECT_M = 0.008  # heights above the floor below this are floor
+FINGERTIP_ABOVE_FLOOR_M = 0.003  # the lowest a grasp sends the fingertips
+
+
+def floor_flattened(heights: np.ndarray, floor: float) -> np.ndarray:
+    """Heights with those below MIN_OBJECT_M above the floor set to the floor: under a fingertip that goes down to
+    FINGERTIP_ABOVE_FLOOR_M, the floor's noise (a few mm at the observation range) would block every flat part."""
+    return np.where(heights < floor + MIN_OBJECT_M, floor, heights)
+
+
 CANDIDATE_STRIDE_M = 0.012
 WALL_BORDER_CELLS = int(0.015 / GRID_M)
 ABOVE_RIM_M = 0.1  # a pile may heap this far above the rim

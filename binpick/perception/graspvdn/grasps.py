@@ -11,6 +11,7 @@ import numpy as np
 from binpick.core.geometry import deproject, transform
 from binpick.description.hand import FRANKA_HAND, OPEN_MARGINS_M, HandGeometry
 from binpick.perception.grasp import Grasp, PerceptionRequest
+from binpick.perception.heightmap import FINGERTIP_ABOVE_FLOOR_M
 
 GRASP_DEPTH_M = 0.015  # paper mode: TCP below the surface seen at m'
 STEP_M = 0.002
@@ -54,7 +55,7 @@ def vertical_grasp(
     position = transform(f.cam_to_world, m)
     if np.any(position[:2] < req.roi_min[:2]) or np.any(position[:2] > req.roi_max[:2]):
         return None
-    position[2] = max(position[2], req.roi_min[2] + req.hand.finger_below_tcp_m + 0.003)  # fingertips above the floor
+    position[2] = max(position[2], req.roi_min[2] + req.hand.finger_below_tcp_m + FINGERTIP_ABOVE_FLOOR_M)
     R = f.cam_to_world[:3, :3] @ R_cam
     return Grasp(position, R, float(width), float(score), (float(m_px[0]), float(m_px[1])))
 
