@@ -165,13 +165,13 @@ class Planner:
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
                     if m.blend:  # at rest where the descent slows (contact_from), and contact_m up on the way out
                         plan.near_m = self.slows_at(g) if m.gentle_contact else m.contact_m
-                        plan.q_near = self._back_along(T, q_grasp, plan.near_m)
-                        plan.q_clear = self._straight_up(T, q_grasp, m.contact_m)
+                        plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]
+                        plan.q_clear = self._contact_poses(T, q_grasp, m.contact_m)[1]
                     elif m.gentle_contact:  # where the descent slows (not a blend: no q_clear)
                         plan.near_m = self.slows_at(g)
-                        plan.q_near = self._back_along(T, q_grasp, plan.near_m)
+                        plan.q_near = self._contact_poses(T, q_grasp, plan.near_m)[0]
                     if not m.blend and m.lift_slow_m is not None:
-                        plan.q_out = self._straight_up(T, q_grasp, m.lift_slow_m)
+                        plan.q_out = self._contact_poses(T, q_grasp, m.lift_slow_m)[1]
                     return plan
         return None
 
@@ -219,17 +219,13 @@ class Planner:
             return m.contact_m
         return round(min(max(first + m.contact_margin_m, m.contact_margin_m), m.contact_m), 4)
 
-    def _back_along(self, T: np.ndarray, q_grasp: np.ndarray, d: float):
-        """The joints d back along the approach from the grasp (the descent slows there); None where IK fails."""
-        T_near = T.copy()
+    def _contact_poses(self, T: np.ndarray, q_grasp: np.ndarray, d: float):
+        """The poses d above the grasp: back along the approach (the descent slows there) and straight up (the
+        lift speeds up there); None where IK fails."""
+        T_near, T_clear = T.copy(), T.copy()
         T_near[:3, 3] -= T[:3, 2] * d
-        return self.wc.ik(T_near, q_grasp)
-
-    def _straight_up(self, T: np.ndarray, q_grasp: np.ndarray, d: float):
-        """The joints d straight above the grasp (the lift speeds up there); None where IK fails."""
-        T_clear = T.copy()
         T_clear[2, 3] += d
-        return self.wc.ik(T_clear, q_grasp)
+        return self.wc.ik(T_near, q_grasp), self.wc.ik(T_clear, q_grasp)
 
     def joint_velocity(self, q: np.ndarray, v_world, cap: np.ndarray) -> np.ndarray:
         """Joint velocities that move the TCP at v_world without turning it, at most half of `cap` per joint."""

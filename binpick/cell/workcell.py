@@ -9,13 +9,12 @@ restarts) and the camera's (depth noise).
 from __future__ import annotations
 
 import time
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from binpick.core.errors import BinpickError
-from binpick.core.geometry import Frame, pose_matrix, snap, top_down_camera
+from binpick.core.geometry import Frame, pose_matrix, top_down_camera
 from binpick.planning.kinematics import Chain, solve_ik
 from binpick.sim import camera
 from binpick.sim.depth_sensor import calibration_error
@@ -76,7 +75,7 @@ def top_down_tcp(position, opening_xy=(1.0, 0.0)) -> np.ndarray:
 class Workcell:
     def __init__(self, cfg, gui: bool = False, commission: bool = False):
         self.cfg = cfg
-        scene_rng, _, self.camera_rng, calibration_rng = (np.random.default_rng([cfg.seed, k]) for k in range(4))
+        scene_rng, self.rng, self.camera_rng, calibration_rng = (np.random.default_rng([cfg.seed, k]) for k in range(4))
         self.camera_error = calibration_error(cfg.camera.sensor, calibration_rng)
         self.world = World(cfg.physics, gui=gui)
         self.render_wall_s = 0.0  # wall time spent rendering, for the report's timing
@@ -128,23 +127,15 @@ class Workcell:
 
     def ik(self, T_world: np.ndarray, seed: np.ndarray) -> np.ndarray | None:
         m = self.cfg.motion
-        target = self.base_from_world @ T_world
         return solve_ik(
             self.chain,
-            target,
+            self.base_from_world @ T_world,
             seed,
-            self._restarts(target, seed),
+            self.rng,
             rest_q=self.home_q,
             pos_tol=m.ik_position_tol_m,
             rot_tol=m.ik_orientation_tol_rad,
         )
-
-    def _restarts(self, target: np.ndarray, seed: np.ndarray) -> np.random.Generator:
-        """One solve's random restarts, drawn from the cell's seed and that solve's own target and seed: the same
-        problem gets the same answer however many solves came before it, so a plan that drops a solve leaves
-        every later one as it was. (+ 0.0 makes -0.0 and 0.0 one key.)"""
-        key = zlib.crc32((snap(target) + 0.0).tobytes() + (snap(seed) + 0.0).tobytes())
-        return np.random.default_rng([self.cfg.seed, 1, key])
 
     def check_layout(self) -> None:
         """Refuse layouts whose tote corners the arm cannot reach top-down."""

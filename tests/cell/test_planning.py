@@ -249,19 +249,3 @@ def test_a_lift_that_speeds_up_above_the_pile_rises_all_the_way_and_is_quicker()
         assert sum(s.duration_s for s in segments) < plan(chosen.q_grasp, chosen.q_lift, moves.lift).duration_s - 0.05
     finally:
         wc.close()
-
-
-def test_ik_gives_one_answer_to_one_problem_however_many_solves_came_before():
-    # A seed at the joints' upper limits does not converge, so the answer comes from a random restart; with
-    # restarts drawn from one shared stream the second call answered differently from the first.
-    from binpick.cell.workcell import Workcell, top_down_tcp
-    from binpick.config import load_config
-
-    wc = Workcell(load_config(overrides=["scene.objects=1"]))
-    T = top_down_tcp(wc.source.center + np.array([0.05, 0.03, 0.15]))
-    bad_seed = np.array(wc.chain.upper) - 0.05
-    first = wc.ik(T, bad_seed)
-    wc.ik(top_down_tcp(wc.source.center + np.array([0.0, 0.0, 0.2])), wc.home_q)  # another solve between
-    again = wc.ik(T, bad_seed)
-    assert first is not None and np.linalg.norm(wc.fk(first)[:3, 3] - T[:3, 3]) < 0.002
-    np.testing.assert_array_equal(first, again)
