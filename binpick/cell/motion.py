@@ -88,6 +88,11 @@ class MotionConfig(Strict):
     straight_moves: bool = Field(
         False, description="Descend to the grasp and lift from it on straight lines (IK waypoints), not joint moves."
     )
+    straight_lift: bool = Field(
+        False,
+        description="Lift from the grasp on a straight line (IK waypoints) while the descent stays as configured "
+        "(gentle_contact's legs); straight_moves straightens both, and its straight descent skips the gentle leg.",
+    )
     straight_speed_mps: float = Field(0.15, gt=0, le=1.0, description="TCP speed on a straight descent or lift.")
     release_spread: float = Field(
         1.0,

@@ -160,8 +160,9 @@ class Planner:
                 if q_rel is None and m.release_spread > 0:  # a spot out of reach: the centre instead
                     q_rel = self._release_q(T_lift, q_lift, np.append(wc.destination.center[:2], spot[2]))
                 if q_rel is not None:
-                    descent = self.straight(q_pre, T_pre, T, self.limits_slow)
-                    lift = self.straight(q_grasp, T, T_lift, self.limits_lift)
+                    descent = self.straight(q_pre, T_pre, T, self.limits_slow) if m.straight_moves else None
+                    straight_up = m.straight_moves or m.straight_lift
+                    lift = self.straight(q_grasp, T, T_lift, self.limits_lift) if straight_up else None
                     plan = Plan(g, q_pre, q_grasp, q_lift, q_rel, target, R, descent, lift)
                     if m.blend:  # at rest where the descent slows (contact_from), and contact_m up on the way out
                         plan.near_m = self.slows_at(g) if m.gentle_contact else m.contact_m
@@ -241,8 +242,6 @@ class Planner:
         same ends bows out by 1-2 cm, and by several cm where the wrist is near a limit: it drags a held
         part sideways through the pile."""
         m, wc = self.cfg.motion, self.wc
-        if not m.straight_moves:
-            return None
         d = T1[:3, 3] - T0[:3, 3]
         length = float(np.linalg.norm(d))
         if length < 1e-6:

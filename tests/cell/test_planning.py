@@ -249,3 +249,24 @@ def test_a_lift_that_speeds_up_above_the_pile_rises_all_the_way_and_is_quicker()
         assert sum(s.duration_s for s in segments) < plan(chosen.q_grasp, chosen.q_lift, moves.lift).duration_s - 0.05
     finally:
         wc.close()
+
+
+@pytest.mark.parametrize(
+    ("setting", "straight_descent"), [("motion.straight_lift=true", False), ("motion.straight_moves=true", True)]
+)
+def test_straight_lift_straightens_the_lift_and_leaves_the_gentle_descent(setting, straight_descent):
+    from binpick.cell.planner import Planner
+    from binpick.cell.workcell import Workcell
+    from binpick.config import load_config
+    from binpick.perception.grasp import Grasp, top_down_rotation
+
+    wc = Workcell(load_config(overrides=["scene.objects=1", setting]))
+    try:
+        g = Grasp(np.append(wc.source.center[:2], 0.05), top_down_rotation((1.0, 0.0)), 0.04, 1.0, (0.0, 0.0))
+        chosen = Planner(wc).plan([(g, None)])
+        assert chosen is not None and chosen.lift is not None
+        assert (chosen.descent is not None) == straight_descent
+        if not straight_descent:
+            assert chosen.q_near is not None  # the gentle descent's slow-down pose, as without the option
+    finally:
+        wc.close()
