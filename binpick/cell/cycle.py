@@ -198,8 +198,8 @@ class Cycle:
                 ex.settle(chosen.q_clear)
                 p.reflex_phase("free")  # clear of the pile, at rest
                 state = ex.through([onward])
-            elif chosen.lift:
-                ex.track(chosen.lift, p.moves.lift)
+            elif chosen.lift:  # from out_straight's few mm up: the first waypoint is the grasp itself, below the hand
+                ex.track(chosen.lift[1:], p.moves.lift)
             else:
                 slip.lift(p, self.hold, chosen, ev)
             p.reflex_phase("free")  # at the lift's end, at rest (done already where the lift blends on)
