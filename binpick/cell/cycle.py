@@ -198,7 +198,9 @@ class Cycle:
                 ex.settle(chosen.q_clear)
                 p.reflex_phase("free")  # clear of the pile, at rest
                 state = ex.through([onward])
-            elif chosen.lift:  # from out_straight's few mm up: the first waypoint is the grasp itself, below the hand
+            elif chosen.lift:
+                # From out_straight's 5 mm on to the second waypoint (4 cm): with the first (2 cm) the lift tripped
+                # the reflex 52 times in 9 episodes, for a cause not found (records/issue49/straight_lift_400-419.md).
                 ex.track(chosen.lift[1:], p.moves.lift)
             else:
                 slip.lift(p, self.hold, chosen, ev)

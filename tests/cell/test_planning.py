@@ -266,8 +266,8 @@ def test_straight_lift_straightens_the_lift_and_leaves_the_gentle_descent(settin
         chosen = Planner(wc).plan([(g, None)])
         assert chosen is not None and chosen.lift is not None
         assert (chosen.descent is not None) == straight_descent
-        # The cycle lifts OUT_M straight up first and tracks the waypoints after the grasp itself: the first of
-        # them must lie above that leg's end, or the arm would press back down into the part (reflexes at 100 N).
+        # The cycle lifts OUT_M straight up first, then tracks the waypoints from the second on: that one must lie
+        # above the first leg's end, or the track would start by going back down.
         from binpick.cell.slip import OUT_M
 
         assert wc.fk(chosen.lift[1][0])[2, 3] - g.position[2] > OUT_M
