@@ -14,13 +14,11 @@ so the retry split is an upper bound on retries. The causes are the referee's (g
 
 from __future__ import annotations
 
-import argparse
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 
-from benchmarks.diagnostics.why_failed import reports
+from benchmarks.diagnostics.why_failed import run
 
 CONE = "outside the friction cone"
 DRAWS = 20_000
@@ -113,23 +111,12 @@ def against_first(found: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", nargs="+", help="DIR, or NAME=DIR to name its columns; NAME=DIR,DIR pools sweeps")
-    ap.add_argument("--out", type=Path, help="also write the tables to this markdown file")
-    args = ap.parse_args(argv)
-    named = [d.split("=", 1) if "=" in d else (d, d) for d in args.dirs]
-    found = {name: [r for one in d.split(",") for r in reports(Path(one))] for name, d in named}
-    for name, reps in found.items():
-        if not reps:
-            raise SystemExit(f"cause_rates: no report.json under {dict(named)[name]}")
-    text = "\n".join(tables(found) + (against_first(found) if len(found) > 1 else []))
-    print(text)
-    if args.out:
-        from binpick.experiments.outdir import write_text
+def _all_tables(found: dict[str, list[dict]]) -> list[str]:
+    return tables(found) + (against_first(found) if len(found) > 1 else [])
 
-        write_text(args.out, text + "\n")
-    return 0
+
+def main(argv=None) -> int:
+    return run(argv, __doc__, "cause_rates", _all_tables)
 
 
 if __name__ == "__main__":

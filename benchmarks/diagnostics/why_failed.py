@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -139,26 +140,44 @@ SUMMARY_HEAD = ["| cell | episodes | success per attempt | clearance | MPPH | re
                 "per attempt | outside both totes |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", nargs="+", help="DIR, or NAME=DIR to name its rows")
+def named_reports(dirs: list[str], tool: str) -> dict[str, list[dict]]:
+    """NAME=DIR (or DIR, named by itself) to that directory's reports; NAME=DIR,DIR pools several. A directory
+    with no report is one line on stderr and exit status 2."""
+    found = {}
+    for d in dirs:
+        name, where = d.split("=", 1) if "=" in d else (d, d)
+        found[name] = [r for one in where.split(",") for r in reports(Path(one))]
+        if not found[name]:
+            print(f"{tool}: no report.json under {where}", file=sys.stderr)
+            raise SystemExit(2)
+    return found
+
+
+def run(argv, doc: str, tool: str, build) -> int:
+    """The diagnostics' command line: report directories in, build(found) -> markdown lines, printed and with
+    --out also written."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("dirs", nargs="+", help="DIR, or NAME=DIR to name its rows; NAME=DIR,DIR pools sweeps")
     ap.add_argument("--out", type=Path, help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
-    named = [d.split("=", 1) if "=" in d else (d, d) for d in args.dirs]
-    found = {name: reports(Path(d)) for name, d in named}
-    for d, reps in found.items():
-        if not reps:
-            raise SystemExit(f"why_failed: no report.json under {d}")
-    lines = [*SUMMARY_HEAD, *(summary(d, reps) for d, reps in found.items()), ""]
-    for d, reps in found.items():
-        lines += tables(d, reps)
-    text = "\n".join(lines)
+    text = "\n".join(build(named_reports(args.dirs, tool)))
     print(text)
     if args.out:
         from binpick.experiments.outdir import write_text
 
         write_text(args.out, text + "\n")
     return 0
+
+
+def _all_tables(found: dict[str, list[dict]]) -> list[str]:
+    lines = [*SUMMARY_HEAD, *(summary(d, reps) for d, reps in found.items()), ""]
+    for d, reps in found.items():
+        lines += tables(d, reps)
+    return lines
+
+
+def main(argv=None) -> int:
+    return run(argv, __doc__, "why_failed", _all_tables)
 
 
 if __name__ == "__main__":

@@ -30,3 +30,14 @@ def test_the_table_gives_rates_per_100_attempts_side_by_side():
     cone = next(line for line in lines if line.startswith(f"| {CONE} |"))
     assert cone == f"| {CONE} | 33.3 (2) | 33.3 (4) |"
     assert "| one | after a cone slip | 2 | 1 (0.500) | 1 (0.500) | 0 (0.000) |" in lines
+
+
+def test_a_directory_without_reports_is_one_line_and_status_2(tmp_path, capsys):
+    import pytest
+
+    from benchmarks.diagnostics.cause_rates import main
+
+    with pytest.raises(SystemExit) as stop:
+        main([f"none={tmp_path}"])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.strip() == f"cause_rates: no report.json under {tmp_path}"
