@@ -186,7 +186,11 @@ class World:
         while any of its bodies moves, and any body the moment something touches it, so nothing that moves
         moves differently; resting piles just stop costing contact and solver time."""
         velocity = self.client.getBaseVelocity
+        held = self._held()
         for body, checks in self._rest.items():
+            if body in held:
+                self._rest[body] = 0
+                continue
             (vx, vy, vz), (wx, wy, wz) = velocity(body)
             # Plain float arithmetic: the same on every CPU, where a BLAS dot may round by its SIMD kernel.
             if vx * vx + vy * vy + vz * vz > REST_SPEED_MPS**2 or wx * wx + wy * wy + wz * wz > REST_SPIN_RADPS**2:
@@ -195,6 +199,22 @@ class World:
             self._rest[body] = checks + 1
             if checks + 1 >= 2:
                 self.client.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_SLEEP)
+
+    def _held(self) -> set[int]:
+        """The tracked bodies the arm touches, and those touching them in turn: Bullet keeps an island awake while
+        any body in it moves, and the arm is always driven, so none of these is still in Bullet's sense however
+        slowly it moves. Put to sleep one by one, a part squeezed in the close or held in the lift stopped being
+        simulated while the fingers worked on it (seed 400: 52 times in one episode, issue 49)."""
+        if self._toucher is None:
+            return set()
+        contacts, held = self.client.getContactPoints, set()
+        todo = [self._toucher]
+        while todo:
+            for cp in contacts(bodyA=todo.pop()):
+                if cp[2] in self._rest and cp[2] not in held:
+                    held.add(cp[2])
+                    todo.append(cp[2])
+        return held
 
     def add_tote(self, cfg: ToteConfig, rgba=(0.2, 0.35, 0.6, 1.0)) -> Tote:
         """A tote built from boxes (description/tote.py): exact, convex, and cheap to collide with. A shape array

@@ -88,3 +88,26 @@ def test_a_part_against_a_leaning_wall_is_not_frozen_there(rigid, fixed_sleep):
             world.close()
     assert np.linalg.norm(ends[0] - ends[1]) < TOLERANCE_M
     assert 0.0 < ends[0][2] < 0.05  # it reached the floor, and lies on it
+
+
+def test_a_part_the_arm_touches_is_never_put_to_sleep():
+    """The rest check asks each part alone; Bullet asks its island, and the arm is always driven. A part resting on
+    the arm (here a fixed box standing in for it) and a part resting on that one keep their rest count at zero; a
+    part on the floor beside them sleeps after two checks."""
+    world = World(PhysicsConfig())
+    try:
+        c = world.client
+        slab = c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.05, 0.05, 0.01])
+        arm = c.createMultiBody(0, slab, basePosition=[0, 0, 0.2])
+        world.refine_while_touching(arm)
+        cube = c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.01, 0.01, 0.01])
+        held = c.createMultiBody(0.05, cube, basePosition=[0, 0, 0.22])
+        above = c.createMultiBody(0.05, cube, basePosition=[0, 0, 0.24])
+        alone = c.createMultiBody(0.05, cube, basePosition=[0.3, 0, -0.02])
+        for body in (held, above, alone):
+            world.track_rest(body)
+        world.step(int(1.0 / world.dt))
+        assert world._rest[held] == 0 and world._rest[above] == 0
+        assert world._rest[alone] >= 2
+    finally:
+        world.close()
