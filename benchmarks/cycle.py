@@ -24,8 +24,9 @@ from binpick.observe.metrics import PHASES
 
 NEW = ["motion.release_turn=true", "compute.planning_budget_s=0.1"]
 ONE = "motion.picks_per_view=1"
+OLD_SLOT = "compute.planning_budget_s=0.2"  # the slot before issue 49 made 0.1 s the default
 VARIANTS = {
-    "old": [ONE],
+    "old": [ONE, OLD_SLOT],
     "default": [],
     "view3": ["motion.picks_per_view=3"],
     "new": [ONE, *NEW],

@@ -119,12 +119,13 @@ class ComputeConfig(Strict):
         "(analytic 0.3 s: it measures ~0.2-0.26 s here; graspvdn 0.1 s).",
     )
     planning_budget_s: float = Field(
-        0.2,
+        0.1,
         ge=0,
         le=10.0,
-        description="Slot charged per planned pick in budget mode; measured here over 1073 picks: median 3 ms, "
-        "99th percentile 61 ms, most 106 ms (IK over failing grasps). 0.1 s would do; the default stays 0.2 s so "
-        "that the published seeds' picks stay as they were (a pile turns any change of timing into another episode).",
+        description="Slot charged per planned pick in budget mode. Over the 571 fresh-view picks of 20 episodes "
+        "(400-419) planning measured a median of 9 ms, a 99th percentile of 79 ms, at most 135 ms (IK over failing "
+        "grasps); the rare pick past it is reported as an overrun. It was 0.2 s while a quicker slot doubled the "
+        "slips outside the friction cone, which parts put to sleep in the fingers caused (issue 49, docs/tuning.md).",
     )
     refine_budget_s: float = Field(
         0.1,

@@ -82,6 +82,7 @@ def test_an_episode_picks_from_a_reused_view_with_one_frame_and_no_inference(tmp
         start = i - 1
         while picks[start]["reused_view"]:
             start -= 1
-        assert before["felt_at_release"] and max(p["phases_s"]["planning"] for p in picks[start:i]) >= 0.39
+        slots = 2 * load_config().compute.planning_budget_s - 0.01
+        assert before["felt_at_release"] and max(p["phases_s"]["planning"] for p in picks[start:i]) >= slots
         gap = np.hypot(*np.subtract(pick["grasp"]["position_m"][:2], before["grasp"]["position_m"][:2]))
         assert gap >= load_config().motion.reuse_clearance_m
