@@ -1,10 +1,11 @@
 """Issue 49's figures for sweeps side by side: the targets' measures (success per attempt, clearance, MPPH, looks that
 found nothing, recovery's share of the cell's time), every class of pick on its own (the cell's own proposer's,
 a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
-of failure), each recovery rung's picks per minute of its own time beside the cell's rate, and each sweep against
-the first paired by seed: the difference in pooled success per attempt, with an interval from resampling whole seeds
-(an episode's attempts share its pile, so Wilson's interval, which takes them as independent, is too narrow for a
-comparison), and the mean difference in MPPH and clearance over the seeds both ran, with its t-interval.
+of failure), the attempts by how far short of the grasp the descent's guard stopped the hand, each recovery rung's
+picks per minute of its own time beside the cell's rate, and each sweep against the first paired by seed: the
+difference in pooled success per attempt, with an interval from resampling whole seeds (an episode's attempts share
+its pile, so Wilson's interval, which takes them as independent, is too narrow for a comparison), and the mean
+difference in MPPH and clearance over the seeds both ran, with its t-interval.
 
     .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
@@ -99,6 +100,39 @@ def rungs(name: str, sweep: Path) -> list[str]:
     return out
 
 
+SHORT_BINS_MM = (10.0, 20.0, 40.0)  # how far short of the grasp the guard stopped the descent
+
+
+def short_bin(p: dict) -> str:
+    """The pick's descent: arrived, or stopped by its guard so far short of the grasp (short_mm, sensed)."""
+    mm = p.get("short_mm")
+    if mm is None:
+        return "stopped, depth not recorded" if p.get("collision") and "short_mm" not in p else "arrived"
+    lo = 0.0
+    for hi in SHORT_BINS_MM:
+        if mm < hi:
+            return f"stopped {lo:.0f}-{hi:.0f} mm short"
+        lo = hi
+    return f"stopped {lo:.0f} mm or more short"
+
+
+def stops(name: str, sweep: Path) -> list[str]:
+    """Attempts by how their descent ended: success, reflexes and the causes of failure in each."""
+    by = defaultdict(list)
+    for r in reports(sweep):
+        for p in r["picks"]:
+            if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
+                by[short_bin(p)].append(p)
+    out = []
+    for b, picks in sorted(by.items(), key=lambda kv: (kv[0] != "arrived", kv[0])):
+        ok = sum(p["outcome"] == "success" for p in picks)
+        reflex = sum(p.get("reflex_n") is not None for p in picks)
+        causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
+        top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
+        out.append(f"| {name} | {b} | {len(picks)} | {ok / len(picks):.3f} | {reflex} | {top} |")
+    return out
+
+
 BOOTSTRAP = 4000  # resamples of the seeds for the paired success interval
 
 
@@ -150,6 +184,8 @@ def main() -> None:
              *(targets(n, d) for n, d in named), "",
              "| sweep | class of pick | attempts | success | reflexes | slips | causes of failure (top 3) |",
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
+             "| sweep | the descent | attempts | success | reflexes | causes of failure (top 3) |",
+             "|---|---|---|---|---|---|", *(line for n, d in named for line in stops(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d)), "",
              f"| sweep, against {named[0][0]} by seed | seeds | success per attempt (seeds resampled) | MPPH | "

@@ -175,6 +175,8 @@ class Cycle:
             ev.moved_mm, ev.moved_deg = round(mm, 1), round(deg, 1)
             ev.grasp = chosen.grasp.to_dict()
         ev.collision = not ok
+        if not ok:
+            ev.short_mm = self._short_mm(chosen)
         p.referee.touched_tote(ev)
         p.reflex.stage = "close"
         with p.clock.phase("gripper"):
@@ -182,6 +184,13 @@ class Cycle:
         ev.closed_width_m = round(p.wc.robot.gripper_width(), 4)
         p.referee.closed(ev)
         return chosen
+
+    def _short_mm(self, chosen) -> float:
+        """How far short of the planned grasp, along the approach, the hand stands: the encoders' forward
+        kinematics against the grasp's joint solution."""
+        fk = self.p.wc.fk
+        gap = fk(chosen.q_grasp)[:3, 3] - fk(self.p.wc.robot.q())[:3, 3]
+        return round(1000.0 * float(gap @ chosen.rotation[:, 2]), 1)
 
     def _lift(self, ev: PickEvent, chosen):
         """Up from the grasp; returns the arm's (q, dq, ddq) where a blended lift goes on without stopping, else

@@ -54,7 +54,13 @@ class PickEvent:
     pile: int = field(default=0, metadata=doc("Objects in the source tote at the capture.", ge=0))
     perception_measured_s: float = field(default=0.0, metadata=doc("Measured perception compute.", ge=0))
     planning_measured_s: float = field(default=0.0, metadata=doc("Measured planning compute.", ge=0))
-    collision: bool = field(default=False, metadata=doc("The approach hit something (the judge's notes)."))
+    collision: bool = field(
+        default=False,
+        metadata=doc(
+            "The guarded descent stopped short of the grasp (short_mm, the cell's), or the arm touched the source "
+            "tote on the way down (the judge's notes)."
+        ),
+    )
     closed_width_m: float | None = field(default=None, metadata=doc("The finger width once closed."))
     detail: str | None = field(default=None, metadata=doc('Where in the cycle it went wrong, e.g. "lost during lift".'))
     overrun_s: float = field(
@@ -144,6 +150,14 @@ class PickEvent:
     )
     reflex_stage: str | None = field(
         default=None, metadata=doc("The part of the attempt the reflex stopped (REFLEX_STAGES).", since=1)
+    )
+    short_mm: float | None = field(
+        default=None,
+        metadata=doc(
+            "Where the descent's guard stopped the hand: how far short of the planned grasp, along the "
+            "approach, the fingers closed, from the arm's own encoders; null where the hand arrived.",
+            since=1,
+        ),
     )
 
     def __post_init__(self):

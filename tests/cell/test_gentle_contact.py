@@ -105,3 +105,19 @@ def test_the_ideal_cycle_times_the_gentle_descent_from_the_part_top_the_checks_w
         finally:
             cell.close()
     assert ideals[True] > ideals[False] + 0.5 * slow_leg_s
+
+
+def test_where_the_guard_stops_the_descent_the_pick_says_how_far_short_of_the_grasp(gentle_cell):
+    """The event's short_mm: the encoders' TCP against the planned grasp, along the approach (last in this file:
+    it moves the fixture's arm)."""
+    cfg, cell = gentle_cell
+    chosen = first_plan(cell, cfg)
+    wc = cell.workcell
+    T = wc.fk(chosen.q_grasp)
+    T[:3, 3] -= chosen.rotation[:, 2] * 0.02  # 2 cm back up the approach
+    q_short = wc.ik(T, chosen.q_grasp)
+    assert q_short is not None
+    wc.robot.reset_state(q_short, wc.robot.gripper_width())
+    assert cell.cycle._short_mm(chosen) == pytest.approx(20.0, abs=3.0)
+    wc.robot.reset_state(chosen.q_grasp, wc.robot.gripper_width())
+    assert abs(cell.cycle._short_mm(chosen)) < 1.0
