@@ -9,7 +9,9 @@ difference in MPPH and clearance over the seeds both ran, with its t-interval.
 
     .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
-It reads the sweeps' reports only (the report's picks carry proposed_by, from_recovery, turned and the grasp).
+The targets and the paired figures come from each sweep's episode rows, the rest from its reports (the picks carry
+proposed_by, from_recovery, turned, short_mm and the grasp). A file of episode rows (records/ keeps them) stands for
+a sweep whose reports are gone: its targets and paired figures only.
 """
 
 from __future__ import annotations
@@ -34,13 +36,18 @@ def split(sweep: Path) -> tuple[Path, str]:
 
 
 def reports(sweep: Path) -> list[dict]:
+    """The sweep's reports; none for a file of episode rows, whose tables are the targets' and the paired ones."""
     base, config = split(sweep)
+    if base.is_file():
+        return []
     return [json.loads(p.read_text()) for p in sorted(base.glob(f"{config}/seed_*/report.json"))]
 
 
 def rows(sweep: Path) -> list[dict]:
+    """The sweep's episode rows: its episodes.jsonl, or such a file itself (the rows records/ keeps)."""
     base, config = split(sweep)
-    found = [json.loads(line) for line in (base / "episodes.jsonl").read_text().splitlines() if line.strip()]
+    path = base if base.is_file() else base / "episodes.jsonl"
+    found = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return [r for r in found if config == "*" or r["config"] == config]
 
 
@@ -56,12 +63,12 @@ def pick_class(p: dict) -> str:
 
 
 def targets(name: str, sweep: Path) -> str:
-    s = headline_stats(rows(sweep))
-    reps = reports(sweep)
-    empty = sum(r["empty_looks"] for r in reps)
-    attempts = sum(r["attempts"] for r in reps)
-    sim = sum(r["sim_time_s"] for r in reps)
-    recovery = sum(r["cycle_breakdown_s"]["recovery"] for r in reps)
+    done = [r for r in rows(sweep) if r.get("status", "ok") == "ok"]
+    s = headline_stats(done)
+    empty = sum(r["empty_looks"] for r in done)
+    attempts = sum(r["attempts"] for r in done)
+    sim = sum(r["sim_time_s"] for r in done)
+    recovery = sum(r["cycle_breakdown_s"]["recovery"] for r in done)
     return (f"| {name} | {s['episodes']} | {attempts} | {format_interval(s['success'], 3)} | "
             f"{format_interval(s['clearance'], 3)} | {format_interval(s['mpph'], 0)} | "
             f"{empty / max(empty + attempts, 1):.3f} | {recovery / max(sim, 1e-9):.3f} |")  # fmt: skip

@@ -29,3 +29,22 @@ def test_the_table_counts_success_reflexes_and_causes_per_bin(monkeypatch):
     assert rows[0] == "| x | arrived | 2 | 0.500 | 0 | closed beside the target 1 |"
     assert rows[1].startswith("| x | stopped 20-40 mm short | 2 | 0.000 | 1 | ")
     assert "outside the friction cone 1" in rows[1] and "collision reflex 1" in rows[1]
+
+
+def _row(seed, successes, mpph, config="c"):
+    return {"seed": seed, "config": config, "status": "ok", "attempts": 10, "successes": successes,
+            "clearance": 0.9, "mpph": mpph, "ideal_mpph": 900.0, "bound_mpph": 2000.0, "empty_looks": 2,
+            "sim_time_s": 100.0, "cycle_breakdown_s": {"recovery": 10.0}}  # fmt: skip
+
+
+def test_a_file_of_episode_rows_gives_the_targets_and_the_paired_figures(tmp_path):
+    import json
+
+    base, ours = tmp_path / "base.jsonl", tmp_path / "ours.jsonl"
+    base.write_text("".join(json.dumps(_row(s, 8, 500.0)) + "\n" for s in (1, 2, 3)))
+    ours.write_text("".join(json.dumps(_row(s, 9, 500.0 + 10 * s)) + "\n" for s in (1, 2, 3)))
+    line = pick_classes.targets("ours", ours)
+    assert line.startswith("| ours | 3 | 30 | 0.900 ") and line.endswith("| 0.167 | 0.100 |")  # 6 of 36; 30 of 300 s
+    assert pick_classes.reports(ours) == []
+    paired = pick_classes.paired("ours", ours, base)
+    assert paired.startswith("| ours | 3 | +0.100 ") and "+20.0 ± " in paired
