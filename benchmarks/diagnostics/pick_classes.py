@@ -74,21 +74,29 @@ def targets(name: str, sweep: Path) -> str:
             f"{empty / max(empty + attempts, 1):.3f} | {recovery / max(sim, 1e-9):.3f} |")  # fmt: skip
 
 
-def classes(name: str, sweep: Path) -> list[str]:
+def grouped(sweep: Path, key) -> dict[str, list[dict]]:
+    """The sweep's executed attempts, grouped by key(pick)."""
     by = defaultdict(list)
     for r in reports(sweep):
         for p in r["picks"]:
             if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
-                by[pick_class(p)].append(p)
-    out = []
-    for cls, picks in sorted(by.items(), key=lambda kv: -len(kv[1])):
-        ok = sum(p["outcome"] == "success" for p in picks)
-        reflex = sum(p.get("reflex_n") is not None for p in picks)
-        slips = sum(p.get("reason") == "slipped" for p in picks)
-        causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
-        top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
-        out.append(f"| {name} | {cls} | {len(picks)} | {ok / len(picks):.3f} | {reflex} | {slips} | {top} |")
-    return out
+                by[key(p)].append(p)
+    return by
+
+
+def tally(name: str, group: str, picks: list[dict], slips: bool = True) -> str:
+    """One group's row: attempts, success, reflexes, (slips,) and the top three causes of failure."""
+    ok = sum(p["outcome"] == "success" for p in picks)
+    reflex = sum(p.get("reflex_n") is not None for p in picks)
+    slipped = f" {sum(p.get('reason') == 'slipped' for p in picks)} |" if slips else ""
+    causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
+    top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
+    return f"| {name} | {group} | {len(picks)} | {ok / len(picks):.3f} | {reflex} |{slipped} {top} |"
+
+
+def classes(name: str, sweep: Path) -> list[str]:
+    by = grouped(sweep, pick_class)
+    return [tally(name, cls, picks) for cls, picks in sorted(by.items(), key=lambda kv: -len(kv[1]))]
 
 
 def rungs(name: str, sweep: Path) -> list[str]:
@@ -125,19 +133,9 @@ def short_bin(p: dict) -> str:
 
 def stops(name: str, sweep: Path) -> list[str]:
     """Attempts by how their descent ended: success, reflexes and the causes of failure in each."""
-    by = defaultdict(list)
-    for r in reports(sweep):
-        for p in r["picks"]:
-            if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
-                by[short_bin(p)].append(p)
-    out = []
-    for b, picks in sorted(by.items(), key=lambda kv: (kv[0] != "arrived", kv[0])):
-        ok = sum(p["outcome"] == "success" for p in picks)
-        reflex = sum(p.get("reflex_n") is not None for p in picks)
-        causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
-        top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
-        out.append(f"| {name} | {b} | {len(picks)} | {ok / len(picks):.3f} | {reflex} | {top} |")
-    return out
+    by = grouped(sweep, short_bin)
+    order = sorted(by.items(), key=lambda kv: (kv[0] != "arrived", kv[0]))
+    return [tally(name, b, picks, slips=False) for b, picks in order]
 
 
 BOOTSTRAP = 4000  # resamples of the seeds for the paired success interval
