@@ -102,6 +102,8 @@ def classes(name: str, sweep: Path) -> list[str]:
 def rungs(name: str, sweep: Path) -> list[str]:
     total = Counter()
     reps = reports(sweep)
+    if not reps:  # a file of rows: no rung's record
+        return []
     for r in reps:
         for kind, v in r["recoveries"].items():
             total.update({f"{kind}.{k}": x for k, x in v.items()})

@@ -45,6 +45,6 @@ def test_a_file_of_episode_rows_gives_the_targets_and_the_paired_figures(tmp_pat
     ours.write_text("".join(json.dumps(_row(s, 9, 500.0 + 10 * s)) + "\n" for s in (1, 2, 3)))
     line = pick_classes.targets("ours", ours)
     assert line.startswith("| ours | 3 | 30 | 0.900 ") and line.endswith("| 0.167 | 0.100 |")  # 6 of 36; 30 of 300 s
-    assert pick_classes.reports(ours) == []
+    assert pick_classes.reports(ours) == [] and pick_classes.rungs("ours", ours) == []
     paired = pick_classes.paired("ours", ours, base)
     assert paired.startswith("| ours | 3 | +0.100 ") and "+20.0 ± " in paired
