@@ -1,14 +1,17 @@
 """Issue 49's figures for sweeps side by side: the targets' measures (success per attempt, clearance, MPPH, looks that
 found nothing, recovery's share of the cell's time), every class of pick on its own (the cell's own proposer's,
 a look tier's, a recovery rung's, tilted or turned along a wall: attempts, success, reflexes, slips and the causes
-of failure), each recovery rung's picks per minute of its own time beside the cell's rate, and each sweep against
-the first paired by seed: the difference in pooled success per attempt, with an interval from resampling whole seeds
-(an episode's attempts share its pile, so Wilson's interval, which takes them as independent, is too narrow for a
-comparison), and the mean difference in MPPH and clearance over the seeds both ran, with its t-interval.
+of failure), the attempts by how far short of the grasp the descent's guard stopped the hand, each recovery rung's
+picks per minute of its own time beside the cell's rate, and each sweep against the first paired by seed: the
+difference in pooled success per attempt, with an interval from resampling whole seeds (an episode's attempts share
+its pile, so Wilson's interval, which takes them as independent, is too narrow for a comparison), and the mean
+difference in MPPH and clearance over the seeds both ran, with its t-interval.
 
     .venv/bin/python -m benchmarks.diagnostics.pick_classes NAME=SWEEP_DIR[#CONFIG] ... [--out FILE.md]
 
-It reads the sweeps' reports only (the report's picks carry proposed_by, from_recovery, turned and the grasp).
+The targets and the paired figures come from each sweep's episode rows, the rest from its reports (the picks carry
+proposed_by, from_recovery, turned, short_mm and the grasp). A file of episode rows (records/ keeps them) stands for
+a sweep whose reports are gone: its targets and paired figures only.
 """
 
 from __future__ import annotations
@@ -33,13 +36,18 @@ def split(sweep: Path) -> tuple[Path, str]:
 
 
 def reports(sweep: Path) -> list[dict]:
+    """The sweep's reports; none for a file of episode rows, whose tables are the targets' and the paired ones."""
     base, config = split(sweep)
+    if base.is_file():
+        return []
     return [json.loads(p.read_text()) for p in sorted(base.glob(f"{config}/seed_*/report.json"))]
 
 
 def rows(sweep: Path) -> list[dict]:
+    """The sweep's episode rows: its episodes.jsonl, or such a file itself (the rows records/ keeps)."""
     base, config = split(sweep)
-    found = [json.loads(line) for line in (base / "episodes.jsonl").read_text().splitlines() if line.strip()]
+    path = base if base.is_file() else base / "episodes.jsonl"
+    found = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return [r for r in found if config == "*" or r["config"] == config]
 
 
@@ -55,37 +63,47 @@ def pick_class(p: dict) -> str:
 
 
 def targets(name: str, sweep: Path) -> str:
-    s = headline_stats(rows(sweep))
-    reps = reports(sweep)
-    empty = sum(r["empty_looks"] for r in reps)
-    attempts = sum(r["attempts"] for r in reps)
-    sim = sum(r["sim_time_s"] for r in reps)
-    recovery = sum(r["cycle_breakdown_s"]["recovery"] for r in reps)
+    done = [r for r in rows(sweep) if r.get("status", "ok") == "ok"]
+    s = headline_stats(done)
+    empty = sum(r["empty_looks"] for r in done)
+    attempts = sum(r["attempts"] for r in done)
+    sim = sum(r["sim_time_s"] for r in done)
+    recovery = sum(r["cycle_breakdown_s"]["recovery"] for r in done)
     return (f"| {name} | {s['episodes']} | {attempts} | {format_interval(s['success'], 3)} | "
             f"{format_interval(s['clearance'], 3)} | {format_interval(s['mpph'], 0)} | "
             f"{empty / max(empty + attempts, 1):.3f} | {recovery / max(sim, 1e-9):.3f} |")  # fmt: skip
 
 
-def classes(name: str, sweep: Path) -> list[str]:
+def grouped(sweep: Path, key) -> dict[str, list[dict]]:
+    """The sweep's executed attempts, grouped by key(pick)."""
     by = defaultdict(list)
     for r in reports(sweep):
         for p in r["picks"]:
             if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
-                by[pick_class(p)].append(p)
-    out = []
-    for cls, picks in sorted(by.items(), key=lambda kv: -len(kv[1])):
-        ok = sum(p["outcome"] == "success" for p in picks)
-        reflex = sum(p.get("reflex_n") is not None for p in picks)
-        slips = sum(p.get("reason") == "slipped" for p in picks)
-        causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
-        top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
-        out.append(f"| {name} | {cls} | {len(picks)} | {ok / len(picks):.3f} | {reflex} | {slips} | {top} |")
-    return out
+                by[key(p)].append(p)
+    return by
+
+
+def tally(name: str, group: str, picks: list[dict], slips: bool = True) -> str:
+    """One group's row: attempts, success, reflexes, (slips,) and the top three causes of failure."""
+    ok = sum(p["outcome"] == "success" for p in picks)
+    reflex = sum(p.get("reflex_n") is not None for p in picks)
+    slipped = f" {sum(p.get('reason') == 'slipped' for p in picks)} |" if slips else ""
+    causes = Counter(p.get("cause") for p in picks if p["outcome"] != "success" and p.get("cause"))
+    top = "; ".join(f"{c} {n}" for c, n in causes.most_common(3)) or "-"
+    return f"| {name} | {group} | {len(picks)} | {ok / len(picks):.3f} | {reflex} |{slipped} {top} |"
+
+
+def classes(name: str, sweep: Path) -> list[str]:
+    by = grouped(sweep, pick_class)
+    return [tally(name, cls, picks) for cls, picks in sorted(by.items(), key=lambda kv: -len(kv[1]))]
 
 
 def rungs(name: str, sweep: Path) -> list[str]:
     total = Counter()
     reps = reports(sweep)
+    if not reps:  # a file of rows: no rung's record
+        return []
     for r in reps:
         for kind, v in r["recoveries"].items():
             total.update({f"{kind}.{k}": x for k, x in v.items()})
@@ -97,6 +115,29 @@ def rungs(name: str, sweep: Path) -> list[str]:
         if n:
             out.append(f"| {name} | {kind} | {n} | {t:.0f} | {d} | {d / max(t, 1e-9) * 60:.2f} |")
     return out
+
+
+SHORT_BINS_MM = (10.0, 20.0, 40.0)  # how far short of the grasp the guard stopped the descent
+
+
+def short_bin(p: dict) -> str:
+    """The pick's descent: arrived, or stopped by its guard so far short of the grasp (short_mm, sensed)."""
+    mm = p.get("short_mm")
+    if mm is None:
+        return "stopped, depth not recorded" if p.get("collision") and "short_mm" not in p else "arrived"
+    lo = 0.0
+    for hi in SHORT_BINS_MM:
+        if mm < hi:
+            return f"stopped {lo:.0f}-{hi:.0f} mm short"
+        lo = hi
+    return f"stopped {lo:.0f} mm or more short"
+
+
+def stops(name: str, sweep: Path) -> list[str]:
+    """Attempts by how their descent ended: success, reflexes and the causes of failure in each."""
+    by = grouped(sweep, short_bin)
+    order = sorted(by.items(), key=lambda kv: (kv[0] != "arrived", kv[0]))
+    return [tally(name, b, picks, slips=False) for b, picks in order]
 
 
 BOOTSTRAP = 4000  # resamples of the seeds for the paired success interval
@@ -150,6 +191,8 @@ def main() -> None:
              *(targets(n, d) for n, d in named), "",
              "| sweep | class of pick | attempts | success | reflexes | slips | causes of failure (top 3) |",
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
+             "| sweep | the descent | attempts | success | reflexes | causes of failure (top 3) |",
+             "|---|---|---|---|---|---|", *(line for n, d in named for line in stops(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d)), "",
              f"| sweep, against {named[0][0]} by seed | seeds | success per attempt (seeds resampled) | MPPH | "
