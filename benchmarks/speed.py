@@ -214,7 +214,7 @@ def main() -> None:
     ap.add_argument("--records", type=Path, default=ROOT / "records" / "results", help="where speed_bench.json goes")
     ap.add_argument(
         "--agreement",
-        default="records/speed/levers4-7_400-419.json:totes",
+        default="records/issue49/levers_gate_400-439.json:default",
         metavar="FILE:CONFIG",
         help="the levers' agreement with the full model, printed beside the speed",
     )

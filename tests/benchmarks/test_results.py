@@ -79,7 +79,7 @@ def test_the_readme_speed_line_is_the_committed_speed_run(monkeypatch):
     assert f"alone on one core {alone['real_time_x']:.2f}x" in line
     assert f"({alone['real_time_x'] / s[('baseline', 'alone')]['real_time_x']:.2f}x)" in line
     assert f"first attempt {alone['to_first_attempt_s']:.1f} s on a warm cache" in line
-    agreed = speed.agreement(ROOT / "records" / "speed" / "levers4-7_400-419.json", "totes")
+    agreed = speed.agreement(ROOT / "records" / "issue49" / "levers_gate_400-439.json", "default")
     assert f"MPPH {agreed['lever']['mpph']['mean']:.0f} against {agreed['full']['mpph']['mean']:.0f}" in line
 
 
