@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from benchmarks.diagnostics.why_failed import attempts
 from benchmarks.results import format_interval, headline_stats
 
 TILTED_DEG = 25.0  # an approach this far from the vertical is a tilted grasp (perception/checks.py TOP_DOWN_COS)
@@ -77,10 +78,8 @@ def targets(name: str, sweep: Path) -> str:
 def grouped(sweep: Path, key) -> dict[str, list[dict]]:
     """The sweep's executed attempts, grouped by key(pick)."""
     by = defaultdict(list)
-    for r in reports(sweep):
-        for p in r["picks"]:
-            if p.get("kind", "attempt") == "attempt" and p.get("grasp"):
-                by[key(p)].append(p)
+    for p in attempts(reports(sweep)):
+        by[key(p)].append(p)
     return by
 
 

@@ -1,5 +1,6 @@
 """pick_classes' table of descents: arrived, or stopped by the guard so far short of the grasp."""
 
+import json
 from pathlib import Path
 
 from benchmarks.diagnostics import pick_classes
@@ -38,8 +39,6 @@ def _row(seed, successes, mpph, config="c"):
 
 
 def test_a_file_of_episode_rows_gives_the_targets_and_the_paired_figures(tmp_path):
-    import json
-
     base, ours = tmp_path / "base.jsonl", tmp_path / "ours.jsonl"
     base.write_text("".join(json.dumps(_row(s, 8, 500.0)) + "\n" for s in (1, 2, 3)))
     ours.write_text("".join(json.dumps(_row(s, 9, 500.0 + 10 * s)) + "\n" for s in (1, 2, 3)))
