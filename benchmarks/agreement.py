@@ -2,10 +2,11 @@
 
     .venv/bin/python -m benchmarks.agreement logs/gate47_press [--full full] [--only rigid,res4] [--out FILE.json]
 
-For each configuration: success pooled over attempts (Wilson 95 %), clearance and MPPH over episodes (Student t
-95 %), and speed (cell seconds per wall second, the episodes' own wall time). The bar: the lever's pooled success,
-clearance and MPPH each inside the full model's interval. Then each seed's picks side by side: the first pick
-whose object, outcome or reason differs, and the counts. `--out` writes the compact figures and rows, to commit.
+For each configuration: success pooled over attempts (95 %, the episodes as the units), clearance and MPPH over
+episodes (Student t 95 %), and speed (cell seconds per wall second, the episodes' own wall time). The bar: the
+lever's pooled success, clearance and MPPH each inside the full model's interval. Then each seed's picks side by
+side: the first pick whose object, outcome or reason differs, and the counts. `--out` writes the compact figures
+and rows, to commit.
 """
 
 from __future__ import annotations

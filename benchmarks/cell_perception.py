@@ -15,7 +15,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.experiments.aggregate import mean_ci, side_by_side, wilson
+from binpick.experiments.aggregate import mean_ci, pooled, side_by_side
 from binpick.experiments.sweep import SweepSpec, parse_seeds
 
 SETUPS = {
@@ -83,7 +83,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
     return {
         "episodes": len(reports),
         "attempts": attempts,
-        "success": wilson(sum(r["successes"] for r in reports), attempts),
+        "success": pooled([r["successes"] for r in reports], [r["attempts"] for r in reports]),
         "clearance": _interval([r["clearance"] for r in reports]),
         "mpph": _interval([r["mpph"] for r in reports]),
         "dropped": sum(r["dropped"] for r in reports),
@@ -99,7 +99,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
 def table(summaries: dict[str, dict], seeds: list[int]) -> list[str]:
     lines = [
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} episodes a setup), 30 objects, the default cell. Intervals: 95%, "
-        "Wilson for success per attempt, t over episodes for clearance and MPPH.",
+        "success per attempt pooled with the episodes as the units, t over episodes for clearance and MPPH.",
         "",
         "| setup | clearance | success per attempt | MPPH | looks that found nothing | recovery share | dropped |",
         "|---|---|---|---|---|---|---|",

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from binpick.core.errors import script_main
 from binpick.experiments import outdir, provenance
-from binpick.experiments.aggregate import by_config, wilson
+from binpick.experiments.aggregate import by_config, pooled
 from binpick.experiments.bench import SEEDS as BENCH_SEEDS
 from binpick.experiments.bench import (
     compare_table,
@@ -67,11 +67,11 @@ def commit() -> str:
 
 
 def headline_stats(rows: list[dict]) -> dict:
-    """The headline figures of one configuration's episodes: success pooled over attempts (Wilson), the rest
-    means over episodes (Student t)."""
+    """The headline figures of one configuration's episodes: success pooled over attempts with the episodes as
+    the units (core/stats.pooled), the rest means over episodes (Student t)."""
     ok = [r for r in rows if r["status"] == "ok"]
-    attempts, successes = sum(r["attempts"] for r in ok), sum(r["successes"] for r in ok)
-    p, lo, hi = wilson(successes, attempts)
+    attempts = sum(r["attempts"] for r in ok)
+    p, lo, hi = pooled([r["successes"] for r in ok], [r["attempts"] for r in ok])
     looks = sum((r.get("empty_looks") or 0) for r in ok)
     return {
         "episodes": len(ok),
@@ -181,8 +181,9 @@ def bench_section(benches: dict, wall_s: float, info: dict) -> list[str]:
     head, rows = compare_table(benches["graspvdn"], benches["analytic"])
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
-    lines += ["", "Success is pooled over attempts (Wilson 95%); clearance and MPPH are means over episodes "
-              "(Student t, 95%). Scenarios: `binpick bench --help`.", ""]  # fmt: skip
+    lines += ["", "Success is pooled over attempts (95%, the episodes as the units; Wilson's for one episode); "
+              "clearance and MPPH are means over episodes (Student t, 95%). Scenarios: `binpick bench --help`.",
+              ""]  # fmt: skip
     return lines
 
 
@@ -268,8 +269,9 @@ def main() -> None:
     md += _head("Headline: the default cell and the analytic baseline", "seeds 300-304 (report seeds, not tuned "
                 "on), 30 held-out objects (random_test), records/results/headline.json; the episodes' own", headline_s,
                 info)  # fmt: skip
-    md += table + ["", "Success is pooled over attempts (Wilson 95%); the rest are means over episodes (Student t, "
-                   "95%). The ideal cycle is this cell's fastest perfect cycle at its nominal costs (motion as it "
+    md += table + ["", "Success is pooled over attempts, its 95% interval with the episodes as the units (never "
+                   "narrower than Wilson's); the rest are means over episodes (Student t, 95%). The ideal cycle is "
+                   "this cell's fastest perfect cycle at its nominal costs (motion as it "
                    "blends, gripper strokes, frame latency, the compute slots); the bound is the physical lower bound "
                    "of a cycle in this layout (time-optimal motion, stopping only to close and let go; "
                    "docs/sweeps.md).", ""]  # fmt: skip

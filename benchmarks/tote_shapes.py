@@ -16,7 +16,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.experiments.aggregate import mean_ci, side_by_side, wilson
+from binpick.experiments.aggregate import mean_ci, pooled, side_by_side
 from binpick.experiments.bench import STRAIGHT_TOTE
 from binpick.experiments.sweep import SweepSpec, parse_seeds
 
@@ -59,7 +59,6 @@ def _interval(values: list[float]) -> tuple[float, float, float]:
 def summarise(out: Path, rows: list[dict]) -> dict:
     reports = [json.loads((out / r["dir"] / "report.json").read_text()) for r in rows]
     attempts = sum(r["attempts"] for r in reports)
-    successes = sum(r["successes"] for r in reports)
     clearance = [r["clearance"] for r in reports]
     mpph = [r["mpph"] for r in reports]
     drops = Counter(c for r in reports for c, n in r.get("dropped_by", {}).items() for _ in range(n))
@@ -68,7 +67,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
         "episodes": len(reports),
         "objects": sum(r["objects"] for r in reports),
         "attempts": attempts,
-        "success": wilson(successes, attempts),
+        "success": pooled([r["successes"] for r in reports], [r["attempts"] for r in reports]),
         "clearance": _interval(clearance),
         "worst_clearance": min(clearance),
         "mpph": _interval(mpph),
@@ -83,7 +82,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
 def table(summaries: dict[str, dict], seeds: list[int]) -> list[str]:
     lines = [
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} episodes a cell), 30 objects, GraspVDN. Intervals: 95%, "
-        "Wilson for success per attempt, t over episodes for clearance and MPPH.",
+        "success per attempt pooled with the episodes as the units, t over episodes for clearance and MPPH.",
         "",
         "| cell | clearance | worst episode | success per attempt | MPPH | dropped (by cause) | left: corner / wall / open | recovery share |",  # noqa: E501
         "|---|---|---|---|---|---|---|---|",

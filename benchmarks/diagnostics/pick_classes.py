@@ -26,6 +26,7 @@ from scipy import stats
 
 from benchmarks.diagnostics.why_failed import attempts
 from benchmarks.results import format_interval, headline_stats
+from binpick.experiments.sweep import load_rows
 
 TILTED_DEG = 25.0  # an approach this far from the vertical is a tilted grasp (perception/checks.py TOP_DOWN_COS)
 
@@ -45,11 +46,15 @@ def reports(sweep: Path) -> list[dict]:
 
 
 def rows(sweep: Path) -> list[dict]:
-    """The sweep's episode rows: its episodes.jsonl, or such a file itself (the rows records/ keeps)."""
+    """The sweep's episode rows (`sweep.load_rows`: the newest line per episode, so a resumed sweep's rewritten row
+    counts once), or those of such a file itself (the rows records/ keeps), by the same rule."""
     base, config = split(sweep)
-    path = base if base.is_file() else base / "episodes.jsonl"
-    found = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    return [r for r in found if config == "*" or r["config"] == config]
+    if base.is_file():
+        found = [json.loads(line) for line in base.read_text().splitlines() if line.strip()]
+        newest = list({r["key"]: r for r in found}.values())
+    else:
+        newest = list(load_rows(base).values())
+    return [r for r in newest if config == "*" or r["config"] == config]
 
 
 def pick_class(p: dict) -> str:

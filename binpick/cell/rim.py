@@ -10,6 +10,8 @@ over the rim, and down from there, as a teach-pendant program adds an approach p
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from binpick.planning.motion import Segment, plan
@@ -84,11 +86,25 @@ def to_pregrasp(p, chosen, limits) -> Segment:
     seg = plan(robot.q(), chosen.q_pre, limits, dq0=robot.dq())
     if not wc.cfg.motion.rim_check:
         return seg
+    t0 = time.perf_counter()
     width = max(robot.gripper_width(), chosen.grasp.width_m + p.hand.open_margin_m)
-    if not sweeps_into(wc, p.hand, seg, width, wc.source):
-        return seg
-    over = over_rim(wc, p.planner, p.hand, chosen, wc.source, limits.velocity)
+    over = (
+        over_rim(wc, p.planner, p.hand, chosen, wc.source, limits.velocity)
+        if sweeps_into(wc, p.hand, seg, width, wc.source)
+        else None
+    )
+    _bill(p, time.perf_counter() - t0)
     if over is None:
         return seg
     ex.follow(plan(robot.q(), over[0], limits, dq0=robot.dq(), dq1=over[1]))
     return plan(over[0], chosen.q_pre, limits, dq0=over[1])
+
+
+def _bill(p, measured_s: float) -> None:
+    """The check is planning compute with no slot of its own: with clock=budget its measured time is an overrun
+    (reported, and charged in mpph_with_overrun), so the picks stay the same on every machine; with
+    clock=measured it is clock time."""
+    clock = p.clock
+    clock.ledger.planning_measured_s += measured_s
+    with clock.phase("planning"):
+        clock.charge_unstepped(clock.split(measured_s, 0.0)[1])  # no physics steps: the arm's command stands

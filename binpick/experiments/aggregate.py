@@ -2,7 +2,8 @@
 
 Pure arithmetic on the rows of episodes.jsonl (see binpick.experiments.sweep); no simulator, no plotting.
 Per-episode figures (success rate, MPPH, clearance) get Student-t intervals over episodes, since
-episodes are the independent units. Pooled proportions over grasps (GSR) get Wilson intervals.
+episodes are the independent units. Pooled proportions over grasps (GSR) take the episodes as the units too
+(core/stats.pooled), never narrower than Wilson's interval.
 """
 
 from __future__ import annotations
@@ -11,10 +12,10 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from binpick.core.stats import Z95, mean_ci, wilson
+from binpick.core.stats import Z95, mean_ci, pooled, wilson
 from binpick.observe.metrics import FAILURES, PHASES
 
-__all__ = ["Z95", "by_config", "mean_ci", "wilson"]
+__all__ = ["Z95", "by_config", "mean_ci", "pooled", "wilson"]
 
 
 def by_config(rows: list[dict]) -> dict[str, dict]:
@@ -45,7 +46,7 @@ def aggregate(rows: list[dict]) -> dict:
     # declutter rate, the mean share of each pile's objects removed.
     executed = sum(r.get("executed", 0) for r in ok)
     held = sum(r.get("executed_successes", 0) for r in ok)
-    gsr, lo, hi = wilson(held, executed)
+    gsr, lo, hi = pooled([r.get("executed_successes", 0) for r in ok], [r.get("executed", 0) for r in ok])
     out["gsr"] = {"mean": gsr, "lo": lo, "hi": hi, "executed": executed, "successes": held}
     dr, half = mean_ci([r["delivered"] / r["objects"] for r in ok if r["objects"]])
     out["declutter_rate"] = {"mean": dr, "ci95": half}

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from binpick import __version__
 from binpick.core.errors import BinpickError
 from binpick.experiments import outdir
-from binpick.experiments.aggregate import by_config, mean_ci, wilson
+from binpick.experiments.aggregate import by_config, mean_ci, pooled
 from binpick.experiments.provenance import machine
 
 SUITE_VERSION = "2"  # 2: deep_straight added, and the default cell's tote changed under the others (issue 23)
@@ -99,6 +99,9 @@ def run_bench(
     return bench
 
 
+POOLED = "pooled over attempts, the episodes as the units (never narrower than Wilson)"
+
+
 def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dict:
     from binpick.experiments.sweep import load_rows
 
@@ -111,7 +114,7 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
         agg = aggs.get(s.name, {})
         attempts = sum(r["attempts"] for r in mine)
         successes = sum(r["successes"] for r in mine)
-        p, lo, hi = wilson(successes, attempts)
+        p, lo, hi = pooled([r["successes"] for r in mine], [r["attempts"] for r in mine])
         table[s.name] = {
             "description": s.description,
             "settings": list(s.settings),
@@ -119,7 +122,7 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
             "errors": agg.get("errors", 0),
             "attempts": attempts,
             "successes": successes,
-            "success": {"mean": p, "lo": lo, "hi": hi, "interval": "Wilson, over attempts"},
+            "success": {"mean": p, "lo": lo, "hi": hi, "interval": POOLED},
             "clearance": t_interval([r["clearance"] for r in mine], 0.0, 1.0),
             "mpph": t_interval([r["mpph"] for r in mine], 0.0),
             "ideal_mpph": agg.get("ideal_mpph"),
@@ -265,8 +268,8 @@ def write_compare(a: dict, b: dict, out: Path) -> dict[str, Path]:
     md += [f"- {n}" for n in notes] + ([""] if notes else [])
     md += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     md += ["| " + " | ".join(r) + " |" for r in rows]
-    md += ["", "Means with 95% intervals: success is pooled over attempts (Wilson); clearance and MPPH are means "
-           "over episodes (Student t).", "", "![comparison](compare.png)", ""]  # fmt: skip
+    md += ["", "Means with 95% intervals: success is pooled over attempts, with the episodes as the units; "
+           "clearance and MPPH are means over episodes (Student t).", "", "![comparison](compare.png)", ""]  # fmt: skip
     outdir.write_text(out / "compare.md", "\n".join(md))
     cells = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
     page = (

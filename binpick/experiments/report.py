@@ -246,7 +246,8 @@ def write(out: Path) -> dict[str, Path]:
     md += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     md += ["| " + " | ".join(cells) + " |" for cells in body]
     md += ["", "Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps, with its"
-           " 95% Wilson interval. DR: mean share of each pile's objects delivered.", ""]  # fmt: skip
+           " 95% interval, the episodes as the units (never narrower than Wilson's). DR: mean share of each pile's"
+           " objects delivered.", ""]  # fmt: skip
     md += [f"![{TITLES[n]}](plots/{n}.png)" for n in figs] + [""]
     if errors:
         md += ["## Episodes that errored", ""] + [f"- `{r['key']}`: {r['error']}" for r in errors] + [""]
@@ -274,7 +275,8 @@ def _html(out, rows, head, body, images, failed, errors) -> str:
     ]
     parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>" for cells in body]
     parts += ["</table><p>Means over episodes ± the 95% t-interval half-width. GSR: successes over executed grasps "
-              "with its 95% Wilson interval. DR: mean share of each pile's objects delivered.</p>"]  # fmt: skip
+              "with its 95% interval, the episodes as the units (never narrower than Wilson's). DR: mean share of "
+              "each pile's objects delivered.</p>"]  # fmt: skip
     parts += [f"<h2>{e(TITLES[n])}</h2><img class='plot' alt='{e(TITLES[n])}' src='data:image/png;base64,{b}'>"
               for n, b in images.items()]  # fmt: skip
     if errors:

@@ -33,7 +33,7 @@ def test_the_table_counts_success_reflexes_and_causes_per_bin(monkeypatch):
 
 
 def _row(seed, successes, mpph, config="c"):
-    return {"seed": seed, "config": config, "status": "ok", "attempts": 10, "successes": successes,
+    return {"key": f"{config}/seed_{seed}", "seed": seed, "config": config, "status": "ok", "attempts": 10, "successes": successes,
             "clearance": 0.9, "mpph": mpph, "ideal_mpph": 900.0, "bound_mpph": 2000.0, "empty_looks": 2,
             "sim_time_s": 100.0, "cycle_breakdown_s": {"recovery": 10.0}}  # fmt: skip
 
@@ -47,3 +47,10 @@ def test_a_file_of_episode_rows_gives_the_targets_and_the_paired_figures(tmp_pat
     assert pick_classes.reports(ours) == [] and pick_classes.rungs("ours", ours) == []
     paired = pick_classes.paired("ours", ours, base)
     assert paired.startswith("| ours | 3 | +0.100 ") and "+20.0 ± " in paired
+
+
+def test_a_rewritten_row_counts_once_and_the_newest_stands(tmp_path):
+    ours = tmp_path / "ours.jsonl"
+    ours.write_text("".join(json.dumps(_row(s, k, 500.0)) + "\n" for s, k in ((1, 2), (2, 8), (1, 9))))
+    got = pick_classes.rows(ours)
+    assert sorted((r["seed"], r["successes"]) for r in got) == [(1, 9), (2, 8)]

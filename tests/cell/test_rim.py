@@ -75,3 +75,26 @@ def test_a_move_from_the_release_that_sweeps_the_rim_goes_clear_of_it_through_th
         assert not rim.sweeps_into(wc, p.hand, plan(q_over, chosen.q_pre, fast, dq0=dq_over), wide, wc.source)
     finally:
         cell.close()
+
+
+def test_the_rim_check_is_billed_as_planning_compute_without_moving_the_clock_in_budget_mode():
+    """The check's measured time goes to the pick's planning compute and, with clock=budget, to its overrun; the
+    cell time (and so the picks) stay as they were."""
+    from binpick.cell import Cell
+    from binpick.experiments.runner import make_proposer_from
+    from binpick.observe.metrics import PickEvent
+
+    cfg = load_config(overrides=["scene.objects=5", "scene.object_set=random_test", "seed=402"])
+    cell = Cell(cfg, make_proposer_from(cfg))
+    try:
+        chosen = first_plan(cell, cfg)
+        p = cell.ports
+        ev = PickEvent(0, "failure", "no_grasp", 0.0, 0.0)
+        before = p.clock.now_s
+        with p.clock.attempt(ev):
+            seg = rim.to_pregrasp(p, chosen, cell.moves.fast)
+        assert seg.duration_s > 0
+        assert ev.planning_measured_s > 0 and ev.overrun_s == pytest.approx(ev.planning_measured_s)
+        assert p.clock.now_s == before
+    finally:
+        cell.close()

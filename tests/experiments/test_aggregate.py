@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from binpick.experiments.aggregate import aggregate, by_config, mean_ci, wilson
+from binpick.experiments.aggregate import aggregate, by_config, mean_ci, pooled, wilson
 from binpick.observe.metrics import REASONS
 
 
@@ -28,6 +28,27 @@ def test_wilson_interval_by_hand_and_at_the_edges():
     p, lo, hi = wilson(10, 10)
     assert p == 1.0 and hi == pytest.approx(1.0) and lo == pytest.approx(0.7225, abs=1e-4)
     assert math.isnan(wilson(0, 0)[0])
+
+
+def test_pooled_takes_the_episodes_as_the_units():
+    # 26/30, 26/35, 30/33, 26/34, 27/36: the headline's five seeds at 4d3e17b. p = 135/168; the ratio estimator's
+    # squared residuals (s - p t)^2 sum to 25.6894; se = sqrt(5/4 * 25.6894) / 168 = 0.033731; t(0.975, 4) = 2.776445.
+    s, t = [26, 26, 30, 26, 27], [30, 35, 33, 34, 36]
+    p, lo, hi = pooled(s, t)
+    assert p == pytest.approx(135 / 168)
+    assert hi - p == pytest.approx(2.776445 * 0.033731, abs=1e-5)
+    assert (lo, hi) == pytest.approx((0.7099, 0.8972), abs=1e-4)
+    _, wlo, whi = wilson(135, 168)
+    assert lo < wlo and hi > whi  # the seeds disagree more than the attempts' own chance says
+
+
+def test_pooled_is_never_narrower_than_wilson():
+    assert pooled([8], [10]) == wilson(8, 10)  # one episode: nothing to take as units
+    assert pooled([8, 8, 8], [10, 10, 10]) == wilson(24, 30)  # episodes that agree exactly
+    assert pooled([10, 10], [10, 10])[1:] == pytest.approx(wilson(20, 20)[1:])
+    assert math.isnan(pooled([], [])[0]) and math.isnan(pooled([0, 0], [0, 0])[0])
+    p, lo, hi = pooled([0, 10], [10, 10])  # all or nothing: the interval is clipped to [0, 1]
+    assert p == 0.5 and lo == 0.0 and hi == 1.0
 
 
 def row(config, seed, successes, attempts, executed, mpph, delivered, objects=5, status="ok", **extra):
