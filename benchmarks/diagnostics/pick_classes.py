@@ -144,6 +144,43 @@ def stops(name: str, sweep: Path) -> list[str]:
     return [tally(name, b, picks, slips=False) for b, picks in order]
 
 
+HIGH_MM = 20.0  # a descent stopped this far short met the part's top, or what lies beside it, not its sides
+
+
+def before(reps: list[dict]) -> list[tuple[str, dict]]:
+    """Each executed attempt with what the attempt before it on the same part did (the referee names the part:
+    a diagnostic's view, never the cell's): the first try, after a stop HIGH_MM or more short, after another
+    failure, or after a success (a part let go outside the destination and taken again)."""
+    out = []
+    for r in reps:
+        last: dict[str, str] = {}
+        for p in attempts([r]):
+            out.append((last.get(p.get("object"), "first try on the part"), p))
+            stopped = (p.get("short_mm") or 0.0) >= HIGH_MM
+            last[p.get("object")] = (
+                "after a stop 20 mm or more short"
+                if stopped
+                else "after a success"
+                if p["outcome"] == "success"
+                else "after another failure"
+            )
+    return out
+
+
+def retries(name: str, sweep: Path) -> list[str]:
+    """Attempts by what the attempt before on the same part did: how many stopped HIGH_MM or more short, and
+    their success."""
+    by = defaultdict(list)
+    for k, p in before(reports(sweep)):
+        by[k].append(p)
+    out = []
+    for k, picks in sorted(by.items(), key=lambda kv: -len(kv[1])):
+        high = sum((p.get("short_mm") or 0.0) >= HIGH_MM for p in picks)
+        ok = sum(p["outcome"] == "success" for p in picks)
+        out.append(f"| {name} | {k} | {len(picks)} | {high} ({high / len(picks):.3f}) | {ok / len(picks):.3f} |")
+    return out
+
+
 BOOTSTRAP = 4000  # resamples of the seeds for the paired success interval
 
 
@@ -197,6 +234,8 @@ def main() -> None:
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
              "| sweep | the descent | attempts | success | reflexes | causes of failure (top 3) |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in stops(n, d)), "",
+             "| sweep | the attempt before on the same part | attempts | stopped 20 mm or more short | success |",
+             "|---|---|---|---|---|", *(line for n, d in named for line in retries(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in rungs(n, d)), "",
              f"| sweep, against {named[0][0]} by seed | seeds | success per attempt (seeds resampled) | MPPH | "

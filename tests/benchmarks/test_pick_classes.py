@@ -54,3 +54,11 @@ def test_a_rewritten_row_counts_once_and_the_newest_stands(tmp_path):
     ours.write_text("".join(json.dumps(_row(s, k, 500.0)) + "\n" for s, k in ((1, 2), (2, 8), (1, 9))))
     got = pick_classes.rows(ours)
     assert sorted((r["seed"], r["successes"]) for r in got) == [(1, 9), (2, 8)]
+
+
+def test_each_attempt_is_told_what_the_one_before_on_the_same_part_did():
+    high = _pick(outcome="failure", object="a", short_mm=25.0, collision=True)
+    picks = [high, _pick(object="b"), _pick(outcome="failure", object="a"), _pick(object="a"), _pick(object="c")]
+    got = [k for k, _ in pick_classes.before([{"picks": picks}])]
+    assert got == ["first try on the part", "first try on the part", "after a stop 20 mm or more short",
+                   "after another failure", "first try on the part"]  # fmt: skip
