@@ -144,6 +144,19 @@ def stops(name: str, sweep: Path) -> list[str]:
     return [tally(name, b, picks, slips=False) for b, picks in order]
 
 
+def finger_flag(p: dict) -> str:
+    """The pick's proposer, its view, and the shared check's verdict on its fingers' way down (noted on every
+    grasp, in use or not: `check`)."""
+    view = "reused view" if p.get("reused_view") else "fresh view"
+    blocked = "fingers blocked" if "fingers blocked" in (p.get("check") or "") else "fingers clear"
+    return f"{p.get('proposed_by') or 'own'}, {view}, {blocked}"
+
+
+def flags(name: str, sweep: Path) -> list[str]:
+    by = grouped(sweep, finger_flag)
+    return [tally(name, k, picks) for k, picks in sorted(by.items())]
+
+
 HIGH_MM = 20.0  # a descent stopped this far short met the part's top, or what lies beside it, not its sides
 
 
@@ -234,6 +247,9 @@ def main() -> None:
              "|---|---|---|---|---|---|---|", *(line for n, d in named for line in classes(n, d)), "",
              "| sweep | the descent | attempts | success | reflexes | causes of failure (top 3) |",
              "|---|---|---|---|---|---|", *(line for n, d in named for line in stops(n, d)), "",
+             "| sweep | proposer, view, the finger check | attempts | success | reflexes | slips | causes of failure "
+             "(top 3) |",
+             "|---|---|---|---|---|---|---|", *(line for n, d in named for line in flags(n, d)), "",
              "| sweep | the attempt before on the same part | attempts | stopped 20 mm or more short | success |",
              "|---|---|---|---|---|", *(line for n, d in named for line in retries(n, d)), "",
              "| sweep | rung | runs | its time s | delivered after it | picks per minute of its time |",
