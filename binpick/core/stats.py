@@ -34,11 +34,11 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float, float]
 
 def pooled(successes: list[int], trials: list[int], level: float = 0.95) -> tuple[float, float, float]:
     """A proportion pooled over groups' trials (an episode's attempts) and its interval with the groups as the
-    units: the ratio estimator's linearised variance (Cochran 1977, Sec. 6.3) with Student t on n - 1 degrees of
-    freedom, widened to Wilson's over the pooled trials where that is wider (the trials' own chance, the floor
-    where a few groups happen to agree). One episode's attempts share its pile, so Wilson's interval alone, which
-    takes them as independent, is too narrow: on the headline's five seeds, [0.737, 0.857] against [0.710, 0.897].
-    nan for no trials."""
+    units: the ratio estimator's linearised variance (Cochran, Sampling Techniques, 1977, ch. 6) with Student t
+    on n - 1 degrees of freedom, widened to Wilson's over the pooled trials where that is wider (the trials' own
+    chance, the floor where a few groups happen to agree). One episode's attempts share its pile, so Wilson's
+    interval alone, which takes them as independent, is too narrow: on the headline's five seeds, [0.737, 0.857]
+    against [0.710, 0.897]. nan for no trials."""
     n, total = len(trials), sum(trials)
     if total == 0:
         return math.nan, math.nan, math.nan
