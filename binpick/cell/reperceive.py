@@ -177,7 +177,7 @@ class Looks:
         offset = surface_offset(chosen.grasp, frame)
         there = still_there(offset)
         target = "out of view" if offset is None else "in place" if there else "moved or covered"
-        seen = match(chosen.grasp, grasps, self.rp.match_radius_m)
+        seen = match(chosen.grasp, grasps, self.rp.match_radius_m, self.rp.max_turn_deg)
         if seen is not None:
             seen = reapproach(seen, approach)
             refined = planner.plan(planner.candidates([seen], False), reference=chosen.rotation, seed=seed)

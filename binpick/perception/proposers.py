@@ -67,6 +67,15 @@ class ReperceiveConfig(Strict):
     match_radius_m: float = Field(
         0.03, gt=0, description="A detection this close to the target grasp (3D) is the target seen again."
     )
+    max_turn_deg: float = Field(
+        30.0,
+        ge=0,
+        le=90.0,
+        description="A detection whose opening turns further than this from the target grasp's is another grasp, "
+        "not the target's refined: the approach goes on as planned where the target is in place. On 400-419 "
+        "(issue 49), refinements that turned the opening 60 degrees or more succeeded 7 of 15, six fingers "
+        "meeting the tote, and 30-60 degrees 14 of 18, against 0.905 of 253 under 30. 90: any turn.",
+    )
 
     @model_validator(mode="after")
     def _positive(self) -> ReperceiveConfig:

@@ -24,8 +24,9 @@ def aligned(grasp: Grasp, reference: np.ndarray) -> Grasp:
     return Grasp(grasp.position, grasp.rotation @ HALF_TURN, grasp.width_m, grasp.score, grasp.pixel, dict(grasp.info))
 
 
-def match(target: Grasp, candidates: list[Grasp], radius_m: float) -> Grasp | None:
-    """The candidate nearest the target's grasp point in 3D, within `radius_m`; None when the target is gone.
+def match(target: Grasp, candidates: list[Grasp], radius_m: float, max_turn_deg: float = 90.0) -> Grasp | None:
+    """The candidate nearest the target's grasp point in 3D, within `radius_m`, whose opening turns at most
+    `max_turn_deg` from the target's; None when the target is gone or seen only as another grasp.
 
     Distance, not score, picks the match: a closer view ranks the pile afresh, and the target is the object
     the arm is already moving to.
@@ -33,7 +34,7 @@ def match(target: Grasp, candidates: list[Grasp], radius_m: float) -> Grasp | No
     best, best_d = None, radius_m
     for g in candidates:
         d = float(np.linalg.norm(g.position - target.position))
-        if d <= best_d:
+        if d <= best_d and opening_angle_deg(g.rotation[:, 1], target.rotation[:, 1]) <= max_turn_deg:
             best, best_d = g, d
     return None if best is None else aligned(best, target.rotation)
 

@@ -28,6 +28,17 @@ def test_match_reports_the_target_gone_when_nothing_is_within_the_radius():
     assert match(grasp(0.5, 0.0), [], radius_m=0.03) is None
 
 
+def test_a_detection_turned_further_than_the_limit_is_another_grasp_not_the_target_refined():
+    target = grasp(0.50, 0.00, yaw_deg=10)
+    turned = grasp(0.501, 0.0, yaw_deg=82)  # nearest, but its opening turns 72 degrees
+    near_enough = grasp(0.51, 0.0, yaw_deg=-15)  # further off, turned 25 degrees
+    assert match(target, [turned, near_enough], radius_m=0.03, max_turn_deg=30.0).position[0] == pytest.approx(0.51)
+    assert match(target, [turned], radius_m=0.03, max_turn_deg=30.0) is None
+    assert match(target, [turned], radius_m=0.03) is not None  # no limit: any turn
+    assert match(target, [grasp(0.5, 0.0, yaw_deg=190 + 20)], radius_m=0.03, max_turn_deg=30.0) is not None  # a half
+    # turn and 20 degrees: the opening has no sign
+
+
 def test_match_measures_in_3d_so_an_object_below_the_target_does_not_match():
     target = grasp(0.5, 0.0, z=0.09)
     below = grasp(0.5, 0.0, z=0.05)  # same pixel from above, 4 cm deeper: a different object
