@@ -39,7 +39,7 @@ def add(sub) -> None:
     run.add_argument(
         "--reperceive",
         action=argparse.BooleanOptionalAction,
-        help="look again from the wrist camera on the way down and refine the grasp (default on)",
+        help="look again from the wrist camera on the way down and refine the grasp (default off)",
     )
     run.add_argument(
         "--look-height",

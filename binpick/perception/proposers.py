@@ -46,12 +46,7 @@ def register_proposer(name: str, factory: str, slot_known: bool = True):
 class ReperceiveConfig(Strict):
     """A second look from the wrist camera on the way down, to refine the chosen grasp."""
 
-    enabled: bool = Field(
-        True,
-        description="Look again during the approach and refine the grasp. On since issue 49, chosen on 400-419: "
-        "success 0.872 against 0.844 (paired +0.028 [-0.017, +0.074]), MPPH 541 against 531, clearance 0.938 "
-        "against 0.937, descents stopped 20 mm or more short 24 against 38 (records/issue49/reperceive_400-439.md).",
-    )
+    enabled: bool = Field(False, description="Look again during the approach and refine the grasp.")
     height_m: float = Field(
         0.35,
         gt=0,
