@@ -33,9 +33,9 @@ def test_the_table_counts_success_reflexes_and_causes_per_bin(monkeypatch):
 
 
 def _row(seed, successes, mpph, config="c"):
-    return {"key": f"{config}/seed_{seed}", "seed": seed, "config": config, "status": "ok", "attempts": 10, "successes": successes,
-            "clearance": 0.9, "mpph": mpph, "ideal_mpph": 900.0, "bound_mpph": 2000.0, "empty_looks": 2,
-            "sim_time_s": 100.0, "cycle_breakdown_s": {"recovery": 10.0}}  # fmt: skip
+    return {"key": f"{config}/seed_{seed}", "seed": seed, "config": config, "status": "ok", "attempts": 10,
+            "successes": successes, "clearance": 0.9, "mpph": mpph, "ideal_mpph": 900.0, "bound_mpph": 2000.0,
+            "empty_looks": 2, "sim_time_s": 100.0, "cycle_breakdown_s": {"recovery": 10.0}}  # fmt: skip
 
 
 def test_a_file_of_episode_rows_gives_the_targets_and_the_paired_figures(tmp_path):
