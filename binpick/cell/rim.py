@@ -105,6 +105,8 @@ def _bill(p, measured_s: float) -> None:
     (reported, and charged in mpph_with_overrun), so the picks stay the same on every machine; with
     clock=measured it is clock time."""
     clock = p.clock
+    if clock.ledger is None:  # outside an attempt time passes unbilled (clock.py)
+        return
     clock.ledger.planning_measured_s += measured_s
     with clock.phase("planning"):
         clock.charge_unstepped(clock.split(measured_s, 0.0)[1])  # no physics steps: the arm's command stands
