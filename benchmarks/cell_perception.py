@@ -15,7 +15,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.experiments.aggregate import mean_ci, pooled, side_by_side
+from binpick.experiments.aggregate import mean_ci, pooled_success, side_by_side
 from binpick.experiments.sweep import SweepSpec, parse_seeds
 
 SETUPS = {
@@ -83,7 +83,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
     return {
         "episodes": len(reports),
         "attempts": attempts,
-        "success": pooled([r["successes"] for r in reports], [r["attempts"] for r in reports]),
+        "success": pooled_success(reports),
         "clearance": _interval([r["clearance"] for r in reports]),
         "mpph": _interval([r["mpph"] for r in reports]),
         "dropped": sum(r["dropped"] for r in reports),

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from binpick.core.errors import script_main
 from binpick.experiments import outdir, provenance
-from binpick.experiments.aggregate import by_config, pooled
+from binpick.experiments.aggregate import by_config, pooled_success
 from binpick.experiments.bench import SEEDS as BENCH_SEEDS
 from binpick.experiments.bench import (
     compare_table,
@@ -71,7 +71,7 @@ def headline_stats(rows: list[dict]) -> dict:
     the units (core/stats.pooled), the rest means over episodes (Student t)."""
     ok = [r for r in rows if r["status"] == "ok"]
     attempts = sum(r["attempts"] for r in ok)
-    p, lo, hi = pooled([r["successes"] for r in ok], [r["attempts"] for r in ok])
+    p, lo, hi = pooled_success(ok)
     looks = sum((r.get("empty_looks") or 0) for r in ok)
     return {
         "episodes": len(ok),

@@ -16,7 +16,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from binpick.experiments.aggregate import mean_ci, pooled, side_by_side
+from binpick.experiments.aggregate import mean_ci, pooled_success, side_by_side
 from binpick.experiments.bench import STRAIGHT_TOTE
 from binpick.experiments.sweep import SweepSpec, parse_seeds
 
@@ -67,7 +67,7 @@ def summarise(out: Path, rows: list[dict]) -> dict:
         "episodes": len(reports),
         "objects": sum(r["objects"] for r in reports),
         "attempts": attempts,
-        "success": pooled([r["successes"] for r in reports], [r["attempts"] for r in reports]),
+        "success": pooled_success(reports),
         "clearance": _interval(clearance),
         "worst_clearance": min(clearance),
         "mpph": _interval(mpph),

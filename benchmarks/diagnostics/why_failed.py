@@ -121,12 +121,12 @@ def tables(name: str, reps: list[dict]) -> list[str]:
 def summary(name: str, reps: list[dict]) -> str:
     """One row: pooled success (95%, the episodes as the units), clearance and MPPH (means, Student t 95%), and the
     shares of attempts the reflex ended, that slipped, and that re-grasped."""
-    from binpick.experiments.aggregate import pooled
+    from binpick.experiments.aggregate import pooled_success
     from binpick.experiments.bench import format_interval, t_interval
 
     ok = [r for r in reps if not r.get("error")]
     n = sum(r["attempts"] for r in ok)
-    p, lo, hi = pooled([r["successes"] for r in ok], [r["attempts"] for r in ok])
+    p, lo, hi = pooled_success(ok)
     share = lambda k: sum(r["failures"].get(k, 0) for r in ok) / max(n, 1)  # noqa: E731
     cells = [name, str(len(ok)), format_interval({"mean": p, "lo": lo, "hi": hi}, 3),
              format_interval(t_interval([r["clearance"] for r in ok], 0.0, 1.0), 3),

@@ -15,7 +15,13 @@ from pathlib import Path
 from binpick.core.stats import Z95, mean_ci, pooled, wilson
 from binpick.observe.metrics import FAILURES, PHASES
 
-__all__ = ["Z95", "by_config", "mean_ci", "pooled", "wilson"]
+__all__ = ["Z95", "by_config", "mean_ci", "pooled", "pooled_success", "wilson"]
+
+
+def pooled_success(rows: list[dict]) -> tuple[float, float, float]:
+    """Success per attempt pooled over the episodes' rows or reports (`successes`, `attempts`), with its interval
+    taking the episodes as the units (core/stats.pooled)."""
+    return pooled([r["successes"] for r in rows], [r["attempts"] for r in rows])
 
 
 def by_config(rows: list[dict]) -> dict[str, dict]:

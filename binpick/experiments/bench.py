@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from binpick import __version__
 from binpick.core.errors import BinpickError
 from binpick.experiments import outdir
-from binpick.experiments.aggregate import by_config, mean_ci, pooled
+from binpick.experiments.aggregate import by_config, mean_ci, pooled_success
 from binpick.experiments.provenance import machine
 
 SUITE_VERSION = "2"  # 2: deep_straight added, and the default cell's tote changed under the others (issue 23)
@@ -114,7 +114,7 @@ def summarise(out: Path, proposer: str, quick: bool, scenarios=SCENARIOS) -> dic
         agg = aggs.get(s.name, {})
         attempts = sum(r["attempts"] for r in mine)
         successes = sum(r["successes"] for r in mine)
-        p, lo, hi = pooled([r["successes"] for r in mine], [r["attempts"] for r in mine])
+        p, lo, hi = pooled_success(mine)
         table[s.name] = {
             "description": s.description,
             "settings": list(s.settings),

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from binpick.experiments.aggregate import aggregate, by_config, mean_ci, pooled, wilson
+from binpick.experiments.aggregate import aggregate, by_config, mean_ci, pooled, pooled_success, wilson
 from binpick.observe.metrics import REASONS
 
 
@@ -40,6 +40,11 @@ def test_pooled_takes_the_episodes_as_the_units():
     assert (lo, hi) == pytest.approx((0.7099, 0.8972), abs=1e-4)
     _, wlo, whi = wilson(135, 168)
     assert lo < wlo and hi > whi  # the seeds disagree more than the attempts' own chance says
+
+
+def test_pooled_success_reads_the_episodes_successes_and_attempts():
+    rows = [{"successes": s, "attempts": t} for s, t in zip([26, 26, 30, 26, 27], [30, 35, 33, 34, 36])]
+    assert pooled_success(rows) == pooled([26, 26, 30, 26, 27], [30, 35, 33, 34, 36])
 
 
 def test_pooled_is_never_narrower_than_wilson():
