@@ -160,7 +160,7 @@ def _looks(bounds, chosen) -> tuple[float, tuple]:
     n, fast = bounds.nominal, bounds.p.moves.fast
     rp = n.reperceive
     state, total = (bounds.p.wc.q_observe, None, None), 0.0
-    if not rp.enabled:
+    if not rp.looks_at(chosen.grasp.info.get("check")):
         return total, state
     slots = n.frame_latency_s + n.perception_s + n.refine_s
     for height in rp.heights():

@@ -32,12 +32,12 @@ class Looks:
         self.contact_speed_mps, self.pass_near = contact_speed_mps, pass_near
 
     def approach(self, chosen, looks: list[dict], look: bool = True):
-        """Pre-grasp, then descend; with re-perception (and `look`), through the look poses. Returns
-        (arrived, plan)."""
+        """Pre-grasp, then descend; with re-perception (and `look`, and where the grasp's checks call for it:
+        only_where), through the look poses. Returns (arrived, plan)."""
         p = self.p
         ex, clock, dt, fast = p.executor, p.clock, p.clock.dt, p.moves.fast
         robot = p.wc.robot
-        heights = self.rp.heights() if self.rp.enabled and look else []
+        heights = self.rp.heights() if look and self.rp.looks_at(chosen.grasp.info.get("check")) else []
         if heights:  # the look poses lie above the target
             seg = plan(robot.q(), chosen.q_pre, fast, dq0=robot.dq())
         else:

@@ -14,6 +14,7 @@ from typing import Annotated, ClassVar, Literal, Union
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from binpick.core.base_config import Strict
+from binpick.perception.checks import CHECKS
 from binpick.perception.slots import measured_slot
 
 MODALITIES = ("rgb", "depth", "rgbd")  # GraspVDN's inputs
@@ -76,12 +77,26 @@ class ReperceiveConfig(Strict):
         "(issue 49), refinements that turned the opening 60 degrees or more succeeded 7 of 15, six fingers "
         "meeting the tote, and 30-60 degrees 14 of 18, against 0.905 of 253 under 30. 90: any turn.",
     )
+    only_where: list[str] = Field(
+        default_factory=list,
+        description="Look only where the first view's chosen grasp fails one of these shared checks "
+        "(perception.checks names, e.g. fingers); empty: at every pick.",
+    )
 
     @model_validator(mode="after")
     def _positive(self) -> ReperceiveConfig:
         if self.height_m - (self.looks - 1) * self.spacing_m <= 0:
             raise ValueError("the last look would be below the grasp; use fewer looks or a smaller spacing")
+        unknown = sorted(set(self.only_where) - set(CHECKS))
+        if unknown:
+            raise ValueError(f"only_where: no check named {', '.join(unknown)}; the checks are {', '.join(CHECKS)}")
         return self
+
+    def looks_at(self, check: str | None) -> bool:
+        """Whether a grasp with this verdict of the shared checks (Grasp.info["check"]) gets the looks."""
+        if not self.enabled:
+            return False
+        return not self.only_where or any(CHECKS[name] in (check or "") for name in self.only_where)
 
     def heights(self) -> list[float]:
         return [self.height_m - k * self.spacing_m for k in range(self.looks)]

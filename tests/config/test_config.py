@@ -77,6 +77,20 @@ def test_reperception_heights_and_their_floor():
         Cell(load_config(overrides=low), proposer=None)
 
 
+def test_looks_only_where_the_grasp_fails_a_named_check():
+    from binpick.perception.proposers import ReperceiveConfig
+
+    flagged = ReperceiveConfig(enabled=True, only_where=["fingers"])
+    assert flagged.looks_at("fingers blocked on the way down; too shallow")
+    assert not flagged.looks_at("pass") and not flagged.looks_at(None)
+    assert ReperceiveConfig(enabled=True).looks_at("pass")
+    assert not ReperceiveConfig(only_where=["fingers"]).looks_at("fingers blocked on the way down")
+    cfg = load_config(overrides=["perception.reperceive.only_where=[fingers,palm]"])
+    assert cfg.perception.reperceive.only_where == ["fingers", "palm"]
+    with pytest.raises(BinpickError, match="no check named finger; the checks are between"):
+        load_config(overrides=["perception.reperceive.only_where=[finger]"])
+
+
 # ---- issue 46: configs a real cell could not have ------------------------------------------------------------------
 @pytest.mark.parametrize(
     "override, message",
