@@ -23,7 +23,8 @@ from pathlib import Path
 
 from binpick.cell.referee.forensics import CAUSES, WEAK_FRAC, grip_force_n, pad_friction, worst_cone_deg
 from binpick.config import load_config
-from binpick.experiments.aggregate import mean_ci, wilson
+from binpick.core.stats import pooled
+from binpick.experiments.aggregate import mean_ci
 from binpick.experiments.sweep import SweepSpec, load_rows, parse_seeds, run_sweep
 from binpick.perception.checks import CHECKS
 
@@ -83,7 +84,10 @@ def table(name: str, picks: list[dict], episodes: list[dict], cone: float, force
     n = len(picks)
     objects = sum(r["objects"] for r in episodes)
     cell_s = sum(r["sim_time_s"] for r in episodes)
-    rate, lo, hi = wilson(len(delivered), n)
+    # Attempts in one episode share its pile: the episodes are the units of the interval (core/stats.pooled).
+    seeds = [r["seed"] for r in episodes]
+    rate, lo, hi = pooled([sum(p["seed"] == s for p in delivered) for s in seeds],
+                          [sum(p["seed"] == s for p in picks) for s in seeds])  # fmt: skip
     mpph, half = mean_ci([r["mpph"] for r in episodes])
     share = Counter(p["reason"] for p in failed)
     lines = [
