@@ -80,7 +80,8 @@ class ReperceiveConfig(Strict):
     only_where: list[str] = Field(
         default_factory=list,
         description="Look only where the first view's chosen grasp fails one of these shared checks "
-        "(perception.checks names, e.g. fingers); empty: at every pick.",
+        "(perception.checks names, e.g. fingers); empty: at every pick. [fingers] on 420-459 (issue 49): success "
+        "+0.004, MPPH -12.6 against the looks off.",
     )
 
     @model_validator(mode="after")
