@@ -103,6 +103,7 @@ class Cycle:
             return self._after_reflex(ev, chosen, stop)
         finally:
             ev.peak_force_n, ev.pressed_n = round(p.reflex.peak_n, 1), round(p.reflex.pressed_n, 1)
+            ev.pressed_by_stage_n = {stage: round(n, 1) for stage, n in p.reflex.pressed_by_stage.items()}
             p.reflex.stop()
 
     def _after_reflex(self, ev: PickEvent, chosen, stop: Reflex) -> PickEvent:

@@ -46,6 +46,7 @@ class Monitor:
         self.stage = "approach"  # the cycle names the part of the attempt it is in, for the record
         self.peak_n = 0.0  # the largest force of any step (a rigid contact's first step spikes)
         self.pressed_n = 0.0  # the largest force held for hold_s: what the reflex bounds
+        self.pressed_by_stage: dict[str, float] = {}  # the same, in each stage the cycle named
         self._recent: deque[float] = deque(maxlen=self.need)  # the last hold_s of per-axis forces
 
     def start(self) -> None:
@@ -85,6 +86,7 @@ class Monitor:
             return
         held = min(self._recent)
         self.pressed_n = max(self.pressed_n, held)
+        self.pressed_by_stage[self.stage] = max(self.pressed_by_stage.get(self.stage, 0.0), held)
         if self.armed and held > self.threshold_n:
             self.armed = False
             raise Reflex(self._recent[-1], self.stage, self.threshold_n)

@@ -81,6 +81,7 @@ NARROWER = {
     "looks": list[Look],
     "from_recovery": Literal[RECOVERIES] | None,
     "reflex_stage": ReflexStage | None,
+    "pressed_by_stage_n": dict[ReflexStage, float],
 }
 
 

@@ -140,6 +140,14 @@ class PickEvent:
         metadata=doc("The largest force held for the reflex's filter time, on any axis: what it bounds.", ge=0,
                      since=1),
     )  # fmt: skip
+    pressed_by_stage_n: dict[str, float] = field(
+        default_factory=dict,
+        metadata=doc(
+            "pressed_n in each stage of the attempt (REFLEX_STAGES): where the hand pressed hardest, as the "
+            "reflex reads it. A close that wedges on a part the descent stopped on shows as close above descent.",
+            since=1,
+        ),
+    )
     reflex_n: float | None = field(
         default=None, metadata=doc("Where the collision reflex stopped the arm: the force that tripped it.", ge=0,
                                    since=1)

@@ -104,6 +104,7 @@ def test_the_coupled_fingers_stall_on_a_pinned_part_and_the_contact_threshold_be
     # One finger carries the motor's whole force (both fingers' share), and the arm feels it.
     assert 1.6 * force < press <= 2.05 * force
     assert cell.reflex.pressed_n == pytest.approx(press, rel=0.1) and cell.reflex.pressed_n < 100.0
+    assert cell.reflex.pressed_by_stage["close"] == cell.reflex.pressed_n  # the report names the close
     cell.close()
 
 

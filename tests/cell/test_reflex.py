@@ -32,6 +32,18 @@ def test_a_held_press_over_the_threshold_trips_it():
     assert m.peak_n == 30 and m.pressed_n == 30
 
 
+def test_the_held_force_is_kept_for_each_stage_the_cycle_names():
+    m = Monitor(FakeRobot([60, 60, 60, 5, 90, 90, 90]), ReflexConfig(enabled=False), DT)
+    m.start()
+    m.stage = "descent"
+    run(m, 4)
+    m.stage = "close"
+    run(m, 3)
+    assert m.pressed_by_stage == {"descent": 60, "close": 90} and m.pressed_n == 90
+    m.start()
+    assert m.pressed_by_stage == {}
+
+
 def test_one_step_spike_does_not_trip_it_but_is_the_peak():
     m = Monitor(FakeRobot([5, 80, 5, 5]), ReflexConfig(), DT)
     m.start()
