@@ -53,6 +53,19 @@ class Plan:
     def blends(self) -> bool:
         return self.q_near is not None and self.q_clear is not None and self.descent is None
 
+    def pose(self, back_m: float = 0.0) -> np.ndarray:
+        """The TCP pose IK solved for at the grasp, or back_m back along the approach (the pre-grasp: pregrasp_m)."""
+        return tcp_pose(self.rotation, self.grasp.position, back_m)
+
+
+def tcp_pose(rotation: np.ndarray, position: np.ndarray, back_m: float = 0.0) -> np.ndarray:
+    """The TCP pose with `rotation` at `position`, or back_m back along its approach axis (its z)."""
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = rotation, position
+    if back_m:
+        T[:3, 3] -= rotation[:, 2] * back_m
+    return T
+
 
 def flip_order(rotation: np.ndarray, reference: np.ndarray) -> tuple[bool, bool]:
     """Try first whichever of the grasp and its half turn keeps the wrist nearer the reference."""
@@ -142,10 +155,7 @@ class Planner:
                 if (-1 if flip else 1) in blocked:
                     continue
                 R = g.rotation @ HALF_TURN if flip else g.rotation
-                T = np.eye(4)
-                T[:3, :3], T[:3, 3] = R, g.position
-                T_pre = T.copy()
-                T_pre[:3, 3] -= R[:, 2] * m.pregrasp_m
+                T, T_pre = tcp_pose(R, g.position), tcp_pose(R, g.position, m.pregrasp_m)
                 q_pre = wc.ik(T_pre, seed)
                 if q_pre is None:
                     continue

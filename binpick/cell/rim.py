@@ -61,9 +61,7 @@ def sweeps_into(wc, hand, seg, width_m: float, tote) -> bool:
 def over_rim(wc, planner, hand, chosen, tote, cap) -> tuple[np.ndarray, np.ndarray] | None:
     """The pose straight above the pre-grasp whose lowest fingertip is RIM_MARGIN_M over the rim, moving straight
     down at DOWN_SPEED_MPS, as (q, dq); None where the pre-grasp already lies that high or IK fails."""
-    T = np.eye(4)
-    T[:3, :3] = chosen.rotation
-    T[:3, 3] = chosen.grasp.position - chosen.rotation[:, 2] * wc.cfg.motion.pregrasp_m
+    T = chosen.pose(wc.cfg.motion.pregrasp_m)
     pts = finger_points(hand, 0.0) @ chosen.rotation.T
     lowest = T[2, 3] + float(pts[:, 2].min())
     rise = float(tote.center[2]) + tote.shape.height_m + RIM_MARGIN_M - lowest
