@@ -86,8 +86,8 @@ def table(name: str, picks: list[dict], episodes: list[dict], cone: float, force
     cell_s = sum(r["sim_time_s"] for r in episodes)
     # Attempts in one episode share its pile: the episodes are the units of the interval (core/stats.pooled).
     seeds = [r["seed"] for r in episodes]
-    rate, lo, hi = pooled([sum(p["seed"] == s for p in delivered) for s in seeds],
-                          [sum(p["seed"] == s for p in picks) for s in seeds])  # fmt: skip
+    won, tried = Counter(p["seed"] for p in delivered), Counter(p["seed"] for p in picks)
+    rate, lo, hi = pooled([won[s] for s in seeds], [tried[s] for s in seeds])
     mpph, half = mean_ci([r["mpph"] for r in episodes])
     share = Counter(p["reason"] for p in failed)
     lines = [

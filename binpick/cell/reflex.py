@@ -45,9 +45,13 @@ class Monitor:
         self.active, self.armed = True, self.cfg.enabled
         self.stage = "approach"  # the cycle names the part of the attempt it is in, for the record
         self.peak_n = 0.0  # the largest force of any step (a rigid contact's first step spikes)
-        self.pressed_n = 0.0  # the largest force held for hold_s: what the reflex bounds
-        self.pressed_by_stage: dict[str, float] = {}  # the same, in each stage the cycle named
+        self.pressed_by_stage: dict[str, float] = {}  # the largest force held for hold_s in each stage the cycle named
         self._recent: deque[float] = deque(maxlen=self.need)  # the last hold_s of per-axis forces
+
+    @property
+    def pressed_n(self) -> float:
+        """The largest force held for hold_s in the attempt: what the reflex bounds."""
+        return max(self.pressed_by_stage.values(), default=0.0)
 
     def start(self) -> None:
         self._reset()
@@ -85,7 +89,6 @@ class Monitor:
         if len(self._recent) < self.need:
             return
         held = min(self._recent)
-        self.pressed_n = max(self.pressed_n, held)
         self.pressed_by_stage[self.stage] = max(self.pressed_by_stage.get(self.stage, 0.0), held)
         if self.armed and held > self.threshold_n:
             self.armed = False
